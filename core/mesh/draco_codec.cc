@@ -1,0 +1,338 @@
+#include "core/mesh/draco_codec.h"
+
+#include <zlib.h>
+
+#include <algorithm>
+#include <cstring>
+#include <memory>
+#include <new>
+#include <numeric>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "core/mesh/draco_header.h"
+#include "core/util/status_macros.h"
+#include "draco/compression/decode.h"
+#include "draco/compression/encode.h"
+#include "draco/mesh/mesh.h"
+#include "draco/point_cloud/point_cloud.h"
+
+namespace facetune {
+namespace {
+
+// Unique id of the attribute that carries each point's original vertex index.
+constexpr uint32_t kVertexIndexAttributeId = 0x46540001;  // "FT" 1
+
+absl::Status CheckEncodeOptions(const Mesh& mesh,
+                                const DracoEncodeOptions& options) {
+  if (options.position_bits < 0 || options.position_bits > 30) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "position_bits must be in [0, 30], got ", options.position_bits));
+  }
+  if (options.position_bits == 0 &&
+      options.method == DracoMethod::kEdgebreaker) {
+    return absl::InvalidArgumentError(
+        "edgebreaker needs quantized positions (position_bits >= 1)");
+  }
+  if (options.speed < 0 || options.speed > 10) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("speed must be in [0, 10], got ", options.speed));
+  }
+  ValidateOptions validate;
+  validate.require_faces = options.method != DracoMethod::kPositionsOnly;
+  validate.reject_degenerate_faces = false;
+  if (mesh.num_vertices() == 0) {
+    return absl::InvalidArgumentError("cannot encode a mesh with no vertices");
+  }
+  return ValidateMesh(mesh, validate);
+}
+
+// Edgebreaker drops unreferenced vertices and faces that repeat a vertex.
+bool EdgebreakerIsExact(const Mesh& mesh) {
+  std::vector<uint8_t> used(static_cast<size_t>(mesh.num_vertices()), 0);
+  for (int64_t f = 0; f < mesh.num_faces(); ++f) {
+    const int32_t a = mesh.triangles(f, 0), b = mesh.triangles(f, 1),
+                  c = mesh.triangles(f, 2);
+    if (a == b || b == c || a == c) return false;
+    used[a] = used[b] = used[c] = 1;
+  }
+  return std::all_of(used.begin(), used.end(), [](uint8_t u) { return u; });
+}
+
+void AddPositions(const Positions& positions, draco::PointCloud* pc) {
+  draco::GeometryAttribute ga;
+  ga.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32,
+          false, sizeof(float) * 3, 0);
+  const int id = pc->AddAttribute(ga, true, pc->num_points());
+  pc->attribute(id)->buffer()->Write(0, positions.data(),
+                                     sizeof(float) * positions.size());
+}
+
+void AddVertexIndices(draco::PointCloud* pc) {
+  draco::GeometryAttribute ga;
+  ga.Init(draco::GeometryAttribute::GENERIC, nullptr, 1, draco::DT_UINT32,
+          false, sizeof(uint32_t), 0);
+  const int id = pc->AddAttribute(ga, true, pc->num_points());
+  std::vector<uint32_t> idx(pc->num_points());
+  std::iota(idx.begin(), idx.end(), 0u);
+  pc->attribute(id)->buffer()->Write(0, idx.data(),
+                                     sizeof(uint32_t) * idx.size());
+  pc->attribute(id)->set_unique_id(kVertexIndexAttributeId);
+}
+
+void AppendTrailer(uint32_t flags, std::string* out) {
+  const uint32_t payload = static_cast<uint32_t>(out->size());
+  char trailer[kTrailerBytes];
+  std::memcpy(trailer, kTrailerMagic, 4);
+  std::memcpy(trailer + 4, &flags, 4);
+  std::memcpy(trailer + 8, &payload, 4);
+  uLong crc = crc32(0L, Z_NULL, 0);
+  crc = crc32(crc, reinterpret_cast<const Bytef*>(out->data()), out->size());
+  crc = crc32(crc, reinterpret_cast<const Bytef*>(trailer), 12);
+  const uint32_t crc32v = static_cast<uint32_t>(crc);
+  std::memcpy(trailer + 12, &crc32v, 4);
+  out->append(trailer, kTrailerBytes);
+}
+
+// Rotates each triangle to start at its smallest index (orientation kept) and
+// sorts the triangles, so that a face set has one representation.
+void CanonicalizeFaces(Triangles* t) {
+  const int64_t n = t->rows();
+  std::vector<std::array<int32_t, 3>> faces(static_cast<size_t>(n));
+  for (int64_t f = 0; f < n; ++f) {
+    int32_t a = (*t)(f, 0), b = (*t)(f, 1), c = (*t)(f, 2);
+    if (b < a && b <= c) {
+      faces[f] = {b, c, a};
+    } else if (c < a && c < b) {
+      faces[f] = {c, a, b};
+    } else {
+      faces[f] = {a, b, c};
+    }
+  }
+  std::sort(faces.begin(), faces.end());
+  for (int64_t f = 0; f < n; ++f) {
+    t->row(f) << faces[f][0], faces[f][1], faces[f][2];
+  }
+}
+
+absl::StatusOr<Mesh> ConvertDecoded(const draco::PointCloud& pc,
+                                    const draco::Mesh* mesh) {
+  const draco::PointAttribute* pos =
+      pc.GetNamedAttribute(draco::GeometryAttribute::POSITION);
+  if (pos == nullptr || pos->num_components() != 3) {
+    return absl::InvalidArgumentError(
+        "Draco data has no 3-component position attribute");
+  }
+  const draco::PointAttribute* index_att =
+      pc.GetAttributeByUniqueId(kVertexIndexAttributeId);
+  if (index_att != nullptr &&
+      (index_att->num_components() != 1 ||
+       index_att->data_type() != draco::DT_UINT32)) {
+    index_att = nullptr;
+  }
+  const int64_t num_points = pc.num_points();
+  std::vector<int32_t> point_to_vertex(static_cast<size_t>(num_points));
+  int64_t num_vertices = num_points;
+  if (index_att != nullptr) {
+    int64_t max_index = -1;
+    for (int64_t p = 0; p < num_points; ++p) {
+      uint32_t v = 0;
+      index_att->GetMappedValue(draco::PointIndex(static_cast<uint32_t>(p)), &v);
+      if (static_cast<int64_t>(v) >= num_points) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            "Draco vertex-index attribute holds ", v, " for point ", p,
+            ", out of range"));
+      }
+      point_to_vertex[p] = static_cast<int32_t>(v);
+      max_index = std::max<int64_t>(max_index, v);
+    }
+    num_vertices = max_index + 1;
+  } else {
+    std::iota(point_to_vertex.begin(), point_to_vertex.end(), 0);
+  }
+  Mesh out;
+  out.positions.resize(num_vertices, 3);
+  std::vector<uint8_t> seen(static_cast<size_t>(num_vertices), 0);
+  for (int64_t p = 0; p < num_points; ++p) {
+    float xyz[3];
+    if (!pos->ConvertValue<float, 3>(
+            pos->mapped_index(draco::PointIndex(static_cast<uint32_t>(p))),
+            xyz)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("cannot read position of point ", p));
+    }
+    const int32_t v = point_to_vertex[p];
+    if (seen[v] && (out.positions(v, 0) != xyz[0] ||
+                    out.positions(v, 1) != xyz[1] ||
+                    out.positions(v, 2) != xyz[2])) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "Draco points disagree on the position of vertex ", v));
+    }
+    seen[v] = 1;
+    out.positions.row(v) << xyz[0], xyz[1], xyz[2];
+  }
+  if (std::find(seen.begin(), seen.end(), 0) != seen.end()) {
+    return absl::InvalidArgumentError(
+        "Draco vertex-index attribute leaves vertices without a position");
+  }
+  if (mesh != nullptr) {
+    out.triangles.resize(mesh->num_faces(), 3);
+    for (draco::FaceIndex f(0); f < mesh->num_faces(); ++f) {
+      const draco::Mesh::Face& face = mesh->face(f);
+      for (int k = 0; k < 3; ++k) {
+        const uint32_t p = face[k].value();
+        if (p >= num_points) {
+          return absl::InvalidArgumentError(absl::StrCat(
+              "Draco face ", f.value(), " references point ", p,
+              ", outside [0, ", num_points, ")"));
+        }
+        out.triangles(f.value(), k) = point_to_vertex[p];
+      }
+    }
+    if (index_att != nullptr) CanonicalizeFaces(&out.triangles);
+  }
+  return out;
+}
+
+absl::StatusOr<Mesh> DecodeUnchecked(absl::string_view payload,
+                                     const DracoHeaderInfo& info) {
+  draco::DecoderBuffer buffer;
+  buffer.Init(payload.data(), payload.size());
+  draco::Decoder decoder;
+  if (info.is_mesh) {
+    auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
+    if (!decoded.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "Draco could not decode the mesh: ", decoded.status().error_msg()));
+    }
+    const std::unique_ptr<draco::Mesh> mesh = std::move(decoded).value();
+    return ConvertDecoded(*mesh, mesh.get());
+  }
+  auto decoded = decoder.DecodePointCloudFromBuffer(&buffer);
+  if (!decoded.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "Draco could not decode the point cloud: ",
+        decoded.status().error_msg()));
+  }
+  return ConvertDecoded(*decoded.value(), nullptr);
+}
+
+}  // namespace
+
+absl::StatusOr<std::string> EncodeDraco(const Mesh& mesh,
+                                        const DracoEncodeOptions& options) {
+  RETURN_IF_ERROR(CheckEncodeOptions(mesh, options));
+  DracoMethod method = options.method;
+  if (method == DracoMethod::kEdgebreaker && !EdgebreakerIsExact(mesh)) {
+    method = DracoMethod::kSequential;
+  }
+  draco::Encoder encoder;
+  if (options.position_bits > 0) {
+    encoder.SetAttributeQuantization(draco::GeometryAttribute::POSITION,
+                                     options.position_bits);
+  }
+  encoder.SetSpeedOptions(options.speed, options.speed);
+  draco::EncoderBuffer buffer;
+  draco::Status status;
+  uint32_t flags = 0;
+  try {
+    if (method == DracoMethod::kPositionsOnly) {
+      draco::PointCloud pc;
+      pc.set_num_points(static_cast<uint32_t>(mesh.num_vertices()));
+      AddPositions(mesh.positions, &pc);
+      encoder.SetEncodingMethod(draco::POINT_CLOUD_SEQUENTIAL_ENCODING);
+      status = encoder.EncodePointCloudToBuffer(pc, &buffer);
+      flags |= kTrailerFlagPositionsOnly;
+    } else {
+      draco::Mesh dm;
+      dm.set_num_points(static_cast<uint32_t>(mesh.num_vertices()));
+      AddPositions(mesh.positions, &dm);
+      if (method == DracoMethod::kEdgebreaker) {
+        AddVertexIndices(&dm);
+        flags |= kTrailerFlagVertexIndex;
+      }
+      dm.SetNumFaces(static_cast<size_t>(mesh.num_faces()));
+      for (int64_t f = 0; f < mesh.num_faces(); ++f) {
+        draco::Mesh::Face face;
+        for (int k = 0; k < 3; ++k) {
+          face[k] = draco::PointIndex(static_cast<uint32_t>(mesh.triangles(f, k)));
+        }
+        dm.SetFace(draco::FaceIndex(static_cast<uint32_t>(f)), face);
+      }
+      encoder.SetEncodingMethod(method == DracoMethod::kEdgebreaker
+                                    ? draco::MESH_EDGEBREAKER_ENCODING
+                                    : draco::MESH_SEQUENTIAL_ENCODING);
+      status = encoder.EncodeMeshToBuffer(dm, &buffer);
+    }
+  } catch (const std::bad_alloc&) {
+    return absl::ResourceExhaustedError("out of memory while encoding Draco");
+  }
+  if (!status.ok()) {
+    return absl::InternalError(
+        absl::StrCat("Draco encoding failed: ", status.error_msg()));
+  }
+  std::string out(buffer.data(), buffer.size());
+  if (options.checksum) AppendTrailer(flags, &out);
+  return out;
+}
+
+absl::StatusOr<Mesh> DecodeDraco(absl::string_view bytes,
+                                 const DracoDecodeOptions& options) {
+  if (static_cast<int64_t>(bytes.size()) > options.max_input_bytes) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "Draco data is ", bytes.size(), " bytes, over the limit of ",
+        options.max_input_bytes));
+  }
+  ASSIGN_OR_RETURN(const DracoHeaderInfo info, InspectDraco(bytes));
+  if (options.require_checksum && !info.has_trailer) {
+    return absl::InvalidArgumentError(
+        "Draco data has no facetune integrity trailer (required here)");
+  }
+  if (info.declared_vertices > options.max_vertices) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "Draco header declares ", info.declared_vertices,
+        " vertices, over the limit of ", options.max_vertices));
+  }
+  if (info.declared_faces > options.max_faces) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "Draco header declares ", info.declared_faces,
+        " faces, over the limit of ", options.max_faces));
+  }
+  // Edgebreaker declares its encoded vertices, which may exceed the vertex
+  // count (split vertices); the other methods declare it exactly.
+  const bool exact_count = !(info.is_mesh && info.method == 1);
+  if (options.expected_vertices >= 0 && exact_count &&
+      info.declared_vertices != options.expected_vertices) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "Draco data holds ", info.declared_vertices, " vertices, expected ",
+        options.expected_vertices));
+  }
+  absl::StatusOr<Mesh> mesh;
+  try {
+    mesh = DecodeUnchecked(bytes.substr(0, info.payload_bytes), info);
+  } catch (const std::bad_alloc&) {
+    return absl::ResourceExhaustedError("out of memory while decoding Draco");
+  } catch (const std::exception& e) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Draco decoding failed: ", e.what()));
+  }
+  if (!mesh.ok()) return mesh.status();
+  if (mesh->num_vertices() > options.max_vertices ||
+      mesh->num_faces() > options.max_faces) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "decoded mesh has ", mesh->num_vertices(), " vertices and ",
+        mesh->num_faces(), " faces, over the limits"));
+  }
+  if (options.expected_vertices >= 0 &&
+      mesh->num_vertices() != options.expected_vertices) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "Draco data holds ", mesh->num_vertices(), " vertices, expected ",
+        options.expected_vertices));
+  }
+  ValidateOptions validate = options.validate;
+  if (!info.is_mesh) validate.require_faces = false;
+  RETURN_IF_ERROR(ValidateMesh(*mesh, validate));
+  return mesh;
+}
+
+}  // namespace facetune

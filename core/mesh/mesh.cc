@@ -1,0 +1,73 @@
+#include "core/mesh/mesh.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <unordered_map>
+
+namespace facetune {
+
+bool MeshesEqual(const Mesh& a, const Mesh& b) {
+  if (a.positions.rows() != b.positions.rows() ||
+      a.triangles.rows() != b.triangles.rows()) {
+    return false;
+  }
+  return std::memcmp(a.positions.data(), b.positions.data(),
+                     sizeof(float) * a.positions.size()) == 0 &&
+         std::memcmp(a.triangles.data(), b.triangles.data(),
+                     sizeof(int32_t) * a.triangles.size()) == 0;
+}
+
+double MaxVertexDistance(const Positions& a, const Positions& b) {
+  double max_sq = 0.0;
+  const int64_t n = std::min(a.rows(), b.rows());
+  for (int64_t i = 0; i < n; ++i) {
+    max_sq = std::max(max_sq, static_cast<double>(
+                                  (a.row(i) - b.row(i)).squaredNorm()));
+  }
+  return std::sqrt(max_sq);
+}
+
+double BoundingBoxDiagonal(const Positions& positions) {
+  if (positions.rows() == 0) return 0.0;
+  const Eigen::RowVector3f lo = positions.colwise().minCoeff();
+  const Eigen::RowVector3f hi = positions.colwise().maxCoeff();
+  return static_cast<double>((hi - lo).norm());
+}
+
+Mesh SubdivideMidpoint(const Mesh& mesh) {
+  const int64_t num_v = mesh.num_vertices();
+  const int64_t num_f = mesh.num_faces();
+  std::unordered_map<uint64_t, int32_t> edge_vertex;
+  edge_vertex.reserve(static_cast<size_t>(num_f) * 2);
+  std::vector<Eigen::RowVector3f> new_points;
+  auto midpoint = [&](int32_t a, int32_t b) -> int32_t {
+    const uint64_t key = (static_cast<uint64_t>(std::min(a, b)) << 32) |
+                         static_cast<uint32_t>(std::max(a, b));
+    auto [it, inserted] = edge_vertex.try_emplace(
+        key, static_cast<int32_t>(num_v + new_points.size()));
+    if (inserted) {
+      new_points.push_back(0.5f * (mesh.positions.row(a) + mesh.positions.row(b)));
+    }
+    return it->second;
+  };
+  Mesh out;
+  out.triangles.resize(num_f * 4, 3);
+  for (int64_t f = 0; f < num_f; ++f) {
+    const int32_t a = mesh.triangles(f, 0), b = mesh.triangles(f, 1),
+                  c = mesh.triangles(f, 2);
+    const int32_t ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
+    out.triangles.row(4 * f + 0) << a, ab, ca;
+    out.triangles.row(4 * f + 1) << ab, b, bc;
+    out.triangles.row(4 * f + 2) << ca, bc, c;
+    out.triangles.row(4 * f + 3) << ab, bc, ca;
+  }
+  out.positions.resize(num_v + static_cast<int64_t>(new_points.size()), 3);
+  out.positions.topRows(num_v) = mesh.positions;
+  for (size_t i = 0; i < new_points.size(); ++i) {
+    out.positions.row(num_v + static_cast<int64_t>(i)) = new_points[i];
+  }
+  return out;
+}
+
+}  // namespace facetune

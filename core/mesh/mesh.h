@@ -1,0 +1,50 @@
+// The one plain mesh type of facetune, and small free functions over it.
+//
+// A Mesh is a triangle mesh with a fixed vertex order: vertex i of a file is
+// row i of `positions`, always. Faces are triangles; polygons read from files
+// are fan-triangulated, (a,b,c,d) -> (a,b,c), (a,c,d). Units are whatever the
+// source used; facetune's data and models use millimetres.
+//
+// Thread-safety: a Mesh is a value type; concurrent reads are safe.
+#ifndef FACETUNE_CORE_MESH_MESH_H_
+#define FACETUNE_CORE_MESH_MESH_H_
+
+#include <cstdint>
+
+#include <Eigen/Core>
+
+namespace facetune {
+
+// [V, 3] float32, row-major: contiguous x0 y0 z0 x1 y1 z1 ... so that a
+// tensor or a Draco attribute can view it without a copy.
+using Positions = Eigen::Matrix<float, Eigen::Dynamic, 3, Eigen::RowMajor>;
+// [F, 3] int32, row-major: vertex indices of each triangle, counter-clockwise.
+using Triangles = Eigen::Matrix<int32_t, Eigen::Dynamic, 3, Eigen::RowMajor>;
+
+struct Mesh {
+  Positions positions;  // [V, 3] float32
+  Triangles triangles;  // [F, 3] int32, each in [0, V)
+
+  int64_t num_vertices() const { return positions.rows(); }
+  int64_t num_faces() const { return triangles.rows(); }
+};
+
+// Exact equality of positions (bitwise float compare) and triangles.
+bool MeshesEqual(const Mesh& a, const Mesh& b);
+
+// Largest Euclidean distance between corresponding vertices of a and b, in the
+// meshes' units. Requires a.num_vertices() == b.num_vertices().
+double MaxVertexDistance(const Positions& a, const Positions& b);
+
+// Axis-aligned bounding box diagonal length; 0 for an empty mesh.
+double BoundingBoxDiagonal(const Positions& positions);
+
+// One step of 1-to-4 midpoint subdivision: every edge gets a new vertex at its
+// midpoint (appended after the original vertices, in order of first
+// appearance over the triangle list) and every triangle becomes four. Original
+// vertices keep their indices. Used to build FaceScape-sized test meshes.
+Mesh SubdivideMidpoint(const Mesh& mesh);
+
+}  // namespace facetune
+
+#endif  // FACETUNE_CORE_MESH_MESH_H_

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# Installs, non-interactively and idempotently, the Debian 12 packages facetune needs
+# to build, test and benchmark. Run as root (or with sudo available).
+#
+#   bash scripts/install-deps.sh            # build + test + bench dependencies
+#   FACETUNE_SKIP_APT_UPDATE=1 bash ...     # skip `apt-get update` (offline mirrors)
+set -euo pipefail
+
+packages=(
+  # Toolchain.
+  build-essential cmake ninja-build pkg-config ccache git
+  clang libclang-rt-14-dev            # FACETUNE_FUZZ (libFuzzer) and sanitizers
+  clang-format
+  # Core libraries.
+  libabsl-dev
+  libdraco-dev
+  libopenmesh-dev
+  libeigen3-dev
+  libgoogle-glog-dev
+  libtorch-dev
+  # libtorch's BLAS must resolve to OpenBLAS, not reference BLAS (30x slower).
+  libopenblas0-openmp libopenblas-dev
+  # Service.
+  libgrpc++-dev libgrpc-dev protobuf-compiler-grpc protobuf-compiler libprotobuf-dev
+  prometheus-cpp-dev
+  # CLI and config.
+  libcli11-dev nlohmann-json3-dev
+  # Tests and benchmarks.
+  libgtest-dev libgmock-dev googletest libbenchmark-dev
+)
+
+SUDO=""
+if [[ $(id -u) -ne 0 ]]; then SUDO="sudo"; fi
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [[ ${#missing[@]} -eq 0 ]]; then
+  echo "install-deps: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+if [[ -z "${FACETUNE_SKIP_APT_UPDATE:-}" ]]; then
+  $SUDO apt-get update -qq
+fi
+$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "install-deps: done"

@@ -1,0 +1,20 @@
+include(GoogleTest)
+
+add_library(facetune_testing testing/test_data.cc)
+target_include_directories(facetune_testing PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(facetune_testing PUBLIC
+  FACETUNE_DEFAULT_DATA_DIR="${FACETUNE_DATA_DIR}")
+target_link_libraries(facetune_testing PUBLIC facetune_mesh GTest::gtest)
+
+# facetune_test(NAME SOURCES... LIBS ...): one gtest binary, registered with ctest.
+function(facetune_test name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} facetune_testing
+    GTest::gtest_main facetune_warnings)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}")
+endfunction()
+
+add_subdirectory(core/mesh)
+add_subdirectory(client)

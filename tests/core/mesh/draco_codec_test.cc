@@ -1,0 +1,190 @@
+#include "core/mesh/draco_codec.h"
+
+#include <algorithm>
+#include <array>
+#include <vector>
+
+#include "draco/compression/decode.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/testing/test_data.h"
+
+namespace facetune {
+namespace {
+
+using ::testing::HasSubstr;
+
+int64_t RawBytes(const Mesh& m) {
+  return m.num_vertices() * 12 + m.num_faces() * 12;
+}
+
+Triangles Canonical(Triangles t) {
+  std::vector<std::array<int32_t, 3>> f(static_cast<size_t>(t.rows()));
+  for (int64_t i = 0; i < t.rows(); ++i) {
+    std::array<int32_t, 3> a = {t(i, 0), t(i, 1), t(i, 2)};
+    std::rotate(a.begin(), std::min_element(a.begin(), a.end()), a.end());
+    f[i] = a;
+  }
+  std::sort(f.begin(), f.end());
+  for (int64_t i = 0; i < t.rows(); ++i) t.row(i) << f[i][0], f[i][1], f[i][2];
+  return t;
+}
+
+TEST(DracoCodecTest, IctDefaultMeetsTheWireTargets) {
+  const Mesh& ict = testing::IctNeutral();
+  auto bytes = EncodeDraco(ict);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  const double ratio = static_cast<double>(RawBytes(ict)) / bytes->size();
+  EXPECT_GE(ratio, 6.0) << bytes->size() << " bytes";
+  auto back = DecodeDraco(*bytes);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_EQ(back->num_vertices(), ict.num_vertices());
+  ASSERT_EQ(back->num_faces(), ict.num_faces());
+  // Vertex order: every vertex is back in its row, within quantization.
+  const double err = MaxVertexDistance(ict.positions, back->positions);
+  EXPECT_LE(err, 0.01) << "max error mm";
+  // Faces: the same triangles, orientation kept, in canonical order.
+  EXPECT_EQ(back->triangles, Canonical(ict.triangles));
+  RecordProperty("bytes", static_cast<int>(bytes->size()));
+}
+
+TEST(DracoCodecTest, EveryVertexLandsInItsRow) {
+  // Distinct, recognisable positions: vertex i at x = i mm.
+  Mesh m = testing::IctNeutral();
+  for (int64_t v = 0; v < m.num_vertices(); ++v) m.positions(v, 0) = v * 0.01f;
+  auto back = DecodeDraco(*EncodeDraco(m));
+  ASSERT_TRUE(back.ok());
+  for (int64_t v = 0; v < m.num_vertices(); ++v) {
+    ASSERT_NEAR(back->positions(v, 0), v * 0.01f, 0.005) << v;
+  }
+}
+
+TEST(DracoCodecTest, SubdividedFaceScapeSizeRoundTrip) {
+  const Mesh& big = testing::IctSubdivided();
+  auto bytes = EncodeDraco(big);
+  ASSERT_TRUE(bytes.ok());
+  EXPECT_GE(static_cast<double>(RawBytes(big)) / bytes->size(), 6.0);
+  auto back = DecodeDraco(*bytes);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_LE(MaxVertexDistance(big.positions, back->positions), 0.01);
+  EXPECT_EQ(back->triangles, Canonical(big.triangles));
+}
+
+TEST(DracoCodecTest, SequentialKeepsFaceOrderExactly) {
+  const Mesh& ict = testing::IctNeutral();
+  DracoEncodeOptions opt;
+  opt.method = DracoMethod::kSequential;
+  auto back = DecodeDraco(*EncodeDraco(ict, opt));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->triangles, ict.triangles);
+  EXPECT_LE(MaxVertexDistance(ict.positions, back->positions), 0.01);
+  // Lossless: no quantization, bit-exact floats.
+  opt.position_bits = 0;
+  back = DecodeDraco(*EncodeDraco(ict, opt));
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_TRUE(MeshesEqual(ict, *back));
+}
+
+TEST(DracoCodecTest, PositionsOnlyForAKnownTemplate) {
+  const Mesh& ict = testing::IctNeutral();
+  DracoEncodeOptions opt;
+  opt.method = DracoMethod::kPositionsOnly;
+  auto bytes = EncodeDraco(ict, opt);
+  ASSERT_TRUE(bytes.ok());
+  DracoDecodeOptions dopt;
+  dopt.expected_vertices = ict.num_vertices();
+  auto back = DecodeDraco(*bytes, dopt);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->num_faces(), 0);
+  EXPECT_LE(MaxVertexDistance(ict.positions, back->positions), 0.01);
+  // A receiver expecting another template rejects it from the header.
+  dopt.expected_vertices = 5000;
+  auto wrong = DecodeDraco(*bytes, dopt);
+  EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(wrong.status().message(), HasSubstr("expected 5000"));
+}
+
+TEST(DracoCodecTest, ExactFallbackForUnreferencedAndDegenerate) {
+  Mesh m;
+  m.positions.resize(6, 3);
+  m.positions << 0, 0, 0, 1, 0, 0, 1, 1, 0, 0, 1, 0, 5, 5, 5, 2, 2, 2;
+  m.triangles.resize(3, 3);
+  m.triangles << 0, 1, 2, 0, 2, 3, 3, 3, 1;  // vertices 4, 5 unused; degenerate
+  auto bytes = EncodeDraco(m);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  DracoDecodeOptions dopt;
+  dopt.validate.reject_degenerate_faces = false;
+  auto back = DecodeDraco(*bytes, dopt);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->triangles, m.triangles);
+  EXPECT_LE(MaxVertexDistance(m.positions, back->positions), 1e-3);
+}
+
+TEST(DracoCodecTest, QuantizationBitsTradeSizeForError) {
+  const Mesh& ict = testing::IctNeutral();
+  size_t last_size = 0;
+  double last_err = 1e9;
+  for (int bits : {10, 12, 14, 16}) {
+    DracoEncodeOptions opt;
+    opt.position_bits = bits;
+    auto bytes = EncodeDraco(ict, opt);
+    ASSERT_TRUE(bytes.ok());
+    auto back = DecodeDraco(*bytes);
+    ASSERT_TRUE(back.ok());
+    const double err = MaxVertexDistance(ict.positions, back->positions);
+    EXPECT_GT(bytes->size(), last_size) << bits;
+    EXPECT_LT(err, last_err) << bits;
+    // Half a quantization step per axis over the 198.8 mm cube.
+    EXPECT_LE(err, std::sqrt(3.0) * 198.9 / ((1 << bits) - 1) / 2) << bits;
+    last_size = bytes->size();
+    last_err = err;
+  }
+}
+
+TEST(DracoCodecTest, StandardDracoDecoderReadsOurBytes) {
+  const Mesh& ict = testing::IctNeutral();
+  auto bytes = EncodeDraco(ict);
+  ASSERT_TRUE(bytes.ok());
+  draco::DecoderBuffer buffer;
+  buffer.Init(bytes->data(), bytes->size());
+  draco::Decoder decoder;
+  auto mesh = decoder.DecodeMeshFromBuffer(&buffer);
+  ASSERT_TRUE(mesh.ok()) << mesh.status().error_msg();
+  EXPECT_EQ(mesh.value()->num_faces(), 13120u);
+}
+
+TEST(DracoCodecTest, InspectReportsTheHeader) {
+  auto bytes = EncodeDraco(testing::IctNeutral());
+  ASSERT_TRUE(bytes.ok());
+  auto info = InspectDraco(*bytes);
+  ASSERT_TRUE(info.ok()) << info.status();
+  EXPECT_TRUE(info->is_mesh);
+  EXPECT_EQ(info->version_major, 2);
+  EXPECT_EQ(info->version_minor, 2);
+  EXPECT_EQ(info->method, 1);  // edgebreaker
+  EXPECT_EQ(info->declared_faces, 13120);
+  EXPECT_EQ(info->declared_vertices, 6706);
+  EXPECT_TRUE(info->has_trailer);
+  EXPECT_EQ(info->payload_bytes, static_cast<int64_t>(bytes->size()) - 16);
+}
+
+TEST(DracoCodecTest, BadEncodeOptionsAndMeshes) {
+  const Mesh& ict = testing::IctNeutral();
+  DracoEncodeOptions opt;
+  opt.position_bits = 31;
+  EXPECT_EQ(EncodeDraco(ict, opt).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  opt = {};
+  opt.position_bits = 0;  // edgebreaker needs quantization
+  EXPECT_FALSE(EncodeDraco(ict, opt).ok());
+  opt = {};
+  opt.speed = 11;
+  EXPECT_FALSE(EncodeDraco(ict, opt).ok());
+  Mesh nan = ict;
+  nan.positions(3, 1) = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_THAT(EncodeDraco(nan).status().message(), HasSubstr("vertex 3"));
+  EXPECT_FALSE(EncodeDraco(Mesh{}).ok());
+}
+
+}  // namespace
+}  // namespace facetune
