@@ -316,7 +316,14 @@ absl::StatusOr<Mesh> DecodeDraco(absl::string_view bytes,
     return absl::InvalidArgumentError(
         absl::StrCat("Draco decoding failed: ", e.what()));
   }
-  if (!mesh.ok()) return mesh.status();
+  if (!mesh.ok()) {
+    if (!info.has_trailer) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          mesh.status().message(),
+          " (no facetune trailer: the data may be truncated or corrupt)"));
+    }
+    return mesh.status();
+  }
   if (mesh->num_vertices() > options.max_vertices ||
       mesh->num_faces() > options.max_faces) {
     return absl::InvalidArgumentError(absl::StrCat(

@@ -55,8 +55,16 @@ absl::StatusOr<Mesh> ReadMesh(const std::string& path,
     }
     mesh = *std::move(decoded);
   } else {
-    RETURN_IF_ERROR(PrecheckMeshFile(path, format, size));
+    ASSIGN_OR_RETURN(const int64_t declared,
+                     PrecheckMeshFile(path, format, size));
     ASSIGN_OR_RETURN(mesh, ReadWithOpenMesh(path));
+    if (declared >= 0 && mesh.num_vertices() != declared) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "cannot parse ", path, ": it ",
+          format == MeshFormat::kObj ? "has " : "declares ", declared,
+          " vertices but only ", mesh.num_vertices(),
+          " could be read (a malformed coordinate such as \"nan\"?)"));
+    }
   }
   const absl::Status valid = ValidateMesh(mesh, options.validate);
   if (!valid.ok()) {

@@ -27,7 +27,7 @@ int PlyTypeBytes(absl::string_view t) {
   return 0;
 }
 
-absl::Status PrecheckPly(const std::string& path, int64_t file_bytes) {
+absl::StatusOr<int64_t> PrecheckPly(const std::string& path, int64_t file_bytes) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
   if (!std::getline(in, line) || absl::StripAsciiWhitespace(line) != "ply") {
@@ -40,7 +40,10 @@ absl::Status PrecheckPly(const std::string& path, int64_t file_bytes) {
   int64_t count = 0;
   int64_t record_bytes = 0;
   int lines = 0;
+  int64_t vertex_count = -1;
+  bool in_vertex = false;
   auto close_element = [&]() {
+    if (in_vertex) vertex_count = count;
     min_bytes += count * (binary ? record_bytes : 2);
     count = 0;
     record_bytes = 0;
@@ -61,6 +64,7 @@ absl::Status PrecheckPly(const std::string& path, int64_t file_bytes) {
       if (!absl::SimpleAtoi(w[2], &count) || count < 0) {
         return Bad(path, absl::StrCat("PLY element \"", w[1], "\" has bad count \"", w[2], "\""));
       }
+      in_vertex = w[1] == "vertex";
     } else if (w[0] == "property" && w.size() >= 3) {
       if (w[1] == "list" && w.size() >= 5) {
         // count byte(s) plus at least one index of the item type.
@@ -81,10 +85,10 @@ absl::Status PrecheckPly(const std::string& path, int64_t file_bytes) {
                                   file_bytes - header_bytes, " after the header "
                                   "(truncated file or bad counts)"));
   }
-  return absl::OkStatus();
+  return vertex_count < 0 ? 0 : vertex_count;
 }
 
-absl::Status PrecheckOff(const std::string& path, int64_t file_bytes) {
+absl::StatusOr<int64_t> PrecheckOff(const std::string& path, int64_t file_bytes) {
   std::ifstream in(path, std::ios::binary);
   std::string tok;
   if (!(in >> tok) || tok.find("OFF") == std::string::npos) {
@@ -103,10 +107,10 @@ absl::Status PrecheckOff(const std::string& path, int64_t file_bytes) {
                                   nf, " faces, more than a ", file_bytes,
                                   "-byte file can hold (truncated file?)"));
   }
-  return absl::OkStatus();
+  return nv;
 }
 
-absl::Status PrecheckStl(const std::string& path, int64_t file_bytes) {
+absl::StatusOr<int64_t> PrecheckStl(const std::string& path, int64_t file_bytes) {
   std::ifstream in(path, std::ios::binary);
   char head[84] = {};
   in.read(head, 84);
@@ -114,24 +118,40 @@ absl::Status PrecheckStl(const std::string& path, int64_t file_bytes) {
   if (file_bytes >= 84) {
     uint32_t n = 0;
     std::memcpy(&n, head + 80, 4);
-    if (84 + 50 * static_cast<int64_t>(n) == file_bytes) return absl::OkStatus();
+    if (84 + 50 * static_cast<int64_t>(n) == file_bytes) return -1;
   }
   if (!ascii) {
     return Bad(path, "binary STL size does not match its triangle count "
                      "(truncated file?) and it is not ASCII STL");
   }
-  return absl::OkStatus();
+  return -1;
+}
+
+// Counts "v" records: lines whose first token is exactly "v".
+absl::StatusOr<int64_t> CountObjVertices(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  int64_t n = 0;
+  while (std::getline(in, line)) {
+    size_t i = line.find_first_not_of(" \t");
+    if (i != std::string::npos && line[i] == 'v' && i + 1 < line.size() &&
+        (line[i + 1] == ' ' || line[i + 1] == '\t')) {
+      ++n;
+    }
+  }
+  return n;
 }
 
 }  // namespace
 
-absl::Status PrecheckMeshFile(const std::string& path, MeshFormat format,
-                              int64_t file_bytes) {
+absl::StatusOr<int64_t> PrecheckMeshFile(const std::string& path,
+                                         MeshFormat format, int64_t file_bytes) {
   switch (format) {
+    case MeshFormat::kObj: return CountObjVertices(path);
     case MeshFormat::kPly: return PrecheckPly(path, file_bytes);
     case MeshFormat::kOff: return PrecheckOff(path, file_bytes);
     case MeshFormat::kStl: return PrecheckStl(path, file_bytes);
-    default: return absl::OkStatus();
+    default: return -1;
   }
 }
 

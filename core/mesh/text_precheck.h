@@ -9,12 +9,17 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "absl/status/statusor.h"
 #include "core/mesh/mesh_io.h"
 
 namespace facetune {
 
-absl::Status PrecheckMeshFile(const std::string& path, MeshFormat format,
-                              int64_t file_bytes);
+// Returns the number of vertices the file declares (PLY, OFF) or holds as
+// vertex records (OBJ "v" lines), or -1 where the format has no such count
+// (STL). The reader's result must have exactly that many: OpenMesh skips a
+// vertex it cannot parse, which would shift every later index.
+absl::StatusOr<int64_t> PrecheckMeshFile(const std::string& path,
+                                         MeshFormat format, int64_t file_bytes);
 
 }  // namespace facetune
 

@@ -36,7 +36,7 @@ expect_error "unsupported mesh file extension" "$data/neutral.obj" "$tmp/x.fbx"
 printf 'v 0 0 0\nv 1 0 0\nf 1 2 3\n' > "$tmp/bad.obj"
 expect_error "outside \[0, 2)" "$tmp/bad.obj" "$tmp/x.ply"
 head -c 5000 "$tmp/a.drc" > "$tmp/trunc.drc"
-expect_error "truncated" "$tmp/trunc.drc" "$tmp/x.obj"
+expect_error "may be truncated" "$tmp/trunc.drc" "$tmp/x.obj"
 : > "$tmp/empty.ply"
 expect_error "is empty" "$tmp/empty.ply" "$tmp/x.obj"
 if "$bin" convert --bits 40 "$data/neutral.obj" "$tmp/x.drc" 2>/dev/null; then

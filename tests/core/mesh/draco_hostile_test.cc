@@ -79,7 +79,8 @@ TEST_F(HostileTest, EmptyAndTiny) {
   EXPECT_THAT(ExpectRejected("DRA").message(), HasSubstr("shorter"));
   EXPECT_THAT(ExpectRejected("NOTDRACO-DATA").message(),
               HasSubstr("not Draco data"));
-  EXPECT_THAT(ExpectRejected("DRACO\x01\x01\x01\x01\0\0").message(),
+  EXPECT_THAT(ExpectRejected(std::string("DRACO\x01\x01\x01\x01\0\0", 11))
+                  .message(),
               HasSubstr("unsupported Draco bitstream version 1.1"));
 }
 
@@ -160,8 +161,9 @@ TEST_F(HostileTest, MetadataCountsThatWouldLoopForSeconds) {
       Varint(0xfffffff0u) + "xyz";
   EXPECT_THAT(ExpectRejected(WithTrailer(b)).message(), HasSubstr("metadata"));
   // Nesting deeper than the limit.
-  b = Header(1, 0, 0x8000) + Varint(0) + Varint(0);
+  b = Header(1, 0, 0x8000) + Varint(0);
   for (int i = 0; i < 64; ++i) b += Varint(0) + Varint(1) + "\x01" "s";
+  b += Varint(0) + Varint(0) + std::string(32, '\0');
   EXPECT_THAT(ExpectRejected(WithTrailer(b)).message(), HasSubstr("metadata"));
 }
 

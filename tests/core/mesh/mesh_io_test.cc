@@ -2,6 +2,7 @@
 
 #include <fstream>
 #include <filesystem>
+#include <limits>
 #include <string>
 
 #include "core/util/file.h"
@@ -182,10 +183,27 @@ TEST(MeshIoTest, NanCoordinatesAreRejected) {
       WriteText("nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n");
   auto m = ReadMesh(path);
   EXPECT_EQ(m.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_THAT(m.status().message(), HasSubstr("non-finite"));
+  // OpenMesh drops the line it cannot parse; the count check catches it.
+  EXPECT_THAT(std::string(m.status().message()),
+              HasSubstr("has 3 vertices but only 2 could be read"));
   const std::string inf = WriteText(
       "inf.off", "OFF\n3 1 0\n0 0 0\ninf 0 0\n0 1 0\n3 0 1 2\n");
   EXPECT_FALSE(ReadMesh(inf).ok());
+  // A binary PLY carries the NaN bit pattern itself.
+  std::string ply =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\n"
+      "property float x\nproperty float y\nproperty float z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n";
+  const float xyz[9] = {0, 0, 0, std::numeric_limits<float>::quiet_NaN(), 0, 0,
+                        0, 1, 0};
+  ply.append(reinterpret_cast<const char*>(xyz), sizeof(xyz));
+  const int32_t face[3] = {0, 1, 2};
+  ply.push_back(3);
+  ply.append(reinterpret_cast<const char*>(face), sizeof(face));
+  m = ReadMesh(WriteText("nan.ply", ply));
+  EXPECT_EQ(m.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(m.status().message()),
+              HasSubstr("vertex 1 has a non-finite coordinate"));
 }
 
 TEST(MeshIoTest, IndexOutOfRangeInPlyAndOff) {
