@@ -55,6 +55,13 @@ target_compile_options(facetune_warnings INTERFACE
 add_subdirectory(core)
 add_subdirectory(client)
 
+# Test-data locator shared by tests and benchmarks (no GoogleTest in it).
+add_library(facetune_testing_data tests/testing/test_data.cc)
+target_include_directories(facetune_testing_data PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(facetune_testing_data PUBLIC
+  FACETUNE_DEFAULT_DATA_DIR="${FACETUNE_DATA_DIR}")
+target_link_libraries(facetune_testing_data PUBLIC facetune_mesh)
+
 if(FACETUNE_BUILD_TESTS)
   enable_testing()
   find_package(GTest CONFIG REQUIRED)

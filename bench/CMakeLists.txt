@@ -1,0 +1,3 @@
+add_executable(mesh_codec_bench mesh_codec_bench.cc)
+target_link_libraries(mesh_codec_bench PRIVATE facetune_mesh facetune_testing_data
+  benchmark::benchmark facetune_warnings)

@@ -1,10 +1,7 @@
 include(GoogleTest)
 
-add_library(facetune_testing testing/test_data.cc)
-target_include_directories(facetune_testing PUBLIC ${PROJECT_SOURCE_DIR})
-target_compile_definitions(facetune_testing PUBLIC
-  FACETUNE_DEFAULT_DATA_DIR="${FACETUNE_DATA_DIR}")
-target_link_libraries(facetune_testing PUBLIC facetune_mesh GTest::gtest)
+add_library(facetune_testing INTERFACE)
+target_link_libraries(facetune_testing INTERFACE facetune_testing_data GTest::gtest)
 
 # facetune_test(NAME SOURCES... LIBS ...): one gtest binary, registered with ctest.
 function(facetune_test name)

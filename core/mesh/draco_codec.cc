@@ -13,7 +13,7 @@
 #include "core/mesh/draco_header.h"
 #include "core/util/status_macros.h"
 #include "draco/compression/decode.h"
-#include "draco/compression/encode.h"
+#include "draco/compression/expert_encode.h"
 #include "draco/mesh/mesh.h"
 #include "draco/point_cloud/point_cloud.h"
 
@@ -59,16 +59,17 @@ bool EdgebreakerIsExact(const Mesh& mesh) {
   return std::all_of(used.begin(), used.end(), [](uint8_t u) { return u; });
 }
 
-void AddPositions(const Positions& positions, draco::PointCloud* pc) {
+int AddPositions(const Positions& positions, draco::PointCloud* pc) {
   draco::GeometryAttribute ga;
   ga.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_FLOAT32,
           false, sizeof(float) * 3, 0);
   const int id = pc->AddAttribute(ga, true, pc->num_points());
   pc->attribute(id)->buffer()->Write(0, positions.data(),
                                      sizeof(float) * positions.size());
+  return id;
 }
 
-void AddVertexIndices(draco::PointCloud* pc) {
+int AddVertexIndices(draco::PointCloud* pc) {
   draco::GeometryAttribute ga;
   ga.Init(draco::GeometryAttribute::GENERIC, nullptr, 1, draco::DT_UINT32,
           false, sizeof(uint32_t), 0);
@@ -78,6 +79,7 @@ void AddVertexIndices(draco::PointCloud* pc) {
   pc->attribute(id)->buffer()->Write(0, idx.data(),
                                      sizeof(uint32_t) * idx.size());
   pc->attribute(id)->set_unique_id(kVertexIndexAttributeId);
+  return id;
 }
 
 void AppendTrailer(uint32_t flags, std::string* out) {
@@ -226,29 +228,38 @@ absl::StatusOr<std::string> EncodeDraco(const Mesh& mesh,
   if (method == DracoMethod::kEdgebreaker && !EdgebreakerIsExact(mesh)) {
     method = DracoMethod::kSequential;
   }
-  draco::Encoder encoder;
-  if (options.position_bits > 0) {
-    encoder.SetAttributeQuantization(draco::GeometryAttribute::POSITION,
-                                     options.position_bits);
-  }
-  encoder.SetSpeedOptions(options.speed, options.speed);
   draco::EncoderBuffer buffer;
   draco::Status status;
   uint32_t flags = 0;
+  // ExpertEncoder sets options per attribute: positions quantized, the vertex
+  // index attribute delta-coded along the traversal (it is a smooth ramp on
+  // scan-ordered meshes; parallelogram prediction costs twice the time).
+  auto configure = [&](draco::ExpertEncoder* e, int pos_id, int index_id) {
+    if (options.position_bits > 0) {
+      e->SetAttributeQuantization(pos_id, options.position_bits);
+    }
+    e->SetSpeedOptions(options.speed, options.speed);
+    if (index_id >= 0) {
+      e->SetAttributePredictionScheme(index_id, draco::PREDICTION_DIFFERENCE);
+    }
+  };
   try {
     if (method == DracoMethod::kPositionsOnly) {
       draco::PointCloud pc;
       pc.set_num_points(static_cast<uint32_t>(mesh.num_vertices()));
-      AddPositions(mesh.positions, &pc);
+      const int pos_id = AddPositions(mesh.positions, &pc);
+      draco::ExpertEncoder encoder(pc);
+      configure(&encoder, pos_id, -1);
       encoder.SetEncodingMethod(draco::POINT_CLOUD_SEQUENTIAL_ENCODING);
-      status = encoder.EncodePointCloudToBuffer(pc, &buffer);
+      status = encoder.EncodeToBuffer(&buffer);
       flags |= kTrailerFlagPositionsOnly;
     } else {
       draco::Mesh dm;
       dm.set_num_points(static_cast<uint32_t>(mesh.num_vertices()));
-      AddPositions(mesh.positions, &dm);
+      const int pos_id = AddPositions(mesh.positions, &dm);
+      int index_id = -1;
       if (method == DracoMethod::kEdgebreaker) {
-        AddVertexIndices(&dm);
+        index_id = AddVertexIndices(&dm);
         flags |= kTrailerFlagVertexIndex;
       }
       dm.SetNumFaces(static_cast<size_t>(mesh.num_faces()));
@@ -259,10 +270,12 @@ absl::StatusOr<std::string> EncodeDraco(const Mesh& mesh,
         }
         dm.SetFace(draco::FaceIndex(static_cast<uint32_t>(f)), face);
       }
+      draco::ExpertEncoder encoder(dm);
+      configure(&encoder, pos_id, index_id);
       encoder.SetEncodingMethod(method == DracoMethod::kEdgebreaker
                                     ? draco::MESH_EDGEBREAKER_ENCODING
                                     : draco::MESH_SEQUENTIAL_ENCODING);
-      status = encoder.EncodeMeshToBuffer(dm, &buffer);
+      status = encoder.EncodeToBuffer(&buffer);
     }
   } catch (const std::bad_alloc&) {
     return absl::ResourceExhaustedError("out of memory while encoding Draco");
@@ -339,6 +352,36 @@ absl::StatusOr<Mesh> DecodeDraco(absl::string_view bytes,
   ValidateOptions validate = options.validate;
   if (!info.is_mesh) validate.require_faces = false;
   RETURN_IF_ERROR(ValidateMesh(*mesh, validate));
+  return mesh;
+}
+
+absl::StatusOr<Mesh> DecodeDracoWithTopology(absl::string_view bytes,
+                                             const Mesh& topology,
+                                             const DracoDecodeOptions& options) {
+  DracoDecodeOptions opt = options;
+  opt.expected_vertices = topology.num_vertices();
+  opt.validate.require_faces = false;
+  absl::StatusOr<Mesh> mesh = DecodeDraco(bytes, opt);
+  if (!mesh.ok()) {
+    return absl::Status(
+        mesh.status().code(),
+        absl::StrCat(mesh.status().message(), " (the model's template has ",
+                     topology.num_vertices(), " vertices and ",
+                     topology.num_faces(), " triangles)"));
+  }
+  if (mesh->num_faces() > 0) {
+    Triangles got = mesh->triangles;
+    Triangles want = topology.triangles;
+    CanonicalizeFaces(&got);
+    CanonicalizeFaces(&want);
+    if (got.rows() != want.rows() || got != want) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "wrong topology: the mesh has ", mesh->num_faces(),
+          " triangles that are not the template's (", topology.num_vertices(),
+          " vertices, ", topology.num_faces(), " triangles)"));
+    }
+  }
+  mesh->triangles = topology.triangles;
   return mesh;
 }
 

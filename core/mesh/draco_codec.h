@@ -19,7 +19,9 @@
 //  - kSequential: Draco's sequential coder; vertices and faces exactly as given.
 //  - kPositionsOnly: positions alone, as an order-preserving point cloud; for
 //    a receiver that already knows the topology (a model's template). The
-//    decoded Mesh has no faces.
+//    decoded Mesh has no faces; DecodeDracoWithTopology() restores them. This
+//    is the service's wire form: 8.2x smaller than raw on the ICT face and
+//    ~1.6 ms to encode+decode, where edgebreaker takes ~5.5 ms.
 //
 // Thread-safety: all functions are reentrant.
 #ifndef FACETUNE_CORE_MESH_DRACO_CODEC_H_
@@ -40,10 +42,11 @@ enum class DracoMethod { kEdgebreaker, kSequential, kPositionsOnly };
 struct DracoEncodeOptions {
   DracoMethod method = DracoMethod::kEdgebreaker;
   // Position quantization, bits per coordinate over the bounding cube, in
-  // [1, 30]. 16 bits keeps the maximum error on the ICT face (218 mm cube)
-  // at 0.0017 mm. 0 disables quantization (kSequential and kPositionsOnly
-  // only: raw float32, lossless).
-  int position_bits = 16;
+  // [1, 30]. The error bound is sqrt(3)/2 * extent / (2^bits - 1): 15 bits
+  // keeps the maximum error on the ICT face (198.8 mm extent) at 0.0050 mm
+  // (14 bits: 0.0103 mm). 0 disables quantization (kSequential and
+  // kPositionsOnly only: raw float32, lossless).
+  int position_bits = 15;
   // Draco speed, 0 (smallest output) to 10 (fastest). Applies to encoding and
   // decoding; 7 picks parallelogram prediction and the standard traversal.
   int speed = 7;
@@ -90,6 +93,15 @@ struct DracoHeaderInfo {
   uint32_t trailer_flags = 0;
   int64_t payload_bytes = 0;    // bytes of the Draco bitstream proper
 };
+
+// Decodes bytes that must carry a mesh of `topology`'s template: either
+// positions only (kPositionsOnly, the service's wire form) or a full mesh
+// whose triangles are the template's (in any order and rotation). Returns the
+// positions with the template's triangles, in the template's order.
+// InvalidArgument names the expected topology when the bytes do not match.
+absl::StatusOr<Mesh> DecodeDracoWithTopology(
+    absl::string_view bytes, const Mesh& topology,
+    const DracoDecodeOptions& options = {});
 
 // Parses the Draco header (and skips metadata with strict bounds) and the
 // facetune trailer. InvalidArgument if malformed, DataLoss on a bad checksum.

@@ -47,7 +47,8 @@ struct WriteMeshOptions {
   bool binary = true;
   // Significant digits for text formats; 9 round-trips float32 exactly.
   int precision = 9;
-  DracoEncodeOptions draco;  // for .drc
+  // For .drc: a self-contained mesh (edgebreaker with vertex indices).
+  DracoEncodeOptions draco;
 };
 
 absl::Status WriteMesh(const std::string& path, const Mesh& mesh,

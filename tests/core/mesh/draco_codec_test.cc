@@ -104,6 +104,35 @@ TEST(DracoCodecTest, PositionsOnlyForAKnownTemplate) {
   EXPECT_THAT(wrong.status().message(), HasSubstr("expected 5000"));
 }
 
+TEST(DracoCodecTest, WireFormWithTemplateMeetsTheTargets) {
+  // The service's wire form: positions only, faces from the model template.
+  const Mesh& ict = testing::IctNeutral();
+  DracoEncodeOptions opt;
+  opt.method = DracoMethod::kPositionsOnly;
+  Mesh face = ict;
+  face.positions.col(2).array() += 1.5f;  // another face, same topology
+  auto bytes = EncodeDraco(face, opt);
+  ASSERT_TRUE(bytes.ok());
+  EXPECT_GE(static_cast<double>(RawBytes(ict)) / bytes->size(), 6.0);
+  auto back = DecodeDracoWithTopology(*bytes, ict);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->triangles, ict.triangles);  // template order, exactly
+  EXPECT_LE(MaxVertexDistance(face.positions, back->positions), 0.01);
+  // A full edgebreaker mesh of the same topology is accepted too.
+  back = DecodeDracoWithTopology(*EncodeDraco(face), ict);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->triangles, ict.triangles);
+  // Another topology is refused with a message naming the template.
+  auto wrong = DecodeDracoWithTopology(*EncodeDraco(testing::IctSubdivided(), opt), ict);
+  EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(wrong.status().message()),
+              HasSubstr("template has 6706 vertices and 13120 triangles"));
+  Mesh flipped = ict;
+  std::swap(flipped.triangles(5, 1), flipped.triangles(5, 2));  // orientation
+  wrong = DecodeDracoWithTopology(*EncodeDraco(flipped), ict);
+  EXPECT_THAT(std::string(wrong.status().message()), HasSubstr("wrong topology"));
+}
+
 TEST(DracoCodecTest, ExactFallbackForUnreferencedAndDegenerate) {
   Mesh m;
   m.positions.resize(6, 3);
@@ -124,7 +153,7 @@ TEST(DracoCodecTest, QuantizationBitsTradeSizeForError) {
   const Mesh& ict = testing::IctNeutral();
   size_t last_size = 0;
   double last_err = 1e9;
-  for (int bits : {10, 12, 14, 16}) {
+  for (int bits : {10, 12, 14, 15, 16}) {
     DracoEncodeOptions opt;
     opt.position_bits = bits;
     auto bytes = EncodeDraco(ict, opt);
