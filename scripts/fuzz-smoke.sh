@@ -25,5 +25,5 @@ if [ -z "$(ls -A "$corpus")" ]; then
   rm -f "$corpus/tmp.drc"
 fi
 "$build/tests/fuzz/draco_decode_fuzzer" "$corpus" -max_total_time="$seconds" \
-  -timeout=2 -rss_limit_mb=2048 -max_len=65536 -print_final_stats=1 2>&1 | tail -25
+  -artifact_prefix="$build/" -timeout=2 -rss_limit_mb=2048 -max_len=65536 -print_final_stats=1 2>&1 | tail -25
 echo "fuzz smoke: ${seconds}s clean"

@@ -32,7 +32,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   facetune::DracoDecodeOptions options;
   options.max_vertices = 1 << 20;
   auto mesh = facetune::DecodeDraco(bytes, options);
-  if (mesh.ok() && !facetune::ValidateMesh(*mesh, options.validate).ok()) {
+  facetune::ValidateOptions validate = options.validate;
+  validate.require_faces = false;  // point clouds decode without faces
+  if (mesh.ok() && !facetune::ValidateMesh(*mesh, validate).ok()) {
     std::abort();  // DecodeDraco must only return validated meshes.
   }
   return 0;
