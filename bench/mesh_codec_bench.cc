@@ -1,7 +1,8 @@
 // Draco wire codec and mesh file benchmarks on the ICT template (6,706
 // vertices) and its midpoint subdivision (26,5k vertices, FaceScape size).
 //
-//   build/release/bench/mesh_codec_bench --benchmark_repetitions=5 \\ (one line)
+//   build/release/bench/mesh_codec_bench --benchmark_repetitions=5 \\ (one
+//   line)
 //       --benchmark_report_aggregates_only=true
 //
 // Counters: bytes (encoded size), ratio (raw float32 positions + int32 faces
@@ -40,8 +41,8 @@ void SetLabel(benchmark::State& state, const Mesh& mesh,
   state.counters["ratio"] = raw / static_cast<double>(bytes.size());
   state.counters["max_err_mm"] =
       back.ok() ? MaxVertexDistance(mesh.positions, back->positions) : -1;
-  state.SetLabel(std::string(kMethods[static_cast<int>(opt.method)]) + " V=" +
-                 std::to_string(mesh.num_vertices()));
+  state.SetLabel(std::string(kMethods[static_cast<int>(opt.method)]) +
+                 " V=" + std::to_string(mesh.num_vertices()));
 }
 
 // Args: mesh (0 ICT, 1 subdivided), method, bits, speed.
@@ -141,9 +142,9 @@ void BM_ReadFile(benchmark::State& state) {
     auto m = ReadMesh(path);
     benchmark::DoNotOptimize(m);
   }
-  state.SetLabel(state.range(0) == 0 ? "obj" : state.range(0) == 1
-                                                   ? "ply-binary"
-                                                   : "ply-ascii");
+  state.SetLabel(state.range(0) == 0   ? "obj"
+                 : state.range(0) == 1 ? "ply-binary"
+                                       : "ply-ascii");
 }
 BENCHMARK(BM_ReadFile)->Arg(0)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond);
 

@@ -17,9 +17,9 @@ absl::Status RunConvert(const ConvertOptions& options) {
     const auto in_bytes = std::filesystem::file_size(options.input, ec);
     const auto out_bytes = std::filesystem::file_size(options.output, ec);
     std::cout << options.input << " (" << in_bytes << " bytes) -> "
-              << options.output << " (" << out_bytes << " bytes): "
-              << mesh.num_vertices() << " vertices, " << mesh.num_faces()
-              << " triangles\n";
+              << options.output << " (" << out_bytes
+              << " bytes): " << mesh.num_vertices() << " vertices, "
+              << mesh.num_faces() << " triangles\n";
   }
   return absl::OkStatus();
 }

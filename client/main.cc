@@ -50,6 +50,7 @@ int main(int argc, char** argv) {
   convert_cmd->add_flag("!--quiet", convert.verbose, "No summary line");
 
   CLI11_PARSE(app, argc, argv);
+  facetune::QuietMeshIoInfoLog();
 
   if (*convert_cmd) {
     convert.write.draco.method = methods.at(method);

@@ -127,9 +127,8 @@ absl::StatusOr<Mesh> ConvertDecoded(const draco::PointCloud& pc,
   }
   const draco::PointAttribute* index_att =
       pc.GetAttributeByUniqueId(kVertexIndexAttributeId);
-  if (index_att != nullptr &&
-      (index_att->num_components() != 1 ||
-       index_att->data_type() != draco::DT_UINT32)) {
+  if (index_att != nullptr && (index_att->num_components() != 1 ||
+                               index_att->data_type() != draco::DT_UINT32)) {
     index_att = nullptr;
   }
   const int64_t num_points = pc.num_points();
@@ -139,11 +138,12 @@ absl::StatusOr<Mesh> ConvertDecoded(const draco::PointCloud& pc,
     int64_t max_index = -1;
     for (int64_t p = 0; p < num_points; ++p) {
       uint32_t v = 0;
-      index_att->GetMappedValue(draco::PointIndex(static_cast<uint32_t>(p)), &v);
+      index_att->GetMappedValue(draco::PointIndex(static_cast<uint32_t>(p)),
+                                &v);
       if (static_cast<int64_t>(v) >= num_points) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "Draco vertex-index attribute holds ", v, " for point ", p,
-            ", out of range"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("Draco vertex-index attribute holds ", v,
+                         " for point ", p, ", out of range"));
       }
       point_to_vertex[p] = static_cast<int32_t>(v);
       max_index = std::max<int64_t>(max_index, v);
@@ -164,11 +164,11 @@ absl::StatusOr<Mesh> ConvertDecoded(const draco::PointCloud& pc,
           absl::StrCat("cannot read position of point ", p));
     }
     const int32_t v = point_to_vertex[p];
-    if (seen[v] && (out.positions(v, 0) != xyz[0] ||
-                    out.positions(v, 1) != xyz[1] ||
-                    out.positions(v, 2) != xyz[2])) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "Draco points disagree on the position of vertex ", v));
+    if (seen[v] &&
+        (out.positions(v, 0) != xyz[0] || out.positions(v, 1) != xyz[1] ||
+         out.positions(v, 2) != xyz[2])) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("Draco points disagree on the position of vertex ", v));
     }
     seen[v] = 1;
     out.positions.row(v) << xyz[0], xyz[1], xyz[2];
@@ -184,9 +184,9 @@ absl::StatusOr<Mesh> ConvertDecoded(const draco::PointCloud& pc,
       for (int k = 0; k < 3; ++k) {
         const uint32_t p = face[k].value();
         if (p >= num_points) {
-          return absl::InvalidArgumentError(absl::StrCat(
-              "Draco face ", f.value(), " references point ", p,
-              ", outside [0, ", num_points, ")"));
+          return absl::InvalidArgumentError(
+              absl::StrCat("Draco face ", f.value(), " references point ", p,
+                           ", outside [0, ", num_points, ")"));
         }
         out.triangles(f.value(), k) = point_to_vertex[p];
       }
@@ -212,9 +212,9 @@ absl::StatusOr<Mesh> DecodeUnchecked(absl::string_view payload,
   }
   auto decoded = decoder.DecodePointCloudFromBuffer(&buffer);
   if (!decoded.ok()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "Draco could not decode the point cloud: ",
-        decoded.status().error_msg()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("Draco could not decode the point cloud: ",
+                     decoded.status().error_msg()));
   }
   return ConvertDecoded(*decoded.value(), nullptr);
 }
@@ -266,7 +266,8 @@ absl::StatusOr<std::string> EncodeDraco(const Mesh& mesh,
       for (int64_t f = 0; f < mesh.num_faces(); ++f) {
         draco::Mesh::Face face;
         for (int k = 0; k < 3; ++k) {
-          face[k] = draco::PointIndex(static_cast<uint32_t>(mesh.triangles(f, k)));
+          face[k] =
+              draco::PointIndex(static_cast<uint32_t>(mesh.triangles(f, k)));
         }
         dm.SetFace(draco::FaceIndex(static_cast<uint32_t>(f)), face);
       }
@@ -292,9 +293,9 @@ absl::StatusOr<std::string> EncodeDraco(const Mesh& mesh,
 absl::StatusOr<Mesh> DecodeDraco(absl::string_view bytes,
                                  const DracoDecodeOptions& options) {
   if (static_cast<int64_t>(bytes.size()) > options.max_input_bytes) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "Draco data is ", bytes.size(), " bytes, over the limit of ",
-        options.max_input_bytes));
+    return absl::InvalidArgumentError(
+        absl::StrCat("Draco data is ", bytes.size(),
+                     " bytes, over the limit of ", options.max_input_bytes));
   }
   ASSIGN_OR_RETURN(const DracoHeaderInfo info, InspectDraco(bytes));
   if (options.require_checksum && !info.has_trailer) {
@@ -302,23 +303,23 @@ absl::StatusOr<Mesh> DecodeDraco(absl::string_view bytes,
         "Draco data has no facetune integrity trailer (required here)");
   }
   if (info.declared_vertices > options.max_vertices) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "Draco header declares ", info.declared_vertices,
-        " vertices, over the limit of ", options.max_vertices));
+    return absl::InvalidArgumentError(
+        absl::StrCat("Draco header declares ", info.declared_vertices,
+                     " vertices, over the limit of ", options.max_vertices));
   }
   if (info.declared_faces > options.max_faces) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "Draco header declares ", info.declared_faces,
-        " faces, over the limit of ", options.max_faces));
+    return absl::InvalidArgumentError(
+        absl::StrCat("Draco header declares ", info.declared_faces,
+                     " faces, over the limit of ", options.max_faces));
   }
   // Edgebreaker declares its encoded vertices, which may exceed the vertex
   // count (split vertices); the other methods declare it exactly.
   const bool exact_count = !(info.is_mesh && info.method == 1);
   if (options.expected_vertices >= 0 && exact_count &&
       info.declared_vertices != options.expected_vertices) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "Draco data holds ", info.declared_vertices, " vertices, expected ",
-        options.expected_vertices));
+    return absl::InvalidArgumentError(
+        absl::StrCat("Draco data holds ", info.declared_vertices,
+                     " vertices, expected ", options.expected_vertices));
   }
   absl::StatusOr<Mesh> mesh;
   try {
@@ -345,9 +346,9 @@ absl::StatusOr<Mesh> DecodeDraco(absl::string_view bytes,
   }
   if (options.expected_vertices >= 0 &&
       mesh->num_vertices() != options.expected_vertices) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "Draco data holds ", mesh->num_vertices(), " vertices, expected ",
-        options.expected_vertices));
+    return absl::InvalidArgumentError(
+        absl::StrCat("Draco data holds ", mesh->num_vertices(),
+                     " vertices, expected ", options.expected_vertices));
   }
   ValidateOptions validate = options.validate;
   if (!info.is_mesh) validate.require_faces = false;
@@ -355,9 +356,9 @@ absl::StatusOr<Mesh> DecodeDraco(absl::string_view bytes,
   return mesh;
 }
 
-absl::StatusOr<Mesh> DecodeDracoWithTopology(absl::string_view bytes,
-                                             const Mesh& topology,
-                                             const DracoDecodeOptions& options) {
+absl::StatusOr<Mesh> DecodeDracoWithTopology(
+    absl::string_view bytes, const Mesh& topology,
+    const DracoDecodeOptions& options) {
   DracoDecodeOptions opt = options;
   opt.expected_vertices = topology.num_vertices();
   opt.validate.require_faces = false;

@@ -16,7 +16,8 @@
 //    canonical already, and the same triangles for every other. Meshes that
 //    edgebreaker cannot carry exactly (unreferenced vertices, faces repeating a
 //    vertex) are sent with kSequential automatically.
-//  - kSequential: Draco's sequential coder; vertices and faces exactly as given.
+//  - kSequential: Draco's sequential coder; vertices and faces exactly as
+//  given.
 //  - kPositionsOnly: positions alone, as an order-preserving point cloud; for
 //    a receiver that already knows the topology (a model's template). The
 //    decoded Mesh has no faces; DecodeDracoWithTopology() restores them. This
@@ -84,14 +85,14 @@ absl::StatusOr<Mesh> DecodeDraco(absl::string_view bytes,
 struct DracoHeaderInfo {
   int version_major = 0;
   int version_minor = 0;
-  bool is_mesh = false;         // false: point cloud
-  int method = 0;               // Draco's: mesh 0 sequential / 1 edgebreaker
+  bool is_mesh = false;  // false: point cloud
+  int method = 0;        // Draco's: mesh 0 sequential / 1 edgebreaker
   bool has_metadata = false;
   int64_t declared_vertices = 0;  // points (sequential) or encoded vertices
   int64_t declared_faces = 0;     // 0 for point clouds
   bool has_trailer = false;       // facetune trailer present and intact
   uint32_t trailer_flags = 0;
-  int64_t payload_bytes = 0;    // bytes of the Draco bitstream proper
+  int64_t payload_bytes = 0;  // bytes of the Draco bitstream proper
 };
 
 // Decodes bytes that must carry a mesh of `topology`'s template: either

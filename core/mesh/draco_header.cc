@@ -1,13 +1,14 @@
 // Bounded parsing of the Draco bitstream header, done before Draco itself sees
 // untrusted bytes: Draco 1.5.5 trusts the counts it reads (a crafted metadata
 // count or point count makes it loop for seconds or allocate gigabytes).
+#include "core/mesh/draco_header.h"
+
 #include <zlib.h>
 
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
 #include "core/mesh/draco_codec.h"
-#include "core/mesh/draco_header.h"
 
 namespace facetune {
 namespace {
@@ -67,7 +68,8 @@ absl::Status Malformed(absl::string_view what) {
 bool SkipMetadata(Reader* r, int depth) {
   if (depth > kMaxMetadataDepth) return false;
   uint32_t num_entries;
-  if (!r->Varint(&num_entries) || num_entries > r->remaining() / 2) return false;
+  if (!r->Varint(&num_entries) || num_entries > r->remaining() / 2)
+    return false;
   for (uint32_t i = 0; i < num_entries; ++i) {
     uint8_t name_len;
     uint32_t data_size;
@@ -124,9 +126,9 @@ absl::StatusOr<DracoHeaderInfo> InspectDraco(absl::string_view bytes) {
           "transit or storage)");
     }
     if (flags & ~kTrailerKnownFlags) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "Draco trailer has unknown flags 0x", absl::Hex(flags),
-          " (written by a newer facetune?)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("Draco trailer has unknown flags 0x", absl::Hex(flags),
+                       " (written by a newer facetune?)"));
     }
     info.has_trailer = true;
     info.trailer_flags = flags;
@@ -163,9 +165,9 @@ absl::StatusOr<DracoHeaderInfo> InspectDraco(absl::string_view bytes) {
   // Draco 1.5 writes meshes as bitstream 2.2 and point clouds as 2.3; older
   // layouts differ and are not accepted from untrusted sources.
   if (major != 2 || minor < 2 || minor > 3) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "unsupported Draco bitstream version ", major, ".", minor,
-        " (facetune reads 2.2 and 2.3, written by Draco >= 1.4)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("unsupported Draco bitstream version ", major, ".", minor,
+                     " (facetune reads 2.2 and 2.3, written by Draco >= 1.4)"));
   }
   if (method > 1) {
     return Malformed(absl::StrCat("unknown encoding method ", method));
@@ -188,7 +190,8 @@ absl::StatusOr<DracoHeaderInfo> InspectDraco(absl::string_view bytes) {
       return Malformed("truncated edgebreaker header");
     }
     if (traversal > 2) {
-      return Malformed(absl::StrCat("unknown edgebreaker traversal ", traversal));
+      return Malformed(
+          absl::StrCat("unknown edgebreaker traversal ", traversal));
     }
     info.declared_faces = num_faces;
     info.declared_vertices = num_vertices;

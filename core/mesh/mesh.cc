@@ -22,8 +22,8 @@ double MaxVertexDistance(const Positions& a, const Positions& b) {
   double max_sq = 0.0;
   const int64_t n = std::min(a.rows(), b.rows());
   for (int64_t i = 0; i < n; ++i) {
-    max_sq = std::max(max_sq, static_cast<double>(
-                                  (a.row(i) - b.row(i)).squaredNorm()));
+    max_sq = std::max(max_sq,
+                      static_cast<double>((a.row(i) - b.row(i)).squaredNorm()));
   }
   return std::sqrt(max_sq);
 }
@@ -47,7 +47,8 @@ Mesh SubdivideMidpoint(const Mesh& mesh) {
     auto [it, inserted] = edge_vertex.try_emplace(
         key, static_cast<int32_t>(num_v + new_points.size()));
     if (inserted) {
-      new_points.push_back(0.5f * (mesh.positions.row(a) + mesh.positions.row(b)));
+      new_points.push_back(0.5f *
+                           (mesh.positions.row(a) + mesh.positions.row(b)));
     }
     return it->second;
   };

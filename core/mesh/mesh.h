@@ -9,9 +9,8 @@
 #ifndef FACETUNE_CORE_MESH_MESH_H_
 #define FACETUNE_CORE_MESH_MESH_H_
 
-#include <cstdint>
-
 #include <Eigen/Core>
+#include <cstdint>
 
 namespace facetune {
 

@@ -24,11 +24,16 @@ absl::StatusOr<MeshFormat> MeshFormatFromPath(const std::string& path) {
 
 const char* MeshFormatName(MeshFormat format) {
   switch (format) {
-    case MeshFormat::kObj: return "OBJ";
-    case MeshFormat::kPly: return "PLY";
-    case MeshFormat::kOff: return "OFF";
-    case MeshFormat::kStl: return "STL";
-    case MeshFormat::kDrc: return "Draco";
+    case MeshFormat::kObj:
+      return "OBJ";
+    case MeshFormat::kPly:
+      return "PLY";
+    case MeshFormat::kOff:
+      return "OFF";
+    case MeshFormat::kStl:
+      return "STL";
+    case MeshFormat::kDrc:
+      return "Draco";
   }
   return "?";
 }
@@ -41,8 +46,9 @@ absl::StatusOr<Mesh> ReadMesh(const std::string& path,
     return absl::InvalidArgumentError(absl::StrCat(path, " is empty"));
   }
   if (size > options.max_file_bytes) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        path, " is ", size, " bytes, over the limit of ", options.max_file_bytes));
+    return absl::InvalidArgumentError(absl::StrCat(path, " is ", size,
+                                                   " bytes, over the limit of ",
+                                                   options.max_file_bytes));
   }
   Mesh mesh;
   if (format == MeshFormat::kDrc) {
@@ -68,8 +74,8 @@ absl::StatusOr<Mesh> ReadMesh(const std::string& path,
   }
   const absl::Status valid = ValidateMesh(mesh, options.validate);
   if (!valid.ok()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(path, " (", MeshFormatName(format), "): ", valid.message()));
+    return absl::InvalidArgumentError(absl::StrCat(
+        path, " (", MeshFormatName(format), "): ", valid.message()));
   }
   return mesh;
 }
@@ -95,5 +101,7 @@ absl::Status WriteMesh(const std::string& path, const Mesh& mesh,
   }
   return CommitTemporary(tmp, path);
 }
+
+void QuietMeshIoInfoLog() { QuietOpenMeshInfoLog(); }
 
 }  // namespace facetune

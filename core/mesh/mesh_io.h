@@ -54,6 +54,10 @@ struct WriteMeshOptions {
 absl::Status WriteMesh(const std::string& path, const Mesh& mesh,
                        const WriteMeshOptions& options = {});
 
+// Silences OpenMesh's informational log ("[OBJWriter] : write file")
+// process-wide; its error log still prints. For a binary's main(), once.
+void QuietMeshIoInfoLog();
+
 }  // namespace facetune
 
 #endif  // FACETUNE_CORE_MESH_MESH_IO_H_

@@ -1,5 +1,6 @@
 #include "core/mesh/openmesh_io.h"
 
+#include <Eigen/Geometry>
 #include <OpenMesh/Core/IO/IOManager.hh>
 #include <OpenMesh/Core/IO/exporter/BaseExporter.hh>
 #include <OpenMesh/Core/IO/importer/BaseImporter.hh>
@@ -11,8 +12,7 @@
 #include <OpenMesh/Core/IO/writer/OFFWriter.hh>
 #include <OpenMesh/Core/IO/writer/PLYWriter.hh>
 #include <OpenMesh/Core/IO/writer/STLWriter.hh>
-
-#include <Eigen/Geometry>
+#include <OpenMesh/Core/System/omstream.hh>
 #include <limits>
 #include <new>
 #include <vector>
@@ -24,10 +24,9 @@ namespace facetune {
 namespace {
 
 namespace omio = OpenMesh::IO;
+using OpenMesh::EdgeHandle;
 using OpenMesh::FaceHandle;
 using OpenMesh::HalfedgeHandle;
-using OpenMesh::VertexHandle;
-using OpenMesh::EdgeHandle;
 using OpenMesh::Vec2f;
 using OpenMesh::Vec3d;
 using OpenMesh::Vec3f;
@@ -36,6 +35,7 @@ using OpenMesh::Vec3ui;
 using OpenMesh::Vec4f;
 using OpenMesh::Vec4uc;
 using OpenMesh::Vec4ui;
+using OpenMesh::VertexHandle;
 using StatusInfo = OpenMesh::Attributes::StatusInfo;
 
 // Collects what a reader emits, in order, without building a halfedge mesh.
@@ -231,9 +231,9 @@ absl::StatusOr<Mesh> ReadWithOpenMesh(const std::string& path) {
         absl::StrCat("cannot parse ", path, ": ", e.what()));
   }
   if (!ok) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("cannot parse ", path,
-                     ": OpenMesh's reader rejected it (see its message above)"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "cannot parse ", path,
+        ": OpenMesh's reader rejected it (see its message above)"));
   }
   if (importer.short_faces() > 0) {
     return absl::InvalidArgumentError(
@@ -242,6 +242,8 @@ absl::StatusOr<Mesh> ReadWithOpenMesh(const std::string& path) {
   }
   return importer.TakeMesh();
 }
+
+void QuietOpenMeshInfoLog() { omlog().disable(); }
 
 absl::Status WriteWithOpenMesh(const std::string& path, const Mesh& mesh,
                                bool binary, int precision) {
@@ -257,7 +259,8 @@ absl::Status WriteWithOpenMesh(const std::string& path, const Mesh& mesh,
         absl::StrCat("cannot write ", path, ": ", e.what()));
   }
   if (!ok) {
-    return absl::UnavailableError(absl::StrCat("OpenMesh could not write ", path));
+    return absl::UnavailableError(
+        absl::StrCat("OpenMesh could not write ", path));
   }
   return absl::OkStatus();
 }

@@ -21,6 +21,9 @@ absl::StatusOr<Mesh> ReadWithOpenMesh(const std::string& path);
 absl::Status WriteWithOpenMesh(const std::string& path, const Mesh& mesh,
                                bool binary, int precision);
 
+// Disables OpenMesh's omlog() stream (process-wide).
+void QuietOpenMeshInfoLog();
+
 }  // namespace facetune
 
 #endif  // FACETUNE_CORE_MESH_OPENMESH_IO_H_

@@ -15,19 +15,22 @@ namespace facetune {
 namespace {
 
 absl::Status Bad(const std::string& path, absl::string_view what) {
-  return absl::InvalidArgumentError(absl::StrCat("cannot parse ", path, ": ", what));
+  return absl::InvalidArgumentError(
+      absl::StrCat("cannot parse ", path, ": ", what));
 }
 
 int PlyTypeBytes(absl::string_view t) {
   if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
   if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
   if (t == "int" || t == "uint" || t == "float" || t == "int32" ||
-      t == "uint32" || t == "float32") return 4;
+      t == "uint32" || t == "float32")
+    return 4;
   if (t == "double" || t == "float64") return 8;
   return 0;
 }
 
-absl::StatusOr<int64_t> PrecheckPly(const std::string& path, int64_t file_bytes) {
+absl::StatusOr<int64_t> PrecheckPly(const std::string& path,
+                                    int64_t file_bytes) {
   std::ifstream in(path, std::ios::binary);
   std::string line;
   if (!std::getline(in, line) || absl::StripAsciiWhitespace(line) != "ply") {
@@ -54,15 +57,16 @@ absl::StatusOr<int64_t> PrecheckPly(const std::string& path, int64_t file_bytes)
     if (++lines > 10000 || header_bytes > (1 << 20)) {
       return Bad(path, "PLY header is longer than 1 MiB");
     }
-    const std::vector<absl::string_view> w =
-        absl::StrSplit(absl::StripAsciiWhitespace(line), ' ', absl::SkipEmpty());
+    const std::vector<absl::string_view> w = absl::StrSplit(
+        absl::StripAsciiWhitespace(line), ' ', absl::SkipEmpty());
     if (w.empty()) continue;
     if (w[0] == "format" && w.size() >= 2) {
       binary = w[1] != "ascii";
     } else if (w[0] == "element" && w.size() >= 3) {
       close_element();
       if (!absl::SimpleAtoi(w[2], &count) || count < 0) {
-        return Bad(path, absl::StrCat("PLY element \"", w[1], "\" has bad count \"", w[2], "\""));
+        return Bad(path, absl::StrCat("PLY element \"", w[1],
+                                      "\" has bad count \"", w[2], "\""));
       }
       in_vertex = w[1] == "vertex";
     } else if (w[0] == "property" && w.size() >= 3) {
@@ -80,15 +84,18 @@ absl::StatusOr<int64_t> PrecheckPly(const std::string& path, int64_t file_bytes)
   if (!ended) return Bad(path, "PLY header has no end_header");
   close_element();
   if (header_bytes + min_bytes > file_bytes) {
-    return Bad(path, absl::StrCat("PLY header declares elements needing at least ",
-                                  min_bytes, " bytes but the file has ",
-                                  file_bytes - header_bytes, " after the header "
-                                  "(truncated file or bad counts)"));
+    return Bad(path,
+               absl::StrCat("PLY header declares elements needing at least ",
+                            min_bytes, " bytes but the file has ",
+                            file_bytes - header_bytes,
+                            " after the header "
+                            "(truncated file or bad counts)"));
   }
   return vertex_count < 0 ? 0 : vertex_count;
 }
 
-absl::StatusOr<int64_t> PrecheckOff(const std::string& path, int64_t file_bytes) {
+absl::StatusOr<int64_t> PrecheckOff(const std::string& path,
+                                    int64_t file_bytes) {
   std::ifstream in(path, std::ios::binary);
   std::string tok;
   if (!(in >> tok) || tok.find("OFF") == std::string::npos) {
@@ -110,7 +117,8 @@ absl::StatusOr<int64_t> PrecheckOff(const std::string& path, int64_t file_bytes)
   return nv;
 }
 
-absl::StatusOr<int64_t> PrecheckStl(const std::string& path, int64_t file_bytes) {
+absl::StatusOr<int64_t> PrecheckStl(const std::string& path,
+                                    int64_t file_bytes) {
   std::ifstream in(path, std::ios::binary);
   char head[84] = {};
   in.read(head, 84);
@@ -121,8 +129,9 @@ absl::StatusOr<int64_t> PrecheckStl(const std::string& path, int64_t file_bytes)
     if (84 + 50 * static_cast<int64_t>(n) == file_bytes) return -1;
   }
   if (!ascii) {
-    return Bad(path, "binary STL size does not match its triangle count "
-                     "(truncated file?) and it is not ASCII STL");
+    return Bad(path,
+               "binary STL size does not match its triangle count "
+               "(truncated file?) and it is not ASCII STL");
   }
   return -1;
 }
@@ -145,13 +154,19 @@ absl::StatusOr<int64_t> CountObjVertices(const std::string& path) {
 }  // namespace
 
 absl::StatusOr<int64_t> PrecheckMeshFile(const std::string& path,
-                                         MeshFormat format, int64_t file_bytes) {
+                                         MeshFormat format,
+                                         int64_t file_bytes) {
   switch (format) {
-    case MeshFormat::kObj: return CountObjVertices(path);
-    case MeshFormat::kPly: return PrecheckPly(path, file_bytes);
-    case MeshFormat::kOff: return PrecheckOff(path, file_bytes);
-    case MeshFormat::kStl: return PrecheckStl(path, file_bytes);
-    default: return -1;
+    case MeshFormat::kObj:
+      return CountObjVertices(path);
+    case MeshFormat::kPly:
+      return PrecheckPly(path, file_bytes);
+    case MeshFormat::kOff:
+      return PrecheckOff(path, file_bytes);
+    case MeshFormat::kStl:
+      return PrecheckStl(path, file_bytes);
+    default:
+      return -1;
   }
 }
 

@@ -9,17 +9,16 @@ namespace facetune {
 absl::Status ValidateMesh(const Mesh& mesh, const ValidateOptions& options) {
   const int64_t num_v = mesh.num_vertices();
   if (options.require_faces && (num_v == 0 || mesh.num_faces() == 0)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("mesh is empty: ", num_v, " vertices, ", mesh.num_faces(),
-                     " faces"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "mesh is empty: ", num_v, " vertices, ", mesh.num_faces(), " faces"));
   }
   for (int64_t v = 0; v < num_v; ++v) {
     for (int k = 0; k < 3; ++k) {
       if (!std::isfinite(mesh.positions(v, k))) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "vertex ", v, " has a non-finite coordinate (",
-            mesh.positions(v, 0), ", ", mesh.positions(v, 1), ", ",
-            mesh.positions(v, 2), ")"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("vertex ", v, " has a non-finite coordinate (",
+                         mesh.positions(v, 0), ", ", mesh.positions(v, 1), ", ",
+                         mesh.positions(v, 2), ")"));
       }
     }
   }
@@ -34,8 +33,9 @@ absl::Status ValidateMesh(const Mesh& mesh, const ValidateOptions& options) {
       }
     }
     if (options.reject_degenerate_faces && (a == b || b == c || a == c)) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "face ", f, " (", a, ", ", b, ", ", c, ") is degenerate: it repeats a vertex"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("face ", f, " (", a, ", ", b, ", ", c,
+                       ") is degenerate: it repeats a vertex"));
     }
   }
   return absl::OkStatus();
@@ -43,22 +43,22 @@ absl::Status ValidateMesh(const Mesh& mesh, const ValidateOptions& options) {
 
 absl::Status CheckSameTopology(const Mesh& mesh, const Mesh& reference) {
   if (mesh.num_vertices() != reference.num_vertices()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "wrong topology: mesh has ", mesh.num_vertices(),
-        " vertices, the template has ", reference.num_vertices()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("wrong topology: mesh has ", mesh.num_vertices(),
+                     " vertices, the template has ", reference.num_vertices()));
   }
   if (mesh.num_faces() != reference.num_faces()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "wrong topology: mesh has ", mesh.num_faces(),
-        " triangles, the template has ", reference.num_faces()));
+    return absl::InvalidArgumentError(
+        absl::StrCat("wrong topology: mesh has ", mesh.num_faces(),
+                     " triangles, the template has ", reference.num_faces()));
   }
   for (int64_t f = 0; f < mesh.num_faces(); ++f) {
     if (mesh.triangles.row(f) != reference.triangles.row(f)) {
       return absl::InvalidArgumentError(absl::StrCat(
           "wrong topology: face ", f, " is (", mesh.triangles(f, 0), ", ",
-          mesh.triangles(f, 1), ", ", mesh.triangles(f, 2), "), the template has (",
-          reference.triangles(f, 0), ", ", reference.triangles(f, 1), ", ",
-          reference.triangles(f, 2), ")"));
+          mesh.triangles(f, 1), ", ", mesh.triangles(f, 2),
+          "), the template has (", reference.triangles(f, 0), ", ",
+          reference.triangles(f, 1), ", ", reference.triangles(f, 2), ")"));
     }
   }
   return absl::OkStatus();

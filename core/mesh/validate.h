@@ -20,7 +20,8 @@ struct ValidateOptions {
 
 // Finite coordinates (no NaN or Inf), every index in [0, V), and, by default,
 // no face repeating a vertex.
-absl::Status ValidateMesh(const Mesh& mesh, const ValidateOptions& options = {});
+absl::Status ValidateMesh(const Mesh& mesh,
+                          const ValidateOptions& options = {});
 
 // Same topology as `reference`: equal vertex count and an identical face array
 // (same faces, same order, same corner order). The message names the first

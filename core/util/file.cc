@@ -63,9 +63,9 @@ std::string LowerExtension(const std::string& path) {
 std::string TemporarySiblingPath(const std::string& path) {
   static std::atomic<uint64_t> counter{0};
   const fs::path p(path);
-  const std::string name = absl::StrCat(
-      ".", p.stem().string(), ".tmp-", ::getpid(), "-", counter.fetch_add(1),
-      p.extension().string());
+  const std::string name =
+      absl::StrCat(".", p.stem().string(), ".tmp-", ::getpid(), "-",
+                   counter.fetch_add(1), p.extension().string());
   return (p.parent_path() / name).string();
 }
 

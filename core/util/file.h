@@ -14,7 +14,8 @@ namespace facetune {
 // Reads a whole regular file. NotFound if it does not exist, InvalidArgument
 // if it is not a regular file or is larger than `max_bytes`.
 absl::StatusOr<std::string> ReadFileToString(const std::string& path,
-                                             int64_t max_bytes = int64_t{1} << 32);
+                                             int64_t max_bytes = int64_t{1}
+                                                                 << 32);
 
 // Size in bytes of a regular file; NotFound / InvalidArgument as above.
 absl::StatusOr<int64_t> RegularFileSize(const std::string& path);

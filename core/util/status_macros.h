@@ -13,14 +13,14 @@
 #define FACETUNE_STATUS_CONCAT_INNER_(a, b) a##b
 #define FACETUNE_STATUS_CONCAT_(a, b) FACETUNE_STATUS_CONCAT_INNER_(a, b)
 
-#define RETURN_IF_ERROR(expr)                                   \
-  do {                                                          \
-    const ::absl::Status _facetune_status = (expr);             \
-    if (!_facetune_status.ok()) return _facetune_status;        \
+#define RETURN_IF_ERROR(expr)                            \
+  do {                                                   \
+    const ::absl::Status _facetune_status = (expr);      \
+    if (!_facetune_status.ok()) return _facetune_status; \
   } while (0)
 
-#define ASSIGN_OR_RETURN(lhs, expr)                                        \
-  FACETUNE_ASSIGN_OR_RETURN_IMPL_(                                         \
+#define ASSIGN_OR_RETURN(lhs, expr) \
+  FACETUNE_ASSIGN_OR_RETURN_IMPL_(  \
       FACETUNE_STATUS_CONCAT_(_facetune_statusor_, __LINE__), lhs, expr)
 
 #define FACETUNE_ASSIGN_OR_RETURN_IMPL_(statusor, lhs, expr) \

@@ -30,8 +30,9 @@ const Mesh& IctSubdivided() {
 
 std::string TempDir() {
   static const std::string dir = [] {
-    std::string tmpl = (std::filesystem::temp_directory_path() /
-                        "facetune-test-XXXXXX").string();
+    std::string tmpl =
+        (std::filesystem::temp_directory_path() / "facetune-test-XXXXXX")
+            .string();
     if (mkdtemp(tmpl.data()) == nullptr) std::abort();
     return tmpl;
   }();

@@ -123,14 +123,16 @@ TEST(DracoCodecTest, WireFormWithTemplateMeetsTheTargets) {
   ASSERT_TRUE(back.ok()) << back.status();
   EXPECT_EQ(back->triangles, ict.triangles);
   // Another topology is refused with a message naming the template.
-  auto wrong = DecodeDracoWithTopology(*EncodeDraco(testing::IctSubdivided(), opt), ict);
+  auto wrong =
+      DecodeDracoWithTopology(*EncodeDraco(testing::IctSubdivided(), opt), ict);
   EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(wrong.status().message()),
               HasSubstr("template has 6706 vertices and 13120 triangles"));
   Mesh flipped = ict;
   std::swap(flipped.triangles(5, 1), flipped.triangles(5, 2));  // orientation
   wrong = DecodeDracoWithTopology(*EncodeDraco(flipped), ict);
-  EXPECT_THAT(std::string(wrong.status().message()), HasSubstr("wrong topology"));
+  EXPECT_THAT(std::string(wrong.status().message()),
+              HasSubstr("wrong topology"));
 }
 
 TEST(DracoCodecTest, ExactFallbackForUnreferencedAndDegenerate) {

@@ -79,9 +79,9 @@ TEST_F(HostileTest, EmptyAndTiny) {
   EXPECT_THAT(ExpectRejected("DRA").message(), HasSubstr("shorter"));
   EXPECT_THAT(ExpectRejected("NOTDRACO-DATA").message(),
               HasSubstr("not Draco data"));
-  EXPECT_THAT(ExpectRejected(std::string("DRACO\x01\x01\x01\x01\0\0", 11))
-                  .message(),
-              HasSubstr("unsupported Draco bitstream version 1.1"));
+  EXPECT_THAT(
+      ExpectRejected(std::string("DRACO\x01\x01\x01\x01\0\0", 11)).message(),
+      HasSubstr("unsupported Draco bitstream version 1.1"));
 }
 
 TEST_F(HostileTest, EveryTruncationIsRejected) {
@@ -92,7 +92,8 @@ TEST_F(HostileTest, EveryTruncationIsRejected) {
   const std::string payload = full->substr(0, full->size() - 16);
   for (size_t len = 0; len < payload.size(); len += (len < 64 ? 1 : 211)) {
     (void)ExpectRejected(payload.substr(0, len));
-    (void)ExpectRejected(full->substr(0, len + 16));  // truncated with trailer bytes
+    (void)ExpectRejected(
+        full->substr(0, len + 16));  // truncated with trailer bytes
   }
 }
 
@@ -144,7 +145,8 @@ TEST_F(HostileTest, RandomBuffers) {
   for (int i = 0; i < 500; ++i) {
     std::string b(1 + rng() % 2000, '\0');
     for (char& c : b) c = static_cast<char>(rng());
-    if (i % 2) b.replace(0, std::min<size_t>(11, b.size()), Header(1, i % 4 == 1));
+    if (i % 2)
+      b.replace(0, std::min<size_t>(11, b.size()), Header(1, i % 4 == 1));
     (void)ExpectRejected(b);
     (void)ExpectRejected(WithTrailer(b));
   }
@@ -152,25 +154,30 @@ TEST_F(HostileTest, RandomBuffers) {
 
 TEST_F(HostileTest, MetadataCountsThatWouldLoopForSeconds) {
   // Draco 1.5.5 loops num_att_metadata times even after the buffer ends.
-  std::string b = Header(1, 0, 0x8000) + Varint(0xffffffffu) +
-                  std::string(940, '\0');
+  std::string b =
+      Header(1, 0, 0x8000) + Varint(0xffffffffu) + std::string(940, '\0');
   EXPECT_THAT(ExpectRejected(b).message(), HasSubstr("metadata"));
   EXPECT_THAT(ExpectRejected(WithTrailer(b)).message(), HasSubstr("metadata"));
   // An entry that claims 4 GB of value bytes.
-  b = Header(1, 0, 0x8000) + Varint(0) + Varint(1) + "\x01" "a" +
+  b = Header(1, 0, 0x8000) + Varint(0) + Varint(1) +
+      "\x01"
+      "a" +
       Varint(0xfffffff0u) + "xyz";
   EXPECT_THAT(ExpectRejected(WithTrailer(b)).message(), HasSubstr("metadata"));
   // Nesting deeper than the limit.
   b = Header(1, 0, 0x8000) + Varint(0);
-  for (int i = 0; i < 64; ++i) b += Varint(0) + Varint(1) + "\x01" "s";
+  for (int i = 0; i < 64; ++i)
+    b += Varint(0) + Varint(1) +
+         "\x01"
+         "s";
   b += Varint(0) + Varint(0) + std::string(32, '\0');
   EXPECT_THAT(ExpectRejected(WithTrailer(b)).message(), HasSubstr("metadata"));
 }
 
 TEST_F(HostileTest, DeclaredCountsOverTheLimits) {
   // Sequential mesh declaring 2^31 points and few faces.
-  std::string b = Header(1, 0) + Varint(1) + Varint(0x7fffffffu) +
-                  std::string(64, '\0');
+  std::string b =
+      Header(1, 0) + Varint(1) + Varint(0x7fffffffu) + std::string(64, '\0');
   EXPECT_THAT(ExpectRejected(WithTrailer(b)).message(),
               HasSubstr("over the limit"));
   // Edgebreaker declaring 2^30 faces.
@@ -191,14 +198,14 @@ TEST_F(HostileTest, DeclaredCountsOverTheLimits) {
   // A real mesh over a tight limit.
   DracoDecodeOptions small;
   small.max_vertices = 1000;
-  EXPECT_THAT(ExpectRejected(*EncodeDraco(testing::IctNeutral()), small)
-                  .message(),
-              HasSubstr("over the limit of 1000"));
+  EXPECT_THAT(
+      ExpectRejected(*EncodeDraco(testing::IctNeutral()), small).message(),
+      HasSubstr("over the limit of 1000"));
   small = {};
   small.max_input_bytes = 1000;
-  EXPECT_THAT(ExpectRejected(*EncodeDraco(testing::IctNeutral()), small)
-                  .message(),
-              HasSubstr("bytes, over the limit"));
+  EXPECT_THAT(
+      ExpectRejected(*EncodeDraco(testing::IctNeutral()), small).message(),
+      HasSubstr("bytes, over the limit"));
 }
 
 TEST_F(HostileTest, TrailerTampering) {

@@ -1,7 +1,7 @@
 #include "core/mesh/mesh_io.h"
 
-#include <fstream>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <string>
 
@@ -103,12 +103,14 @@ TEST(MeshIoTest, StlKeepsTrianglesAsASoup) {
 }
 
 TEST(MeshIoTest, QuadsAreFanTriangulatedInEveryReader) {
-  const std::string obj = WriteText(
-      "quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 2 0\nf 1 2 3 4\n"
-                  "f 4 3 5\n");
-  const std::string off = WriteText(
-      "quad.off", "OFF\n5 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n0.5 2 0\n"
-                  "4 0 1 2 3\n3 3 2 4\n");
+  const std::string obj =
+      WriteText("quad.obj",
+                "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 2 0\nf 1 2 3 4\n"
+                "f 4 3 5\n");
+  const std::string off =
+      WriteText("quad.off",
+                "OFF\n5 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n0.5 2 0\n"
+                "4 0 1 2 3\n3 3 2 4\n");
   const std::string ply = WriteText(
       "quad.ply",
       "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\n"
@@ -142,7 +144,8 @@ TEST(MeshIoTest, UnsupportedExtension) {
   const std::string path = WriteText("mesh.fbx", "whatever");
   auto m = ReadMesh(path);
   EXPECT_EQ(m.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_THAT(m.status().message(), HasSubstr("unsupported mesh file extension"));
+  EXPECT_THAT(m.status().message(),
+              HasSubstr("unsupported mesh file extension"));
   EXPECT_FALSE(WriteMesh(Tmp("out.xyz"), testing::IctNeutral()).ok());
 }
 
@@ -186,8 +189,8 @@ TEST(MeshIoTest, NanCoordinatesAreRejected) {
   // OpenMesh drops the line it cannot parse; the count check catches it.
   EXPECT_THAT(std::string(m.status().message()),
               HasSubstr("has 3 vertices but only 2 could be read"));
-  const std::string inf = WriteText(
-      "inf.off", "OFF\n3 1 0\n0 0 0\ninf 0 0\n0 1 0\n3 0 1 2\n");
+  const std::string inf =
+      WriteText("inf.off", "OFF\n3 1 0\n0 0 0\ninf 0 0\n0 1 0\n3 0 1 2\n");
   EXPECT_FALSE(ReadMesh(inf).ok());
   // A binary PLY carries the NaN bit pattern itself.
   std::string ply =
@@ -223,8 +226,10 @@ TEST(MeshIoTest, IndexOutOfRangeInPlyAndOff) {
 }
 
 TEST(MeshIoTest, GarbageAndLyingPlyHeaders) {
-  EXPECT_FALSE(ReadMesh(WriteText("garbage.ply", std::string(4096, '\x9c'))).ok());
-  EXPECT_FALSE(ReadMesh(WriteText("noend.ply", "ply\nformat ascii 1.0\n")).ok());
+  EXPECT_FALSE(
+      ReadMesh(WriteText("garbage.ply", std::string(4096, '\x9c'))).ok());
+  EXPECT_FALSE(
+      ReadMesh(WriteText("noend.ply", "ply\nformat ascii 1.0\n")).ok());
   // A binary PLY that declares 2^31 vertices in a tiny file.
   const std::string huge = WriteText(
       "huge.ply",

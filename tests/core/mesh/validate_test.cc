@@ -37,8 +37,9 @@ TEST(ValidateTest, RejectsNonFinite) {
 TEST(ValidateTest, RejectsIndexOutOfRange) {
   Mesh m = Triangle();
   m.triangles(0, 2) = 3;
-  EXPECT_THAT(ValidateMesh(m).message(),
-              HasSubstr("face 0 (0, 1, 3) references vertex 3, outside [0, 3)"));
+  EXPECT_THAT(
+      ValidateMesh(m).message(),
+      HasSubstr("face 0 (0, 1, 3) references vertex 3, outside [0, 3)"));
   m.triangles(0, 2) = -1;
   EXPECT_FALSE(ValidateMesh(m).ok());
 }
