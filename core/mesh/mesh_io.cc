@@ -54,7 +54,9 @@ absl::StatusOr<Mesh> ReadMesh(const std::string& path,
   if (format == MeshFormat::kDrc) {
     ASSIGN_OR_RETURN(const std::string bytes,
                      ReadFileToString(path, options.max_file_bytes));
-    absl::StatusOr<Mesh> decoded = DecodeDraco(bytes, options.draco);
+    DracoDecodeOptions draco = options.draco;
+    draco.validate = options.validate;  // one validation policy per read
+    absl::StatusOr<Mesh> decoded = DecodeDraco(bytes, draco);
     if (!decoded.ok()) {
       return absl::Status(decoded.status().code(),
                           absl::StrCat(path, ": ", decoded.status().message()));

@@ -36,7 +36,9 @@ const char* MeshFormatName(MeshFormat format);
 struct ReadMeshOptions {
   int64_t max_file_bytes = int64_t{1} << 31;  // bytes
   ValidateOptions validate;
-  DracoDecodeOptions draco;  // for .drc
+  // For .drc: the decoding limits (its `validate` is replaced by the one
+  // above, so one policy applies to every format).
+  DracoDecodeOptions draco;
 };
 
 absl::StatusOr<Mesh> ReadMesh(const std::string& path,

@@ -81,6 +81,24 @@ TEST(MeshIoTest, DracoFileRoundTripKeepsOrderWithinQuantization) {
   EXPECT_LE(MaxVertexDistance(ict.positions, back->positions), 0.01);
 }
 
+TEST(MeshIoTest, DracoFileKeepsDegenerateFacesWhenAllowed) {
+  Mesh m;
+  m.positions.resize(4, 3);
+  m.positions << 0, 0, 0, 1, 0, 0, 1, 1, 0, 9, 9, 9;
+  m.triangles.resize(2, 3);
+  m.triangles << 0, 1, 2, 2, 2, 1;
+  const std::string path = Tmp("degenerate.drc");
+  ASSERT_TRUE(WriteMesh(path, m).ok());
+  EXPECT_THAT(std::string(ReadMesh(path).status().message()),
+              HasSubstr("degenerate"));
+  ReadMeshOptions lax;
+  lax.validate.reject_degenerate_faces = false;
+  auto back = ReadMesh(path, lax);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->triangles, m.triangles);
+  EXPECT_EQ(back->num_vertices(), 4);
+}
+
 TEST(MeshIoTest, StlKeepsTrianglesAsASoup) {
   const Mesh& ict = testing::IctNeutral();
   for (bool binary : {true, false}) {
