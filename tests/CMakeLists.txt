@@ -14,4 +14,8 @@ function(facetune_test name)
 endfunction()
 
 add_subdirectory(core/mesh)
+add_subdirectory(core/render)
+add_subdirectory(core/topology)
+add_subdirectory(core/data)
+add_subdirectory(core/eval)
 add_subdirectory(client)

@@ -1,0 +1,1 @@
+# core/data: see the headers in this directory.

@@ -1,0 +1,1 @@
+# core/eval: see the headers in this directory.

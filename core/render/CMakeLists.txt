@@ -1,0 +1,1 @@
+# core/render: see the headers in this directory.

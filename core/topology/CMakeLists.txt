@@ -1,0 +1,1 @@
+# core/topology: see the headers in this directory.
