@@ -1,0 +1,276 @@
+#include "core/data/dataset.h"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <numeric>
+#include <random>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/numbers.h"
+#include "core/mesh/mesh_io.h"
+#include "core/mesh/validate.h"
+#include "core/util/parallel.h"
+#include "core/util/status_macros.h"
+
+namespace facetune {
+namespace fs = std::filesystem;
+namespace {
+
+void DefaultWarn(const std::string& message) {
+  std::cerr << "warning: " << message << "\n";
+}
+
+// One file to read and where its sample goes.
+struct Job {
+  std::string path;
+  int subject;
+  int expression;
+  int frame;
+};
+
+// Reads every job's mesh (in parallel) and checks each against one topology.
+absl::StatusOr<std::vector<FaceSample>> ReadJobs(const std::vector<Job>& jobs,
+                                                 const Mesh* topology,
+                                                 int threads, Mesh* out_topology) {
+  std::vector<absl::StatusOr<Mesh>> meshes(jobs.size());
+  ParallelFor(static_cast<int64_t>(jobs.size()), threads,
+              [&](int64_t i) { meshes[i] = ReadMesh(jobs[i].path); });
+  std::vector<FaceSample> samples;
+  samples.reserve(jobs.size());
+  for (size_t i = 0; i < jobs.size(); ++i) {
+    if (!meshes[i].ok()) return meshes[i].status();
+    if (topology == nullptr) {
+      *out_topology = *meshes[i];
+      topology = out_topology;
+    } else if (absl::Status same = CheckSameTopology(*meshes[i], *topology);
+               !same.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(jobs[i].path, ": ", same.message()));
+    }
+    FaceSample s;
+    s.subject = jobs[i].subject;
+    s.expression = jobs[i].expression;
+    s.frame = jobs[i].frame;
+    s.positions = std::move(meshes[i]->positions);
+    samples.push_back(std::move(s));
+  }
+  if (topology != out_topology) *out_topology = *topology;
+  return samples;
+}
+
+std::vector<std::string> SortedSubdirectories(const fs::path& dir) {
+  std::vector<std::string> names;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (e.is_directory()) names.push_back(e.path().filename().string());
+  }
+  std::sort(names.begin(), names.end());
+  return names;
+}
+
+}  // namespace
+
+int Dataset::Find(int subject, int expression) const {
+  for (size_t i = 0; i < samples.size(); ++i) {
+    if (samples[i].subject == subject && samples[i].expression == expression) {
+      return static_cast<int>(i);
+    }
+  }
+  return -1;
+}
+
+std::vector<int> Dataset::SamplesOf(const std::vector<int>& subject_ids) const {
+  std::vector<uint8_t> wanted(subjects.size(), 0);
+  for (int s : subject_ids) {
+    if (s >= 0 && s < static_cast<int>(wanted.size())) wanted[s] = 1;
+  }
+  std::vector<int> out;
+  for (size_t i = 0; i < samples.size(); ++i) {
+    if (wanted[samples[i].subject]) out.push_back(static_cast<int>(i));
+  }
+  return out;
+}
+
+absl::StatusOr<Dataset> LoadFaceScape(const std::string& root,
+                                      const FaceScapeOptions& options) {
+  const WarningCallback warn = options.warn ? options.warn : DefaultWarn;
+  if (!fs::is_directory(root)) {
+    return absl::NotFoundError(absl::StrCat("no such dataset directory: ", root));
+  }
+  Dataset ds;
+  for (std::string_view e : kFaceScapeExpressions) ds.expressions.emplace_back(e);
+  std::vector<Job> jobs;
+  for (const std::string& subject : SortedSubdirectories(root)) {
+    const fs::path reg = fs::path(root) / subject / "models_reg";
+    if (!fs::is_directory(reg)) continue;
+    std::vector<Job> mine;
+    const int id = static_cast<int>(ds.subjects.size());
+    for (size_t k = 0; k < kFaceScapeExpressions.size(); ++k) {
+      const fs::path file =
+          reg / absl::StrCat(k + 1, "_", std::string(kFaceScapeExpressions[k]), ".obj");
+      if (!fs::exists(file)) {
+        warn(absl::StrCat("missing ", file.string(), ": skipped"));
+        continue;
+      }
+      mine.push_back({file.string(), id, static_cast<int>(k), -1});
+    }
+    if (mine.empty() || mine.front().expression != 0) {
+      warn(absl::StrCat("subject ", subject, " has no neutral: skipped"));
+      continue;
+    }
+    ds.subjects.push_back(subject);
+    jobs.insert(jobs.end(), mine.begin(), mine.end());
+  }
+  if (ds.subjects.empty()) {
+    return absl::NotFoundError(absl::StrCat(
+        "no FaceScape subjects under ", root,
+        " (expected <root>/<subject>/models_reg/<k>_<expression>.obj)"));
+  }
+  ASSIGN_OR_RETURN(ds.samples, ReadJobs(jobs, options.topology, options.threads,
+                                        &ds.topology));
+  return ds;
+}
+
+absl::StatusOr<Dataset> LoadComa(const std::string& root,
+                                 const ComaOptions& options) {
+  const WarningCallback warn = options.warn ? options.warn : DefaultWarn;
+  if (!fs::is_directory(root)) {
+    return absl::NotFoundError(absl::StrCat("no such dataset directory: ", root));
+  }
+  // subject -> sequence -> frame paths sorted by frame number.
+  std::map<std::string, std::map<std::string, std::vector<std::pair<int, std::string>>>>
+      tree;
+  std::map<std::string, int> classes;
+  for (const std::string& subject : SortedSubdirectories(root)) {
+    for (const std::string& seq : SortedSubdirectories(fs::path(root) / subject)) {
+      auto& frames = tree[subject][seq];
+      for (const auto& e : fs::directory_iterator(fs::path(root) / subject / seq)) {
+        const std::string name = e.path().filename().string();
+        // <seq>.NNNNNN.ply
+        const std::string prefix = seq + ".";
+        if (name.size() <= prefix.size() + 4 || name.rfind(prefix, 0) != 0 ||
+            e.path().extension() != ".ply") {
+          continue;
+        }
+        int frame = 0;
+        if (!absl::SimpleAtoi(name.substr(prefix.size(),
+                                          name.size() - prefix.size() - 4),
+                              &frame)) {
+          warn(absl::StrCat("unexpected file name ", e.path().string(), ": skipped"));
+          continue;
+        }
+        frames.emplace_back(frame, e.path().string());
+      }
+      std::sort(frames.begin(), frames.end());
+      if (frames.size() < 2) {
+        warn(absl::StrCat("sequence ", subject, "/", seq, " has fewer than 2 frames: skipped"));
+        tree[subject].erase(seq);
+        continue;
+      }
+      classes[seq] = 0;
+    }
+    if (tree[subject].empty()) tree.erase(subject);
+  }
+  if (tree.empty()) {
+    return absl::NotFoundError(absl::StrCat(
+        "no CoMA sequences under ", root,
+        " (expected <root>/<subject>/<expression>/<expression>.NNNNNN.ply)"));
+  }
+  Dataset ds;
+  ds.expressions.push_back("neutral");
+  for (auto& [name, id] : classes) {
+    id = static_cast<int>(ds.expressions.size());
+    ds.expressions.push_back(name);
+  }
+  Mesh topology;
+  const Mesh* topo = options.topology;
+  for (const auto& [subject, seqs] : tree) {
+    const int sid = static_cast<int>(ds.subjects.size());
+    ds.subjects.push_back(subject);
+    for (const auto& [seq, frames] : seqs) {
+      // Read the whole sequence to find its apex.
+      std::vector<Job> jobs;
+      for (const auto& [frame, path] : frames) jobs.push_back({path, sid, 0, frame});
+      ASSIGN_OR_RETURN(std::vector<FaceSample> all,
+                       ReadJobs(jobs, topo, options.threads, &topology));
+      if (topo == nullptr) {
+        ds.topology = topology;
+        topo = &ds.topology;
+      }
+      const Positions& first = all.front().positions;
+      size_t apex = 1;
+      double best = -1;
+      for (size_t i = 1; i < all.size(); ++i) {
+        const double avd =
+            (all[i].positions - first).rowwise().norm().mean();
+        if (avd > best) {
+          best = avd;
+          apex = i;
+        }
+      }
+      all.front().expression = 0;
+      ds.samples.push_back(std::move(all.front()));
+      const size_t lo = std::max<size_t>(1, apex - std::min<size_t>(apex, options.frames_each_side));
+      const size_t hi = std::min(all.size() - 1, apex + options.frames_each_side);
+      for (size_t i = lo; i <= hi; ++i) {
+        all[i].expression = classes.at(seq);
+        ds.samples.push_back(std::move(all[i]));
+      }
+    }
+  }
+  if (ds.topology.num_vertices() == 0 && topo != nullptr) ds.topology = *topo;
+  std::stable_sort(ds.samples.begin(), ds.samples.end(),
+                   [](const FaceSample& a, const FaceSample& b) {
+                     return std::tie(a.subject, a.expression, a.frame) <
+                            std::tie(b.subject, b.expression, b.frame);
+                   });
+  return ds;
+}
+
+Split SplitBySubject(const Dataset& dataset, double test_fraction,
+                     uint64_t seed) {
+  const int n = static_cast<int>(dataset.subjects.size());
+  std::vector<int> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::mt19937_64 rng(seed);
+  std::shuffle(order.begin(), order.end(), rng);
+  int n_test = static_cast<int>(std::lround(test_fraction * n));
+  if (n >= 2) n_test = std::clamp(n_test, 1, n - 1);
+  Split split;
+  split.test_subjects.assign(order.begin(), order.begin() + n_test);
+  split.train_subjects.assign(order.begin() + n_test, order.end());
+  std::sort(split.test_subjects.begin(), split.test_subjects.end());
+  std::sort(split.train_subjects.begin(), split.train_subjects.end());
+  return split;
+}
+
+absl::StatusOr<VertexStats> ComputeVertexStats(const Dataset& dataset,
+                                               const std::vector<int>& subjects,
+                                               float min_std) {
+  const std::vector<int> idx = dataset.SamplesOf(subjects);
+  if (idx.empty()) {
+    return absl::InvalidArgumentError("no samples for the statistics");
+  }
+  const int64_t v = dataset.topology.num_vertices();
+  Eigen::MatrixXd sum = Eigen::MatrixXd::Zero(v, 3);
+  Eigen::MatrixXd sum_sq = Eigen::MatrixXd::Zero(v, 3);
+  for (int i : idx) {
+    const Eigen::MatrixXd p = dataset.samples[i].positions.cast<double>();
+    sum += p;
+    sum_sq += p.cwiseProduct(p);
+  }
+  const double n = static_cast<double>(idx.size());
+  const Eigen::MatrixXd mean = sum / n;
+  const Eigen::MatrixXd var =
+      (sum_sq / n - mean.cwiseProduct(mean)).cwiseMax(0.0);
+  VertexStats stats;
+  stats.mean = mean.cast<float>();
+  stats.std = var.cwiseSqrt().cast<float>().cwiseMax(min_std);
+  return stats;
+}
+
+}  // namespace facetune

@@ -1,0 +1,109 @@
+// Face datasets with known identity and expression: the in-memory form, the
+// FaceScape and CoMA loaders, subject-level splits and per-vertex statistics.
+//
+// Every sample of a Dataset has the topology of `Dataset::topology` (same
+// vertex count and triangles): loaders check each mesh and reject a dataset
+// that mixes topologies. Positions are millimetres.
+// Thread-safety: a loaded Dataset is immutable; loaders are reentrant.
+#ifndef FACETUNE_CORE_DATA_DATASET_H_
+#define FACETUNE_CORE_DATA_DATASET_H_
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/mesh/mesh.h"
+
+namespace facetune {
+
+// FaceScape's 20 expressions, in its file order (file k is 1-based: k_name).
+inline constexpr std::array<std::string_view, 20> kFaceScapeExpressions = {
+    "neutral",       "smile",       "mouth_stretch", "anger",
+    "jaw_left",      "jaw_right",   "jaw_forward",   "mouth_left",
+    "mouth_right",   "dimpler",     "chin_raiser",   "lip_puckerer",
+    "lip_funneler",  "sadness",     "lip_roll",      "grin",
+    "cheek_blowing", "eye_closed",  "brow_raiser",   "brow_lower"};
+
+struct FaceSample {
+  int subject = 0;       // index into Dataset::subjects
+  int expression = 0;    // index into Dataset::expressions; 0 is neutral
+  int frame = -1;        // source frame number (CoMA); -1 when not a sequence
+  Positions positions;   // [V, 3] float32, mm
+};
+
+struct Dataset {
+  Mesh topology;                         // triangles; positions of 1st sample
+  std::vector<std::string> subjects;     // subject ids, sorted
+  std::vector<std::string> expressions;  // class names; [0] == "neutral"
+  std::vector<FaceSample> samples;       // sorted by (subject, expression, frame)
+
+  // Index of the first sample of (subject, expression), or -1.
+  int Find(int subject, int expression) const;
+  // Indices of all samples of these subjects.
+  std::vector<int> SamplesOf(const std::vector<int>& subjects) const;
+};
+
+// Called with a human-readable warning (a skipped file, say).
+using WarningCallback = std::function<void(const std::string&)>;
+
+struct FaceScapeOptions {
+  // When set, every mesh must have this topology; otherwise the first mesh
+  // read defines it.
+  const Mesh* topology = nullptr;
+  int threads = 2;               // reader threads
+  WarningCallback warn;          // default: print to stderr
+};
+
+// Reads <root>/<subject>/models_reg/<k>_<expression>.obj for the 20 FaceScape
+// expressions. Missing files are skipped with a warning; a subject without a
+// neutral is skipped with a warning. NotFound if root has no subject with a
+// models_reg folder; InvalidArgument (naming the file) for a mesh that does
+// not parse or has another topology.
+absl::StatusOr<Dataset> LoadFaceScape(const std::string& root,
+                                      const FaceScapeOptions& options = {});
+
+struct ComaOptions {
+  const Mesh* topology = nullptr;
+  int frames_each_side = 10;  // frames kept on each side of the apex
+  int threads = 2;
+  WarningCallback warn;
+};
+
+// Reads <root>/<subject>/<expression>/<expression>.NNNNNN.ply with the
+// FaceTuneGAN paper's frame selection. Per subject, sequences sorted by name:
+// the first frame of each sequence is a neutral sample of that subject; in
+// each sequence the apex is the frame farthest (AVD) from its first frame,
+// and the apex plus `frames_each_side` frames on each side (clipped to the
+// sequence, never the first frame) are samples of that expression. Classes:
+// "neutral" then the sequence names, sorted.
+absl::StatusOr<Dataset> LoadComa(const std::string& root,
+                                 const ComaOptions& options = {});
+
+struct Split {
+  std::vector<int> train_subjects;  // sorted subject indices
+  std::vector<int> test_subjects;   // sorted; disjoint from train
+};
+
+// Subject-level split: round(test_fraction * subjects) subjects (at least 1
+// when there are 2 or more) drawn with a fixed seed go to test.
+Split SplitBySubject(const Dataset& dataset, double test_fraction,
+                     uint64_t seed);
+
+struct VertexStats {
+  Positions mean;  // [V, 3] float32, mm
+  Positions std;   // [V, 3] float32, mm, floored at `min_std`
+};
+
+// Per-vertex, per-coordinate mean and standard deviation over the samples of
+// `subjects` (the training split). InvalidArgument if there are none.
+absl::StatusOr<VertexStats> ComputeVertexStats(const Dataset& dataset,
+                                               const std::vector<int>& subjects,
+                                               float min_std = 1e-4f);
+
+}  // namespace facetune
+
+#endif  // FACETUNE_CORE_DATA_DATASET_H_
