@@ -1,1 +1,2 @@
 # tests for core/topology
+facetune_test(spiral_test SOURCES spiral_test.cc LIBS facetune_topology)
