@@ -54,6 +54,7 @@ target_compile_options(facetune_warnings INTERFACE
 
 add_subdirectory(core)
 add_subdirectory(client)
+add_subdirectory(trainer)
 
 # Test-data locator shared by tests and benchmarks (no GoogleTest in it).
 add_library(facetune_testing_data tests/testing/test_data.cc)

@@ -6,3 +6,10 @@ add_subdirectory(render)
 add_subdirectory(topology)
 add_subdirectory(data)
 add_subdirectory(eval)
+
+# Evaluation protocol and baselines (metrics, offset copy, reports).
+add_library(facetune_eval eval/metrics.cc eval/report.cc)
+target_include_directories(facetune_eval PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facetune_eval
+  PUBLIC facetune_data facetune_mesh
+  PRIVATE nlohmann_json::nlohmann_json facetune_warnings)

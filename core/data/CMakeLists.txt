@@ -1,5 +1,5 @@
-add_library(facetune_data dataset.cc)
+add_library(facetune_data dataset.cc ict_synth.cc)
 target_include_directories(facetune_data PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_data
   PUBLIC facetune_mesh Threads::Threads
-  PRIVATE facetune_warnings)
+  PRIVATE nlohmann_json::nlohmann_json facetune_warnings)

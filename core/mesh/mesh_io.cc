@@ -1,5 +1,6 @@
 #include "core/mesh/mesh_io.h"
 
+#include <cstdio>
 #include <filesystem>
 
 #include "absl/strings/str_cat.h"
@@ -82,6 +83,42 @@ absl::StatusOr<Mesh> ReadMesh(const std::string& path,
   return mesh;
 }
 
+namespace {
+
+// OBJ ("v x y z" / "f a b c", 1-based) or ASCII OFF, %.<precision>g.
+std::string TextMesh(MeshFormat format, const Mesh& mesh, int precision) {
+  std::string out;
+  out.reserve(static_cast<size_t>(mesh.num_vertices() * 40 + mesh.num_faces() * 24));
+  const int base = format == MeshFormat::kObj ? 1 : 0;
+  if (format == MeshFormat::kObj) {
+    absl::StrAppend(&out, "# ", mesh.num_vertices(), " vertices, ",
+                    mesh.num_faces(), " faces\n");
+  } else {
+    absl::StrAppend(&out, "OFF\n", mesh.num_vertices(), " ", mesh.num_faces(),
+                    " 0\n");
+  }
+  char buf[128];
+  const char* vfmt = format == MeshFormat::kObj ? "v %.*g %.*g %.*g\n"
+                                                 : "%.*g %.*g %.*g\n";
+  for (int64_t v = 0; v < mesh.num_vertices(); ++v) {
+    const int n = std::snprintf(buf, sizeof(buf), vfmt, precision,
+                                mesh.positions(v, 0), precision,
+                                mesh.positions(v, 1), precision,
+                                mesh.positions(v, 2));
+    out.append(buf, static_cast<size_t>(n));
+  }
+  const char* ffmt = format == MeshFormat::kObj ? "f %d %d %d\n" : "3 %d %d %d\n";
+  for (int64_t f = 0; f < mesh.num_faces(); ++f) {
+    const int n = std::snprintf(buf, sizeof(buf), ffmt, mesh.triangles(f, 0) + base,
+                                mesh.triangles(f, 1) + base,
+                                mesh.triangles(f, 2) + base);
+    out.append(buf, static_cast<size_t>(n));
+  }
+  return out;
+}
+
+}  // namespace
+
 absl::Status WriteMesh(const std::string& path, const Mesh& mesh,
                        const WriteMeshOptions& options) {
   ASSIGN_OR_RETURN(const MeshFormat format, MeshFormatFromPath(path));
@@ -92,6 +129,12 @@ absl::Status WriteMesh(const std::string& path, const Mesh& mesh,
   if (format == MeshFormat::kDrc) {
     ASSIGN_OR_RETURN(const std::string bytes, EncodeDraco(mesh, options.draco));
     return WriteFileAtomically(path, bytes);
+  }
+  if (format == MeshFormat::kObj || format == MeshFormat::kOff) {
+    // OpenMesh's text writers format with std::fixed, which drops the
+    // significant digits of coordinates near zero (1e-6 -> 0.000001000);
+    // these formats are simple enough to write exactly ourselves.
+    return WriteFileAtomically(path, TextMesh(format, mesh, options.precision));
   }
   const std::string tmp = TemporarySiblingPath(path);
   const absl::Status written =

@@ -6,8 +6,10 @@
 // every format but STL, which stores a triangle soup: its reader merges equal
 // points in order of first appearance and cannot hold unreferenced vertices.
 // Polygons are fan-triangulated, (a,b,c,d) -> (a,b,c), (a,c,d).
-// Floats are written with 9 significant digits, so text formats round-trip
-// float32 exactly.
+// Floats are written with 9 significant digits (%.9g), so text formats
+// round-trip float32 exactly. OBJ and OFF are written by facetune itself
+// (OpenMesh's text writers use fixed-point notation, which loses digits near
+// zero); PLY and STL by OpenMesh.
 //
 // Errors: NotFound (missing file), InvalidArgument (unsupported extension,
 // parse error, invalid mesh: the message says which), PermissionDenied /

@@ -1,1 +1,2 @@
-# tests for core/data
+facetune_test(dataset_test SOURCES dataset_test.cc LIBS facetune_data)
+facetune_test(ict_synth_test SOURCES ict_synth_test.cc LIBS facetune_data facetune_eval)

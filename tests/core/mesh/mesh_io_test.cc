@@ -58,7 +58,8 @@ TEST_P(ExactFormatTest, AsciiRoundTripIsBitExact) {
 TEST_P(ExactFormatTest, KeepsUnreferencedVerticesAndOrder) {
   Mesh m;
   m.positions.resize(5, 3);
-  m.positions << 9.5f, 0, 0, 1, 2, 3, 0.1f, 0.2f, 0.3f, -7, 8, 1e-7f, 4, 4, 4;
+  m.positions << 9.5f, 0, 0, 1, 2, 3, 0.1f, 0.2f, 0.3f, -7, 8, 1e-7f, 4,
+      -9.54879761e-06f, 123456.789f;
   m.triangles.resize(1, 3);
   m.triangles << 3, 1, 2;  // vertices 0 and 4 unreferenced
   const std::string path = Tmp("unref." + GetParam());

@@ -1,0 +1,132 @@
+// The ict-coupled benchmark: faces with known identity and expression, built
+// on the ICT-FaceKit linear model (../shared/data/ict-face), with an
+// identity-dependent expression model so that copying offsets between faces
+// is NOT exact (it is on the raw linear model). docs/benchmark.md describes
+// the model and its measured properties.
+//
+// Face = identity + expression:
+//   identity  X_c = N + sum_i a_ci D_i,          a_ci ~ N(0, sigma^2)
+//   expression, for FaceScape class s with ICT recipe {(k, w_k)}:
+//     linear part  d_v = sum_k w'_k E_k(v)   (all blendshapes but jawOpen)
+//                  w'_k = w_k * intensity_c * (1 +- asymmetry_c on _L / _R)
+//     morphology   d'_v = s_cv R_cv d_v, where s_cv = (1 + g_s (r_cv - 1))^p
+//                  from the local edge-length ratio r_cv of X_c to N, and
+//                  R_cv rotates N's vertex normal onto X_c's, its angle
+//                  amplified by g_r;
+//     jaw          jawOpen is a hinge: X_c rotates about the x axis through
+//                  an identity-specific pivot p_c by w' * theta_max * m_v
+//                  (m_v: ICT's jawOpen displacement, normalised to [0, 1]).
+//   x_{c,s} = hinge(X_c) + d'.
+// Thread-safety: an IctSynth is immutable after Create(); its methods are
+// const and reentrant.
+#ifndef FACETUNE_CORE_DATA_ICT_SYNTH_H_
+#define FACETUNE_CORE_DATA_ICT_SYNTH_H_
+
+#include <cstdint>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "absl/status/statusor.h"
+#include "core/data/dataset.h"
+#include "core/mesh/mesh.h"
+
+namespace facetune {
+
+// The ICT-FaceKit model as shipped in ../shared/data/ict-face.
+struct IctModel {
+  Mesh neutral;                            // template N: 6,706 vertices, mm
+  std::vector<Positions> identity_modes;   // 100 x [V, 3]: +1 sd offsets D_i
+  std::vector<std::string> blendshape_names;  // 53 ARKit-style names
+  std::vector<Positions> blendshapes;      // 53 x [V, 3] offsets E_k
+  std::vector<int> landmarks;              // 68 vertex indices, -1 if absent
+};
+
+// Reads neutral.obj, identity/identityNNN.obj, expression/*.obj and
+// landmarks68.txt; checks every mesh against the template.
+absl::StatusOr<IctModel> LoadIctModel(const std::string& dir, int threads = 2);
+
+// One FaceScape expression as a weighted sum of ICT blendshapes.
+struct ExpressionRecipe {
+  std::string name;                                  // FaceScape class name
+  std::vector<std::pair<std::string, float>> terms;  // (blendshape, weight)
+};
+// The 20 FaceScape expressions, in kFaceScapeExpressions order.
+std::vector<ExpressionRecipe> FaceScapeRecipes();
+
+struct SynthOptions {
+  int subjects = 330;
+  uint64_t seed = 1;
+  double identity_sigma = 1.0;     // sd of identity coefficients, in mode sds
+  // Identity-dependent expression model.
+  double scale_gain = 4.0;         // g_s: amplifies local size differences
+  double scale_exponent = 1.5;     // p: nonlinear size law
+  double rotation_gain = 2.0;      // g_r: amplifies normal rotation angles
+  int smoothing_iterations = 10;   // neighbour averaging of the size ratio
+  double pivot_shift_mm = 8.0;     // sd of the identity-specific jaw pivot shift
+  // Per-subject style: the part no transfer method can know (the floor).
+  double intensity_sigma = 0.08;   // log-normal sd of expression intensity
+  double asymmetry_sigma = 0.05;   // sd of left/right weight asymmetry
+  int threads = 2;
+};
+
+// Everything that defines one synthetic subject.
+struct SubjectParams {
+  std::vector<double> identity;   // [100] coefficients a_c
+  double intensity = 1.0;         // multiplies every expression weight
+  double asymmetry = 0.0;         // _L weights * (1 + a), _R * (1 - a)
+  Eigen::Vector3d pivot_shift = Eigen::Vector3d::Zero();  // mm
+};
+
+class IctSynth {
+ public:
+  static absl::StatusOr<IctSynth> Create(IctModel model,
+                                         const SynthOptions& options);
+
+  const IctModel& model() const { return model_; }
+  const SynthOptions& options() const { return options_; }
+  const std::vector<ExpressionRecipe>& recipes() const { return recipes_; }
+
+  // Deterministic in (options.seed, index).
+  SubjectParams DrawSubject(int index) const;
+  // The subject's neutral face X_c, [V, 3] float32 mm.
+  Positions Identity(const SubjectParams& subject) const;
+  // Expression `expression` (index into recipes()) on the face of `shape`
+  // with the per-subject style (intensity, asymmetry) of `style`; pass the
+  // same subject twice for the ground truth. [V, 3] float32 mm.
+  Positions Expression(const SubjectParams& shape, const SubjectParams& style,
+                       int expression) const;
+
+ private:
+  IctSynth() = default;
+  IctModel model_;
+  SynthOptions options_;
+  std::vector<ExpressionRecipe> recipes_;
+  // Per recipe: blendshape indices and weights, with jawOpen split out.
+  struct Term {
+    int blendshape;
+    float weight;
+    int side;  // -1 left (_L), +1 right (_R), 0 none
+  };
+  std::vector<std::vector<Term>> terms_;
+  std::vector<float> jaw_weight_;          // per recipe, jawOpen weight
+  std::vector<std::vector<int>> neighbours_;  // 1-ring per vertex
+  std::vector<float> jaw_mask_;            // [V] in [0, 1]
+  Eigen::Vector3d pivot_;                  // template jaw pivot, mm
+  double theta_max_ = 0;                   // radians at jawOpen weight 1
+  std::vector<Eigen::Vector3d> pivot_basis_;  // [10] mm per identity coeff
+};
+
+// Generates options.subjects subjects in FaceScape layout under out_dir:
+// <out>/subject_NNN/models_reg/<k>_<name>.obj, and <out>/metadata.json with
+// the seed, options, recipes and every subject's parameters (enough to
+// regenerate the ground truth). Returns the dataset as generated (float32
+// positions as written, after OBJ rounding to 9 digits, i.e. exact).
+absl::StatusOr<Dataset> GenerateIctCoupled(const IctSynth& synth,
+                                           const std::string& out_dir);
+
+}  // namespace facetune
+
+#endif  // FACETUNE_CORE_DATA_ICT_SYNTH_H_

@@ -1,0 +1,179 @@
+#include "core/data/dataset.h"
+
+#include <filesystem>
+#include <set>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/mesh/mesh_io.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "tests/testing/test_data.h"
+
+namespace facetune {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+Mesh Tetra() {
+  Mesh m;
+  m.positions.resize(4, 3);
+  m.positions << 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1;
+  m.triangles.resize(4, 3);
+  m.triangles << 0, 2, 1, 0, 1, 3, 0, 3, 2, 1, 2, 3;
+  return m;
+}
+
+std::string NewDir(const std::string& name) {
+  const std::string d = testing::TempDir() + "/" + name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d;
+}
+
+// Subject s, expression k: the tetrahedron shifted by (s, k, 0).
+void WriteFaceScape(const std::string& root, int subjects,
+                    const std::set<std::pair<int, int>>& missing = {}) {
+  for (int s = 0; s < subjects; ++s) {
+    const std::string dir = absl::StrFormat("%s/s%02d/models_reg", root, s);
+    fs::create_directories(dir);
+    for (int k = 0; k < 20; ++k) {
+      if (missing.count({s, k})) continue;
+      Mesh m = Tetra();
+      m.positions.col(0).array() += s;
+      m.positions.col(1).array() += k;
+      ASSERT_TRUE(WriteMesh(absl::StrCat(dir, "/", k + 1, "_",
+                                         std::string(kFaceScapeExpressions[k]), ".obj"),
+                            m)
+                      .ok());
+    }
+  }
+}
+
+TEST(FaceScapeTest, LoadsEveryFileInOrder) {
+  const std::string root = NewDir("fs-ok");
+  WriteFaceScape(root, 3);
+  FaceScapeOptions opt;
+  std::vector<std::string> warnings;
+  opt.warn = [&](const std::string& w) { warnings.push_back(w); };
+  auto ds = LoadFaceScape(root, opt);
+  ASSERT_TRUE(ds.ok()) << ds.status();
+  EXPECT_TRUE(warnings.empty());
+  ASSERT_EQ(ds->subjects, (std::vector<std::string>{"s00", "s01", "s02"}));
+  ASSERT_EQ(ds->expressions.size(), 20u);
+  EXPECT_EQ(ds->expressions[16], "cheek_blowing");
+  ASSERT_EQ(ds->samples.size(), 60u);
+  const FaceSample& x = ds->samples[ds->Find(2, 7)];
+  EXPECT_EQ(x.positions(0, 0), 2.0f);
+  EXPECT_EQ(x.positions(0, 1), 7.0f);
+  EXPECT_EQ(ds->topology.num_faces(), 4);
+}
+
+TEST(FaceScapeTest, MissingFilesAreSkippedWithAWarning) {
+  const std::string root = NewDir("fs-missing");
+  WriteFaceScape(root, 2, {{0, 5}, {1, 0}});  // s01 has no neutral
+  FaceScapeOptions opt;
+  std::vector<std::string> warnings;
+  opt.warn = [&](const std::string& w) { warnings.push_back(w); };
+  auto ds = LoadFaceScape(root, opt);
+  ASSERT_TRUE(ds.ok()) << ds.status();
+  EXPECT_EQ(ds->subjects, (std::vector<std::string>{"s00"}));
+  EXPECT_EQ(ds->samples.size(), 19u);
+  EXPECT_EQ(ds->Find(0, 5), -1);
+  ASSERT_EQ(warnings.size(), 3u);
+  EXPECT_THAT(warnings[0], HasSubstr("6_jaw_right.obj"));
+  EXPECT_THAT(warnings[2], HasSubstr("s01 has no neutral"));
+}
+
+TEST(FaceScapeTest, RejectsAnotherTopologyNamingTheFile) {
+  const std::string root = NewDir("fs-topo");
+  WriteFaceScape(root, 2);
+  Mesh other = Tetra();
+  std::swap(other.triangles(1, 1), other.triangles(1, 2));
+  ASSERT_TRUE(WriteMesh(root + "/s01/models_reg/3_mouth_stretch.obj", other).ok());
+  auto ds = LoadFaceScape(root);
+  EXPECT_EQ(ds.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(ds.status().message()), HasSubstr("3_mouth_stretch.obj"));
+  EXPECT_THAT(std::string(ds.status().message()), HasSubstr("wrong topology"));
+}
+
+TEST(FaceScapeTest, EmptyOrMissingRoot) {
+  EXPECT_EQ(LoadFaceScape(testing::TempDir() + "/nope").status().code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_EQ(LoadFaceScape(NewDir("fs-empty")).status().code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST(ComaTest, PaperFrameSelection) {
+  const std::string root = NewDir("coma");
+  // Two subjects, sequences "bareteeth" (apex at frame 30) and "eyebrow"
+  // (apex at frame 5: the window is clipped at frame 1).
+  for (const std::string subject : {"FaceTalk_a", "FaceTalk_b"}) {
+    for (const auto& [seq, apex] :
+         std::vector<std::pair<std::string, int>>{{"bareteeth", 30}, {"eyebrow", 5}}) {
+      const std::string dir = root + "/" + subject + "/" + seq;
+      fs::create_directories(dir);
+      for (int f = 0; f < 45; ++f) {
+        Mesh m = Tetra();
+        m.positions(3, 2) += 1.0f - std::abs(f - apex) / 50.0f - (f == 0 ? 0.4f : 0.0f);
+        ASSERT_TRUE(WriteMesh(absl::StrFormat("%s/%s.%06d.ply", dir, seq, f), m).ok());
+      }
+    }
+  }
+  auto ds = LoadComa(root);
+  ASSERT_TRUE(ds.ok()) << ds.status();
+  EXPECT_EQ(ds->expressions,
+            (std::vector<std::string>{"neutral", "bareteeth", "eyebrow"}));
+  ASSERT_EQ(ds->subjects.size(), 2u);
+  std::vector<int> frames_bare, frames_brow, neutral;
+  for (const FaceSample& s : ds->samples) {
+    if (s.subject != 0) continue;
+    if (s.expression == 1) frames_bare.push_back(s.frame);
+    if (s.expression == 2) frames_brow.push_back(s.frame);
+    if (s.expression == 0) neutral.push_back(s.frame);
+  }
+  EXPECT_EQ(neutral, (std::vector<int>{0, 0}));  // first frame of each sequence
+  ASSERT_EQ(frames_bare.size(), 21u);
+  EXPECT_EQ(frames_bare.front(), 20);
+  EXPECT_EQ(frames_bare.back(), 40);
+  ASSERT_EQ(frames_brow.size(), 15u);  // frames 1..15
+  EXPECT_EQ(frames_brow.front(), 1);
+}
+
+TEST(SplitTest, DisjointDeterministicAndSized) {
+  Dataset ds;
+  for (int i = 0; i < 50; ++i) ds.subjects.push_back(absl::StrCat("s", i));
+  const Split a = SplitBySubject(ds, 0.2, 3);
+  const Split b = SplitBySubject(ds, 0.2, 3);
+  EXPECT_EQ(a.test_subjects, b.test_subjects);
+  EXPECT_EQ(a.test_subjects.size(), 10u);
+  EXPECT_EQ(a.train_subjects.size(), 40u);
+  std::set<int> all(a.test_subjects.begin(), a.test_subjects.end());
+  for (int s : a.train_subjects) EXPECT_TRUE(all.insert(s).second) << s;
+  EXPECT_EQ(all.size(), 50u);
+  EXPECT_NE(SplitBySubject(ds, 0.2, 4).test_subjects, a.test_subjects);
+  ds.subjects.resize(2);
+  EXPECT_EQ(SplitBySubject(ds, 0.01, 1).test_subjects.size(), 1u);
+}
+
+TEST(StatsTest, MeanAndStdOverTrainingSubjects) {
+  Dataset ds;
+  ds.topology = Tetra();
+  ds.subjects = {"a", "b", "c"};
+  for (int s = 0; s < 3; ++s) {
+    FaceSample x;
+    x.subject = s;
+    x.positions = Tetra().positions;
+    x.positions.array() += static_cast<float>(2 * s);  // 0, 2, 4
+    ds.samples.push_back(x);
+  }
+  auto st = ComputeVertexStats(ds, {0, 1});
+  ASSERT_TRUE(st.ok());
+  EXPECT_FLOAT_EQ(st->mean(0, 0), 1.0f);
+  EXPECT_FLOAT_EQ(st->std(0, 0), 1.0f);
+  EXPECT_FALSE(ComputeVertexStats(ds, {}).ok());
+}
+
+}  // namespace
+}  // namespace facetune

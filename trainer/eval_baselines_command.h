@@ -1,0 +1,32 @@
+// `facetune-train eval-baselines`: scores offset copy and deformation
+// transfer (and the class-mean neutralizer) on a dataset's held-out subjects
+// with the paper's protocol, and writes report.json, report.md and
+// error_maps.png.
+#ifndef FACETUNE_TRAINER_EVAL_BASELINES_COMMAND_H_
+#define FACETUNE_TRAINER_EVAL_BASELINES_COMMAND_H_
+
+#include <cstdint>
+#include <string>
+
+#include "absl/status/status.h"
+#include "core/eval/metrics.h"
+
+namespace facetune {
+
+struct EvalBaselinesOptions {
+  std::string data_dir;          // FaceScape layout
+  std::string report_dir;        // created if missing
+  double test_fraction = 0.1;    // same defaults as `synth`
+  uint64_t split_seed = 7;
+  TripletOptions triplets;
+  int threads = 2;
+  int error_map_rows = 4;        // triplets drawn in error_maps.png
+  bool deformation_transfer = true;
+  std::string command_line;      // recorded in the report
+};
+
+absl::Status RunEvalBaselines(const EvalBaselinesOptions& options);
+
+}  // namespace facetune
+
+#endif  // FACETUNE_TRAINER_EVAL_BASELINES_COMMAND_H_

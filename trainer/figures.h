@@ -1,0 +1,38 @@
+// Pictures for reports: expression contact sheets and per-vertex error maps
+// (as in the FaceTuneGAN paper's Figures 4, 5 and 7), rendered with
+// core/render and written as PNG.
+#ifndef FACETUNE_TRAINER_FIGURES_H_
+#define FACETUNE_TRAINER_FIGURES_H_
+
+#include <string>
+#include <vector>
+
+#include "absl/status/status.h"
+#include "core/data/dataset.h"
+#include "core/eval/metrics.h"
+
+namespace facetune {
+
+// One tile per expression of `subject`, coloured by each vertex's
+// displacement from the subject's neutral (0 to `max_mm`), with a colour bar.
+absl::Status WriteExpressionContactSheet(const Dataset& dataset, int subject,
+                                         const std::string& path,
+                                         float max_mm = 8.0f);
+
+// A method's prediction for one triplet, to be drawn beside the ground truth.
+struct NamedPrediction {
+  std::string method;
+  Positions positions;  // [V, 3] float32 mm
+};
+
+// One row per triplet: content neutral, ground truth, then each method's
+// prediction coloured by its per-vertex error against the ground truth
+// (0 to `max_mm`), labelled with its AVD; a colour bar at the bottom.
+absl::Status WriteErrorMaps(
+    const Dataset& dataset, const std::vector<Triplet>& triplets,
+    const std::vector<std::vector<NamedPrediction>>& predictions,
+    const std::string& path, float max_mm = 4.0f);
+
+}  // namespace facetune
+
+#endif  // FACETUNE_TRAINER_FIGURES_H_

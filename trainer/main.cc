@@ -1,0 +1,126 @@
+// facetune-train: datasets, training and evaluation.
+//
+//   facetune-train synth --out DIR [...]             the ict-coupled benchmark
+//   facetune-train eval-baselines --data DIR --report OUT
+//
+// `train` and `eval` (model bundles) arrive with issue #4.
+#include <cstdlib>
+#include <iostream>
+#include <string>
+
+#include "CLI/CLI.hpp"
+#include "absl/strings/str_join.h"
+#include "core/mesh/mesh_io.h"
+#include "trainer/eval_baselines_command.h"
+#include "trainer/synth_command.h"
+
+namespace {
+
+std::string DefaultIctDir() {
+  if (const char* env = std::getenv("FACETUNE_DATA_DIR"); env && *env) return env;
+  return "../shared/data/ict-face";
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{
+      "facetune-train: datasets, training and evaluation for FaceTuneGAN "
+      "expression transfer."};
+  app.require_subcommand(1);
+  std::vector<std::string> args(argv, argv + argc);
+  const std::string command_line = absl::StrJoin(args, " ");
+
+  facetune::SynthCommandOptions synth;
+  synth.ict_dir = DefaultIctDir();
+  CLI::App* synth_cmd = app.add_subcommand(
+      "synth",
+      "Generate the ict-coupled benchmark (FaceScape layout + metadata.json) "
+      "and measure offset copy against the style error floor");
+  synth_cmd->add_option("--out", synth.out_dir, "Output dataset directory")
+      ->required();
+  synth_cmd->add_option("--ict", synth.ict_dir,
+                        "ICT-FaceKit data directory (env FACETUNE_DATA_DIR)")
+      ->capture_default_str();
+  synth_cmd->add_option("--subjects", synth.synth.subjects, "Number of subjects")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  synth_cmd->add_option("--seed", synth.synth.seed, "Random seed")->capture_default_str();
+  synth_cmd->add_option("--sigma", synth.synth.identity_sigma,
+                        "Identity coefficient sd (in mode sds)")
+      ->capture_default_str();
+  synth_cmd->add_option("--scale-gain", synth.synth.scale_gain,
+                        "Amplification of local size differences")
+      ->capture_default_str();
+  synth_cmd->add_option("--scale-exponent", synth.synth.scale_exponent,
+                        "Exponent of the size law")
+      ->capture_default_str();
+  synth_cmd->add_option("--rotation-gain", synth.synth.rotation_gain,
+                        "Amplification of normal rotation")
+      ->capture_default_str();
+  synth_cmd->add_option("--pivot-shift", synth.synth.pivot_shift_mm,
+                        "sd of the identity-specific jaw pivot shift, mm")
+      ->capture_default_str();
+  synth_cmd->add_option("--intensity-sigma", synth.synth.intensity_sigma,
+                        "Log-normal sd of per-subject expression intensity")
+      ->capture_default_str();
+  synth_cmd->add_option("--asymmetry-sigma", synth.synth.asymmetry_sigma,
+                        "sd of per-subject left/right asymmetry")
+      ->capture_default_str();
+  synth_cmd->add_option("--threads", synth.synth.threads, "Worker threads")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  synth_cmd->add_option("--test-fraction", synth.test_fraction,
+                        "Held-out subject fraction for the measurement")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  synth_cmd->add_option("--split-seed", synth.split_seed, "Split seed")
+      ->capture_default_str();
+  synth_cmd->add_option("--triplets", synth.triplets.per_expression,
+                        "Transfer triplets per expression")
+      ->capture_default_str();
+  synth_cmd->add_option("--contact-sheet", synth.contact_sheet,
+                        "Write a PNG contact sheet of one held-out subject");
+
+  facetune::EvalBaselinesOptions eval;
+  CLI::App* eval_cmd = app.add_subcommand(
+      "eval-baselines",
+      "Score offset copy, deformation transfer and the class-mean neutralizer "
+      "on held-out subjects; write report.md, report.json, error_maps.png");
+  eval_cmd->add_option("--data", eval.data_dir, "Dataset (FaceScape layout)")
+      ->required();
+  eval_cmd->add_option("--report", eval.report_dir, "Report directory")->required();
+  eval_cmd->add_option("--test-fraction", eval.test_fraction, "Held-out fraction")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  eval_cmd->add_option("--split-seed", eval.split_seed, "Split seed")
+      ->capture_default_str();
+  eval_cmd->add_option("--triplets", eval.triplets.per_expression,
+                       "Transfer triplets per expression")
+      ->capture_default_str();
+  eval_cmd->add_option("--threads", eval.threads, "Reader threads")
+      ->capture_default_str();
+  eval_cmd->add_option("--error-maps", eval.error_map_rows,
+                       "Triplets drawn in error_maps.png")
+      ->capture_default_str();
+  bool no_dt = false;
+  eval_cmd->add_flag("--no-deformation-transfer", no_dt,
+                     "Skip deformation transfer (slower baseline)");
+
+  CLI11_PARSE(app, argc, argv);
+  facetune::QuietMeshIoInfoLog();
+
+  absl::Status status;
+  if (*synth_cmd) {
+    status = facetune::RunSynth(synth);
+  } else if (*eval_cmd) {
+    eval.deformation_transfer = !no_dt;
+    eval.command_line = command_line;
+    status = facetune::RunEvalBaselines(eval);
+  }
+  if (!status.ok()) {
+    std::cerr << "facetune-train: " << status.message() << "\n";
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,86 @@
+#include "trainer/synth_command.h"
+
+#include <chrono>
+#include <iostream>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_format.h"
+#include "core/util/file.h"
+#include "core/util/status_macros.h"
+#include "trainer/figures.h"
+
+namespace facetune {
+
+ErrorSummary MeasureStyleFloor(const IctSynth& synth, const Dataset& dataset,
+                               const std::vector<Triplet>& triplets) {
+  ErrorSummary s;
+  for (const Triplet& t : triplets) {
+    const SubjectParams c = synth.DrawSubject(t.content_subject);
+    const SubjectParams other = synth.DrawSubject(t.style_subject);
+    const Positions best = synth.Expression(c, other, t.expression);
+    const int gt = dataset.Find(t.content_subject, t.expression);
+    const double err = Avd(best, dataset.samples[gt].positions);
+    s.per_expression[t.expression] += err;
+    s.count[t.expression] += 1;
+    s.overall += err;
+  }
+  for (auto& [e, sum] : s.per_expression) sum /= s.count[e];
+  if (!triplets.empty()) s.overall /= static_cast<double>(triplets.size());
+  return s;
+}
+
+absl::Status RunSynth(const SynthCommandOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSIGN_OR_RETURN(IctModel model,
+                   LoadIctModel(options.ict_dir, options.synth.threads));
+  ASSIGN_OR_RETURN(const IctSynth synth,
+                   IctSynth::Create(std::move(model), options.synth));
+  ASSIGN_OR_RETURN(const Dataset ds, GenerateIctCoupled(synth, options.out_dir));
+  const double gen_s = std::chrono::duration<double>(
+                           std::chrono::steady_clock::now() - t0)
+                           .count();
+  std::cout << absl::StrFormat(
+      "generated %d subjects x %d expressions in %s (%.1f s, %d threads)\n",
+      options.synth.subjects, static_cast<int>(ds.expressions.size()),
+      options.out_dir, gen_s, options.synth.threads);
+
+  const Split split = SplitBySubject(ds, options.test_fraction, options.split_seed);
+  const std::vector<Triplet> triplets =
+      SampleTriplets(ds, split.test_subjects, options.triplets);
+  ASSIGN_OR_RETURN(const ErrorSummary offset,
+                   EvaluateTransfer(ds, triplets, OffsetCopy()));
+  const ErrorSummary floor = MeasureStyleFloor(synth, ds, triplets);
+  const double ratio = floor.overall > 0 ? offset.overall / floor.overall : 0;
+  std::cout << absl::StrFormat(
+      "held-out: %d subjects, %d triplets\n"
+      "offset copy E_transfer %.4f mm, style floor %.4f mm, ratio %.2fx\n",
+      static_cast<int>(split.test_subjects.size()),
+      static_cast<int>(triplets.size()), offset.overall, floor.overall, ratio);
+
+  nlohmann::json j;
+  j["generation_seconds"] = gen_s;
+  j["threads"] = options.synth.threads;
+  j["test_subjects"] = split.test_subjects.size();
+  j["split_seed"] = options.split_seed;
+  j["test_fraction"] = options.test_fraction;
+  j["triplets"] = triplets.size();
+  j["triplet_seed"] = options.triplets.seed;
+  j["offset_copy_e_transfer_mm"] = offset.overall;
+  j["style_floor_mm"] = floor.overall;
+  j["ratio"] = ratio;
+  for (const auto& [e, v] : offset.per_expression) {
+    j["per_expression"][ds.expressions[e]] = {
+        {"offset_copy_mm", v}, {"style_floor_mm", floor.per_expression.at(e)}};
+  }
+  RETURN_IF_ERROR(
+      WriteFileAtomically(options.out_dir + "/benchmark.json", j.dump(1)));
+  if (!options.contact_sheet.empty()) {
+    const int subject = split.test_subjects.empty() ? 0 : split.test_subjects[0];
+    RETURN_IF_ERROR(WriteExpressionContactSheet(ds, subject, options.contact_sheet));
+    std::cout << "contact sheet: " << options.contact_sheet << "\n";
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace facetune

@@ -1,0 +1,37 @@
+// `facetune-train synth`: generates the ict-coupled benchmark and measures,
+// on its held-out split, offset copy's transfer error against the error floor
+// due to per-subject style (intensity, asymmetry) alone.
+#ifndef FACETUNE_TRAINER_SYNTH_COMMAND_H_
+#define FACETUNE_TRAINER_SYNTH_COMMAND_H_
+
+#include <cstdint>
+#include <string>
+
+#include "absl/status/status.h"
+#include "core/data/ict_synth.h"
+#include "core/eval/metrics.h"
+
+namespace facetune {
+
+struct SynthCommandOptions {
+  std::string ict_dir;          // ../shared/data/ict-face
+  std::string out_dir;          // dataset root (FaceScape layout)
+  SynthOptions synth;
+  double test_fraction = 0.1;   // held-out subjects for the measurement
+  uint64_t split_seed = 7;
+  TripletOptions triplets;
+  std::string contact_sheet;    // PNG path; empty: none
+};
+
+// Generates, measures, writes <out>/benchmark.json, prints a summary.
+absl::Status RunSynth(const SynthCommandOptions& options);
+
+// The error floor: for each triplet (c, c', s), the distance between the
+// ground truth x_{c,s} and the same expression on c's face with c''s
+// per-subject style (what a perfect transfer of c''s expression yields).
+ErrorSummary MeasureStyleFloor(const IctSynth& synth, const Dataset& dataset,
+                               const std::vector<Triplet>& triplets);
+
+}  // namespace facetune
+
+#endif  // FACETUNE_TRAINER_SYNTH_COMMAND_H_
