@@ -12,4 +12,8 @@ add_library(facetune_topology
 target_include_directories(facetune_topology PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_topology
   PUBLIC facetune_mesh Eigen3::Eigen absl::status absl::statusor absl::strings absl::span
-  PRIVATE OpenMeshCore ZLIB::ZLIB facetune_warnings)
+  PRIVATE OpenMeshCore OpenMeshTools ZLIB::ZLIB facetune_warnings)
+# OpenMesh's VectorT<double> is left uninitialised by its default
+# constructor, which GCC 12 reports from inside OpenMesh's property arrays.
+set_source_files_properties(hierarchy.cc openmesh_internal.cc
+  PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)

@@ -139,6 +139,11 @@ absl::StatusOr<HierarchyLevel> DecimateLevel(const Mesh& fine, int64_t target) {
   try {
     int64_t unreferenced = 0;
     for (auto v : om.vertices()) unreferenced += om.is_isolated(v) ? 1 : 0;
+    // Our own requests (reference counted) keep the status flags alive after
+    // the decimater releases its requests.
+    om.request_vertex_status();
+    om.request_edge_status();
+    om.request_face_status();
     om.request_face_normals();
     om.update_face_normals();
     {

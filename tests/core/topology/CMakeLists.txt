@@ -1,2 +1,3 @@
 # tests for core/topology
 facetune_test(spiral_test SOURCES spiral_test.cc LIBS facetune_topology)
+facetune_test(hierarchy_test SOURCES hierarchy_test.cc LIBS facetune_topology)

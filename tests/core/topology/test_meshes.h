@@ -51,4 +51,10 @@ inline Mesh NonManifoldFin() {
 #define ASSERT_OK_AND_ASSIGN(name, expr) \
   ASSERT_OK_AND_ASSIGN_IMPL_(FACETUNE_TOPO_CONCAT_(_so_, __LINE__), name, expr)
 
+#define ASSERT_OK(expr)               \
+  do {                                \
+    const ::absl::Status _s = (expr); \
+    ASSERT_TRUE(_s.ok()) << _s;       \
+  } while (0)
+
 #endif  // FACETUNE_TESTS_CORE_TOPOLOGY_TEST_MESHES_H_
