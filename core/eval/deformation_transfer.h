@@ -74,8 +74,9 @@ class DeformationTransfer {
   // V >= 1 vertices, finite positions, triangle indices in [0, V) and at
   // least one non-degenerate triangle; InvalidArgument otherwise, Internal
   // if the factorisation fails. The mesh is copied (not retained). Cost on
-  // ICT (6,706 vertices, 13,120 triangles): see docs / the benchmark
-  // deformation_transfer_bench.
+  // ICT (6,706 vertices, 13,120 triangles, 19,825 unknowns), Release, one
+  // core of a shared 2-core machine (deformation_transfer_bench): Create
+  // ~26 ms, Transfer ~2.6 ms CPU.
   static absl::StatusOr<DeformationTransfer> Create(
       const Mesh& target_reference, const Options& options = {});
 

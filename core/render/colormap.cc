@@ -53,15 +53,17 @@ std::string FormatLabel(float value, int decimals, const std::string& unit) {
 
 }  // namespace
 
+Eigen::Vector3f NanColor() { return Eigen::Vector3f(1.0f, 0.0f, 1.0f); }
+
 Eigen::Vector3f MapColor(float t, Colormap map) {
-  if (std::isnan(t)) return kNanColor;
+  if (std::isnan(t)) return NanColor();
   t = std::clamp(t, 0.0f, 1.0f);
   const Eigen::Vector3f c = map == Colormap::kViridis ? Viridis(t) : Turbo(t);
   return c.cwiseMax(0.0f).cwiseMin(1.0f);
 }
 
 Eigen::Vector3f ScalarColor(float value, float max_value, Colormap map) {
-  if (std::isnan(value)) return kNanColor;
+  if (std::isnan(value)) return NanColor();
   if (!(max_value > 0)) return MapColor(value > 0 ? 1.0f : 0.0f, map);
   return MapColor(value / max_value, map);
 }

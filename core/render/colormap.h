@@ -22,15 +22,16 @@ namespace facetune {
 
 enum class Colormap { kTurbo, kViridis };
 
-// The map at t in [0, 1]; t outside is clamped, NaN maps to kNanColor.
-Eigen::Vector3f MapColor(float t, Colormap map = Colormap::kTurbo);
+// Colour for values that are NaN: magenta (1, 0, 1), so holes in data stand
+// out.
+Eigen::Vector3f NanColor();
 
-// Colour for values that are NaN: magenta, so holes in data stand out.
-inline const Eigen::Vector3f kNanColor{1.0f, 0.0f, 1.0f};
+// The map at t in [0, 1]; t outside is clamped, NaN maps to NanColor().
+Eigen::Vector3f MapColor(float t, Colormap map = Colormap::kTurbo);
 
 // `value` in [0, max_value] mapped to [0, 1] then through the map; values
 // above max_value clamp to the top colour, below 0 to the bottom one, +inf to
-// the top, NaN to kNanColor. With max_value <= 0 or NaN, values > 0 map to
+// the top, NaN to NanColor(). With max_value <= 0 or NaN, values > 0 map to
 // the top colour and values <= 0 to the bottom one.
 Eigen::Vector3f ScalarColor(float value, float max_value,
                             Colormap map = Colormap::kTurbo);

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <iostream>
+#include <thread>
 
 #include "core/mesh/mesh_io.h"
 #include "gtest/gtest.h"
@@ -214,6 +215,26 @@ TEST(DeformationTransferTest, AreaWeightedAlsoExactForRigidMotion) {
   // Moving the object keeps it usable.
   DeformationTransfer moved = std::move(*dt);
   EXPECT_TRUE(moved.Transfer(s0, s1).ok());
+}
+
+TEST(DeformationTransferTest, ConcurrentTransfersAgree) {
+  auto dt = DeformationTransfer::Create(Identity000());
+  ASSERT_TRUE(dt.ok());
+  const Positions& s0 = testing::IctNeutral().positions;
+  auto jaw = ReadMesh(testing::IctDataDir() + "/expression/jawOpen.obj");
+  ASSERT_TRUE(jaw.ok());
+  auto serial = dt->Transfer(s0, jaw->positions);
+  ASSERT_TRUE(serial.ok());
+  std::vector<Positions> results(4);
+  std::vector<std::thread> threads;
+  for (int i = 0; i < 4; ++i) {
+    threads.emplace_back([&, i] {
+      auto r = dt->Transfer(s0, jaw->positions);
+      if (r.ok()) results[i] = *std::move(r);
+    });
+  }
+  for (std::thread& t : threads) t.join();
+  for (const Positions& r : results) EXPECT_EQ(r, *serial);
 }
 
 }  // namespace

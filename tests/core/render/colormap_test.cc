@@ -38,9 +38,10 @@ TEST(ColormapTest, ScalarsClamp) {
   EXPECT_EQ(ScalarColor(1, 2), MapColor(0.5f));
   EXPECT_EQ(ScalarColor(std::numeric_limits<float>::infinity(), 2),
             MapColor(1));
-  EXPECT_EQ(ScalarColor(std::nanf(""), 2), kNanColor);
+  EXPECT_EQ(ScalarColor(std::nanf(""), 2), NanColor());
   EXPECT_EQ(ScalarColor(1, 0), MapColor(1));
   EXPECT_EQ(ScalarColor(0, 0), MapColor(0));
+  EXPECT_EQ(MapColor(std::nanf("")), Eigen::Vector3f(1, 0, 1));
 }
 
 TEST(ColormapTest, ErrorColorsPerVertex) {
