@@ -57,7 +57,7 @@ double UniformLaplacian::MeshLoss(const float* xyz) const {
   return v_count > 0 ? total / static_cast<double>(v_count) : 0.0;
 }
 
-absl::StatusOr<double> UniformLaplacian::Loss(
+absl::StatusOr<double> UniformLaplacian::LossFlat(
     absl::Span<const float> positions) const {
   const size_t per_mesh = static_cast<size_t>(num_vertices()) * 3;
   if (per_mesh == 0 || positions.empty() || positions.size() % per_mesh != 0) {

@@ -40,7 +40,7 @@ class UniformLaplacian {
   // The loss of a batch. `positions` is [batch, V, 3] float32, contiguous
   // (size batch * V * 3). InvalidArgument if the size is not a positive
   // multiple of V * 3.
-  absl::StatusOr<double> Loss(absl::Span<const float> positions) const;
+  absl::StatusOr<double> LossFlat(absl::Span<const float> positions) const;
   // Same for a batch given as one Positions ([V, 3]) per mesh; InvalidArgument
   // if the batch is empty or a mesh has the wrong vertex count.
   absl::StatusOr<double> Loss(const std::vector<Positions>& batch) const;

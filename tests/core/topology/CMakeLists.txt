@@ -1,3 +1,6 @@
 # tests for core/topology
 facetune_test(spiral_test SOURCES spiral_test.cc LIBS facetune_topology)
 facetune_test(hierarchy_test SOURCES hierarchy_test.cc LIBS facetune_topology)
+facetune_test(laplacian_test SOURCES laplacian_test.cc LIBS facetune_topology)
+facetune_test(topology_serialize_test SOURCES serialize_test.cc
+  LIBS facetune_topology ZLIB::ZLIB)
