@@ -124,6 +124,29 @@ TEST(PngTest, DecodeRejectsOtherPngsClearly) {
   expect_error(*good + "x", "");
 }
 
+TEST(PngTest, DecodeSurvivesCorruptionAndTruncation) {
+  auto good = EncodePng(RandomImage(9, 7, 5));
+  ASSERT_TRUE(good.ok());
+  for (size_t n = 0; n < good->size(); ++n) {
+    EXPECT_FALSE(DecodePng(good->substr(0, n)).ok()) << n;
+  }
+  // Corrupt bytes inside IHDR or IDAT and repair the CRC, so the decoder
+  // itself (not the CRC check) has to cope.
+  const uint32_t idat_length = U32(*good, 33);
+  std::mt19937 rng(1);
+  for (int trial = 0; trial < 300; ++trial) {
+    std::string png = *good;
+    const bool header = trial % 4 == 0;
+    const size_t at = header ? 16 + rng() % 13 : 41 + rng() % idat_length;
+    png[at] = static_cast<char>(rng());
+    FixCrc(&png, header ? 12 : 37);
+    auto r = DecodePng(png);
+    if (r.ok()) {
+      EXPECT_TRUE(r->IsValid());
+    }
+  }
+}
+
 TEST(PngTest, DecodeHonoursPixelLimit) {
   auto png = EncodePng(MakeImage(100, 100));
   ASSERT_TRUE(png.ok());
