@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "absl/strings/str_cat.h"
+#include "core/mesh/obj_reader.h"
 #include "core/mesh/openmesh_io.h"
 #include "core/mesh/text_precheck.h"
 #include "core/util/file.h"
@@ -63,6 +64,10 @@ absl::StatusOr<Mesh> ReadMesh(const std::string& path,
                           absl::StrCat(path, ": ", decoded.status().message()));
     }
     mesh = *std::move(decoded);
+  } else if (format == MeshFormat::kObj) {
+    ASSIGN_OR_RETURN(const std::string text,
+                     ReadFileToString(path, options.max_file_bytes));
+    ASSIGN_OR_RETURN(mesh, ParseObj(text, path));
   } else {
     ASSIGN_OR_RETURN(const int64_t declared,
                      PrecheckMeshFile(path, format, size));
@@ -70,7 +75,7 @@ absl::StatusOr<Mesh> ReadMesh(const std::string& path,
     if (declared >= 0 && mesh.num_vertices() != declared) {
       return absl::InvalidArgumentError(absl::StrCat(
           "cannot parse ", path, ": it ",
-          format == MeshFormat::kObj ? "has " : "declares ", declared,
+          "declares ", declared,
           " vertices but only ", mesh.num_vertices(),
           " could be read (a malformed coordinate such as \"nan\"?)"));
     }

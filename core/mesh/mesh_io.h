@@ -1,6 +1,7 @@
 // Reading and writing mesh files, format chosen by extension:
-//   .obj, .ply (ASCII or binary), .off, .stl (ASCII or binary) through
-//   OpenMesh's readers and writers, and .drc through the Draco codec.
+//   .ply (ASCII or binary), .off, .stl (ASCII or binary) through OpenMesh's
+//   readers (and writers for PLY and STL), .obj through facetune's own parser
+//   (obj_reader.h), and .drc through the Draco codec.
 //
 // Vertex order is preserved exactly and unreferenced vertices are kept, for
 // every format but STL, which stores a triangle soup: its reader merges equal

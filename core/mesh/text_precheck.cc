@@ -136,29 +136,12 @@ absl::StatusOr<int64_t> PrecheckStl(const std::string& path,
   return -1;
 }
 
-// Counts "v" records: lines whose first token is exactly "v".
-absl::StatusOr<int64_t> CountObjVertices(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::string line;
-  int64_t n = 0;
-  while (std::getline(in, line)) {
-    size_t i = line.find_first_not_of(" \t");
-    if (i != std::string::npos && line[i] == 'v' && i + 1 < line.size() &&
-        (line[i + 1] == ' ' || line[i + 1] == '\t')) {
-      ++n;
-    }
-  }
-  return n;
-}
-
 }  // namespace
 
 absl::StatusOr<int64_t> PrecheckMeshFile(const std::string& path,
                                          MeshFormat format,
                                          int64_t file_bytes) {
   switch (format) {
-    case MeshFormat::kObj:
-      return CountObjVertices(path);
     case MeshFormat::kPly:
       return PrecheckPly(path, file_bytes);
     case MeshFormat::kOff:
