@@ -7,8 +7,8 @@
 // clang-format on
 #include <OpenMesh/Tools/Decimater/DecimaterT.hh>
 #include <OpenMesh/Tools/Decimater/ModBaseT.hh>
-#include <OpenMesh/Tools/Decimater/ModNormalFlippingT.hh>
 #include <algorithm>
+#include <cmath>
 #include <exception>
 #include <utility>
 
@@ -71,12 +71,85 @@ class ComaQuadricT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   OpenMesh::VPropHandleT<OpenMesh::Geometry::Quadricd> quadrics_;
 };
 
+// Rejects a collapse that would turn a face around it by more than the
+// limit from the normal that face had in the finer level (not just from its
+// current normal, so rotations cannot add up over many collapses), or would
+// make a face degenerate.
+template <class MeshT>
+class OriginalNormalT : public OpenMesh::Decimater::ModBaseT<MeshT> {
+ public:
+  DECIMATING_MODULE(OriginalNormalT, MeshT, OriginalNormal);
+
+  explicit OriginalNormalT(MeshT& mesh) : Base(mesh, /*is_binary=*/true) {
+    Base::mesh().add_property(original_);
+  }
+  ~OriginalNormalT() override { Base::mesh().remove_property(original_); }
+
+  void set_max_deviation_degrees(double degrees) {
+    min_cos_ = std::cos(degrees * M_PI / 180.0);
+  }
+
+  void initialize() override {
+    MeshT& m = Base::mesh();
+    for (auto f : m.faces()) m.property(original_, f) = Normal(f);
+  }
+
+  float collapse_priority(const CollapseInfo& ci) override {
+    MeshT& m = Base::mesh();
+    m.set_point(ci.v0, ci.p1);  // simulate the collapse
+    bool legal = true;
+    for (auto f : m.vf_range(ci.v0)) {
+      if (f == ci.fl || f == ci.fr) continue;
+      const OpenMesh::Vec3d n = Normal(f);
+      const OpenMesh::Vec3d& n0 = m.property(original_, f);
+      if (n.sqrnorm() == 0 ||
+          (n0.sqrnorm() > 0 && OpenMesh::dot(n, n0) <= min_cos_)) {
+        legal = false;
+        break;
+      }
+    }
+    m.set_point(ci.v0, ci.p0);
+    return legal ? Base::LEGAL_COLLAPSE : Base::ILLEGAL_COLLAPSE;
+  }
+
+ private:
+  // Unit normal, or zero for a zero-area face.
+  OpenMesh::Vec3d Normal(typename MeshT::FaceHandle f) {
+    const MeshT& m = Base::mesh();
+    auto fv = m.cfv_iter(f);
+    const OpenMesh::Vec3d p0 = m.point(*fv);
+    const OpenMesh::Vec3d p1 = m.point(*++fv);
+    const OpenMesh::Vec3d p2 = m.point(*++fv);
+    OpenMesh::Vec3d n = (p1 - p0) % (p2 - p0);
+    const double len = n.norm();
+    return len > 0 ? n / len : OpenMesh::Vec3d(0, 0, 0);
+  }
+
+  OpenMesh::FPropHandleT<OpenMesh::Vec3d> original_;
+  double min_cos_ = 0;
+};
+
 using Decimater = OpenMesh::Decimater::DecimaterT<HalfedgeMesh>;
 using QuadricModule = ComaQuadricT<HalfedgeMesh>;
-using NormalModule = OpenMesh::Decimater::ModNormalFlippingT<HalfedgeMesh>;
+using NormalModule = OriginalNormalT<HalfedgeMesh>;
 
-// Largest normal change allowed for the faces around a collapse, degrees.
-constexpr float kMaxNormalDeviationDegrees = 90.0f;
+// Down selects the survivors; up maps survivors exactly and every other
+// vertex to its closest point on the coarse mesh.
+void FillOperators(const Mesh& fine, HierarchyLevel* level_ptr) {
+  HierarchyLevel& level = *level_ptr;
+  level.down.out = level.mesh.num_vertices();
+  level.down.in = fine.num_vertices();
+  for (int64_t j = 0; j < level.down.out; ++j) {
+    level.down.rows.push_back(j);
+    level.down.cols.push_back(level.kept[j]);
+    level.down.values.push_back(1.0f);
+  }
+  std::vector<int32_t> exact(fine.num_vertices(), -1);
+  for (size_t j = 0; j < level.kept.size(); ++j) {
+    exact[level.kept[j]] = static_cast<int32_t>(j);
+  }
+  level.up = ClosestPointUpsampler(fine, level.mesh, exact);
+}
 
 }  // namespace
 
@@ -89,7 +162,8 @@ bool HierarchiesEqual(const MeshHierarchy& a, const MeshHierarchy& b) {
     const HierarchyLevel& x = a.levels[l];
     const HierarchyLevel& y = b.levels[l];
     if (!MeshesEqual(x.mesh, y.mesh) || x.kept != y.kept ||
-        !SparseOpsEqual(x.down, y.down) || !SparseOpsEqual(x.up, y.up)) {
+        x.face_origin != y.face_origin || !SparseOpsEqual(x.down, y.down) ||
+        !SparseOpsEqual(x.up, y.up)) {
       return false;
     }
   }
@@ -133,7 +207,14 @@ SparseOp ClosestPointUpsampler(const Mesh& fine, const Mesh& coarse,
   return up;
 }
 
-absl::StatusOr<HierarchyLevel> DecimateLevel(const Mesh& fine, int64_t target) {
+absl::StatusOr<HierarchyLevel> DecimateLevel(const Mesh& fine, int64_t target,
+                                             const HierarchyOptions& options) {
+  if (!(options.max_normal_deviation_degrees > 0 &&
+        options.max_normal_deviation_degrees <= 180)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "max_normal_deviation_degrees (", options.max_normal_deviation_degrees,
+        ") must be in (0, 180]"));
+  }
   ASSIGN_OR_RETURN(HalfedgeMesh om, topology_internal::BuildHalfedgeMesh(fine));
   HierarchyLevel level;
   try {
@@ -144,16 +225,14 @@ absl::StatusOr<HierarchyLevel> DecimateLevel(const Mesh& fine, int64_t target) {
     om.request_vertex_status();
     om.request_edge_status();
     om.request_face_status();
-    om.request_face_normals();
-    om.update_face_normals();
     {
       Decimater decimater(om);
       QuadricModule::Handle quadric;
       NormalModule::Handle normal;
       decimater.add(quadric);
       decimater.add(normal);
-      decimater.module(normal).set_max_normal_deviation(
-          kMaxNormalDeviationDegrees);
+      decimater.module(normal).set_max_deviation_degrees(
+          options.max_normal_deviation_degrees);
       if (!decimater.initialize()) {
         return absl::InternalError("OpenMesh decimater failed to initialize");
       }
@@ -178,6 +257,7 @@ absl::StatusOr<HierarchyLevel> DecimateLevel(const Mesh& fine, int64_t target) {
       const OpenMesh::FaceHandle fh(static_cast<int>(f));
       if (om.status(fh).deleted()) continue;
       for (auto v : om.fv_range(fh)) faces.push_back(coarse_of[v.idx()]);
+      level.face_origin.push_back(static_cast<int32_t>(f));
     }
     level.mesh.positions.resize(n_coarse, 3);
     for (int64_t j = 0; j < n_coarse; ++j) {
@@ -189,22 +269,10 @@ absl::StatusOr<HierarchyLevel> DecimateLevel(const Mesh& fine, int64_t target) {
       return absl::FailedPreconditionError(
           "decimation left no faces; the target is too small");
     }
+    FillOperators(fine, &level);
   } catch (const std::exception& e) {
-    return absl::InternalError(
-        absl::StrCat("OpenMesh decimation failed: ", e.what()));
+    return absl::InternalError(absl::StrCat("decimation failed: ", e.what()));
   }
-  level.down.out = level.mesh.num_vertices();
-  level.down.in = fine.num_vertices();
-  for (int64_t j = 0; j < level.down.out; ++j) {
-    level.down.rows.push_back(j);
-    level.down.cols.push_back(level.kept[j]);
-    level.down.values.push_back(1.0f);
-  }
-  std::vector<int32_t> exact(fine.num_vertices(), -1);
-  for (size_t j = 0; j < level.kept.size(); ++j) {
-    exact[level.kept[j]] = static_cast<int32_t>(j);
-  }
-  level.up = ClosestPointUpsampler(fine, level.mesh, exact);
   return level;
 }
 
@@ -217,12 +285,16 @@ absl::StatusOr<MeshHierarchy> BuildHierarchy(const Mesh& mesh,
   }
   MeshHierarchy h;
   h.factor = options.factor;
-  h.input = mesh;
+  try {
+    h.input = mesh;
+  } catch (const std::exception& e) {
+    return absl::ResourceExhaustedError(e.what());
+  }
   for (int l = 0; l < options.levels; ++l) {
     const Mesh& fine = h.MeshAt(l);
     const int64_t target =
         (fine.num_vertices() + options.factor - 1) / options.factor;
-    absl::StatusOr<HierarchyLevel> level = DecimateLevel(fine, target);
+    absl::StatusOr<HierarchyLevel> level = DecimateLevel(fine, target, options);
     if (!level.ok()) {
       return absl::Status(
           level.status().code(),

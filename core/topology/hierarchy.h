@@ -8,10 +8,12 @@
 // is collapsed onto its endpoint of lower cost. Surviving vertices keep their
 // positions exactly (no new positions); the kept vertex inherits Q_a + Q_b.
 // A collapse is rejected when it would make the mesh non-manifold (link
-// condition), move a boundary vertex into the interior, or turn a face
-// normal by more than 90 degrees. Each level keeps ceil(V / factor)
-// vertices of the level before it (6,706 -> 1,677 -> 420 -> 105 -> 27 for
-// the ICT face).
+// condition), move a boundary vertex into the interior, make a face
+// degenerate, or turn a face's normal by more than
+// max_normal_deviation_degrees away from the normal it had in the finer
+// level (90: no face ends up flipped against the face it came from). Each level
+// keeps ceil(V / factor) vertices of the level before it (6,706 -> 1,677 -> 420
+// -> 105 -> 27 for the ICT face).
 //
 // Operators between a fine level (V_f vertices) and the next coarser one
 // (V_c vertices):
@@ -20,6 +22,12 @@
 //         point on the coarse mesh (Ericson; up to 3 non-negative weights
 //         summing to 1); a surviving vertex maps exactly onto itself, so
 //         down * up is the identity on coarse vertices.
+//
+// Measured on the ICT face (6,706 vertices, ~271 mm across; Release build,
+// 2-core machine): 0.2-0.3 s to build; 26,534 vertices 0.9-1.3 s. Distance from
+// a fine vertex to its up-sampled position, mean / max in mm, per level:
+// 0.070 / 3.17, 0.291 / 1.96, 1.16 / 6.72, 4.37 / 22.5 (hierarchy_test
+// asserts bounds ~30% above these).
 //
 // Units: the mesh's (millimetres for facetune data). Thread-safety: free
 // functions over values; safe to call concurrently.
@@ -41,6 +49,10 @@ struct HierarchyOptions {
   // Vertex-count reduction per level: a level keeps ceil(V / factor)
   // vertices of the one before. Must be >= 1 (1 copies the mesh).
   int factor = 4;
+  // A collapse is rejected if it would leave a face around it turned by
+  // this much or more from that face's normal in the finer level, in
+  // degrees (90: reject flips). In (0, 180].
+  float max_normal_deviation_degrees = 90.0f;
 };
 
 struct HierarchyLevel {
@@ -50,6 +62,8 @@ struct HierarchyLevel {
   Mesh mesh;
   // [V_coarse] int32: index in the finer level of each coarse vertex.
   std::vector<int32_t> kept;
+  // [F_coarse] int32: the finer-level face each coarse face is (ascending).
+  std::vector<int32_t> face_origin;
   SparseOp down;  // (V_coarse, V_fine), values 1
   SparseOp up;    // (V_fine, V_coarse), barycentric weights
 };

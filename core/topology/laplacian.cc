@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -9,6 +10,16 @@
 namespace facetune {
 
 absl::StatusOr<UniformLaplacian> UniformLaplacian::Create(const Mesh& mesh) {
+  try {
+    return CreateOrThrow(mesh);
+  } catch (const std::exception& e) {  // allocation failure
+    return absl::ResourceExhaustedError(
+        absl::StrCat("building the Laplacian: ", e.what()));
+  }
+}
+
+absl::StatusOr<UniformLaplacian> UniformLaplacian::CreateOrThrow(
+    const Mesh& mesh) {
   const int64_t v_count = mesh.num_vertices();
   std::vector<std::vector<int32_t>> adj(v_count);
   for (int64_t f = 0; f < mesh.num_faces(); ++f) {

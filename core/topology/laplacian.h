@@ -50,6 +50,7 @@ class UniformLaplacian {
 
  private:
   UniformLaplacian() = default;
+  static absl::StatusOr<UniformLaplacian> CreateOrThrow(const Mesh& mesh);
   double MeshLoss(const float* xyz) const;
 
   std::vector<int32_t> offsets_;

@@ -3,6 +3,7 @@
 #include <zlib.h>
 
 #include <cstring>
+#include <exception>
 #include <limits>
 #include <utility>
 
@@ -220,8 +221,9 @@ absl::Status CheckMesh(const Mesh& m, const std::string& what) {
   return absl::OkStatus();
 }
 
-absl::Status CheckLevel(const HierarchyLevel& level, int64_t fine_count,
+absl::Status CheckLevel(const HierarchyLevel& level, const Mesh& fine,
                         size_t l) {
+  const int64_t fine_count = fine.num_vertices();
   const std::string where = absl::StrCat("hierarchy level ", l + 1);
   RETURN_IF_ERROR(CheckMesh(level.mesh, where + " mesh"));
   const int64_t coarse = level.mesh.num_vertices();
@@ -234,6 +236,19 @@ absl::Status CheckLevel(const HierarchyLevel& level, int64_t fine_count,
     if (k < 0 || k >= fine_count) {
       return absl::InvalidArgumentError(absl::StrCat(
           where, ": kept index ", k, " outside [0, ", fine_count, ")"));
+    }
+  }
+  const int64_t fine_faces = fine.num_faces();
+  if (static_cast<int64_t>(level.face_origin.size()) !=
+      level.mesh.num_faces()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(where, ": ", level.face_origin.size(),
+                     " face origins for ", level.mesh.num_faces(), " faces"));
+  }
+  for (int32_t k : level.face_origin) {
+    if (k < 0 || k >= fine_faces) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          where, ": face origin ", k, " outside [0, ", fine_faces, ")"));
     }
   }
   if (level.down.out != coarse || level.down.in != fine_count ||
@@ -258,8 +273,8 @@ absl::StatusOr<MeshHierarchy> ParseHierarchy(absl::string_view payload) {
   }
   RETURN_IF_ERROR(r.Mesh_(&h.input));
   RETURN_IF_ERROR(CheckMesh(h.input, "hierarchy input mesh"));
-  // Each level takes at least 16 + 8 + 2 * 24 bytes.
-  if (levels > r.Remaining() / 72) {
+  // Each level takes at least 16 + 2 * 8 + 2 * 24 bytes.
+  if (levels > r.Remaining() / 80) {
     return absl::DataLossError(
         absl::StrCat("truncated: ", levels, " hierarchy levels announced"));
   }
@@ -270,9 +285,12 @@ absl::StatusOr<MeshHierarchy> ParseHierarchy(absl::string_view payload) {
     RETURN_IF_ERROR(r.Count(4, "kept index", &n));
     level.kept.resize(n);
     for (auto& k : level.kept) RETURN_IF_ERROR(r.I32(&k));
+    RETURN_IF_ERROR(r.Count(4, "face origin", &n));
+    level.face_origin.resize(n);
+    for (auto& k : level.face_origin) RETURN_IF_ERROR(r.I32(&k));
     RETURN_IF_ERROR(r.Op(&level.down));
     RETURN_IF_ERROR(r.Op(&level.up));
-    RETURN_IF_ERROR(CheckLevel(level, h.MeshAt(l).num_vertices(), l));
+    RETURN_IF_ERROR(CheckLevel(level, h.MeshAt(l), l));
     h.levels.push_back(std::move(level));
   }
   if (r.Remaining() != 0) {
@@ -327,6 +345,8 @@ std::string SerializeHierarchy(const MeshHierarchy& h) {
     w.Mesh_(level.mesh);
     w.U64(level.kept.size());
     for (int32_t k : level.kept) w.I32(k);
+    w.U64(level.face_origin.size());
+    for (int32_t k : level.face_origin) w.I32(k);
     w.Op(level.down);
     w.Op(level.up);
   }
@@ -336,7 +356,12 @@ std::string SerializeHierarchy(const MeshHierarchy& h) {
 absl::StatusOr<MeshHierarchy> DeserializeHierarchy(absl::string_view bytes) {
   ASSIGN_OR_RETURN(absl::string_view payload,
                    Unframe(kHierarchyMagic, "hierarchy", bytes));
-  return ParseHierarchy(payload);
+  try {
+    return ParseHierarchy(payload);
+  } catch (const std::exception& e) {  // allocation failure
+    return absl::ResourceExhaustedError(
+        absl::StrCat("loading a hierarchy: ", e.what()));
+  }
 }
 
 std::string SerializeSpirals(const Spirals& s) {
@@ -352,7 +377,12 @@ std::string SerializeSpirals(const Spirals& s) {
 absl::StatusOr<Spirals> DeserializeSpirals(absl::string_view bytes) {
   ASSIGN_OR_RETURN(absl::string_view payload,
                    Unframe(kSpiralsMagic, "spirals", bytes));
-  return ParseSpirals(payload);
+  try {
+    return ParseSpirals(payload);
+  } catch (const std::exception& e) {  // allocation failure
+    return absl::ResourceExhaustedError(
+        absl::StrCat("loading spirals: ", e.what()));
+  }
 }
 
 }  // namespace facetune

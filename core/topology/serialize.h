@@ -8,7 +8,8 @@
 //   payload   `size` bytes (below)
 //   crc32     uint32    zlib CRC-32 of every byte before it
 // Hierarchy payload: int32 factor, uint32 level count, the input mesh, then
-// per level: mesh, uint64 n + n int32 kept indices, down op, up op.
+// per level: mesh, uint64 n + n int32 kept indices, uint64 m + m int32 face
+// origins, down op, up op.
 //   mesh: uint64 V, uint64 F, V*3 float32 positions, F*3 int32 triangles.
 //   op:   int64 out, int64 in, uint64 nnz, nnz int64 rows, nnz int64 cols,
 //         nnz float32 values.

@@ -7,6 +7,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/topology/hierarchy.h"
 #include "core/topology/openmesh_internal.h"
 #include "core/util/status_macros.h"
 
@@ -182,6 +183,21 @@ absl::StatusOr<Spirals> ComputeSpirals(const Mesh& mesh,
     return absl::InternalError(
         absl::StrCat("spiral computation failed: ", e.what()));
   }
+}
+
+absl::StatusOr<std::vector<Spirals>> ComputeHierarchySpirals(
+    const MeshHierarchy& hierarchy, const SpiralOptions& options) {
+  std::vector<Spirals> out;
+  for (size_t l = 0; l <= hierarchy.levels.size(); ++l) {
+    absl::StatusOr<Spirals> s = ComputeSpirals(hierarchy.MeshAt(l), options);
+    if (!s.ok()) {
+      return absl::Status(
+          s.status().code(),
+          absl::StrCat("spirals of level ", l, ": ", s.status().message()));
+    }
+    out.push_back(*std::move(s));
+  }
+  return out;
 }
 
 }  // namespace facetune

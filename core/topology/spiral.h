@@ -22,11 +22,14 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "core/mesh/mesh.h"
 
 namespace facetune {
+
+struct MeshHierarchy;  // core/topology/hierarchy.h
 
 struct SpiralOptions {
   // Number of entries per vertex (SpiralNet++ and FaceTuneGAN use 9).
@@ -58,6 +61,12 @@ bool SpiralsEqual(const Spirals& a, const Spirals& b);
 // length * dilation vertices in the mesh.
 absl::StatusOr<Spirals> ComputeSpirals(const Mesh& mesh,
                                        const SpiralOptions& options = {});
+
+// Spirals of every level of a hierarchy, level 0 (its input) first, with the
+// same options for all. Same errors as ComputeSpirals, prefixed with the
+// level.
+absl::StatusOr<std::vector<Spirals>> ComputeHierarchySpirals(
+    const MeshHierarchy& hierarchy, const SpiralOptions& options = {});
 
 }  // namespace facetune
 

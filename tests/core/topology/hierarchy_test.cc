@@ -1,5 +1,6 @@
 #include "core/topology/hierarchy.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -172,11 +173,11 @@ TEST(HierarchyTest, IctLevelsOperatorsAndDistance) {
   ASSERT_EQ(h.levels.size(), 4u);
   const int64_t expected[] = {1677, 420, 105, 27};
   // Distance (mm) from each fine vertex to its up-sampled position, i.e. to
-  // the coarse surface. Measured (Release, this commit): mean / max
-  // 0.070 / 3.17, 0.288 / 1.96, 1.14 / 6.72, 4.76 / 37.9; the bounds leave
-  // about 30% for changes in tie-breaking. The face is ~271 mm across.
+  // the coarse surface. Measured (Release): mean / max 0.070 / 3.17,
+  // 0.291 / 1.96, 1.16 / 6.72, 4.37 / 22.5; the bounds leave about 30% for
+  // changes in tie-breaking. The face is ~271 mm across.
   const double mean_bound[] = {0.1, 0.4, 1.5, 6.0};
-  const double max_bound[] = {4.0, 2.6, 9.0, 45.0};
+  const double max_bound[] = {4.0, 2.6, 9.0, 30.0};
   for (size_t l = 0; l < 4; ++l) {
     EXPECT_EQ(h.levels[l].mesh.num_vertices(), expected[l]);
     CheckLevel(h.MeshAt(l), h.levels[l], "ICT level " + std::to_string(l + 1));
@@ -192,6 +193,39 @@ TEST(HierarchyTest, IctLevelsOperatorsAndDistance) {
             << BoundingBoxDiagonal(ict.positions) << "\n";
   ASSERT_OK_AND_ASSIGN(again, BuildHierarchy(ict));
   EXPECT_TRUE(HierarchiesEqual(h, again));
+}
+
+Eigen::Vector3d FaceNormal(const Mesh& m, int64_t f) {
+  const Eigen::Vector3d a =
+      m.positions.row(m.triangles(f, 0)).transpose().cast<double>();
+  const Eigen::Vector3d b =
+      m.positions.row(m.triangles(f, 1)).transpose().cast<double>();
+  const Eigen::Vector3d c =
+      m.positions.row(m.triangles(f, 2)).transpose().cast<double>();
+  return (b - a).cross(c - a);
+}
+
+// No coarse face is flipped against the finer-level face it came from.
+TEST(HierarchyTest, IctCoarseFacesAreNotFlipped) {
+  ASSERT_OK_AND_ASSIGN(h, BuildHierarchy(testing::IctNeutral()));
+  for (size_t l = 0; l < h.levels.size(); ++l) {
+    const HierarchyLevel& level = h.levels[l];
+    const Mesh& fine = h.MeshAt(l);
+    ASSERT_EQ(static_cast<int64_t>(level.face_origin.size()),
+              level.mesh.num_faces());
+    int flipped = 0;
+    double min_cos = 1;
+    for (int64_t f = 0; f < level.mesh.num_faces(); ++f) {
+      const int64_t g = level.face_origin[f];
+      const Eigen::Vector3d n = FaceNormal(level.mesh, f).normalized();
+      const Eigen::Vector3d n0 = FaceNormal(fine, g).normalized();
+      min_cos = std::min(min_cos, n.dot(n0));
+      if (n.dot(n0) <= 0) ++flipped;
+    }
+    std::cout << "level " << l + 1 << ": smallest cos to the origin face "
+              << min_cos << "\n";
+    EXPECT_EQ(flipped, 0) << "level " << l + 1;
+  }
 }
 
 TEST(HierarchyTest, IctSubdividedLevels) {

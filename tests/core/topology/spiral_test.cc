@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "core/topology/hierarchy.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/core/topology/test_meshes.h"
@@ -127,6 +128,23 @@ TEST(SpiralTest, IctEveryVertex) {
   }
   ASSERT_OK_AND_ASSIGN(again, ComputeSpirals(ict));
   EXPECT_TRUE(SpiralsEqual(s, again));
+}
+
+// Every coarse level of the ICT hierarchy is manifold enough for OpenMesh
+// and gets valid spirals.
+TEST(SpiralTest, IctHierarchyLevels) {
+  ASSERT_OK_AND_ASSIGN(h, BuildHierarchy(testing::IctNeutral()));
+  ASSERT_OK_AND_ASSIGN(all, ComputeHierarchySpirals(h));
+  ASSERT_EQ(all.size(), 5u);
+  for (size_t l = 0; l < all.size(); ++l) {
+    const Spirals& s = all[l];
+    ASSERT_EQ(s.num_vertices(), h.MeshAt(l).num_vertices());
+    for (int v = 0; v < s.num_vertices(); ++v) {
+      const std::vector<int32_t> row = Row(s, v);
+      ASSERT_EQ(row[0], v);
+      ASSERT_EQ(std::set<int32_t>(row.begin(), row.end()).size(), row.size());
+    }
+  }
 }
 
 }  // namespace
