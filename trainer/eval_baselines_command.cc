@@ -54,11 +54,16 @@ absl::Status RunEvalBaselines(const EvalBaselinesOptions& options) {
       SampleTriplets(ds, split.test_subjects, options.triplets);
 
   std::vector<MethodReport> methods;
-  std::vector<std::pair<std::string, TransferFn>> fns = {{"offset copy", OffsetCopy()}};
+  struct Method {
+    std::string name;
+    std::string label;  // for the error maps
+    TransferFn fn;
+  };
+  std::vector<Method> fns = {{"offset copy", "offset", OffsetCopy()}};
   if (options.deformation_transfer) {
-    fns.emplace_back("deformation transfer", DeformationTransferFn(ds));
+    fns.push_back({"deformation transfer", "DT", DeformationTransferFn(ds)});
   }
-  for (const auto& [name, fn] : fns) {
+  for (const auto& [name, label, fn] : fns) {
     t0 = std::chrono::steady_clock::now();
     MethodReport m;
     m.name = name;
@@ -121,9 +126,9 @@ absl::Status RunEvalBaselines(const EvalBaselinesOptions& options) {
                       &ds.samples[ds.Find(t.style_subject, 0)].positions,
                       t.content_subject};
     std::vector<NamedPrediction> row;
-    for (const auto& [name, fn] : fns) {
-      ASSIGN_OR_RETURN(Positions p, fn(in));
-      row.push_back({name, std::move(p)});
+    for (const Method& m : fns) {
+      ASSIGN_OR_RETURN(Positions p, m.fn(in));
+      row.push_back({m.label, std::move(p)});
     }
     shown.push_back(t);
     preds.push_back(std::move(row));

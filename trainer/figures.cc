@@ -83,7 +83,7 @@ absl::Status WriteErrorMaps(
       const std::vector<Eigen::Vector3f> colors = ErrorColors(err, max_mm);
       tiles.push_back(Render(ds, p.positions, &colors));
       labels.push_back(
-          absl::StrFormat("%s %.2f mm", p.method, Avd(p.positions, truth)));
+          absl::StrFormat("%s %.2f mm", p.label, Avd(p.positions, truth)));
     }
     columns = 3 + static_cast<int>(predictions[t].size());
   }

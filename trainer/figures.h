@@ -21,7 +21,7 @@ absl::Status WriteExpressionContactSheet(const Dataset& dataset, int subject,
 
 // A method's prediction for one triplet, to be drawn beside the ground truth.
 struct NamedPrediction {
-  std::string method;
+  std::string label;    // short, drawn under the tile with the AVD ("DT")
   Positions positions;  // [V, 3] float32 mm
 };
 

@@ -47,12 +47,27 @@ std::vector<Eigen::Vector3d> VertexNormals(const Positions& p, const Triangles& 
   return n;
 }
 
+// Neighbour averaging of unit vectors, renormalised.
+void SmoothNormals(const std::vector<std::vector<int>>& nb, int iterations,
+                   std::vector<Eigen::Vector3d>* n) {
+  std::vector<Eigen::Vector3d> tmp(n->size());
+  for (int it = 0; it < iterations; ++it) {
+    for (size_t v = 0; v < n->size(); ++v) {
+      Eigen::Vector3d sum = (*n)[v];
+      for (int u : nb[v]) sum += (*n)[u];
+      tmp[v] = sum.normalized();
+    }
+    n->swap(tmp);
+  }
+}
+
 Eigen::Matrix3d RotateOnto(const Eigen::Vector3d& from, const Eigen::Vector3d& to,
-                           double gain) {
+                           double gain, double max_angle) {
   const Eigen::Vector3d axis = from.cross(to);
   const double s = axis.norm();
   if (s < 1e-12) return Eigen::Matrix3d::Identity();
-  const double angle = gain * std::atan2(s, from.dot(to));
+  const double angle =
+      std::min(max_angle, gain * std::atan2(s, from.dot(to)));
   return Eigen::AngleAxisd(angle, axis / s).toRotationMatrix();
 }
 
@@ -288,8 +303,13 @@ Positions IctSynth::Expression(const SubjectParams& shape,
     }
     r.swap(tmp);
   }
-  const std::vector<Eigen::Vector3d> n0 = VertexNormals(n, model_.neutral.triangles);
-  const std::vector<Eigen::Vector3d> n1 = VertexNormals(x, model_.neutral.triangles);
+  // Smoothed normals: the lips and eyelids are thin, and raw normals there
+  // differ between faces by more than their shape does.
+  std::vector<Eigen::Vector3d> n0 = VertexNormals(n, model_.neutral.triangles);
+  std::vector<Eigen::Vector3d> n1 = VertexNormals(x, model_.neutral.triangles);
+  SmoothNormals(neighbours_, options_.smoothing_iterations, &n0);
+  SmoothNormals(neighbours_, options_.smoothing_iterations, &n1);
+  const double max_angle = options_.max_rotation_deg * M_PI / 180.0;
   // Jaw hinge about the subject's pivot.
   const Eigen::Vector3d pivot = pivot_ + shape.pivot_shift;
   Positions out(num_v, 3);
@@ -302,9 +322,9 @@ Positions IctSynth::Expression(const SubjectParams& shape,
     const double s = std::clamp(
         std::pow(std::max(1e-3, 1.0 + options_.scale_gain * (r[v] - 1.0)),
                  options_.scale_exponent),
-        0.25, 4.0);
+        options_.min_scale, options_.max_scale);
     const Eigen::Vector3d dv = d.row(v).transpose();
-    p += s * (RotateOnto(n0[v], n1[v], options_.rotation_gain) * dv);
+    p += s * (RotateOnto(n0[v], n1[v], options_.rotation_gain, max_angle) * dv);
     out.row(v) = p.cast<float>().transpose();
   }
   return out;
@@ -356,6 +376,9 @@ absl::StatusOr<Dataset> GenerateIctCoupled(const IctSynth& synth,
                      {"scale_exponent", opt.scale_exponent},
                      {"rotation_gain", opt.rotation_gain},
                      {"smoothing_iterations", opt.smoothing_iterations},
+                     {"min_scale", opt.min_scale},
+                     {"max_scale", opt.max_scale},
+                     {"max_rotation_deg", opt.max_rotation_deg},
                      {"pivot_shift_mm", opt.pivot_shift_mm},
                      {"intensity_sigma", opt.intensity_sigma},
                      {"asymmetry_sigma", opt.asymmetry_sigma}};

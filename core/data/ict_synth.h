@@ -10,9 +10,9 @@
 //     linear part  d_v = sum_k w'_k E_k(v)   (all blendshapes but jawOpen)
 //                  w'_k = w_k * intensity_c * (1 +- asymmetry_c on _L / _R)
 //     morphology   d'_v = s_cv R_cv d_v, where s_cv = (1 + g_s (r_cv - 1))^p
-//                  from the local edge-length ratio r_cv of X_c to N, and
-//                  R_cv rotates N's vertex normal onto X_c's, its angle
-//                  amplified by g_r;
+//                  (clamped) from the smoothed local edge-length ratio r_cv
+//                  of X_c to N, and R_cv rotates N's smoothed vertex normal
+//                  onto X_c's, its angle amplified by g_r and capped;
 //     jaw          jawOpen is a hinge: X_c rotates about the x axis through
 //                  an identity-specific pivot p_c by w' * theta_max * m_v
 //                  (m_v: ICT's jawOpen displacement, normalised to [0, 1]).
@@ -64,7 +64,10 @@ struct SynthOptions {
   double scale_gain = 4.0;         // g_s: amplifies local size differences
   double scale_exponent = 1.5;     // p: nonlinear size law
   double rotation_gain = 2.0;      // g_r: amplifies normal rotation angles
-  int smoothing_iterations = 10;   // neighbour averaging of the size ratio
+  int smoothing_iterations = 10;   // neighbour averaging of ratio and normals
+  double min_scale = 0.5;          // clamp of the size factor s
+  double max_scale = 2.0;
+  double max_rotation_deg = 25.0;  // cap of the amplified normal rotation
   double pivot_shift_mm = 8.0;     // sd of the identity-specific jaw pivot shift
   // Per-subject style: the part no transfer method can know (the floor).
   double intensity_sigma = 0.08;   // log-normal sd of expression intensity
