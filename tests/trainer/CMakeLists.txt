@@ -1,0 +1,3 @@
+add_test(NAME trainer.synth_eval_baselines_e2e
+  COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/trainer_e2e_test.sh $<TARGET_FILE:facetune-train>)
