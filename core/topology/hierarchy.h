@@ -15,6 +15,15 @@
 // keeps ceil(V / factor) vertices of the level before it (6,706 -> 1,677 -> 420
 // -> 105 -> 27 for the ICT face).
 //
+// Implementation: OpenMesh's DecimaterT (an updatable heap holding, per
+// vertex, its cheapest legal outgoing halfedge collapse) with two custom
+// modules, the CoMA quadric and the normal check above. Differences from
+// CoMA's qslim_decimator_transformer: CoMA checks no legality at all (it may
+// create non-manifold edges and flipped faces, which OpenMesh cannot
+// represent); vertices of the input that no face uses are dropped at level 1,
+// as CoMA does. Ties in cost are broken by OpenMesh's heap order, which is
+// deterministic for a given mesh.
+//
 // Operators between a fine level (V_f vertices) and the next coarser one
 // (V_c vertices):
 //   down: (V_c, V_f), coarse vertex j = fine vertex k_j (one 1 per row).
