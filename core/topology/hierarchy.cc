@@ -86,7 +86,8 @@ class OriginalNormalT : public OpenMesh::Decimater::ModBaseT<MeshT> {
   ~OriginalNormalT() override { Base::mesh().remove_property(original_); }
 
   void set_max_deviation_degrees(double degrees) {
-    min_cos_ = std::cos(degrees * M_PI / 180.0);
+    constexpr double kPi = 3.14159265358979323846;
+    min_cos_ = std::cos(degrees * kPi / 180.0);
   }
 
   void initialize() override {
