@@ -6,6 +6,7 @@ add_subdirectory(render)
 add_subdirectory(topology)
 add_subdirectory(data)
 add_subdirectory(eval)
+add_subdirectory(nn)
 
 # Evaluation protocol and baselines (metrics, offset copy, reports).
 add_library(facetune_eval eval/metrics.cc eval/report.cc)

@@ -1,0 +1,169 @@
+#include "core/nn/csr_op.h"
+
+#include <ATen/Parallel.h>
+#include <torch/csrc/autograd/custom_function.h>
+
+#include <algorithm>
+#include <numeric>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+
+namespace facetune {
+namespace {
+
+using torch::autograd::AutogradContext;
+using torch::autograd::variable_list;
+
+// y[b, r, :] = sum_j val[j] * x[b, col[j], :] over CSR rows, no autograd.
+at::Tensor CsrKernel(const at::Tensor& x, int64_t out_rows,
+                     const at::Tensor& row_ptr, const at::Tensor& col,
+                     const at::Tensor& val, bool unit) {
+  const at::Tensor xc = x.contiguous();
+  const int64_t batch = xc.size(0), in_rows = xc.size(1), ch = xc.size(2);
+  at::Tensor y = at::empty({batch, out_rows, ch}, xc.options());
+  const float* xp = xc.data_ptr<float>();
+  float* yp = y.data_ptr<float>();
+  const int64_t* rp = row_ptr.data_ptr<int64_t>();
+  const int64_t* cp = col.data_ptr<int64_t>();
+  const float* vp = val.data_ptr<float>();
+  const int64_t total = batch * out_rows;
+  // Grain: rows of ~32 channels each; keep tasks >= ~16k floats.
+  const int64_t grain = std::max<int64_t>(1, 16384 / std::max<int64_t>(ch, 1));
+  at::parallel_for(0, total, grain, [&](int64_t begin, int64_t end) {
+    for (int64_t i = begin; i < end; ++i) {
+      const int64_t b = i / out_rows, r = i % out_rows;
+      float* dst = yp + i * ch;
+      const float* base = xp + b * in_rows * ch;
+      const int64_t j0 = rp[r], j1 = rp[r + 1];
+      if (j0 == j1) {
+        std::fill(dst, dst + ch, 0.0f);
+        continue;
+      }
+      if (unit) {
+        const float* src = base + cp[j0] * ch;
+        std::copy(src, src + ch, dst);
+        for (int64_t j = j0 + 1; j < j1; ++j) {
+          const float* s = base + cp[j] * ch;
+          for (int64_t c = 0; c < ch; ++c) dst[c] += s[c];
+        }
+      } else {
+        const float w0 = vp[j0];
+        const float* src = base + cp[j0] * ch;
+        for (int64_t c = 0; c < ch; ++c) dst[c] = w0 * src[c];
+        for (int64_t j = j0 + 1; j < j1; ++j) {
+          const float w = vp[j];
+          const float* s = base + cp[j] * ch;
+          for (int64_t c = 0; c < ch; ++c) dst[c] += w * s[c];
+        }
+      }
+    }
+  });
+  return y;
+}
+
+struct CsrApplyFunction : public torch::autograd::Function<CsrApplyFunction> {
+  // Tensors: forward operator (rp, col, val) and its transpose (trp, tcol,
+  // tval); sizes: out rows of the forward, in rows (= out of the transpose).
+  static at::Tensor forward(AutogradContext* ctx, const at::Tensor& x,
+                            const at::Tensor& rp, const at::Tensor& col,
+                            const at::Tensor& val, const at::Tensor& trp,
+                            const at::Tensor& tcol, const at::Tensor& tval,
+                            int64_t out_rows, int64_t in_rows, bool unit) {
+    ctx->save_for_backward({rp, col, val, trp, tcol, tval});
+    ctx->saved_data["out_rows"] = out_rows;
+    ctx->saved_data["in_rows"] = in_rows;
+    ctx->saved_data["unit"] = unit;
+    return CsrKernel(x, out_rows, rp, col, val, unit);
+  }
+
+  static variable_list backward(AutogradContext* ctx, variable_list grad) {
+    const auto saved = ctx->get_saved_variables();
+    const int64_t out_rows = ctx->saved_data["out_rows"].toInt();
+    const int64_t in_rows = ctx->saved_data["in_rows"].toInt();
+    const bool unit = ctx->saved_data["unit"].toBool();
+    // d/dx of A x is A^T g: the same function on the transposed operator,
+    // so this is differentiable again.
+    at::Tensor gx = CsrApplyFunction::apply(grad[0], saved[3], saved[4],
+                                            saved[5], saved[0], saved[1],
+                                            saved[2], in_rows, out_rows, unit);
+    (void)out_rows;
+    return {gx,          at::Tensor(), at::Tensor(), at::Tensor(),
+            at::Tensor(), at::Tensor(), at::Tensor(), at::Tensor(),
+            at::Tensor(), at::Tensor()};
+  }
+};
+
+// CSR (row_ptr, col, val) of the COO triplets sorted by (row, col).
+void ToCsr(int64_t rows, const std::vector<int64_t>& r,
+           const std::vector<int64_t>& c, const std::vector<float>& v,
+           at::Tensor* row_ptr, at::Tensor* col, at::Tensor* val) {
+  std::vector<int64_t> order(r.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int64_t a, int64_t b) {
+    return r[a] != r[b] ? r[a] < r[b] : c[a] < c[b];
+  });
+  *row_ptr = at::zeros({rows + 1}, at::kLong);
+  *col = at::empty({static_cast<int64_t>(r.size())}, at::kLong);
+  *val = at::empty({static_cast<int64_t>(r.size())}, at::kFloat);
+  int64_t* rp = row_ptr->data_ptr<int64_t>();
+  int64_t* cp = col->data_ptr<int64_t>();
+  float* vp = val->data_ptr<float>();
+  for (size_t k = 0; k < order.size(); ++k) {
+    rp[r[order[k]] + 1] += 1;
+    cp[k] = c[order[k]];
+    vp[k] = v[order[k]];
+  }
+  for (int64_t i = 0; i < rows; ++i) rp[i + 1] += rp[i];
+}
+
+std::shared_ptr<const CsrOperator> Build(int64_t out, int64_t in,
+                                         const std::vector<int64_t>& r,
+                                         const std::vector<int64_t>& c,
+                                         const std::vector<float>& v) {
+  auto op = std::make_shared<CsrOperator>();
+  op->out = out;
+  op->in = in;
+  ToCsr(out, r, c, v, &op->row_ptr, &op->col, &op->val);
+  ToCsr(in, c, r, v, &op->t_row_ptr, &op->t_col, &op->t_val);
+  op->unit = std::all_of(v.begin(), v.end(), [](float w) { return w == 1.0f; });
+  return op;
+}
+
+}  // namespace
+
+absl::StatusOr<std::shared_ptr<const CsrOperator>> MakeCsr(const SparseOp& op) {
+  if (absl::Status s = ValidateSparseOp(op); !s.ok()) return s;
+  return Build(op.out, op.in, op.rows, op.cols, op.values);
+}
+
+std::shared_ptr<const CsrOperator> MakeSpiralCsr(const Spirals& spirals) {
+  const int64_t v = spirals.num_vertices(), l = spirals.length;
+  std::vector<int64_t> r(static_cast<size_t>(v * l)), c(r.size());
+  for (int64_t i = 0; i < v; ++i) {
+    for (int64_t k = 0; k < l; ++k) {
+      r[i * l + k] = i * l + k;
+      c[i * l + k] = spirals.indices(i, k);
+    }
+  }
+  return Build(v * l, v, r, c, std::vector<float>(r.size(), 1.0f));
+}
+
+at::Tensor CsrApply(const at::Tensor& x, const CsrOperator& op) {
+  TORCH_CHECK(x.dim() == 3 && x.size(1) == op.in && x.scalar_type() == at::kFloat,
+              "CsrApply: expected [B, ", op.in, ", C] float32, got ", x.sizes());
+  return CsrApplyFunction::apply(x, op.row_ptr, op.col, op.val, op.t_row_ptr,
+                                 op.t_col, op.t_val, op.out, op.in, op.unit);
+}
+
+at::Tensor CsrApplyReference(const at::Tensor& x, const CsrOperator& op) {
+  // Expand CSR rows back to COO.
+  const at::Tensor counts = op.row_ptr.slice(0, 1) - op.row_ptr.slice(0, 0, -1);
+  const at::Tensor rows =
+      at::repeat_interleave(at::arange(op.out, at::kLong), counts);
+  at::Tensor g = x.index_select(1, op.col) * op.val.view({1, -1, 1});
+  return at::zeros({x.size(0), op.out, x.size(2)}, x.options())
+      .index_add(1, rows, g);
+}
+
+}  // namespace facetune

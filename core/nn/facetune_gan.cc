@@ -1,0 +1,167 @@
+#include "core/nn/facetune_gan.h"
+
+#include <torch/nn/functional/activation.h>
+#include <torch/nn/modules/activation.h>
+
+#include "absl/strings/str_cat.h"
+
+namespace facetune {
+namespace {
+
+torch::nn::Sequential Mlp(int64_t in, const std::vector<int64_t>& widths,
+                          int64_t out) {
+  torch::nn::Sequential s;
+  int64_t prev = in;
+  for (int64_t w : widths) {
+    s->push_back(torch::nn::Linear(prev, w));
+    s->push_back(torch::nn::ReLU());
+    prev = w;
+  }
+  s->push_back(torch::nn::Linear(prev, out));
+  return s;
+}
+
+}  // namespace
+
+absl::StatusOr<std::shared_ptr<const NetTopology>> MakeNetTopology(
+    const MeshHierarchy& h, const std::vector<Spirals>& spirals) {
+  if (spirals.size() != h.levels.size() + 1) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "need ", h.levels.size() + 1, " spiral sets, got ", spirals.size()));
+  }
+  auto t = std::make_shared<NetTopology>();
+  t->spiral_length = spirals[0].length;
+  for (size_t l = 0; l <= h.levels.size(); ++l) {
+    if (spirals[l].num_vertices() != h.MeshAt(l).num_vertices() ||
+        spirals[l].length != t->spiral_length) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "spirals of level ", l, " do not match the hierarchy"));
+    }
+    t->sizes.push_back(h.MeshAt(l).num_vertices());
+    t->spirals.push_back(MakeSpiralCsr(spirals[l]));
+  }
+  for (const HierarchyLevel& level : h.levels) {
+    auto down = MakeCsr(level.down);
+    if (!down.ok()) return down.status();
+    auto up = MakeCsr(level.up);
+    if (!up.ok()) return up.status();
+    t->down.push_back(*down);
+    t->up.push_back(*up);
+  }
+  return std::shared_ptr<const NetTopology>(std::move(t));
+}
+
+GeneratorImpl::GeneratorImpl(std::shared_ptr<const NetTopology> topology,
+                             GeneratorOptions options)
+    : topo_(std::move(topology)), options_(std::move(options)) {
+  const auto& ch = options_.channels;
+  const int64_t levels = static_cast<int64_t>(ch.size());
+  TORCH_CHECK(levels >= 1 && levels <= static_cast<int64_t>(topo_->down.size()),
+              "Generator: ", levels, " channel levels but the hierarchy has ",
+              topo_->down.size());
+  const int64_t len = topo_->spiral_length;
+  const int64_t c_last = ch.back();
+  const int64_t v_last = topo_->sizes[levels];
+  for (int64_t i = 0; i < levels; ++i) {
+    const int64_t cin = i == 0 ? 3 : ch[i - 1];
+    SpiralBlockOptions c(SpiralConvOptions(cin, ch[i], topo_->spirals[i], len));
+    c.down = topo_->down[i];
+    SpiralBlockOptions s = c;
+    c.norm = Norm::kInstance;
+    enc_c_.push_back(register_module(absl::StrCat("enc_c", i), SpiralBlock(c)));
+    enc_s_.push_back(register_module(absl::StrCat("enc_s", i), SpiralBlock(s)));
+  }
+  for (int i = 0; i < 2; ++i) {
+    res_c_.push_back(register_module(
+        absl::StrCat("res_c", i),
+        SpiralResBlock(c_last, topo_->spirals[levels], len, Norm::kInstance)));
+    res_d_.push_back(register_module(
+        absl::StrCat("res_d", i),
+        SpiralResBlock(c_last, topo_->spirals[levels], len, Norm::kAdaIn)));
+  }
+  fc_c_ = register_module("fc_c", Mlp(v_last * c_last, {options_.hidden},
+                                      options_.content_dim));
+  fc_s_ = register_module("fc_s", Mlp(c_last, {options_.hidden}, options_.style_dim));
+  fc_d_ = register_module("fc_d", torch::nn::Linear(options_.content_dim,
+                                                    v_last * c_last));
+  // Decoder: level L -> 0, channels reversed; AdaIN on the first block.
+  int64_t cin = c_last;
+  int64_t first_out = 0;
+  for (int64_t i = 0; i < levels; ++i) {
+    const int64_t level = levels - 1 - i;  // output level of this block
+    const int64_t cout = level > 0 ? ch[level - 1] : ch[0];
+    SpiralBlockOptions d(SpiralConvOptions(cin, cout, topo_->spirals[level], len));
+    d.up = topo_->up[level];
+    d.norm = i == 0 ? Norm::kAdaIn : Norm::kNone;
+    if (i == 0) first_out = cout;
+    dec_.push_back(register_module(absl::StrCat("dec", i), SpiralBlock(d)));
+    cin = cout;
+  }
+  out_ = register_module(
+      "out", SpiralConv(SpiralConvOptions(cin, 3, topo_->spirals[0], len)));
+  // (mu, sigma) for the 4 blocks of the two res blocks, then the first block.
+  num_adain_ = 4 * 2 * c_last + 2 * first_out;
+  map_ = register_module("map", Mlp(options_.style_dim, options_.mapping, num_adain_));
+}
+
+torch::Tensor GeneratorImpl::content(const torch::Tensor& input) {
+  torch::Tensor x = input;
+  for (auto& b : enc_c_) x = b(x);
+  for (auto& r : res_c_) x = r(x);
+  return fc_c_->forward(x.flatten(1));
+}
+
+torch::Tensor GeneratorImpl::style(const torch::Tensor& input) {
+  torch::Tensor x = input;
+  for (auto& b : enc_s_) x = b(x);
+  return fc_s_->forward(x.mean(1));
+}
+
+torch::Tensor GeneratorImpl::decode(const torch::Tensor& content,
+                                    const torch::Tensor& style) {
+  const int64_t levels = static_cast<int64_t>(options_.channels.size());
+  const int64_t c = options_.channels.back();
+  const torch::Tensor p = map_->forward(style);  // [B, num_adain]
+  auto slice = [&](int64_t k, int64_t n) { return p.narrow(1, k, n); };
+  torch::Tensor x = fc_d_(content).view({-1, topo_->sizes[levels], c});
+  int64_t k = 0;
+  for (auto& r : res_d_) {
+    x = r(x, slice(k, c), slice(k + c, c), slice(k + 2 * c, c),
+          slice(k + 3 * c, c));
+    k += 4 * c;
+  }
+  const int64_t c0 = dec_[0]->out_channels();
+  x = dec_[0](x, slice(k, c0), slice(k + c0, c0));
+  for (size_t i = 1; i < dec_.size(); ++i) x = dec_[i](x);
+  return out_(x);
+}
+
+DiscriminatorImpl::DiscriminatorImpl(std::shared_ptr<const NetTopology> topo,
+                                     DiscriminatorOptions options) {
+  const auto& ch = options.channels;
+  const int64_t levels = static_cast<int64_t>(ch.size());
+  TORCH_CHECK(levels >= 1 && levels <= static_cast<int64_t>(topo->down.size()),
+              "Discriminator: too many levels");
+  for (int64_t i = 0; i < levels; ++i) {
+    SpiralBlockOptions o(SpiralConvOptions(i == 0 ? 3 : ch[i - 1], ch[i],
+                                           topo->spirals[i], topo->spiral_length));
+    o.down = topo->down[i];
+    blocks_.push_back(register_module(absl::StrCat("block", i), SpiralBlock(o)));
+  }
+  last_vertices_ = topo->sizes[levels];
+  last_channels_ = ch.back();
+  feat_ = register_module(
+      "feat", torch::nn::Linear(last_vertices_ * last_channels_, options.feature_dim));
+  cls_ = register_module("cls",
+                         torch::nn::Linear(options.feature_dim, options.num_classes));
+}
+
+std::pair<torch::Tensor, torch::Tensor> DiscriminatorImpl::forward(
+    const torch::Tensor& input) {
+  torch::Tensor x = input;
+  for (auto& b : blocks_) x = b(x);
+  const torch::Tensor f = torch::relu(feat_(x.flatten(1)));
+  return {cls_(f), f};
+}
+
+}  // namespace facetune

@@ -1,0 +1,94 @@
+// The FaceTuneGAN networks (Olivier, Baert et al. 2021) in libtorch:
+// content encoder (InstanceNorm), style encoder (mean over vertices), mapping
+// MLP to AdaIN parameters, AdaIN decoder, and the FUNIT multi-task
+// discriminator. Inputs are normalized positions [B, V, 3] float32.
+//
+// Thread-safety: modules are not thread-safe for training; for inference use
+// one module per thread or guard with InferenceMode and no parameter writes
+// (forward() is then safe to call concurrently).
+#ifndef FACETUNE_CORE_NN_FACETUNE_GAN_H_
+#define FACETUNE_CORE_NN_FACETUNE_GAN_H_
+
+#include <torch/nn/module.h>
+#include <torch/nn/modules/container/sequential.h>
+#include <torch/nn/modules/linear.h>
+#include <torch/nn/pimpl.h>
+
+#include <memory>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/nn/csr_op.h"
+#include "core/nn/layers.h"
+#include "core/topology/hierarchy.h"
+#include "core/topology/spiral.h"
+
+namespace facetune {
+
+// The operators of a mesh hierarchy, shared by every network built on it.
+struct NetTopology {
+  std::vector<int64_t> sizes;  // vertices per level, [levels + 1], input first
+  int64_t spiral_length = 9;
+  std::vector<std::shared_ptr<const CsrOperator>> spirals;  // [levels + 1]
+  std::vector<std::shared_ptr<const CsrOperator>> down;     // [levels], l -> l+1
+  std::vector<std::shared_ptr<const CsrOperator>> up;       // [levels], l+1 -> l
+};
+
+// InvalidArgument if the spirals do not match the hierarchy's levels.
+absl::StatusOr<std::shared_ptr<const NetTopology>> MakeNetTopology(
+    const MeshHierarchy& hierarchy, const std::vector<Spirals>& spirals);
+
+struct GeneratorOptions {
+  std::vector<int64_t> channels = {32, 32, 32, 64};  // per down-sampling level
+  int64_t content_dim = 4;   // paper's CoMA comparison: 4 + 4; FaceScape: 20 + 5
+  int64_t style_dim = 4;
+  int64_t hidden = 128;      // encoder MLP width
+  std::vector<int64_t> mapping = {128, 128, 16};  // style -> AdaIN MLP widths
+};
+
+class GeneratorImpl : public torch::nn::Module {
+ public:
+  GeneratorImpl(std::shared_ptr<const NetTopology> topology,
+                GeneratorOptions options);
+  torch::Tensor content(const torch::Tensor& x);  // [B, V, 3] -> [B, content]
+  torch::Tensor style(const torch::Tensor& x);    // [B, V, 3] -> [B, style]
+  // [B, content], [B, style] -> [B, V, 3]
+  torch::Tensor decode(const torch::Tensor& content, const torch::Tensor& style);
+  const GeneratorOptions& options() const { return options_; }
+  int64_t num_adain_params() const { return num_adain_; }
+
+ private:
+  std::shared_ptr<const NetTopology> topo_;
+  GeneratorOptions options_;
+  std::vector<SpiralBlock> enc_c_, enc_s_, dec_;
+  std::vector<SpiralResBlock> res_c_, res_d_;
+  torch::nn::Sequential fc_c_{nullptr}, fc_s_{nullptr}, map_{nullptr};
+  torch::nn::Linear fc_d_{nullptr};
+  SpiralConv out_{nullptr};
+  int64_t num_adain_ = 0;
+};
+TORCH_MODULE(Generator);
+
+struct DiscriminatorOptions {
+  std::vector<int64_t> channels = {32, 32, 32, 64};
+  int64_t feature_dim = 64;  // the layer feature matching compares
+  int64_t num_classes = 20;  // one logit per expression class
+};
+
+class DiscriminatorImpl : public torch::nn::Module {
+ public:
+  DiscriminatorImpl(std::shared_ptr<const NetTopology> topology,
+                    DiscriminatorOptions options);
+  // [B, V, 3] -> logits [B, classes] and features [B, feature_dim].
+  std::pair<torch::Tensor, torch::Tensor> forward(const torch::Tensor& x);
+
+ private:
+  std::vector<SpiralBlock> blocks_;
+  torch::nn::Linear feat_{nullptr}, cls_{nullptr};
+  int64_t last_vertices_ = 0, last_channels_ = 0;
+};
+TORCH_MODULE(Discriminator);
+
+}  // namespace facetune
+
+#endif  // FACETUNE_CORE_NN_FACETUNE_GAN_H_

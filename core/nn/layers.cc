@@ -1,0 +1,85 @@
+#include "core/nn/layers.h"
+
+#include <torch/nn/functional/activation.h>
+#include <torch/nn/init.h>
+
+#include <cmath>
+
+namespace facetune {
+
+SpiralConvImpl::SpiralConvImpl(SpiralConvOptions options)
+    : options_(std::move(options)) {
+  TORCH_CHECK(options_.spiral != nullptr, "SpiralConv needs a spiral operator");
+  TORCH_CHECK(options_.spiral->out == options_.spiral->in * options_.length,
+              "SpiralConv: operator rows != vertices * length");
+  linear_ = register_module(
+      "linear", torch::nn::Linear(options_.in_channels * options_.length,
+                                  options_.out_channels));
+  reset_parameters();
+}
+
+void SpiralConvImpl::reset_parameters() {
+  torch::NoGradGuard no_grad;
+  torch::nn::init::kaiming_uniform_(linear_->weight, /*a=*/1.0);
+  torch::nn::init::zeros_(linear_->bias);
+}
+
+torch::Tensor SpiralConvImpl::forward(const torch::Tensor& x) {
+  const int64_t b = x.size(0), v = x.size(1);
+  const torch::Tensor g = CsrApply(x, *options_.spiral);  // [B, V*L, C]
+  return linear_(g.view({b, v, options_.length * options_.in_channels}));
+}
+
+torch::Tensor InstanceNormVertices(const torch::Tensor& x, double eps) {
+  const torch::Tensor mean = x.mean(1, /*keepdim=*/true);
+  const torch::Tensor var = (x - mean).pow(2).mean(1, /*keepdim=*/true);
+  return (x - mean) * torch::rsqrt(var + eps);
+}
+
+torch::Tensor AdaIn(const torch::Tensor& x, const torch::Tensor& mu,
+                    const torch::Tensor& sigma) {
+  return InstanceNormVertices(x) * sigma.unsqueeze(1) + mu.unsqueeze(1);
+}
+
+SpiralBlockImpl::SpiralBlockImpl(SpiralBlockOptions options)
+    : options_(std::move(options)) {
+  conv_ = register_module("conv", SpiralConv(options_.conv));
+}
+
+torch::Tensor SpiralBlockImpl::forward(const torch::Tensor& input,
+                                       const torch::Tensor& mu,
+                                       const torch::Tensor& sigma) {
+  torch::Tensor x = options_.up ? CsrApply(input, *options_.up) : input;
+  x = conv_(x);
+  switch (options_.norm) {
+    case Norm::kInstance:
+      x = InstanceNormVertices(x);
+      break;
+    case Norm::kAdaIn:
+      x = AdaIn(x, mu, sigma);
+      break;
+    case Norm::kNone:
+      break;
+  }
+  x = torch::nn::functional::elu(x);
+  return options_.down ? CsrApply(x, *options_.down) : x;
+}
+
+SpiralResBlockImpl::SpiralResBlockImpl(int64_t channels,
+                                       std::shared_ptr<const CsrOperator> spiral,
+                                       int64_t length, Norm norm) {
+  SpiralBlockOptions o(SpiralConvOptions(channels, channels, spiral, length));
+  o.norm = norm;
+  a_ = register_module("a", SpiralBlock(o));
+  b_ = register_module("b", SpiralBlock(o));
+}
+
+torch::Tensor SpiralResBlockImpl::forward(const torch::Tensor& x,
+                                          const torch::Tensor& mu_a,
+                                          const torch::Tensor& sigma_a,
+                                          const torch::Tensor& mu_b,
+                                          const torch::Tensor& sigma_b) {
+  return x + b_(a_(x, mu_a, sigma_a), mu_b, sigma_b);
+}
+
+}  // namespace facetune

@@ -1,0 +1,108 @@
+// FaceTuneGAN's building blocks as libtorch modules (XImpl + TORCH_MODULE(X)
+// + XOptions). Features are [B, V, C] float32: batch, vertices, channels.
+// forward() does tensor math only; construction validates.
+#ifndef FACETUNE_CORE_NN_LAYERS_H_
+#define FACETUNE_CORE_NN_LAYERS_H_
+
+#include <torch/nn/module.h>
+#include <torch/nn/modules/container/any.h>
+#include <torch/nn/modules/linear.h>
+#include <torch/nn/pimpl.h>
+
+#include <memory>
+
+#include "core/nn/csr_op.h"
+
+namespace facetune {
+
+// SpiralNet++ convolution: gather each vertex's spiral (length L) and apply
+// one linear layer to the concatenated L * in_channels features.
+struct SpiralConvOptions {
+  SpiralConvOptions(int64_t in, int64_t out,
+                    std::shared_ptr<const CsrOperator> spiral, int64_t length)
+      : in_channels(in), out_channels(out), spiral(std::move(spiral)),
+        length(length) {}
+  int64_t in_channels;
+  int64_t out_channels;
+  std::shared_ptr<const CsrOperator> spiral;  // MakeSpiralCsr of the level
+  int64_t length;                             // spiral length L
+};
+
+class SpiralConvImpl : public torch::nn::Module {
+ public:
+  explicit SpiralConvImpl(SpiralConvOptions options);
+  // [B, V, in] -> [B, V, out]
+  torch::Tensor forward(const torch::Tensor& x);
+  void reset_parameters();  // Kaiming-uniform (a = 1), zero bias
+
+ private:
+  SpiralConvOptions options_;
+  torch::nn::Linear linear_{nullptr};
+};
+TORCH_MODULE(SpiralConv);
+
+// A fixed sampling operator (down: selection; up: barycentric weights).
+class PoolImpl : public torch::nn::Module {
+ public:
+  explicit PoolImpl(std::shared_ptr<const CsrOperator> op) : op_(std::move(op)) {}
+  // [B, op.in, C] -> [B, op.out, C]
+  torch::Tensor forward(const torch::Tensor& x) { return CsrApply(x, *op_); }
+
+ private:
+  std::shared_ptr<const CsrOperator> op_;
+};
+TORCH_MODULE(Pool);
+
+enum class Norm { kNone, kInstance, kAdaIn };
+
+// Instance normalization over vertices, per sample and channel, without
+// affine parameters: (x - mean_v) / sqrt(var_v + eps).
+torch::Tensor InstanceNormVertices(const torch::Tensor& x, double eps = 1e-5);
+// AdaIN: sigma * InstanceNorm(x) + mu with mu, sigma [B, C].
+torch::Tensor AdaIn(const torch::Tensor& x, const torch::Tensor& mu,
+                    const torch::Tensor& sigma);
+
+// [up-sample] -> spiral conv -> norm -> ELU -> [down-sample].
+struct SpiralBlockOptions {
+  SpiralBlockOptions(SpiralConvOptions conv) : conv(std::move(conv)) {}
+  SpiralConvOptions conv;
+  Norm norm = Norm::kNone;
+  std::shared_ptr<const CsrOperator> up;    // applied before the conv
+  std::shared_ptr<const CsrOperator> down;  // applied after the activation
+};
+
+class SpiralBlockImpl : public torch::nn::Module {
+ public:
+  explicit SpiralBlockImpl(SpiralBlockOptions options);
+  // mu, sigma [B, out] are used (and required) only with Norm::kAdaIn.
+  torch::Tensor forward(const torch::Tensor& x,
+                        const torch::Tensor& mu = {},
+                        const torch::Tensor& sigma = {});
+  int64_t out_channels() const { return options_.conv.out_channels; }
+
+ private:
+  SpiralBlockOptions options_;
+  SpiralConv conv_{nullptr};
+};
+TORCH_MODULE(SpiralBlock);
+
+// x + block_b(block_a(x)), both blocks C -> C on one level.
+class SpiralResBlockImpl : public torch::nn::Module {
+ public:
+  SpiralResBlockImpl(int64_t channels, std::shared_ptr<const CsrOperator> spiral,
+                     int64_t length, Norm norm);
+  // With Norm::kAdaIn: (mu_a, sigma_a) for the first block, (mu_b, sigma_b)
+  // for the second.
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mu_a = {},
+                        const torch::Tensor& sigma_a = {},
+                        const torch::Tensor& mu_b = {},
+                        const torch::Tensor& sigma_b = {});
+
+ private:
+  SpiralBlock a_{nullptr}, b_{nullptr};
+};
+TORCH_MODULE(SpiralResBlock);
+
+}  // namespace facetune
+
+#endif  // FACETUNE_CORE_NN_LAYERS_H_

@@ -1,0 +1,134 @@
+#include <torch/torch.h>
+
+#include <random>
+#include <set>
+
+#include "core/nn/csr_op.h"
+#include "core/nn/facetune_gan.h"
+#include "core/topology/hierarchy.h"
+#include "core/topology/spiral.h"
+#include "gtest/gtest.h"
+#include "tests/testing/test_data.h"
+
+namespace facetune {
+namespace {
+
+SparseOp RandomOp(int64_t out, int64_t in, int per_row, uint64_t seed) {
+  std::mt19937 rng(static_cast<uint32_t>(seed));
+  SparseOp op;
+  op.out = out;
+  op.in = in;
+  for (int64_t r = 0; r < out; ++r) {
+    std::set<int64_t> cols;
+    while (static_cast<int>(cols.size()) < per_row) cols.insert(rng() % in);
+    for (int64_t c : cols) {
+      op.rows.push_back(r);
+      op.cols.push_back(c);
+      op.values.push_back(static_cast<float>(rng() % 1000) / 1000.0f);
+    }
+  }
+  return op;
+}
+
+TEST(CsrOpTest, ForwardAndBackwardMatchIndexAdd) {
+  torch::manual_seed(0);
+  auto op = MakeCsr(RandomOp(50, 37, 3, 1));
+  ASSERT_TRUE(op.ok());
+  torch::Tensor x = torch::randn({4, 37, 5}, torch::requires_grad());
+  torch::Tensor y = CsrApply(x, **op);
+  torch::Tensor y_ref = CsrApplyReference(x, **op);
+  EXPECT_TRUE(torch::allclose(y, y_ref, 1e-5, 1e-6));
+  torch::Tensor g = torch::randn_like(y);
+  auto gx = torch::autograd::grad({y}, {x}, {g}, /*retain_graph=*/true,
+                                  /*create_graph=*/true)[0];
+  auto gx_ref = torch::autograd::grad({y_ref}, {x}, {g}, true, true)[0];
+  EXPECT_TRUE(torch::allclose(gx, gx_ref, 1e-5, 1e-6));
+}
+
+TEST(CsrOpTest, DoubleBackwardForR1) {
+  // R1: d/dθ ||d f(x)/dx||^2 with f built on the operator; compare with the
+  // index_add reference through a weight that depends on θ.
+  torch::manual_seed(1);
+  auto op = MakeCsr(RandomOp(20, 30, 2, 2));
+  ASSERT_TRUE(op.ok());
+  torch::Tensor w = torch::randn({6, 1}, torch::requires_grad());
+  torch::Tensor x = torch::randn({3, 30, 6}, torch::requires_grad());
+  auto r1 = [&](bool reference) {
+    torch::Tensor h = reference ? CsrApplyReference(x, **op) : CsrApply(x, **op);
+    torch::Tensor f = torch::tanh(h.matmul(w)).sum();
+    torch::Tensor gx = torch::autograd::grad({f}, {x}, {}, true, true)[0];
+    torch::Tensor penalty = gx.pow(2).sum();
+    return torch::autograd::grad({penalty}, {w})[0];
+  };
+  EXPECT_TRUE(torch::allclose(r1(false), r1(true), 1e-4, 1e-5));
+}
+
+TEST(CsrOpTest, SpiralOperatorGathersTheSpiral) {
+  Spirals s;
+  s.length = 3;
+  s.indices.resize(2, 3);
+  s.indices << 0, 1, 1, 1, 0, 0;
+  auto op = MakeSpiralCsr(s);
+  EXPECT_TRUE(op->unit);
+  torch::Tensor x = torch::tensor({{10.0f}, {20.0f}}).view({1, 2, 1});
+  torch::Tensor y = CsrApply(x, *op).view({-1});
+  EXPECT_TRUE(torch::equal(y, torch::tensor({10.0f, 20.0f, 20.0f, 20.0f, 10.0f, 10.0f})));
+}
+
+TEST(CsrOpTest, RejectsBadOperatorsAndInputs) {
+  SparseOp bad = RandomOp(4, 4, 1, 3);
+  bad.cols[0] = 9;
+  EXPECT_FALSE(MakeCsr(bad).ok());
+  auto op = MakeCsr(RandomOp(4, 4, 1, 3));
+  EXPECT_THROW(CsrApply(torch::zeros({1, 5, 2}), **op), c10::Error);
+}
+
+class GanTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    auto h = BuildHierarchy(testing::IctNeutral());
+    ASSERT_TRUE(h.ok()) << h.status();
+    auto sp = ComputeHierarchySpirals(*h);
+    ASSERT_TRUE(sp.ok()) << sp.status();
+    auto t = MakeNetTopology(*h, *sp);
+    ASSERT_TRUE(t.ok()) << t.status();
+    topo_ = new std::shared_ptr<const NetTopology>(*t);
+  }
+  static std::shared_ptr<const NetTopology>* topo_;
+};
+std::shared_ptr<const NetTopology>* GanTest::topo_ = nullptr;
+
+TEST_F(GanTest, ShapesAndGradientsReachEveryParameter) {
+  torch::manual_seed(0);
+  Generator g(*topo_, GeneratorOptions{});
+  Discriminator d(*topo_, DiscriminatorOptions{});
+  torch::Tensor x = torch::randn({2, 6706, 3});
+  torch::Tensor c = g->content(x), s = g->style(x);
+  EXPECT_EQ(c.sizes(), (std::vector<int64_t>{2, 4}));
+  EXPECT_EQ(s.sizes(), (std::vector<int64_t>{2, 4}));
+  torch::Tensor y = g->decode(c, s);
+  EXPECT_EQ(y.sizes(), (std::vector<int64_t>{2, 6706, 3}));
+  auto [logits, feat] = d(y);
+  EXPECT_EQ(logits.sizes(), (std::vector<int64_t>{2, 20}));
+  EXPECT_EQ(feat.sizes(), (std::vector<int64_t>{2, 64}));
+  ((y - x).norm(2, 2).mean() + logits.mean()).backward();
+  for (const auto& p : g->named_parameters()) {
+    ASSERT_TRUE(p.value().grad().defined()) << p.key();
+    EXPECT_GT(p.value().grad().abs().sum().item<float>(), 0.0f) << p.key();
+  }
+}
+
+TEST_F(GanTest, StyleChangesTheOutputAndIsDeterministic) {
+  torch::manual_seed(3);
+  Generator g(*topo_, GeneratorOptions{});
+  torch::InferenceMode guard;
+  torch::Tensor x = torch::randn({1, 6706, 3});
+  torch::Tensor c = g->content(x);
+  torch::Tensor a = g->decode(c, torch::zeros({1, 4}));
+  torch::Tensor b = g->decode(c, torch::ones({1, 4}));
+  EXPECT_GT((a - b).abs().max().item<float>(), 0.0f);
+  EXPECT_TRUE(torch::equal(a, g->decode(c, torch::zeros({1, 4}))));
+}
+
+}  // namespace
+}  // namespace facetune
