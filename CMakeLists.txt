@@ -53,6 +53,7 @@ target_compile_options(facetune_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wno-unused-parameter)
 
 add_subdirectory(core)
+add_subdirectory(proto)
 add_subdirectory(client)
 add_subdirectory(trainer)
 
