@@ -41,13 +41,28 @@ done
 
 if [[ ${#missing[@]} -eq 0 ]]; then
   echo "install-deps: all ${#packages[@]} packages already installed"
-  exit 0
+else
+  echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+  export DEBIAN_FRONTEND=noninteractive
+  if [[ -z "${FACETUNE_SKIP_APT_UPDATE:-}" ]]; then
+    $SUDO apt-get update -qq
+  fi
+  $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
 fi
 
-echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
-export DEBIAN_FRONTEND=noninteractive
-if [[ -z "${FACETUNE_SKIP_APT_UPDATE:-}" ]]; then
-  $SUDO apt-get update -qq
-fi
-$SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+# libopenblas-dev pulls in the pthread OpenBLAS, which outranks the OpenMP
+# build in Debian's alternatives. Its own thread pool then spins against
+# libtorch's OpenMP threads (sched_yield was 22% of a Transfer profile here);
+# the OpenMP build follows at::set_num_threads. Select it explicitly.
+multiarch="$(gcc -print-multiarch 2>/dev/null || echo x86_64-linux-gnu)"
+for lib in libblas.so.3 liblapack.so.3 libopenblas.so.0; do
+  target="/usr/lib/$multiarch/openblas-openmp/$lib"
+  if [[ -e "$target" ]] && update-alternatives --list "$lib-$multiarch" >/dev/null 2>&1; then
+    current="$(readlink -f "/etc/alternatives/$lib-$multiarch" || true)"
+    if [[ "$current" != "$(readlink -f "$target")" ]]; then
+      $SUDO update-alternatives --set "$lib-$multiarch" "$target" >/dev/null
+      echo "install-deps: $lib -> OpenMP OpenBLAS"
+    fi
+  fi
+done
 echo "install-deps: done"

@@ -149,6 +149,18 @@ std::shared_ptr<const CsrOperator> MakeSpiralCsr(const Spirals& spirals) {
   return Build(v * l, v, r, c, std::vector<float>(r.size(), 1.0f));
 }
 
+std::shared_ptr<const CsrOperator> MakeSpiralSumCsr(const Spirals& spirals) {
+  const int64_t v = spirals.num_vertices(), l = spirals.length;
+  std::vector<int64_t> r(static_cast<size_t>(v * l)), c(r.size());
+  for (int64_t i = 0; i < v; ++i) {
+    for (int64_t k = 0; k < l; ++k) {
+      r[i * l + k] = i;
+      c[i * l + k] = static_cast<int64_t>(spirals.indices(i, k)) * l + k;
+    }
+  }
+  return Build(v, v * l, r, c, std::vector<float>(r.size(), 1.0f));
+}
+
 at::Tensor CsrApply(const at::Tensor& x, const CsrOperator& op) {
   TORCH_CHECK(x.dim() == 3 && x.size(1) == op.in && x.scalar_type() == at::kFloat,
               "CsrApply: expected [B, ", op.in, ", C] float32, got ", x.sizes());

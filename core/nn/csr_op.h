@@ -42,6 +42,11 @@ absl::StatusOr<std::shared_ptr<const CsrOperator>> MakeCsr(const SparseOp& op);
 // v * L + k selects vertex spirals.indices(v, k).
 std::shared_ptr<const CsrOperator> MakeSpiralCsr(const Spirals& spirals);
 
+// The transpose-like "spiral sum" for convolving after the linear map: from
+// V * L rows (row u * L + k holds vertex u's features as seen from spiral
+// position k) to V rows, row v summing rows spirals(v, k) * L + k over k.
+std::shared_ptr<const CsrOperator> MakeSpiralSumCsr(const Spirals& spirals);
+
 // x [B, in, C] float32 contiguous -> [B, out, C] float32; differentiable in x
 // (any order).
 at::Tensor CsrApply(const at::Tensor& x, const CsrOperator& op);

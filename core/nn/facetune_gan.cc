@@ -39,6 +39,7 @@ absl::StatusOr<std::shared_ptr<const NetTopology>> MakeNetTopology(
     }
     t->sizes.push_back(h.MeshAt(l).num_vertices());
     t->spirals.push_back(MakeSpiralCsr(spirals[l]));
+    t->spiral_sums.push_back(MakeSpiralSumCsr(spirals[l]));
   }
   for (const HierarchyLevel& level : h.levels) {
     auto down = MakeCsr(level.down);
@@ -49,6 +50,13 @@ absl::StatusOr<std::shared_ptr<const NetTopology>> MakeNetTopology(
     t->up.push_back(*up);
   }
   return std::shared_ptr<const NetTopology>(std::move(t));
+}
+
+SpiralConvOptions ConvAt(const NetTopology& t, int64_t level, int64_t in,
+                         int64_t out) {
+  SpiralConvOptions o(in, out, t.spirals[level], t.spiral_length);
+  o.spiral_sum = t.spiral_sums[level];
+  return o;
 }
 
 GeneratorImpl::GeneratorImpl(std::shared_ptr<const NetTopology> topology,
@@ -64,7 +72,7 @@ GeneratorImpl::GeneratorImpl(std::shared_ptr<const NetTopology> topology,
   const int64_t v_last = topo_->sizes[levels];
   for (int64_t i = 0; i < levels; ++i) {
     const int64_t cin = i == 0 ? 3 : ch[i - 1];
-    SpiralBlockOptions c(SpiralConvOptions(cin, ch[i], topo_->spirals[i], len));
+    SpiralBlockOptions c(ConvAt(*topo_, i, cin, ch[i]));
     c.down = topo_->down[i];
     SpiralBlockOptions s = c;
     c.norm = Norm::kInstance;
@@ -90,15 +98,14 @@ GeneratorImpl::GeneratorImpl(std::shared_ptr<const NetTopology> topology,
   for (int64_t i = 0; i < levels; ++i) {
     const int64_t level = levels - 1 - i;  // output level of this block
     const int64_t cout = level > 0 ? ch[level - 1] : ch[0];
-    SpiralBlockOptions d(SpiralConvOptions(cin, cout, topo_->spirals[level], len));
+    SpiralBlockOptions d(ConvAt(*topo_, level, cin, cout));
     d.up = topo_->up[level];
     d.norm = i == 0 ? Norm::kAdaIn : Norm::kNone;
     if (i == 0) first_out = cout;
     dec_.push_back(register_module(absl::StrCat("dec", i), SpiralBlock(d)));
     cin = cout;
   }
-  out_ = register_module(
-      "out", SpiralConv(SpiralConvOptions(cin, 3, topo_->spirals[0], len)));
+  out_ = register_module("out", SpiralConv(ConvAt(*topo_, 0, cin, 3)));
   // (mu, sigma) for the 4 blocks of the two res blocks, then the first block.
   num_adain_ = 4 * 2 * c_last + 2 * first_out;
   map_ = register_module("map", Mlp(options_.style_dim, options_.mapping, num_adain_));
@@ -143,8 +150,7 @@ DiscriminatorImpl::DiscriminatorImpl(std::shared_ptr<const NetTopology> topo,
   TORCH_CHECK(levels >= 1 && levels <= static_cast<int64_t>(topo->down.size()),
               "Discriminator: too many levels");
   for (int64_t i = 0; i < levels; ++i) {
-    SpiralBlockOptions o(SpiralConvOptions(i == 0 ? 3 : ch[i - 1], ch[i],
-                                           topo->spirals[i], topo->spiral_length));
+    SpiralBlockOptions o(ConvAt(*topo, i, i == 0 ? 3 : ch[i - 1], ch[i]));
     o.down = topo->down[i];
     blocks_.push_back(register_module(absl::StrCat("block", i), SpiralBlock(o)));
   }

@@ -30,6 +30,7 @@ struct NetTopology {
   std::vector<int64_t> sizes;  // vertices per level, [levels + 1], input first
   int64_t spiral_length = 9;
   std::vector<std::shared_ptr<const CsrOperator>> spirals;  // [levels + 1]
+  std::vector<std::shared_ptr<const CsrOperator>> spiral_sums;  // [levels + 1]
   std::vector<std::shared_ptr<const CsrOperator>> down;     // [levels], l -> l+1
   std::vector<std::shared_ptr<const CsrOperator>> up;       // [levels], l+1 -> l
 };
@@ -37,6 +38,10 @@ struct NetTopology {
 // InvalidArgument if the spirals do not match the hierarchy's levels.
 absl::StatusOr<std::shared_ptr<const NetTopology>> MakeNetTopology(
     const MeshHierarchy& hierarchy, const std::vector<Spirals>& spirals);
+
+// SpiralConvOptions for level `level` of `t` (with its spiral sum).
+SpiralConvOptions ConvAt(const NetTopology& t, int64_t level, int64_t in,
+                         int64_t out);
 
 struct GeneratorOptions {
   std::vector<int64_t> channels = {32, 32, 32, 64};  // per down-sampling level

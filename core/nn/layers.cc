@@ -24,10 +24,26 @@ void SpiralConvImpl::reset_parameters() {
   torch::nn::init::zeros_(linear_->bias);
 }
 
+bool SpiralConvImpl::multiplies_first() const {
+  return options_.spiral_sum != nullptr &&
+         options_.in_channels >= options_.out_channels;
+}
+
 torch::Tensor SpiralConvImpl::forward(const torch::Tensor& x) {
   const int64_t b = x.size(0), v = x.size(1);
-  const torch::Tensor g = CsrApply(x, *options_.spiral);  // [B, V*L, C]
-  return linear_(g.view({b, v, options_.length * options_.in_channels}));
+  const int64_t l = options_.length, cin = options_.in_channels,
+                cout = options_.out_channels;
+  if (multiplies_first()) {
+    // weight [out, L*in] -> per-position blocks W_k [out, in] stacked as
+    // [L*out, in]; z[b, u, k*out + o] = (x[b, u] W_k^T)[o].
+    const torch::Tensor w =
+        linear_->weight.view({cout, l, cin}).transpose(0, 1).reshape({l * cout, cin});
+    const torch::Tensor z = torch::matmul(x, w.t());  // [B, V, L*out]
+    return CsrApply(z.view({b, v * l, cout}), *options_.spiral_sum) +
+           linear_->bias;
+  }
+  const torch::Tensor g = CsrApply(x, *options_.spiral);  // [B, V*L, in]
+  return linear_(g.view({b, v, l * cin}));
 }
 
 torch::Tensor InstanceNormVertices(const torch::Tensor& x, double eps) {

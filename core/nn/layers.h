@@ -26,6 +26,11 @@ struct SpiralConvOptions {
   int64_t out_channels;
   std::shared_ptr<const CsrOperator> spiral;  // MakeSpiralCsr of the level
   int64_t length;                             // spiral length L
+  // MakeSpiralSumCsr of the level. When set and in_channels > out_channels,
+  // forward multiplies first (x W_k for every k, [V, L * out]) and sums over
+  // the spiral after: the same result with L * out instead of L * in values
+  // materialised and a GEMM with a small K (see docs/nn.md).
+  std::shared_ptr<const CsrOperator> spiral_sum;
 };
 
 class SpiralConvImpl : public torch::nn::Module {
@@ -33,6 +38,7 @@ class SpiralConvImpl : public torch::nn::Module {
   explicit SpiralConvImpl(SpiralConvOptions options);
   // [B, V, in] -> [B, V, out]
   torch::Tensor forward(const torch::Tensor& x);
+  bool multiplies_first() const;
   void reset_parameters();  // Kaiming-uniform (a = 1), zero bias
 
  private:

@@ -132,3 +132,34 @@ TEST_F(GanTest, StyleChangesTheOutputAndIsDeterministic) {
 
 }  // namespace
 }  // namespace facetune
+
+namespace facetune {
+namespace {
+
+TEST_F(GanTest, MultiplyFirstEqualsGatherFirst) {
+  torch::manual_seed(5);
+  const NetTopology& t = **topo_;
+  SpiralConvOptions with_sum = ConvAt(t, 1, 32, 8);  // in > out: multiply first
+  SpiralConvOptions gather_only = with_sum;
+  gather_only.spiral_sum = nullptr;
+  SpiralConv a(with_sum), b(gather_only);
+  ASSERT_TRUE(a->multiplies_first());
+  ASSERT_FALSE(b->multiplies_first());
+  {
+    torch::NoGradGuard ng;
+    for (size_t i = 0; i < a->parameters().size(); ++i) {
+      b->parameters()[i].copy_(a->parameters()[i]);
+    }
+  }
+  torch::Tensor x = torch::randn({2, t.sizes[1], 32}, torch::requires_grad());
+  torch::Tensor ya = a(x), yb = b(x);
+  EXPECT_TRUE(torch::allclose(ya, yb, 1e-4, 1e-5));
+  torch::Tensor g = torch::randn_like(ya);
+  auto ga = torch::autograd::grad({ya}, {x, a->parameters()[0]}, {g});
+  auto gb = torch::autograd::grad({yb}, {x, b->parameters()[0]}, {g});
+  EXPECT_TRUE(torch::allclose(ga[0], gb[0], 1e-4, 1e-5));
+  EXPECT_TRUE(torch::allclose(ga[1], gb[1], 1e-3, 1e-4));
+}
+
+}  // namespace
+}  // namespace facetune
