@@ -1,0 +1,20 @@
+# Server flags as environment variables: every flag --some-name is also
+# FACETUNE_SOME_NAME (deploy/README.md lists the contract). FACETUNE_THREADS
+# is not here: the Deployment derives it from the CPU limit.
+apiVersion: v1
+kind: ConfigMap
+metadata:
+  name: facetune-config
+  labels:
+    app.kubernetes.io/name: facetune
+    app.kubernetes.io/component: server
+data:
+  FACETUNE_PORT: "8080"
+  FACETUNE_HEALTH_PORT: "8081"
+  FACETUNE_METRICS_PORT: "9090"
+  FACETUNE_MODEL_REPOSITORY: /models
+  # Calls executing at once; more get RESOURCE_EXHAUSTED (clients retry).
+  FACETUNE_MAX_INFLIGHT: "16"
+  # After SIGTERM: seconds in-flight calls get to finish. Must stay below
+  # terminationGracePeriodSeconds minus the preStop sleep (deployment.yaml).
+  FACETUNE_DRAIN_SECONDS: "25"

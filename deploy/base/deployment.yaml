@@ -1,0 +1,145 @@
+# facetune-server. Shutdown sequence (deploy/README.md): preStop sleeps 5 s
+# while endpoints and DNS stop sending traffic, then SIGTERM: readiness goes
+# NOT_SERVING and in-flight calls get FACETUNE_DRAIN_SECONDS (25 s) to
+# finish. terminationGracePeriodSeconds (40) covers 5 + 25 + 10 s margin.
+apiVersion: apps/v1
+kind: Deployment
+metadata:
+  name: facetune
+  labels:
+    app.kubernetes.io/name: facetune
+    app.kubernetes.io/component: server
+spec:
+  replicas: 2
+  revisionHistoryLimit: 5
+  selector:
+    matchLabels:
+      app.kubernetes.io/name: facetune
+      app.kubernetes.io/component: server
+  strategy:
+    type: RollingUpdate
+    rollingUpdate:
+      maxSurge: 1
+      maxUnavailable: 0
+  template:
+    metadata:
+      labels:
+        app.kubernetes.io/name: facetune
+        app.kubernetes.io/component: server
+      annotations:
+        # Pod-level scraping (kubernetes_sd role: pod).
+        prometheus.io/scrape: "true"
+        prometheus.io/port: "9090"
+        prometheus.io/path: /metrics
+    spec:
+      serviceAccountName: facetune
+      automountServiceAccountToken: false
+      terminationGracePeriodSeconds: 40
+      securityContext:
+        runAsNonRoot: true
+        runAsUser: 10001
+        runAsGroup: 10001
+        fsGroup: 10001
+        seccompProfile:
+          type: RuntimeDefault
+      topologySpreadConstraints:
+        - maxSkew: 1
+          topologyKey: kubernetes.io/hostname
+          whenUnsatisfiable: ScheduleAnyway
+          labelSelector:
+            matchLabels:
+              app.kubernetes.io/name: facetune
+              app.kubernetes.io/component: server
+      containers:
+        - name: facetune
+          image: facetune:0.1.0
+          imagePullPolicy: IfNotPresent
+          # The image's ENTRYPOINT is facetune-server; every flag comes from
+          # the environment.
+          envFrom:
+            - configMapRef:
+                name: facetune-config
+          env:
+            # libtorch intra-op threads = the CPU limit in whole cores
+            # (resourceFieldRef rounds a fractional limit up).
+            - name: FACETUNE_THREADS
+              valueFrom:
+                resourceFieldRef:
+                  containerName: facetune
+                  resource: limits.cpu
+                  divisor: "1"
+            # OpenBLAS (OpenMP build) and any other OpenMP code: same count,
+            # so that the pod does not oversubscribe its quota.
+            - name: OMP_NUM_THREADS
+              valueFrom:
+                resourceFieldRef:
+                  containerName: facetune
+                  resource: limits.cpu
+                  divisor: "1"
+          ports:
+            - name: grpc
+              containerPort: 8080
+              protocol: TCP
+            - name: health
+              containerPort: 8081
+              protocol: TCP
+            - name: metrics
+              containerPort: 9090
+              protocol: TCP
+          # Native gRPC probes (grpc.health.v1) on the plaintext health port.
+          # Startup: the process serves health (overall service "").
+          startupProbe:
+            grpc:
+              port: 8081
+              service: ""
+            periodSeconds: 2
+            failureThreshold: 30
+          # Ready once models are loaded; NOT_SERVING while draining.
+          readinessProbe:
+            grpc:
+              port: 8081
+              service: facetune.v1.FaceTune
+            periodSeconds: 5
+            timeoutSeconds: 2
+            failureThreshold: 2
+          # Alive: the overall service "" (stays SERVING while draining, so
+          # a drain is never cut short by a restart).
+          livenessProbe:
+            grpc:
+              port: 8081
+              service: ""
+            periodSeconds: 10
+            timeoutSeconds: 3
+            failureThreshold: 3
+          lifecycle:
+            preStop:
+              exec:
+                command: ["sleep", "5"]
+          resources:
+            requests:
+              cpu: "2"
+              memory: 1Gi
+            limits:
+              cpu: "2"
+              memory: 1Gi
+          securityContext:
+            allowPrivilegeEscalation: false
+            readOnlyRootFilesystem: true
+            privileged: false
+            capabilities:
+              drop: ["ALL"]
+          volumeMounts:
+            - name: models
+              mountPath: /models
+              readOnly: true
+            - name: tmp
+              mountPath: /tmp
+      volumes:
+        - name: models
+          persistentVolumeClaim:
+            claimName: facetune-models
+            readOnly: true
+        # The only writable path (root filesystem is read-only).
+        - name: tmp
+          emptyDir:
+            sizeLimit: 256Mi
