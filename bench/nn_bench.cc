@@ -66,9 +66,7 @@ void BM_Transfer(benchmark::State& state) {
     torch::Tensor y = g->decode(g->content(x), g->style(s));
     benchmark::DoNotOptimize(y.data_ptr());
   }
-  state.counters["per_face_ms"] = benchmark::Counter(
-      static_cast<double>(b) * 1e-3, benchmark::Counter::kIsRate |
-                                         benchmark::Counter::kInvert);
+  state.counters["faces"] = static_cast<double>(b);
 }
 BENCHMARK(BM_Transfer)
     ->Args({0, 1})->Args({0, 8})->Args({1, 1})->Args({1, 8})
