@@ -1,0 +1,87 @@
+// FaceModel: a trained FaceTuneGAN generator ready for inference, built from
+// a model bundle. Immutable after Create(); share it as
+// std::shared_ptr<const FaceModel> (a server swaps one pointer on reload and
+// the old model dies with its last request).
+//
+// Every method is batched, takes and returns positions in millimetres
+// ([V, 3] float32 each, the template's vertex order), normalizes with the
+// bundle's statistics, runs under torch::InferenceMode, and is safe to call
+// from many threads at once. Errors: InvalidArgument for a face with the
+// wrong vertex count or non-finite values (the message names the expected
+// topology), NotFound for an unknown expression name.
+#ifndef FACETUNE_CORE_MODEL_FACE_MODEL_H_
+#define FACETUNE_CORE_MODEL_FACE_MODEL_H_
+
+#include <memory>
+#include <string>
+#include <variant>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "core/mesh/mesh.h"
+#include "core/model/bundle.h"
+
+namespace facetune {
+
+// Latent codes of a batch: content [B][content_dim], style [B][style_dim].
+struct Codes {
+  std::vector<std::vector<float>> content;
+  std::vector<std::vector<float>> style;
+};
+
+// Where a Transfer's target style comes from.
+struct StyleFromMesh {
+  Positions face;  // [V, 3] mm: its style code is used
+};
+struct StyleFromCode {
+  std::vector<float> code;  // [style_dim]
+};
+struct StyleFromClass {
+  std::string expression;  // one of expressions(): its mean style code
+};
+using StyleSource = std::variant<StyleFromMesh, StyleFromCode, StyleFromClass>;
+
+enum class InterpolationSpace { kContent, kStyle, kBoth };
+
+class FaceModel {
+ public:
+  static absl::StatusOr<std::shared_ptr<const FaceModel>> Create(
+      const BundleContents& bundle);
+  ~FaceModel();
+
+  const std::string& name() const;
+  int64_t version() const;
+  const Mesh& template_mesh() const;                 // topology of every face
+  const std::vector<std::string>& expressions() const;
+  int neutral_expression() const;
+  int64_t content_dim() const;
+  int64_t style_dim() const;
+
+  absl::StatusOr<Codes> Encode(const std::vector<Positions>& faces) const;
+  // content.size() == style.size() == batch.
+  absl::StatusOr<std::vector<Positions>> Decode(const Codes& codes) const;
+  // For each content face: decode(content(face), s) with
+  // s = s_neutral + alpha * (s_target - s_neutral) (alpha = 1: the target).
+  absl::StatusOr<std::vector<Positions>> Transfer(
+      const std::vector<Positions>& content_faces, const StyleSource& style,
+      float alpha = 1.0f) const;
+  // decode(content(face), s_neutral): s_neutral is the neutral class's mean
+  // code, or the style of `neutral_face` when given.
+  absl::StatusOr<std::vector<Positions>> Neutralize(
+      const std::vector<Positions>& faces,
+      const Positions* neutral_face = nullptr) const;
+  // One face per t: codes (1 - t) a + t b in the chosen space (the other
+  // space keeps a's code); t outside [0, 1] extrapolates.
+  absl::StatusOr<std::vector<Positions>> Interpolate(
+      const Positions& a, const Positions& b, const std::vector<float>& t,
+      InterpolationSpace space) const;
+
+ private:
+  struct State;
+  explicit FaceModel(std::unique_ptr<State> state);
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace facetune
+
+#endif  // FACETUNE_CORE_MODEL_FACE_MODEL_H_
