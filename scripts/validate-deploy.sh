@@ -28,6 +28,10 @@ deploy="$root/deploy"
 validate="$deploy/validate"
 start=$(date +%s.%N)  # for the final timing
 
+# Debian's python3 (its python3-yaml / python3-grpcio), not a pyenv shim on PATH.
+py=/usr/bin/python3
+[[ -x "$py" ]] || py=python3
+
 say() { echo "validate-deploy: $*"; }
 fail() {
   echo "validate-deploy: FAIL: $*" >&2
@@ -37,7 +41,7 @@ fail() {
 # --- Tools ------------------------------------------------------------------
 apt_missing=()
 command -v yamllint >/dev/null || apt_missing+=(yamllint)
-python3 -c 'import yaml' 2>/dev/null || apt_missing+=(python3-yaml)
+"$py" -c 'import yaml' 2>/dev/null || apt_missing+=(python3-yaml)
 command -v node >/dev/null || apt_missing+=(nodejs)
 command -v npm >/dev/null || apt_missing+=(npm)
 if ((${#apt_missing[@]})); then
@@ -76,12 +80,12 @@ say "yamllint: ok"
 targets=(base overlays/production)
 for t in "${targets[@]}"; do
   out="$tmp/$(basename "$t").yaml"
-  python3 "$validate/kustomize_lite.py" "$deploy/$t" >"$out" ||
+  "$py" "$validate/kustomize_lite.py" "$deploy/$t" >"$out" ||
     fail "rendering deploy/$t failed"
   if kubectl kustomize --help >/dev/null 2>&1; then
     kubectl kustomize "$deploy/$t" >"$tmp/kubectl.yaml" 2>"$tmp/kubectl.err" ||
       fail "kubectl kustomize deploy/$t failed: $(cat "$tmp/kubectl.err")"
-    python3 "$validate/manifests.py" compare "$out" "$tmp/kubectl.yaml" ||
+    "$py" "$validate/manifests.py" compare "$out" "$tmp/kubectl.yaml" ||
       fail "kustomize_lite.py and kubectl kustomize disagree on deploy/$t"
     say "render deploy/$t: $(grep -c '^kind:' "$out") objects, identical to kubectl kustomize"
   else
@@ -91,10 +95,10 @@ done
 
 # --- 3. invariants ----------------------------------------------------------
 for t in "${targets[@]}"; do
-  python3 "$validate/manifests.py" check "$tmp/$(basename "$t").yaml" ||
+  "$py" "$validate/manifests.py" check "$tmp/$(basename "$t").yaml" ||
     fail "deploy/$t breaks the invariants above"
 done
-if python3 "$validate/manifests.py" check "$tmp/production.yaml" --break 2>/dev/null; then
+if "$py" "$validate/manifests.py" check "$tmp/production.yaml" --break 2>/dev/null; then
   fail "self-test: the invariant check accepted a grace period shorter than the drain"
 fi
 say "invariants: ok (and a too-short grace period is rejected)"
@@ -103,7 +107,7 @@ say "invariants: ok (and a too-short grace period is rejected)"
 for t in "${targets[@]}"; do
   name=$(basename "$t")
   mkdir -p "$tmp/ts/$name"
-  negatives=$(python3 "$validate/manifests.py" to-ts "$tmp/$name.yaml" "$tmp/ts/$name")
+  negatives=$("$py" "$validate/manifests.py" to-ts "$tmp/$name.yaml" "$tmp/ts/$name")
 done
 cat >"$tmp/ts/tsconfig.json" <<EOF
 {
@@ -142,4 +146,4 @@ for n in $negatives; do
 done
 say "self-test: tsc rejects each deliberate error ($negatives)"
 
-say "ok in $(python3 -c "import time; print(f'{time.time() - $start:.1f}')") s"
+say "ok in $("$py" -c "import time; print(f'{time.time() - $start:.1f}')") s"

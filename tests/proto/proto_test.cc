@@ -65,7 +65,7 @@ TEST(ProtoTest, DecodeRequestRoundTrips) {
   req.mutable_output()->set_position_bits(0);  // set to 0: lossless
   req.mutable_output()->set_full_mesh(true);
   RoundTrip(req);
-  // proto3 `optional`: an explicit 0 is distinguishable from unset (= 15).
+  // Presence (one-field oneof): an explicit 0 is not unset (= 15).
   v1::DecodeRequest parsed;
   ASSERT_TRUE(parsed.ParseFromString(req.SerializeAsString()));
   EXPECT_TRUE(parsed.output().has_position_bits());
@@ -92,7 +92,7 @@ TEST(ProtoTest, TransferRequestRoundTripsEveryStyleSource) {
   EXPECT_EQ(req.style().source_case(), v1::Style::kExpression);
   RoundTrip(req);
 
-  // alpha is optional: unset means 1.0 to the server.
+  // alpha has presence: unset means 1.0 to the server.
   EXPECT_FALSE(v1::TransferRequest().has_alpha());
   EXPECT_TRUE(req.has_alpha());
 }
@@ -189,6 +189,23 @@ TEST(ProtoTest, SharedFieldNumbersAreStable) {
   EXPECT_EQ(ref->FindFieldByName("version")->number(), 2);
   EXPECT_EQ(ref->FindFieldByName("version")->type(),
             google::protobuf::FieldDescriptor::TYPE_INT64);
+}
+
+// Debian 12's python3-grpc-tools (1.14, protoc 3.6) rejects proto3
+// `optional`; presence uses one-field oneofs instead (wire-identical). Keep it
+// that way, or the Python client cannot be generated on Debian.
+TEST(ProtoTest, NoProto3OptionalFields) {
+  const google::protobuf::FileDescriptor* file = v1::Mesh::descriptor()->file();
+  for (int m = 0; m < file->message_type_count(); ++m) {
+    const google::protobuf::Descriptor* message = file->message_type(m);
+    for (int f = 0; f < message->field_count(); ++f) {
+      EXPECT_FALSE(message->field(f)->has_optional_keyword())
+          << message->field(f)->full_name();
+    }
+  }
+  EXPECT_TRUE(v1::OutputOptions::descriptor()
+                  ->FindFieldByName("position_bits")
+                  ->containing_oneof() != nullptr);
 }
 
 }  // namespace
