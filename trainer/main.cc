@@ -13,6 +13,10 @@
 #include "core/mesh/mesh_io.h"
 #include "trainer/eval_baselines_command.h"
 #include "trainer/synth_command.h"
+#include "trainer/train_command.h"
+
+#include <malloc.h>
+#include <ATen/Parallel.h>
 
 namespace {
 
@@ -107,12 +111,50 @@ int main(int argc, char** argv) {
   eval_cmd->add_flag("--no-deformation-transfer", no_dt,
                      "Skip deformation transfer (slower baseline)");
 
+  facetune::TrainCommandOptions train;
+  CLI::App* train_cmd = app.add_subcommand(
+      "train",
+      "Train FaceTuneGAN on a dataset (FaceScape layout); writes model.ftb, "
+      "report.md/json, train.csv and checkpoint.pt to --out");
+  train_cmd->add_option("--data", train.data_dir, "Dataset directory")->required();
+  train_cmd->add_option("--out", train.out_dir, "Output directory")->required();
+  train_cmd->add_option("--preset", train.preset, "smoke (CI), quick, default")
+      ->check(CLI::IsMember({"smoke", "quick", "default"}))
+      ->capture_default_str();
+  train_cmd->add_option("--steps", train.steps, "Generator updates (overrides the preset)");
+  train_cmd->add_option("--batch", train.batch, "Batch size (overrides the preset)");
+  train_cmd->add_option("--seed", train.seed, "Random seed")->capture_default_str();
+  train_cmd->add_option("--threads", train.threads,
+                        "libtorch intra-op threads (libtorch sees 1 core here otherwise)")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  train_cmd->add_flag("--resume", train.resume, "Continue from <out>/checkpoint.pt");
+  train_cmd->add_option("--device", train.device, "cpu (cuda needs a CUDA libtorch)")
+      ->capture_default_str();
+  train_cmd->add_option("--test-fraction", train.test_fraction, "Held-out fraction")
+      ->capture_default_str();
+  train_cmd->add_option("--split-seed", train.split_seed, "Split seed")
+      ->capture_default_str();
+  train_cmd->add_option("--eval-triplets", train.eval_triplets,
+                        "Final evaluation triplets per expression")
+      ->capture_default_str();
+  train_cmd->add_option("--name", train.model_name, "Model name in the bundle")
+      ->capture_default_str();
+
   CLI11_PARSE(app, argc, argv);
   facetune::QuietMeshIoInfoLog();
+  // glibc maps every tensor over 32 MiB afresh; the page faults made gather +
+  // linear 5-6x slower. Keep them in the heap.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
 
   absl::Status status;
   if (*synth_cmd) {
     status = facetune::RunSynth(synth);
+  } else if (*train_cmd) {
+    at::set_num_threads(train.threads);
+    train.command_line = command_line;
+    status = facetune::RunTrain(train);
   } else if (*eval_cmd) {
     eval.deformation_transfer = !no_dt;
     eval.command_line = command_line;

@@ -1,0 +1,106 @@
+#include "trainer/training.h"
+
+#include <torch/torch.h>
+
+#include <filesystem>
+
+#include "core/data/ict_synth.h"
+#include "core/util/file.h"
+#include "core/topology/hierarchy.h"
+#include "core/topology/spiral.h"
+#include "gtest/gtest.h"
+#include "tests/testing/test_data.h"
+
+
+namespace facetune {
+namespace {
+
+// Six synthetic subjects, built once.
+const Dataset& Data() {
+  static const Dataset* ds = [] {
+    auto model = LoadIctModel(testing::IctDataDir());
+    if (!model.ok()) std::abort();
+    SynthOptions o;
+    o.subjects = 6;
+    auto synth = IctSynth::Create(*std::move(model), o);
+    auto d = GenerateIctCoupled(*synth, testing::TempDir() + "/train-data");
+    if (!d.ok()) std::abort();
+    return new Dataset(*std::move(d));
+  }();
+  return *ds;
+}
+
+std::unique_ptr<Trainer> MakeTrainer(int64_t steps) {
+  auto opt = PresetOptions("smoke");
+  EXPECT_TRUE(opt.ok());
+  opt->steps = steps;
+  opt->log_every = 5;
+  HierarchyOptions h;
+  auto hierarchy = BuildHierarchy(Data().topology, h);
+  auto spirals = ComputeHierarchySpirals(*hierarchy);
+  auto topo = MakeNetTopology(*hierarchy, *spirals);
+  auto data = MakeTrainingData(Data(), {0, 1, 2, 3, 4}, *topo);
+  EXPECT_TRUE(data.ok()) << data.status();
+  auto t = Trainer::Create(*std::move(data), *opt);
+  EXPECT_TRUE(t.ok()) << t.status();
+  return *std::move(t);
+}
+
+TEST(TrainerTest, LossesFallAndStayFinite) {
+  std::unique_ptr<Trainer> t = MakeTrainer(60);
+  std::vector<LossReport> logged;
+  ASSERT_TRUE(t->Run([&](const LossReport& r, const std::string&) { logged.push_back(r); },
+                     nullptr)
+                  .ok());
+  ASSERT_GE(logged.size(), 10u);
+  for (const LossReport& r : logged) {
+    EXPECT_TRUE(std::isfinite(r.g_loss) && std::isfinite(r.d_loss)) << r.step;
+  }
+  // Reconstruction (mm) falls well below its start within 60 steps.
+  EXPECT_LT(logged.back().rec, 0.7 * logged.front().rec)
+      << logged.front().rec << " -> " << logged.back().rec;
+  EXPECT_EQ(t->step(), 60);
+}
+
+TEST(TrainerTest, CheckpointResumesExactly) {
+  const std::string path = testing::TempDir() + "/ckpt.pt";
+  std::unique_ptr<Trainer> a = MakeTrainer(10);
+  ASSERT_TRUE(a->Run(nullptr, nullptr).ok());
+  ASSERT_TRUE(a->SaveCheckpoint(path).ok());
+  std::unique_ptr<Trainer> b = MakeTrainer(10);
+  ASSERT_TRUE(b->LoadCheckpoint(path).ok());
+  EXPECT_EQ(b->step(), 10);
+  auto pa = a->generator()->parameters(), pb = b->generator()->parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i]));
+  // Corrupt checkpoints are refused with a message.
+  ASSERT_TRUE(WriteFileAtomically(path, "not a checkpoint").ok());
+  const absl::Status s = b->LoadCheckpoint(path);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.message()).find("cannot load checkpoint"), std::string::npos);
+}
+
+TEST(TrainerTest, TransferFunctionScoresHeldOutTriplets) {
+  std::unique_ptr<Trainer> t = MakeTrainer(5);
+  ASSERT_TRUE(t->Run(nullptr, nullptr).ok());
+  TripletOptions o;
+  o.per_expression = 1;
+  // Subject 5 is held out; pair it with a training subject for the query.
+  const auto triplets = SampleTriplets(Data(), {4, 5}, o);
+  auto s = EvaluateTransfer(Data(), triplets, t->TransferFunction());
+  ASSERT_TRUE(s.ok()) << s.status();
+  EXPECT_GT(s->overall, 0.0);
+  EXPECT_TRUE(std::isfinite(s->overall));
+  const auto styles = t->ClassStyles(4);
+  ASSERT_EQ(styles.size(), 20u);
+  EXPECT_EQ(styles[3].size(), 4u);
+}
+
+TEST(TrainerTest, PresetsAndBadOptions) {
+  EXPECT_TRUE(PresetOptions("quick").ok());
+  EXPECT_TRUE(PresetOptions("default").ok());
+  EXPECT_EQ(PresetOptions("huge").status().code(), absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace facetune

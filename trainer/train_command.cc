@@ -1,0 +1,192 @@
+#include "trainer/train_command.h"
+
+#include <torch/serialize.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <sstream>
+
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_format.h"
+#include "core/data/dataset.h"
+#include "core/eval/report.h"
+#include "core/model/bundle.h"
+#include "core/topology/hierarchy.h"
+#include "core/topology/serialize.h"
+#include "core/topology/spiral.h"
+#include "core/util/file.h"
+#include "core/util/status_macros.h"
+
+namespace facetune {
+namespace {
+
+double Since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+nlohmann::json ConfigJson(const TrainOptions& o, const TrainCommandOptions& c) {
+  nlohmann::json j;
+  j["preset"] = c.preset;
+  j["channels"] = o.generator.channels;
+  j["content_dim"] = o.generator.content_dim;
+  j["style_dim"] = o.generator.style_dim;
+  j["mapping"] = o.generator.mapping;
+  j["batch"] = o.batch;
+  j["steps"] = o.steps;
+  j["lr"] = o.lr;
+  j["weight_decay"] = o.weight_decay;
+  j["betas"] = {o.beta1, o.beta2};
+  j["seed"] = o.seed;
+  j["weights"] = {{"rec", o.weights.rec},   {"cyc", o.weights.cyc},
+                  {"srec", o.weights.srec}, {"adv", o.weights.adv},
+                  {"feat", o.weights.feat}, {"r1", o.weights.r1},
+                  {"laplacian", o.weights.laplacian}};
+  j["data"] = c.data_dir;
+  j["split"] = {{"test_fraction", c.test_fraction}, {"seed", c.split_seed}};
+  j["threads"] = c.threads;
+  return j;
+}
+
+}  // namespace
+
+absl::Status RunTrain(const TrainCommandOptions& options) {
+  if (options.device != "cpu") {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "device \"", options.device,
+        "\" is not available: this libtorch build is CPU-only"));
+  }
+  ASSIGN_OR_RETURN(TrainOptions train, PresetOptions(options.preset));
+  if (options.steps >= 0) train.steps = options.steps;
+  if (options.batch > 0) train.batch = options.batch;
+  train.seed = options.seed;
+  std::error_code ec;
+  std::filesystem::create_directories(options.out_dir, ec);
+  if (ec) return absl::PermissionDeniedError("cannot create " + options.out_dir);
+  train.csv_path = options.out_dir + "/train.csv";
+  train.checkpoint_path = options.out_dir + "/checkpoint.pt";
+  if (train.checkpoint_every == 0) train.checkpoint_every = std::max<int64_t>(train.steps / 10, 50);
+
+  auto t0 = std::chrono::steady_clock::now();
+  FaceScapeOptions load;
+  load.threads = options.threads;
+  ASSIGN_OR_RETURN(const Dataset ds, LoadFaceScape(options.data_dir, load));
+  const Split split = SplitBySubject(ds, options.test_fraction, options.split_seed);
+  std::cout << absl::StrFormat(
+      "data: %d subjects (%d train, %d held out), %d meshes, %.1f s\n",
+      static_cast<int>(ds.subjects.size()),
+      static_cast<int>(split.train_subjects.size()),
+      static_cast<int>(split.test_subjects.size()),
+      static_cast<int>(ds.samples.size()), Since(t0));
+
+  t0 = std::chrono::steady_clock::now();
+  HierarchyOptions hopt;
+  hopt.levels = static_cast<int>(train.generator.channels.size());
+  ASSIGN_OR_RETURN(const MeshHierarchy hierarchy, BuildHierarchy(ds.topology, hopt));
+  ASSIGN_OR_RETURN(const std::vector<Spirals> spirals,
+                   ComputeHierarchySpirals(hierarchy));
+  ASSIGN_OR_RETURN(std::shared_ptr<const NetTopology> topo,
+                   MakeNetTopology(hierarchy, spirals));
+  ASSIGN_OR_RETURN(TrainingData data,
+                   MakeTrainingData(ds, split.train_subjects, topo));
+  ASSIGN_OR_RETURN(std::unique_ptr<Trainer> trainer,
+                   Trainer::Create(std::move(data), train));
+  std::cout << absl::StrFormat("topology: levels %d, built in %.2f s\n",
+                               hopt.levels, Since(t0));
+  if (options.resume) {
+    RETURN_IF_ERROR(trainer->LoadCheckpoint(train.checkpoint_path));
+    std::cout << "resumed at step " << trainer->step() << "\n";
+  }
+
+  // Periodic held-out evaluation on a few triplets.
+  TripletOptions quick_triplets;
+  quick_triplets.per_expression = train.eval_triplets;
+  const std::vector<Triplet> probe =
+      SampleTriplets(ds, split.test_subjects, quick_triplets);
+  Trainer::EvalFn evaluate = [&](Trainer& t) -> absl::StatusOr<double> {
+    ASSIGN_OR_RETURN(const ErrorSummary s,
+                     EvaluateTransfer(ds, probe, t.TransferFunction()));
+    return s.overall;
+  };
+  const bool tty = isatty(STDOUT_FILENO);
+  const auto train_start = std::chrono::steady_clock::now();
+  RETURN_IF_ERROR(trainer->Run(
+      [&](const LossReport&, const std::string& line) {
+        if (tty) {
+          std::cout << "\r" << line << "\x1b[K" << std::flush;
+        } else {
+          std::cout << line << "\n";
+        }
+      },
+      evaluate));
+  if (tty) std::cout << "\n";
+  const double train_seconds = Since(train_start);
+
+  // Final evaluation with the paper's protocol.
+  TripletOptions final_triplets;
+  final_triplets.per_expression = options.eval_triplets;
+  const std::vector<Triplet> triplets =
+      SampleTriplets(ds, split.test_subjects, final_triplets);
+  MethodReport net, offset;
+  net.name = "FaceTuneGAN";
+  offset.name = "offset copy";
+  ASSIGN_OR_RETURN(net.transfer, EvaluateTransfer(ds, triplets, trainer->TransferFunction()));
+  ASSIGN_OR_RETURN(offset.transfer, EvaluateTransfer(ds, triplets, OffsetCopy()));
+  std::cout << absl::StrFormat(
+      "held-out E_transfer: FaceTuneGAN %.4f mm, offset copy %.4f mm (ratio %.3f)\n",
+      net.transfer.overall, offset.transfer.overall,
+      net.transfer.overall / offset.transfer.overall);
+
+  // The bundle.
+  BundleContents b;
+  b.name = options.model_name;
+  b.version = 1;
+  b.architecture.channels = train.generator.channels;
+  b.architecture.content_dim = train.generator.content_dim;
+  b.architecture.style_dim = train.generator.style_dim;
+  b.architecture.hidden = train.generator.hidden;
+  b.architecture.mapping = train.generator.mapping;
+  b.architecture.hierarchy_levels = hopt.levels;
+  b.architecture.hierarchy_factor = hopt.factor;
+  b.template_mesh = ds.topology;
+  b.hierarchy = SerializeHierarchy(hierarchy);
+  for (const Spirals& s : spirals) b.level_spirals.push_back(SerializeSpirals(s));
+  const TrainingData& d = trainer->data();
+  b.mean = Eigen::Map<const Positions>(d.mean.data_ptr<float>(), d.mean.size(0), 3);
+  b.std = Eigen::Map<const Positions>(d.std.data_ptr<float>(), d.std.size(0), 3);
+  b.expressions = ds.expressions;
+  b.neutral_expression = 0;
+  b.class_styles = trainer->ClassStyles();
+  {
+    std::ostringstream weights;
+    torch::save(trainer->generator(), weights);
+    b.generator_weights = weights.str();
+  }
+  nlohmann::json config = ConfigJson(train, options);
+  config["train_seconds"] = train_seconds;
+  config["command"] = options.command_line;
+  b.training_config_json = config.dump(1);
+
+  ReportContext ctx;
+  ctx.dataset = options.data_dir;
+  ctx.command = options.command_line;
+  ctx.test_subjects = static_cast<int>(split.test_subjects.size());
+  ctx.triplets = static_cast<int>(triplets.size());
+  ctx.extra["preset"] = options.preset;
+  ctx.extra["training"] = absl::StrFormat("%d steps of batch %d in %.0f s, %d threads",
+                                          train.steps, train.batch, train_seconds,
+                                          options.threads);
+  const std::vector<MethodReport> methods = {net, offset};
+  b.evaluation_json = ReportJson(ds.expressions, methods, ctx);
+  RETURN_IF_ERROR(WriteFileAtomically(options.out_dir + "/report.md",
+                                      ReportMarkdown(ds.expressions, methods, ctx)));
+  RETURN_IF_ERROR(WriteFileAtomically(options.out_dir + "/report.json", b.evaluation_json));
+  RETURN_IF_ERROR(WriteBundle(options.out_dir + "/model.ftb", b));
+  std::cout << "bundle: " << options.out_dir << "/model.ftb\n";
+  return absl::OkStatus();
+}
+
+}  // namespace facetune
