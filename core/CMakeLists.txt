@@ -14,3 +14,4 @@ target_include_directories(facetune_eval PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_eval
   PUBLIC facetune_data facetune_mesh
   PRIVATE nlohmann_json::nlohmann_json facetune_warnings)
+add_subdirectory(model)

@@ -26,11 +26,11 @@ inline constexpr uint32_t kBundleFormatVersion = 1;
 
 // Architecture of the generator, enough to rebuild it before loading weights.
 struct BundleArchitecture {
-  std::vector<int64_t> channels;   // per level, e.g. {32, 32, 32, 64}
+  std::vector<int64_t> channels = {32, 32, 32, 64};  // per level
   int64_t content_dim = 4;
   int64_t style_dim = 4;
   int64_t hidden = 128;
-  std::vector<int64_t> mapping;    // e.g. {128, 128, 16}
+  std::vector<int64_t> mapping = {128, 128, 16};  // style -> AdaIN MLP
   int32_t spiral_length = 9;
   int32_t spiral_dilation = 1;
   int32_t hierarchy_levels = 4;
@@ -38,24 +38,26 @@ struct BundleArchitecture {
 };
 
 struct BundleContents {
-  std::string name;                 // model name, e.g. "ict-coupled"
-  int64_t version = 1;              // model version (>= 1)
+  std::string name;     // model name, e.g. "ict-coupled"
+  int64_t version = 1;  // model version (>= 1)
   BundleArchitecture architecture;
-  Mesh template_mesh;               // topology and reference positions, mm
-  std::string hierarchy;            // core/topology SerializeHierarchy bytes
-  std::vector<std::string> level_spirals;  // [levels + 1] SerializeSpirals bytes
-  Positions mean;                   // [V, 3] float32 mm, normalization
-  Positions std;                    // [V, 3] float32 mm
-  std::vector<std::string> expressions;   // class names; [neutral] is neutral
+  Mesh template_mesh;     // topology and reference positions, mm
+  std::string hierarchy;  // core/topology SerializeHierarchy bytes
+  // [levels + 1] SerializeSpirals bytes, level 0 (the template) first.
+  std::vector<std::string> level_spirals;
+  Positions mean;                        // [V, 3] float32 mm, normalization
+  Positions std;                         // [V, 3] float32 mm
+  std::vector<std::string> expressions;  // class names; [neutral] is neutral
   int32_t neutral_expression = 0;
   std::vector<std::vector<float>> class_styles;  // [classes][style_dim]
-  std::string generator_weights;    // torch::save of the Generator module
-  std::string training_config_json; // the config the model was trained with
-  std::string evaluation_json;      // evaluation summary (report.json)
+  std::string generator_weights;     // torch::save of the Generator module
+  std::string training_config_json;  // the config the model was trained with
+  std::string evaluation_json;       // evaluation summary (report.json)
 };
 
 // Serializes and writes `contents` to `path` atomically.
-absl::Status WriteBundle(const std::string& path, const BundleContents& contents);
+absl::Status WriteBundle(const std::string& path,
+                         const BundleContents& contents);
 
 // Reads and verifies a bundle: NotFound (no file), DataLoss (truncated,
 // checksum mismatch), InvalidArgument (not a bundle, unsupported format
@@ -65,6 +67,15 @@ absl::StatusOr<BundleContents> ReadBundle(const std::string& path);
 // The same on bytes (for tests and in-memory use).
 absl::StatusOr<std::string> SerializeBundle(const BundleContents& contents);
 absl::StatusOr<BundleContents> ParseBundle(const std::string& bytes);
+
+// The consistency checks SerializeBundle and ParseBundle apply (and
+// FaceModel::Create): InvalidArgument naming the first problem, e.g. mean or
+// std rows != template vertices, std not finite and > 0, class_styles count
+// != expressions, a class style's size != style_dim, neutral index out of
+// range, spiral sets != hierarchy_levels + 1, duplicate or empty expression
+// names, empty name, hierarchy or weights, version < 1, a bad architecture.
+// It does not decode the hierarchy, spirals or weights (Create does).
+absl::Status ValidateBundle(const BundleContents& contents);
 
 }  // namespace facetune
 

@@ -1,0 +1,1 @@
+// FaceModel (face_model.h): implementation in the next commit.

@@ -1,0 +1,13 @@
+# A small real model bundle over the ICT template, shared by the tests and the
+# benchmark (no GoogleTest in it).
+add_library(facetune_model_testing STATIC test_model.cc)
+target_link_libraries(facetune_model_testing
+  PUBLIC facetune_bundle facetune_nn facetune_testing_data
+  PRIVATE facetune_topology facetune_warnings)
+target_compile_options(facetune_model_testing PRIVATE -Wno-unused-parameter -Wno-pedantic)
+
+facetune_test(model_test
+  SOURCES bundle_test.cc
+  LIBS facetune_model facetune_model_testing facetune_bundle_proto facetune_util
+    ZLIB::ZLIB)
+target_compile_options(model_test PRIVATE -Wno-unused-parameter -Wno-pedantic)

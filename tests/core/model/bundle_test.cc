@@ -1,0 +1,284 @@
+#include "core/model/bundle.h"
+
+#include <zlib.h>
+
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/model/bundle.pb.h"
+#include "core/util/file.h"
+#include "gtest/gtest.h"
+#include "tests/core/model/test_model.h"
+#include "tests/testing/test_data.h"
+
+namespace facetune {
+namespace {
+
+namespace fs = std::filesystem;
+using ::facetune::testing::IctTestModel;
+
+void ExpectContentsEqual(const BundleContents& a, const BundleContents& b) {
+  EXPECT_EQ(a.name, b.name);
+  EXPECT_EQ(a.version, b.version);
+  const BundleArchitecture &x = a.architecture, &y = b.architecture;
+  EXPECT_EQ(x.channels, y.channels);
+  EXPECT_EQ(x.content_dim, y.content_dim);
+  EXPECT_EQ(x.style_dim, y.style_dim);
+  EXPECT_EQ(x.hidden, y.hidden);
+  EXPECT_EQ(x.mapping, y.mapping);
+  EXPECT_EQ(x.spiral_length, y.spiral_length);
+  EXPECT_EQ(x.spiral_dilation, y.spiral_dilation);
+  EXPECT_EQ(x.hierarchy_levels, y.hierarchy_levels);
+  EXPECT_EQ(x.hierarchy_factor, y.hierarchy_factor);
+  EXPECT_TRUE(MeshesEqual(a.template_mesh, b.template_mesh));
+  EXPECT_TRUE(a.hierarchy == b.hierarchy);
+  EXPECT_TRUE(a.level_spirals == b.level_spirals);
+  EXPECT_TRUE(a.mean == b.mean);
+  EXPECT_TRUE(a.std == b.std);
+  EXPECT_EQ(a.expressions, b.expressions);
+  EXPECT_EQ(a.neutral_expression, b.neutral_expression);
+  EXPECT_EQ(a.class_styles, b.class_styles);
+  EXPECT_TRUE(a.generator_weights == b.generator_weights);
+  EXPECT_EQ(a.training_config_json, b.training_config_json);
+  EXPECT_EQ(a.evaluation_json, b.evaluation_json);
+}
+
+std::string Serialized() {
+  auto bytes = SerializeBundle(IctTestModel().contents);
+  EXPECT_TRUE(bytes.ok()) << bytes.status();
+  return bytes.ok() ? *bytes : std::string();
+}
+
+// The file layout, written independently of bundle.cc.
+void PutLe(uint64_t v, int n, std::string* out) {
+  for (int k = 0; k < n; ++k) out->push_back(static_cast<char>(v >> (8 * k)));
+}
+uint32_t Crc(const std::string& s) {
+  return static_cast<uint32_t>(crc32(0L,
+                                     reinterpret_cast<const Bytef*>(s.data()),
+                                     static_cast<uInt>(s.size())));
+}
+std::string Frame(const std::string& payload, uint32_t format_version) {
+  std::string out = "FTBUNDLE";
+  PutLe(format_version, 4, &out);
+  PutLe(payload.size(), 8, &out);
+  out += payload;
+  PutLe(Crc(out), 4, &out);
+  return out;
+}
+std::string PayloadOf(const std::string& bytes) {
+  return bytes.substr(20, bytes.size() - 24);
+}
+
+TEST(BundleTest, LayoutIsAsDocumented) {
+  const std::string bytes = Serialized();
+  ASSERT_GT(bytes.size(), 24u);
+  EXPECT_EQ(bytes.substr(0, 8), "FTBUNDLE");
+  EXPECT_EQ(Frame(PayloadOf(bytes), kBundleFormatVersion), bytes);
+  bundle::v1::ModelBundle message;
+  ASSERT_TRUE(message.ParseFromString(PayloadOf(bytes)));
+  EXPECT_EQ(message.name(), "test-ict");
+  EXPECT_EQ(message.template_mesh().positions().xyz_size(), 6706 * 3);
+}
+
+TEST(BundleTest, RoundTripKeepsEveryField) {
+  const BundleContents& c = IctTestModel().contents;
+  auto parsed = ParseBundle(Serialized());
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  ExpectContentsEqual(c, *parsed);
+
+  const std::string path = ::facetune::testing::TempDir() + "/m.ftb";
+  ASSERT_TRUE(WriteBundle(path, c).ok());
+  auto read = ReadBundle(path);
+  ASSERT_TRUE(read.ok()) << read.status();
+  ExpectContentsEqual(c, *read);
+}
+
+TEST(BundleTest, WriteIsAtomicAndLeavesNoTemporary) {
+  const std::string dir = ::facetune::testing::TempDir() + "/atomic";
+  fs::create_directories(dir);
+  const std::string path = dir + "/model.ftb";
+  ASSERT_TRUE(WriteFileAtomically(path, "old").ok());
+  ASSERT_TRUE(WriteBundle(path, IctTestModel().contents).ok());
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    names.push_back(e.path().filename().string());
+  }
+  EXPECT_EQ(names, std::vector<std::string>{"model.ftb"});
+  EXPECT_TRUE(ReadBundle(path).ok());
+  // A failed write (inconsistent contents) keeps the old file.
+  BundleContents bad = IctTestModel().contents;
+  bad.mean.resize(10, 3);
+  EXPECT_EQ(WriteBundle(path, bad).code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_TRUE(ReadBundle(path).ok());
+}
+
+TEST(BundleTest, MissingFileIsNotFound) {
+  auto r = ReadBundle(::facetune::testing::TempDir() + "/no-such.ftb");
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kNotFound) << r.status();
+}
+
+TEST(BundleTest, TruncationIsDataLoss) {
+  const std::string bytes = Serialized();
+  std::vector<size_t> lengths = {0, 1, 7, 8, 12, 19, 20, 23, 24, 25};
+  for (size_t n = 100; n < bytes.size(); n += bytes.size() / 97) {
+    lengths.push_back(n);
+  }
+  lengths.push_back(bytes.size() - 4);
+  lengths.push_back(bytes.size() - 1);
+  for (size_t n : lengths) {
+    auto r = ParseBundle(bytes.substr(0, n));
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kDataLoss)
+        << n << ": " << r.status();
+  }
+  auto r = ParseBundle(bytes.substr(0, bytes.size() / 2));
+  EXPECT_NE(r.status().message().find("truncated"), std::string::npos)
+      << r.status();
+  EXPECT_NE(r.status().message().find(std::to_string(bytes.size() / 2)),
+            std::string::npos)
+      << r.status();
+  EXPECT_EQ(ParseBundle(bytes + "x").status().code(),
+            absl::StatusCode::kDataLoss);
+}
+
+TEST(BundleTest, EveryFlippedByteIsDataLoss) {
+  const std::string bytes = Serialized();
+  // Bytes 0..7 are the magic: flipping one makes it "not a bundle" (below).
+  std::vector<size_t> positions;
+  for (size_t i = 8; i < 64; ++i) positions.push_back(i);
+  for (size_t i = 64; i < bytes.size(); i += bytes.size() / 301) {
+    positions.push_back(i);
+  }
+  for (size_t i = bytes.size() - 8; i < bytes.size(); ++i) {
+    positions.push_back(i);
+  }
+  for (size_t i : positions) {
+    for (unsigned char mask : {0x01, 0x80}) {
+      std::string b = bytes;
+      b[i] = static_cast<char>(b[i] ^ mask);
+      auto r = ParseBundle(b);
+      EXPECT_EQ(r.status().code(), absl::StatusCode::kDataLoss)
+          << "byte " << i << ": " << r.status();
+    }
+  }
+  std::string b = bytes;
+  b[1000] ^= 0x10;
+  EXPECT_NE(ParseBundle(b).status().message().find("checksum mismatch"),
+            std::string::npos);
+}
+
+TEST(BundleTest, WrongMagicIsNotABundle) {
+  std::string bytes = Serialized();
+  for (size_t i : {0, 3, 7}) {
+    std::string b = bytes;
+    b[i] ^= 0x20;
+    auto r = ParseBundle(b);
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(r.status().message().find("not a facetune model bundle"),
+              std::string::npos)
+        << r.status();
+  }
+  EXPECT_EQ(ParseBundle("# OBJ file\nv 0 0 0\n").status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(BundleTest, FutureFormatVersionIsRejected) {
+  const std::string b = Frame(PayloadOf(Serialized()), 2);
+  auto r = ParseBundle(b);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("format version 2"), std::string::npos)
+      << r.status();
+  EXPECT_NE(r.status().message().find("reads version 1"), std::string::npos)
+      << r.status();
+}
+
+TEST(BundleTest, GarbagePayloadUnderValidCrcIsInvalidArgument) {
+  auto r = ParseBundle(Frame(std::string("\xff\xff\xff\xff\x0f", 5), 1));
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("protobuf"), std::string::npos)
+      << r.status();
+}
+
+struct Mutation {
+  const char* name;
+  std::function<void(bundle::v1::ModelBundle*)> apply;
+  const char* message;  // expected in the error
+};
+
+TEST(BundleTest, InconsistentContentsUnderValidCrcAreInvalidArgument) {
+  const std::string payload = PayloadOf(Serialized());
+  const std::vector<Mutation> mutations = {
+      {"mean rows",
+       [](auto* m) { m->mutable_mean()->mutable_xyz()->Truncate(300); },
+       "mean has 100 rows, the template has 6706 vertices"},
+      {"std rows", [](auto* m) { m->mutable_std()->add_xyz(1.0f); },
+       "not a multiple of 3"},
+      {"std zero", [](auto* m) { m->mutable_std()->set_xyz(5, 0.0f); },
+       "std of vertex 1"},
+      {"template vertices",
+       [](auto* m) {
+         m->mutable_template_mesh()
+             ->mutable_positions()
+             ->mutable_xyz()
+             ->Truncate(6000 * 3);
+       },
+       "mean has 6706 rows, the template has 6000 vertices"},
+      {"class styles count",
+       [](auto* m) { m->mutable_class_styles()->RemoveLast(); },
+       "2 class styles for 3 expressions"},
+      {"style_dim",
+       [](auto* m) { m->mutable_class_styles(1)->add_values(0.0f); },
+       "has 5 values, style_dim is 4"},
+      {"architecture style_dim",
+       [](auto* m) { m->mutable_architecture()->set_style_dim(5); },
+       "style_dim is 5"},
+      {"neutral index", [](auto* m) { m->set_neutral_expression(3); },
+       "neutral expression index 3 outside [0, 3)"},
+      {"negative neutral", [](auto* m) { m->set_neutral_expression(-1); },
+       "neutral expression index -1"},
+      {"empty weights", [](auto* m) { m->clear_generator_weights(); },
+       "empty generator weights"},
+      {"spiral count",
+       [](auto* m) { m->mutable_level_spirals()->RemoveLast(); },
+       "4 spiral sets for a hierarchy of 4 levels"},
+      {"duplicate expression", [](auto* m) { m->set_expressions(2, "smile"); },
+       "duplicate expression"},
+      {"no name", [](auto* m) { m->clear_name(); }, "empty model name"},
+      {"version", [](auto* m) { m->set_version(0); }, "model version 0"},
+  };
+  for (const Mutation& mu : mutations) {
+    bundle::v1::ModelBundle m;
+    ASSERT_TRUE(m.ParseFromString(payload));
+    mu.apply(&m);
+    auto r = ParseBundle(Frame(m.SerializeAsString(), 1));
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument)
+        << mu.name << ": " << r.status();
+    EXPECT_NE(r.status().message().find(mu.message), std::string::npos)
+        << mu.name << ": " << r.status();
+  }
+}
+
+TEST(BundleTest, SerializeRejectsInconsistentContents) {
+  BundleContents c = IctTestModel().contents;
+  c.class_styles.pop_back();
+  EXPECT_EQ(SerializeBundle(c).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  c = IctTestModel().contents;
+  c.generator_weights.clear();
+  EXPECT_EQ(SerializeBundle(c).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(BundleTest, ReadErrorsNameThePath) {
+  const std::string path = ::facetune::testing::TempDir() + "/trunc.ftb";
+  const std::string bytes = Serialized();
+  ASSERT_TRUE(WriteFileAtomically(path, bytes.substr(0, 500)).ok());
+  auto r = ReadBundle(path);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kDataLoss);
+  EXPECT_NE(r.status().message().find(path), std::string::npos) << r.status();
+}
+
+}  // namespace
+}  // namespace facetune
