@@ -12,7 +12,10 @@
 #      catch misspelled fields, types catch mistyped ones);
 #   5. negative self-tests: copies with a misspelled field, a string port and
 #      a misspelled nested probe field must each fail tsc, and a too-short
-#      grace period must fail step 3; otherwise the checks prove nothing.
+#      grace period must fail step 3; otherwise the checks prove nothing;
+#   6. lints the root Dockerfile with the npm package dockerfile-utils (the
+#      VS Code Docker extension's linter; unknown instructions, bad ports,
+#      ...), and a copy with a misspelled instruction must fail.
 #
 # Installs what it lacks, idempotently: yamllint, python3-yaml, nodejs and
 # npm with apt-get (root or sudo), then `npm ci` in deploy/validate (cached
@@ -145,5 +148,17 @@ for n in $negatives; do
   done
 done
 say "self-test: tsc rejects each deliberate error ($negatives)"
+
+# --- 6. Dockerfile lint -----------------------------------------------------
+dfu="$validate/node_modules/dockerfile-utils/bin/dockerfile-utils"
+node "$dfu" lint "$root/Dockerfile" >"$tmp/dfu.out" 2>&1 || {
+  cat "$tmp/dfu.out" >&2
+  fail "Dockerfile lint (dockerfile-utils) found problems (above)"
+}
+sed 's/^ENTRYPOINT /ENTRYPIONT /' "$root/Dockerfile" >"$tmp/Dockerfile.bad"
+if node "$dfu" lint "$tmp/Dockerfile.bad" >/dev/null 2>&1; then
+  fail "self-test: dockerfile-utils accepted a misspelled instruction"
+fi
+say "Dockerfile lint: ok (and a misspelled instruction is rejected)"
 
 say "ok in $("$py" -c "import time; print(f'{time.time() - $start:.1f}')") s"

@@ -1,0 +1,71 @@
+# facetune image: facetune-server (ENTRYPOINT) plus the facetune and
+# facetune-train CLIs, built from this tree.
+#
+#   podman build -t facetune .          # or docker build; scripts/test-image.sh
+#   podman run --rm -p 8080:8080 -p 8081:8081 -p 9090:9090 \
+#     -v "$PWD/models:/models:ro" facetune
+#
+# Stage 1 builds on debian:bookworm with scripts/install-deps.sh, the same
+# install script CI runs, and the release preset (tests and benchmarks off).
+# Stage 2 is debian:bookworm-slim with only the runtime libraries.
+
+# ---------------------------------------------------------------------------
+FROM debian:bookworm AS build
+
+WORKDIR /src
+# install-deps.sh first, alone, so that the package layer is cached across
+# source changes.
+COPY scripts/install-deps.sh scripts/install-deps.sh
+RUN bash scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
+
+COPY . .
+# `all` builds every binary that exists in this tree: facetune and
+# facetune-train today, facetune-server once server/ lands. The loop then
+# installs whichever of the three were built (facetune is required), so this
+# file needs no change when the server arrives.
+RUN cmake --preset release -DFACETUNE_BUILD_TESTS=OFF -DFACETUNE_BUILD_BENCH=OFF \
+ && cmake --build --preset release --target all \
+ && mkdir -p /out/bin \
+ && for b in facetune-server facetune facetune-train; do \
+      f=$(find build/release -type f -name "$b" -perm -u+x | head -n 1); \
+      if [ -n "$f" ]; then install -m 0755 -s "$f" /out/bin/; echo "image: $b"; \
+      else echo "image: $b not built (absent from this tree)"; fi; \
+    done \
+ && test -x /out/bin/facetune
+
+# ---------------------------------------------------------------------------
+FROM debian:bookworm-slim
+
+# The runtime packages of the -dev packages install-deps.sh builds against
+# (abseil, Draco, OpenMesh, glog/gflags, libtorch, OpenBLAS, gRPC, protobuf,
+# prometheus-cpp, zlib); apt adds their own dependencies. libopenblas0-openmp
+# makes libtorch's BLAS OpenBLAS, not reference BLAS (30x slower).
+# scripts/test-image.sh checks that no binary has an unresolved library.
+RUN apt-get update \
+ && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
+      libabsl20220623 \
+      libdraco7 \
+      libopenmesh1 \
+      libgoogle-glog0v6 libgflags2.2 \
+      libtorch1.13 \
+      libopenblas0-openmp \
+      libgrpc++1.51 libgrpc29 \
+      libprotobuf32 \
+      libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 \
+      zlib1g \
+ && rm -rf /var/lib/apt/lists/*
+
+# Non-root; the uid/gid deploy/base/deployment.yaml runs as.
+RUN groupadd --system --gid 10001 facetune \
+ && useradd --system --uid 10001 --gid 10001 --no-create-home \
+      --home-dir /nonexistent --shell /usr/sbin/nologin facetune \
+ && mkdir -p /models
+
+COPY --from=build /out/bin/ /usr/local/bin/
+
+# Flag defaults the server reads from the environment (deploy/README.md).
+ENV FACETUNE_MODEL_REPOSITORY=/models
+USER 10001:10001
+# gRPC, plaintext health (grpc.health.v1), Prometheus /metrics.
+EXPOSE 8080 8081 9090
+ENTRYPOINT ["facetune-server"]
