@@ -1,1 +1,462 @@
-// FaceModel (face_model.h): implementation in the next commit.
+#include "core/model/face_model.h"
+
+#include <ATen/ATen.h>
+#include <c10/core/InferenceMode.h>
+#include <c10/util/Exception.h>
+#include <torch/serialize.h>
+
+#include <cmath>
+#include <cstring>
+#include <exception>
+#include <sstream>
+#include <utility>
+
+#include "absl/status/status.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "core/nn/facetune_gan.h"
+#include "core/topology/serialize.h"
+#include "core/util/status_macros.h"
+
+namespace facetune {
+
+namespace {
+
+// Immutable after Create(). The Generator's methods are non-const in libtorch
+// but only read parameters under InferenceMode, so concurrent calls through
+// the (logically const) state are safe.
+struct ModelState {
+  std::string name;
+  int64_t version = 0;
+  Mesh template_mesh;
+  std::vector<std::string> expressions;
+  int neutral = 0;
+  int64_t content_dim = 0;
+  int64_t style_dim = 0;
+  std::string topology_name;  // "the template of model NAME vN"
+  at::Tensor mean;            // [1, V, 3] float32 mm
+  at::Tensor std;             // [1, V, 3] float32 mm
+  at::Tensor class_styles;    // [classes, style_dim] float32
+  std::shared_ptr<const NetTopology> topology;
+  // mutable: libtorch's forward methods are non-const, but they only read
+  // parameters (InferenceMode, eval()), so const callers may share it.
+  mutable Generator generator{nullptr};
+};
+
+using State = ModelState;
+
+// Runs `f` with exceptions (libtorch's c10::Error and any std::exception)
+// turned into a status of `code`: the border between libtorch and facetune's
+// absl::Status code. Inference inputs are checked first, so an exception
+// there is an internal error; at load time it means bad bundle contents.
+template <typename F>
+auto Guarded(absl::StatusCode code, const char* what, F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const c10::Error& e) {
+    return absl::Status(
+        code, absl::StrCat(what, ": libtorch: ", e.what_without_backtrace()));
+  } catch (const std::exception& e) {
+    return absl::Status(code, absl::StrCat(what, ": ", e.what()));
+  }
+}
+
+absl::Status CheckFace(const State& s, const Positions& face,
+                       absl::string_view label) {
+  const int64_t v = s.template_mesh.num_vertices();
+  if (face.rows() != v) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(label, ": expected ", v, " vertices (", s.topology_name,
+                     "), got ", face.rows()));
+  }
+  for (int64_t i = 0; i < face.size(); ++i) {
+    if (!std::isfinite(face.data()[i])) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          label, ": vertex ", i / 3, " has a non-finite coordinate (",
+          s.topology_name, " takes finite positions in mm)"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckFaces(const State& s, const std::vector<Positions>& faces) {
+  for (size_t i = 0; i < faces.size(); ++i) {
+    RETURN_IF_ERROR(CheckFace(s, faces[i], absl::StrCat("face ", i)));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckCode(const std::vector<float>& code, int64_t dim,
+                       absl::string_view label) {
+  if (static_cast<int64_t>(code.size()) != dim) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        label, " has ", code.size(), " values, the model's is ", dim));
+  }
+  for (float x : code) {
+    if (!std::isfinite(x)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(label, " has a non-finite value"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Normalized batch [B, V, 3] of (checked) faces: (x - mean) / std.
+at::Tensor Normalize(const State& s,
+                     const std::vector<const Positions*>& faces) {
+  const int64_t v = s.template_mesh.num_vertices();
+  at::Tensor x =
+      at::empty({static_cast<int64_t>(faces.size()), v, 3}, at::kFloat);
+  float* out = x.data_ptr<float>();
+  for (size_t b = 0; b < faces.size(); ++b) {
+    std::memcpy(out + b * v * 3, faces[b]->data(), sizeof(float) * v * 3);
+  }
+  return x.sub_(s.mean).div_(s.std);
+}
+
+std::vector<const Positions*> Pointers(const std::vector<Positions>& faces) {
+  std::vector<const Positions*> p;
+  p.reserve(faces.size());
+  for (const Positions& f : faces) p.push_back(&f);
+  return p;
+}
+
+// De-normalizes a decoder output [B, V, 3] into positions in mm.
+std::vector<Positions> Denormalize(const State& s, const at::Tensor& y) {
+  const at::Tensor mm = y.mul(s.std).add_(s.mean).contiguous();
+  const int64_t b = mm.size(0), v = mm.size(1);
+  std::vector<Positions> out(static_cast<size_t>(b), Positions(v, 3));
+  const float* p = mm.data_ptr<float>();
+  for (int64_t i = 0; i < b; ++i) {
+    std::memcpy(out[i].data(), p + i * v * 3, sizeof(float) * v * 3);
+  }
+  return out;
+}
+
+// [B][dim] <-> [B, dim] float32.
+at::Tensor CodesTensor(const std::vector<std::vector<float>>& codes,
+                       int64_t dim) {
+  at::Tensor t =
+      at::empty({static_cast<int64_t>(codes.size()), dim}, at::kFloat);
+  float* p = t.data_ptr<float>();
+  for (size_t i = 0; i < codes.size(); ++i) {
+    std::memcpy(p + i * dim, codes[i].data(), sizeof(float) * dim);
+  }
+  return t;
+}
+
+std::vector<std::vector<float>> CodesVector(const at::Tensor& t) {
+  const at::Tensor c = t.contiguous();
+  const int64_t b = c.size(0), dim = c.size(1);
+  const float* p = c.data_ptr<float>();
+  std::vector<std::vector<float>> out;
+  out.reserve(static_cast<size_t>(b));
+  for (int64_t i = 0; i < b; ++i)
+    out.emplace_back(p + i * dim, p + (i + 1) * dim);
+  return out;
+}
+
+// (1 - t) a + t b, exact at t = 0 and t = 1; a, b [1, D] or [D], t [T, 1].
+at::Tensor Lerp(const at::Tensor& a, const at::Tensor& b, const at::Tensor& t) {
+  return a * (1 - t) + b * t;
+}
+
+absl::StatusOr<int> ExpressionIndex(const State& s, const std::string& name) {
+  for (size_t i = 0; i < s.expressions.size(); ++i) {
+    if (s.expressions[i] == name) return static_cast<int>(i);
+  }
+  return absl::NotFoundError(
+      absl::StrCat("unknown expression \"", name, "\"; model ", s.name, " v",
+                   s.version, " has: ", absl::StrJoin(s.expressions, ", ")));
+}
+
+absl::StatusOr<std::shared_ptr<const NetTopology>> LoadTopology(
+    const BundleContents& b) {
+  const BundleArchitecture& a = b.architecture;
+  absl::StatusOr<MeshHierarchy> h = DeserializeHierarchy(b.hierarchy);
+  if (!h.ok()) {
+    return absl::Status(h.status().code(), absl::StrCat("bundle hierarchy: ",
+                                                        h.status().message()));
+  }
+  if (h->input.num_vertices() != b.template_mesh.num_vertices() ||
+      h->input.triangles != b.template_mesh.triangles) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "bundle hierarchy is built on a mesh of ", h->input.num_vertices(),
+        " vertices and ", h->input.num_faces(),
+        " faces, not on the bundle's template (",
+        b.template_mesh.num_vertices(), " vertices, ",
+        b.template_mesh.num_faces(), " faces)"));
+  }
+  if (static_cast<int64_t>(h->levels.size()) != a.hierarchy_levels ||
+      h->factor != a.hierarchy_factor) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("bundle hierarchy has ", h->levels.size(),
+                     " levels (factor ", h->factor, "), the architecture says ",
+                     a.hierarchy_levels, " (factor ", a.hierarchy_factor, ")"));
+  }
+  std::vector<Spirals> spirals;
+  for (size_t l = 0; l < b.level_spirals.size(); ++l) {
+    absl::StatusOr<Spirals> s = DeserializeSpirals(b.level_spirals[l]);
+    if (!s.ok()) {
+      return absl::Status(s.status().code(),
+                          absl::StrCat("bundle spirals of level ", l, ": ",
+                                       s.status().message()));
+    }
+    if (s->length != a.spiral_length || s->dilation != a.spiral_dilation) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "bundle spirals of level ", l, " have length ", s->length,
+          " (dilation ", s->dilation, "), the architecture says ",
+          a.spiral_length, " (", a.spiral_dilation, ")"));
+    }
+    spirals.push_back(*std::move(s));
+  }
+  return MakeNetTopology(*h, spirals);
+}
+
+// Name -> shape of every parameter and buffer of `m`.
+std::vector<std::pair<std::string, std::vector<int64_t>>> Shapes(
+    const torch::nn::Module& m) {
+  std::vector<std::pair<std::string, std::vector<int64_t>>> out;
+  for (const auto& p : m.named_parameters()) {
+    out.emplace_back(p.key(), p.value().sizes().vec());
+  }
+  for (const auto& p : m.named_buffers()) {
+    out.emplace_back(p.key(), p.value().sizes().vec());
+  }
+  return out;
+}
+
+std::string ShapeString(const std::vector<int64_t>& shape) {
+  return absl::StrCat("[", absl::StrJoin(shape, ", "), "]");
+}
+
+// Builds the Generator of the bundle's architecture and loads its weights.
+// torch::load replaces each tensor by the archive's (Tensor::set_) without
+// comparing shapes, so the shapes are compared here.
+absl::StatusOr<Generator> LoadGenerator(
+    const BundleContents& bundle, std::shared_ptr<const NetTopology> topology) {
+  return Guarded(
+      absl::StatusCode::kInvalidArgument, "bundle generator weights",
+      [&]() -> absl::StatusOr<Generator> {
+        const BundleArchitecture& a = bundle.architecture;
+        GeneratorOptions o;
+        o.channels = a.channels;
+        o.content_dim = a.content_dim;
+        o.style_dim = a.style_dim;
+        o.hidden = a.hidden;
+        o.mapping = a.mapping;
+        Generator g(std::move(topology), o);
+        const auto expected = Shapes(*g);
+        std::istringstream in(bundle.generator_weights);
+        torch::load(g, in);
+        const auto loaded = Shapes(*g);
+        for (size_t i = 0; i < expected.size(); ++i) {
+          if (loaded[i] != expected[i]) {
+            return absl::InvalidArgumentError(absl::StrCat(
+                "bundle generator weights do not match the architecture: ",
+                expected[i].first, " is ", ShapeString(loaded[i].second),
+                " in the weights, the architecture needs ",
+                ShapeString(expected[i].second)));
+          }
+        }
+        g->eval();
+        return g;
+      });
+}
+
+at::Tensor PositionsTensor(const Positions& p) {
+  return at::from_blob(const_cast<float*>(p.data()), {1, p.rows(), 3},
+                       at::kFloat)
+      .clone();
+}
+
+}  // namespace
+
+struct FaceModel::State : ModelState {};
+
+FaceModel::FaceModel(std::unique_ptr<State> state) : state_(std::move(state)) {}
+FaceModel::~FaceModel() = default;
+
+absl::StatusOr<std::shared_ptr<const FaceModel>> FaceModel::Create(
+    const BundleContents& bundle) {
+  RETURN_IF_ERROR(ValidateBundle(bundle));
+  auto s = std::make_unique<State>();
+  s->name = bundle.name;
+  s->version = bundle.version;
+  s->template_mesh = bundle.template_mesh;
+  s->expressions = bundle.expressions;
+  s->neutral = bundle.neutral_expression;
+  s->content_dim = bundle.architecture.content_dim;
+  s->style_dim = bundle.architecture.style_dim;
+  s->topology_name =
+      absl::StrCat("the template of model ", s->name, " v", s->version);
+  ASSIGN_OR_RETURN(s->topology, LoadTopology(bundle));
+  ASSIGN_OR_RETURN(s->generator, LoadGenerator(bundle, s->topology));
+  s->mean = PositionsTensor(bundle.mean);
+  s->std = PositionsTensor(bundle.std);
+  s->class_styles = CodesTensor(bundle.class_styles, s->style_dim);
+  return std::shared_ptr<const FaceModel>(new FaceModel(std::move(s)));
+}
+
+const std::string& FaceModel::name() const { return state_->name; }
+int64_t FaceModel::version() const { return state_->version; }
+const Mesh& FaceModel::template_mesh() const { return state_->template_mesh; }
+const std::vector<std::string>& FaceModel::expressions() const {
+  return state_->expressions;
+}
+int FaceModel::neutral_expression() const { return state_->neutral; }
+int64_t FaceModel::content_dim() const { return state_->content_dim; }
+int64_t FaceModel::style_dim() const { return state_->style_dim; }
+
+absl::StatusOr<Codes> FaceModel::Encode(
+    const std::vector<Positions>& faces) const {
+  const State& s = *state_;
+  RETURN_IF_ERROR(CheckFaces(s, faces));
+  if (faces.empty()) return Codes{};
+  return Guarded(absl::StatusCode::kInternal, "Encode",
+                 [&]() -> absl::StatusOr<Codes> {
+                   c10::InferenceMode guard;
+                   const at::Tensor x = Normalize(s, Pointers(faces));
+                   Codes codes;
+                   codes.content = CodesVector(s.generator->content(x));
+                   codes.style = CodesVector(s.generator->style(x));
+                   return codes;
+                 });
+}
+
+absl::StatusOr<std::vector<Positions>> FaceModel::Decode(
+    const Codes& codes) const {
+  const State& s = *state_;
+  if (codes.content.size() != codes.style.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(codes.content.size(), " content codes but ",
+                     codes.style.size(), " style codes"));
+  }
+  for (size_t i = 0; i < codes.content.size(); ++i) {
+    RETURN_IF_ERROR(CheckCode(codes.content[i], s.content_dim,
+                              absl::StrCat("content code ", i)));
+    RETURN_IF_ERROR(
+        CheckCode(codes.style[i], s.style_dim, absl::StrCat("style code ", i)));
+  }
+  if (codes.content.empty()) return std::vector<Positions>{};
+  return Guarded(absl::StatusCode::kInternal, "Decode",
+                 [&]() -> absl::StatusOr<std::vector<Positions>> {
+                   c10::InferenceMode guard;
+                   const at::Tensor y = s.generator->decode(
+                       CodesTensor(codes.content, s.content_dim),
+                       CodesTensor(codes.style, s.style_dim));
+                   return Denormalize(s, y);
+                 });
+}
+
+absl::StatusOr<std::vector<Positions>> FaceModel::Transfer(
+    const std::vector<Positions>& content_faces, const StyleSource& style,
+    float alpha) const {
+  const State& s = *state_;
+  RETURN_IF_ERROR(CheckFaces(s, content_faces));
+  if (!std::isfinite(alpha)) {
+    return absl::InvalidArgumentError("alpha must be finite");
+  }
+  std::vector<const Positions*> batch = Pointers(content_faces);
+  int target_class = -1;
+  if (const auto* m = std::get_if<StyleFromMesh>(&style)) {
+    RETURN_IF_ERROR(CheckFace(s, m->face, "style face"));
+    batch.push_back(&m->face);  // encoded with the content faces
+  } else if (const auto* c = std::get_if<StyleFromCode>(&style)) {
+    RETURN_IF_ERROR(CheckCode(c->code, s.style_dim, "style code"));
+  } else {
+    ASSIGN_OR_RETURN(
+        target_class,
+        ExpressionIndex(s, std::get<StyleFromClass>(style).expression));
+  }
+  const int64_t n = static_cast<int64_t>(content_faces.size());
+  if (n == 0) return std::vector<Positions>{};
+  return Guarded(
+      absl::StatusCode::kInternal, "Transfer",
+      [&]() -> absl::StatusOr<std::vector<Positions>> {
+        c10::InferenceMode guard;
+        const at::Tensor x = Normalize(s, batch);
+        const at::Tensor content = s.generator->content(x.narrow(0, 0, n));
+        at::Tensor target;
+        if (std::holds_alternative<StyleFromMesh>(style)) {
+          target = s.generator->style(x.narrow(0, n, 1));
+        } else if (const auto* c = std::get_if<StyleFromCode>(&style)) {
+          target = CodesTensor({c->code}, s.style_dim);
+        } else {
+          target = s.class_styles.narrow(0, target_class, 1);
+        }
+        const at::Tensor neutral = s.class_styles.narrow(0, s.neutral, 1);
+        const at::Tensor code =
+            Lerp(neutral, target, at::full({1, 1}, alpha, at::kFloat))
+                .expand({n, s.style_dim})
+                .contiguous();
+        return Denormalize(s, s.generator->decode(content, code));
+      });
+}
+
+absl::StatusOr<std::vector<Positions>> FaceModel::Neutralize(
+    const std::vector<Positions>& faces, const Positions* neutral_face) const {
+  const State& s = *state_;
+  RETURN_IF_ERROR(CheckFaces(s, faces));
+  if (neutral_face != nullptr) {
+    RETURN_IF_ERROR(CheckFace(s, *neutral_face, "neutral face"));
+  }
+  const int64_t n = static_cast<int64_t>(faces.size());
+  if (n == 0) return std::vector<Positions>{};
+  std::vector<const Positions*> batch = Pointers(faces);
+  if (neutral_face != nullptr) batch.push_back(neutral_face);
+  return Guarded(
+      absl::StatusCode::kInternal, "Neutralize",
+      [&]() -> absl::StatusOr<std::vector<Positions>> {
+        c10::InferenceMode guard;
+        const at::Tensor x = Normalize(s, batch);
+        const at::Tensor content = s.generator->content(x.narrow(0, 0, n));
+        const at::Tensor neutral = neutral_face != nullptr
+                                       ? s.generator->style(x.narrow(0, n, 1))
+                                       : s.class_styles.narrow(0, s.neutral, 1);
+        return Denormalize(
+            s, s.generator->decode(
+                   content, neutral.expand({n, s.style_dim}).contiguous()));
+      });
+}
+
+absl::StatusOr<std::vector<Positions>> FaceModel::Interpolate(
+    const Positions& a, const Positions& b, const std::vector<float>& t,
+    InterpolationSpace space) const {
+  const State& s = *state_;
+  RETURN_IF_ERROR(CheckFace(s, a, "face a"));
+  RETURN_IF_ERROR(CheckFace(s, b, "face b"));
+  for (size_t i = 0; i < t.size(); ++i) {
+    if (!std::isfinite(t[i])) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("interpolation parameter ", i, " is not finite"));
+    }
+  }
+  if (t.empty()) return std::vector<Positions>{};
+  return Guarded(
+      absl::StatusCode::kInternal, "Interpolate",
+      [&]() -> absl::StatusOr<std::vector<Positions>> {
+        c10::InferenceMode guard;
+        const at::Tensor x =
+            Normalize(s, std::vector<const Positions*>{&a, &b});
+        const at::Tensor c = s.generator->content(x);  // [2, C]
+        const at::Tensor st = s.generator->style(x);   // [2, S]
+        const int64_t n = static_cast<int64_t>(t.size());
+        const at::Tensor tt =
+            at::from_blob(const_cast<float*>(t.data()), {n, 1}, at::kFloat)
+                .clone();
+        const bool lerp_c = space != InterpolationSpace::kStyle;
+        const bool lerp_s = space != InterpolationSpace::kContent;
+        const at::Tensor ca = c.narrow(0, 0, 1);
+        const at::Tensor sa = st.narrow(0, 0, 1);
+        const at::Tensor content =
+            lerp_c ? Lerp(ca, c.narrow(0, 1, 1), tt)
+                   : ca.expand({n, s.content_dim}).contiguous();
+        const at::Tensor style = lerp_s
+                                     ? Lerp(sa, st.narrow(0, 1, 1), tt)
+                                     : sa.expand({n, s.style_dim}).contiguous();
+        return Denormalize(s, s.generator->decode(content, style));
+      });
+}
+
+}  // namespace facetune
