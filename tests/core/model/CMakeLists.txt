@@ -11,3 +11,13 @@ facetune_test(model_test
   LIBS facetune_model facetune_model_testing facetune_bundle_proto facetune_util
     ZLIB::ZLIB)
 target_compile_options(model_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
+
+# FaceModel and bundle benchmark (Google Benchmark; the top level finds the
+# package only after tests/, hence the find_package here).
+if(FACETUNE_BUILD_BENCH)
+  find_package(benchmark CONFIG REQUIRED)
+  add_executable(model_bench model_bench.cc)
+  target_link_libraries(model_bench PRIVATE facetune_model
+    facetune_model_testing facetune_util benchmark::benchmark facetune_warnings)
+  target_compile_options(model_bench PRIVATE -Wno-unused-parameter -Wno-pedantic)
+endif()

@@ -1,0 +1,141 @@
+// FaceModel benchmarks on the ICT template (6,706 vertices) with the test
+// bundle of test_model.h (default architecture, untrained weights: the cost
+// does not depend on the values):
+//   BM_Transfer/B        FaceModel::Transfer of B faces, style from a mesh
+//                        (content of B + style of 1 + decode of B, with
+//                        input checks, normalization and copies)
+//   BM_TransferClass/B   the same with a class's style (no style encoder)
+//   BM_GeneratorOnly/B   the network alone on prepared tensors, for the
+//                        FaceModel overhead
+//   BM_BundleWrite / BM_BundleRead   WriteBundle / ReadBundle of the bundle
+//                        (counter "bytes": the file size)
+//   BM_Create            FaceModel::Create from parsed contents
+//
+//   build/model/tests/core/model/model_bench --benchmark_repetitions=3
+//     --benchmark_report_aggregates_only=true        (one command line)
+//
+// One intra-op thread (at::set_num_threads(1)) and glibc's mmap threshold
+// raised to 1 GiB, as the server and trainer binaries do.
+#include <ATen/ATen.h>
+#include <ATen/Parallel.h>
+#include <benchmark/benchmark.h>
+#include <c10/core/InferenceMode.h>
+#include <malloc.h>
+
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "core/model/bundle.h"
+#include "core/model/face_model.h"
+#include "core/util/file.h"
+#include "tests/core/model/test_generator.h"
+#include "tests/core/model/test_model.h"
+#include "tests/testing/test_data.h"
+
+namespace facetune {
+namespace {
+
+const FaceModel& Model() {
+  static const std::shared_ptr<const FaceModel>* model = [] {
+    auto m = FaceModel::Create(testing::IctTestModel().contents);
+    if (!m.ok()) {
+      std::fprintf(stderr, "%s\n", std::string(m.status().message()).c_str());
+      std::abort();
+    }
+    return new std::shared_ptr<const FaceModel>(*m);
+  }();
+  return **model;
+}
+
+std::vector<Positions> Faces(int64_t n) {
+  const auto& faces = testing::IctTestModel().faces;
+  std::vector<Positions> out;
+  for (int64_t i = 0; i < n; ++i) out.push_back(faces[i % faces.size()]);
+  return out;
+}
+
+void BM_Transfer(benchmark::State& state) {
+  const FaceModel& m = Model();
+  const std::vector<Positions> in = Faces(state.range(0));
+  const StyleSource style = StyleFromMesh{testing::IctTestModel().faces[5]};
+  for (auto _ : state) {
+    auto out = m.Transfer(in, style);
+    if (!out.ok()) state.SkipWithError("Transfer failed");
+    benchmark::DoNotOptimize(out->data());
+  }
+  state.counters["faces"] = static_cast<double>(state.range(0));
+}
+BENCHMARK(BM_Transfer)->Arg(1)->Arg(8)->Unit(benchmark::kMillisecond);
+
+void BM_TransferClass(benchmark::State& state) {
+  const FaceModel& m = Model();
+  const std::vector<Positions> in = Faces(state.range(0));
+  const StyleSource style = StyleFromClass{"smile"};
+  for (auto _ : state) {
+    auto out = m.Transfer(in, style);
+    if (!out.ok()) state.SkipWithError("Transfer failed");
+    benchmark::DoNotOptimize(out->data());
+  }
+}
+BENCHMARK(BM_TransferClass)->Arg(1)->Arg(8)->Unit(benchmark::kMillisecond);
+
+void BM_GeneratorOnly(benchmark::State& state) {
+  Model();
+  Generator g = testing::IctTestGenerator();
+  const int64_t b = state.range(0);
+  c10::InferenceMode guard;
+  const at::Tensor x = at::randn({b, 6706, 3});
+  const at::Tensor s = at::randn({1, 6706, 3});
+  for (auto _ : state) {
+    const at::Tensor code = g->style(s).expand({b, 4}).contiguous();
+    const at::Tensor y = g->decode(g->content(x), code);
+    benchmark::DoNotOptimize(y.data_ptr());
+  }
+}
+BENCHMARK(BM_GeneratorOnly)->Arg(1)->Arg(8)->Unit(benchmark::kMillisecond);
+
+void BM_BundleWrite(benchmark::State& state) {
+  const BundleContents& c = testing::IctTestModel().contents;
+  const std::string path = testing::TempDir() + "/bench.ftb";
+  for (auto _ : state) {
+    if (!WriteBundle(path, c).ok()) state.SkipWithError("WriteBundle failed");
+  }
+  state.counters["bytes"] = static_cast<double>(*RegularFileSize(path));
+}
+BENCHMARK(BM_BundleWrite)->Unit(benchmark::kMillisecond);
+
+void BM_BundleRead(benchmark::State& state) {
+  const BundleContents& c = testing::IctTestModel().contents;
+  const std::string path = testing::TempDir() + "/bench-read.ftb";
+  if (!WriteBundle(path, c).ok()) state.SkipWithError("WriteBundle failed");
+  for (auto _ : state) {
+    auto r = ReadBundle(path);
+    if (!r.ok()) state.SkipWithError("ReadBundle failed");
+    benchmark::DoNotOptimize(r->generator_weights.data());
+  }
+  state.counters["bytes"] = static_cast<double>(*RegularFileSize(path));
+}
+BENCHMARK(BM_BundleRead)->Unit(benchmark::kMillisecond);
+
+void BM_Create(benchmark::State& state) {
+  const BundleContents& c = testing::IctTestModel().contents;
+  for (auto _ : state) {
+    auto m = FaceModel::Create(c);
+    if (!m.ok()) state.SkipWithError("Create failed");
+    benchmark::DoNotOptimize(m->get());
+  }
+}
+BENCHMARK(BM_Create)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace facetune
+
+int main(int argc, char** argv) {
+  // Keep large tensors in the heap instead of fresh mmaps.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  at::set_num_threads(1);
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  return 0;
+}
