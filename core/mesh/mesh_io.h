@@ -15,7 +15,10 @@
 // Errors: NotFound (missing file), InvalidArgument (unsupported extension,
 // parse error, invalid mesh: the message says which), PermissionDenied /
 // Unavailable (filesystem). Files are written atomically (temporary + rename).
-// Thread-safety: reentrant; OpenMesh logs parse problems to stderr.
+// Thread-safety: reentrant. OpenMesh's readers and writers are process-wide
+// singletons with per-file state, so PLY, OFF and STL reads and PLY and STL
+// writes are serialized by one internal mutex; OBJ and .drc run in parallel.
+// OpenMesh logs parse problems to stderr.
 #ifndef FACETUNE_CORE_MESH_MESH_IO_H_
 #define FACETUNE_CORE_MESH_MESH_IO_H_
 

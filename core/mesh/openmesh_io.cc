@@ -14,6 +14,7 @@
 #include <OpenMesh/Core/IO/writer/STLWriter.hh>
 #include <OpenMesh/Core/System/omstream.hh>
 #include <limits>
+#include <mutex>
 #include <new>
 #include <vector>
 
@@ -217,10 +218,23 @@ class PlainExporter : public omio::BaseExporter {
 
 }  // namespace
 
+// OpenMesh's readers and writers are process-wide singletons that keep
+// per-file state in members (the PLY reader's property list, found by ASan as
+// a heap-use-after-free when two threads read PLY files at once), so every
+// call into them is serialized. facetune's own OBJ reader and the Draco codec
+// run in parallel.
+namespace {
+std::mutex& OpenMeshMutex() {
+  static std::mutex* mu = new std::mutex;
+  return *mu;
+}
+}  // namespace
+
 absl::StatusOr<Mesh> ReadWithOpenMesh(const std::string& path) {
   PlainImporter importer;
   omio::Options opt;  // positions and faces only
   bool ok = false;
+  std::lock_guard<std::mutex> lock(OpenMeshMutex());
   try {
     ok = omio::IOManager().read(path, importer, opt);
   } catch (const std::bad_alloc&) {
@@ -252,6 +266,7 @@ absl::Status WriteWithOpenMesh(const std::string& path, const Mesh& mesh,
   const std::string ext = LowerExtension(path);
   if (binary && (ext == "ply" || ext == "stl")) opt += omio::Options::Binary;
   bool ok = false;
+  std::lock_guard<std::mutex> lock(OpenMeshMutex());
   try {
     ok = omio::IOManager().write(path, exporter, opt, precision);
   } catch (const std::exception& e) {
