@@ -309,7 +309,10 @@ TEST_F(FaceModelTest, CreateRejectsBundlesThatDoNotLoad) {
   r = FaceModel::Create(c);
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument)
       << r.status();
-  EXPECT_NE(r.status().message().find("do not match the architecture"),
+  EXPECT_NE(r.status().message().find("do not match the architecture: "
+                                      "fc_c.0.weight is [128, 1728] in the "
+                                      "weights, the architecture needs [64, "
+                                      "1728]"),
             std::string::npos)
       << r.status();
 

@@ -8,7 +8,8 @@
 //   BM_GeneratorOnly/B   the network alone on prepared tensors, for the
 //                        FaceModel overhead
 //   BM_BundleWrite / BM_BundleRead   WriteBundle / ReadBundle of the bundle
-//                        (counter "bytes": the file size)
+//                        (counters: "bytes" the file size; hierarchy,
+//                        spirals, weights: the sizes of those fields)
 //   BM_Create            FaceModel::Create from parsed contents
 //
 //   build/model/tests/core/model/model_bench --benchmark_repetitions=3
@@ -82,11 +83,20 @@ BENCHMARK(BM_TransferClass)->Arg(1)->Arg(8)->Unit(benchmark::kMillisecond);
 
 void BM_GeneratorOnly(benchmark::State& state) {
   Model();
+  const BundleContents& c = testing::IctTestModel().contents;
   Generator g = testing::IctTestGenerator();
   const int64_t b = state.range(0);
   c10::InferenceMode guard;
-  const at::Tensor x = at::randn({b, 6706, 3});
-  const at::Tensor s = at::randn({1, 6706, 3});
+  // The same normalized faces as BM_Transfer's.
+  auto tensor = [](const Positions& p) {
+    return at::from_blob(const_cast<float*>(p.data()), {1, p.rows(), 3})
+        .clone();
+  };
+  const at::Tensor mean = tensor(c.mean), std = tensor(c.std);
+  std::vector<at::Tensor> faces;
+  for (const Positions& p : Faces(b)) faces.push_back(tensor(p));
+  const at::Tensor x = (at::cat(faces) - mean) / std;
+  const at::Tensor s = (tensor(testing::IctTestModel().faces[5]) - mean) / std;
   for (auto _ : state) {
     const at::Tensor code = g->style(s).expand({b, 4}).contiguous();
     const at::Tensor y = g->decode(g->content(x), code);
@@ -102,6 +112,17 @@ void BM_BundleWrite(benchmark::State& state) {
     if (!WriteBundle(path, c).ok()) state.SkipWithError("WriteBundle failed");
   }
   state.counters["bytes"] = static_cast<double>(*RegularFileSize(path));
+  size_t spirals = 0;
+  for (const std::string& s : c.level_spirals) spirals += s.size();
+  state.counters["hierarchy"] = static_cast<double>(c.hierarchy.size());
+  state.counters["spirals"] = static_cast<double>(spirals);
+  state.counters["weights"] = static_cast<double>(c.generator_weights.size());
+  int64_t params = 0, buffers = 0;
+  Generator g = testing::IctTestGenerator();
+  for (const at::Tensor& t : g->parameters()) params += t.numel();
+  for (const at::Tensor& t : g->buffers()) buffers += t.numel();
+  state.counters["params"] = static_cast<double>(params);
+  state.counters["buffers"] = static_cast<double>(buffers);
 }
 BENCHMARK(BM_BundleWrite)->Unit(benchmark::kMillisecond);
 
