@@ -16,11 +16,11 @@ target_link_libraries(facetune_training
   PRIVATE facetune_util absl::strings facetune_warnings)
 target_compile_options(facetune_training PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
-add_library(facetune_train_command train_command.cc)
+add_library(facetune_train_command train_command.cc eval_command.cc)
 target_include_directories(facetune_train_command PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_train_command
   PUBLIC facetune_training
-  PRIVATE facetune_model facetune_topology nlohmann_json::nlohmann_json
+  PRIVATE facetune_model facetune_trainer_commands facetune_topology nlohmann_json::nlohmann_json
           facetune_util facetune_warnings)
 target_compile_options(facetune_train_command PRIVATE -Wno-unused-parameter -Wno-pedantic)
 

@@ -2,8 +2,8 @@
 //
 //   facetune-train synth --out DIR [...]             the ict-coupled benchmark
 //   facetune-train eval-baselines --data DIR --report OUT
-//
-// `train` and `eval` (model bundles) arrive with issue #4.
+//   facetune-train train --data DIR --out DIR [--preset smoke|quick|default]
+//   facetune-train eval --model model.ftb --data DIR --report OUT
 #include <cstdlib>
 #include <iostream>
 #include <string>
@@ -13,6 +13,7 @@
 #include "core/mesh/mesh_io.h"
 #include "trainer/eval_baselines_command.h"
 #include "trainer/synth_command.h"
+#include "trainer/eval_command.h"
 #include "trainer/train_command.h"
 
 #include <malloc.h>
@@ -123,6 +124,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   train_cmd->add_option("--steps", train.steps, "Generator updates (overrides the preset)");
   train_cmd->add_option("--batch", train.batch, "Batch size (overrides the preset)");
+  train_cmd->add_option("--lr", train.lr, "Adam learning rate (overrides the preset)");
   train_cmd->add_option("--seed", train.seed, "Random seed")->capture_default_str();
   train_cmd->add_option("--threads", train.threads,
                         "libtorch intra-op threads (libtorch sees 1 core here otherwise)")
@@ -141,6 +143,26 @@ int main(int argc, char** argv) {
   train_cmd->add_option("--name", train.model_name, "Model name in the bundle")
       ->capture_default_str();
 
+  facetune::EvalCommandOptions evalm;
+  CLI::App* evalm_cmd = app.add_subcommand(
+      "eval",
+      "Score a model bundle on a dataset of its topology (E_transfer, E_rec, "
+      "E_neu, E_id_decomp) next to offset copy; write report.md/json and "
+      "error_maps.png");
+  evalm_cmd->add_option("--model", evalm.model_path, "Model bundle (model.ftb)")
+      ->required();
+  evalm_cmd->add_option("--data", evalm.data_dir, "Dataset (FaceScape layout)")
+      ->required();
+  evalm_cmd->add_option("--report", evalm.report_dir, "Report directory")->required();
+  evalm_cmd->add_option("--test-fraction", evalm.test_fraction, "Held-out fraction")
+      ->capture_default_str();
+  evalm_cmd->add_option("--split-seed", evalm.split_seed, "Split seed")
+      ->capture_default_str();
+  evalm_cmd->add_option("--triplets", evalm.triplets.per_expression,
+                        "Transfer triplets per expression")
+      ->capture_default_str();
+  evalm_cmd->add_option("--threads", evalm.threads, "Threads")->capture_default_str();
+
   CLI11_PARSE(app, argc, argv);
   facetune::QuietMeshIoInfoLog();
   // glibc maps every tensor over 32 MiB afresh; the page faults made gather +
@@ -155,6 +177,10 @@ int main(int argc, char** argv) {
     at::set_num_threads(train.threads);
     train.command_line = command_line;
     status = facetune::RunTrain(train);
+  } else if (*evalm_cmd) {
+    at::set_num_threads(evalm.threads);
+    evalm.command_line = command_line;
+    status = facetune::RunEval(evalm);
   } else if (*eval_cmd) {
     eval.deformation_transfer = !no_dt;
     eval.command_line = command_line;

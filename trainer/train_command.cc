@@ -62,6 +62,7 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
   ASSIGN_OR_RETURN(TrainOptions train, PresetOptions(options.preset));
   if (options.steps >= 0) train.steps = options.steps;
   if (options.batch > 0) train.batch = options.batch;
+  if (options.lr > 0) train.lr = options.lr;
   train.seed = options.seed;
   std::error_code ec;
   std::filesystem::create_directories(options.out_dir, ec);
@@ -118,7 +119,7 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
         if (tty) {
           std::cout << "\r" << line << "\x1b[K" << std::flush;
         } else {
-          std::cout << line << "\n";
+          std::cout << line << std::endl;  // plain lines, flushed (logs)
         }
       },
       evaluate));

@@ -18,6 +18,7 @@ struct TrainCommandOptions {
   std::string preset = "default";  // smoke | quick | default
   int64_t steps = -1;            // override the preset's; -1: keep
   int64_t batch = -1;
+  double lr = -1;                // override the preset's Adam learning rate
   uint64_t seed = 0;
   int threads = 2;
   bool resume = false;           // continue from <out>/checkpoint.pt

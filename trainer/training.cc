@@ -53,11 +53,12 @@ absl::StatusOr<TrainOptions> PresetOptions(const std::string& preset) {
     o.discriminator.channels = {16, 16, 16, 32};
     o.batch = 8;
     o.steps = 1500;
+    o.lr = 5e-4;
     o.log_every = 25;
     o.eval_every = 500;
   } else if (preset == "default") {
     o.batch = 8;
-    o.steps = 6000;
+    o.steps = 5000;
     o.log_every = 50;
     o.eval_every = 1000;
   } else {

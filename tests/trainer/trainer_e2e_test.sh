@@ -33,6 +33,38 @@ grep -q "| expression | offset copy | deformation transfer |" "$tmp/report/repor
 eval_offset=$(echo "$out" | sed -n 's/^offset copy: E_transfer \([0-9.]*\) mm.*/\1/p')
 [ "$synth_offset" = "$eval_offset" ] || fail "offset copy $synth_offset (synth) != $eval_offset (eval)"
 
+# Train the smoke preset, then score its bundle with `eval`: the bundle must
+# reproduce the trainer's own held-out E_transfer exactly.
+out=$("$bin" train --data "$tmp/set" --out "$tmp/model" --preset smoke \
+      --test-fraction 0.25 --eval-triplets 3 --threads 1)
+echo "$out"
+for f in model.ftb report.md report.json train.csv checkpoint.pt; do
+  [ -s "$tmp/model/$f" ] || fail "train: missing $f"
+done
+grep -q "| expression | FaceTuneGAN | offset copy |" "$tmp/model/report.md" || fail "train report"
+first_rec=$(sed -n 2p "$tmp/model/train.csv" | cut -d, -f5)
+last_rec=$(tail -n 1 "$tmp/model/train.csv" | cut -d, -f5)
+awk -v a="$first_rec" -v b="$last_rec" 'BEGIN { exit !(b < a) }' \
+  || fail "reconstruction did not fall: $first_rec -> $last_rec"
+train_net=$(echo "$out" | sed -n 's/.*FaceTuneGAN \([0-9.]*\) mm.*/\1/p')
+out=$("$bin" eval --model "$tmp/model/model.ftb" --data "$tmp/set" --report "$tmp/eval" \
+      --test-fraction 0.25 --triplets 3 --threads 1)
+echo "$out"
+eval_net=$(echo "$out" | sed -n 's/^E_transfer \([0-9.]*\) mm.*/\1/p')
+[ -n "$train_net" ] && [ "$train_net" = "$eval_net" ] \
+  || fail "bundle E_transfer $eval_net != trainer's $train_net"
+[ -s "$tmp/eval/report.md" ] && [ -s "$tmp/eval/error_maps.png" ] || fail "eval outputs"
+# --resume continues from the checkpoint.
+out=$("$bin" train --data "$tmp/set" --out "$tmp/model" --preset smoke --steps 45 \
+      --resume --test-fraction 0.25 --eval-triplets 1 --threads 1)
+echo "$out" | grep -q "resumed at step 40" || fail "resume"
+# A corrupt bundle is refused with a message.
+head -c 1000 "$tmp/model/model.ftb" > "$tmp/bad.ftb"
+if msg=$("$bin" eval --model "$tmp/bad.ftb" --data "$tmp/set" --report "$tmp/r3" 2>&1); then
+  fail "truncated bundle accepted"
+fi
+echo "$msg" | grep -qi "truncated" || fail "truncated bundle message: $msg"
+
 # Errors: clear message, non-zero exit.
 if msg=$("$bin" eval-baselines --data "$tmp/nothing" --report "$tmp/r2" 2>&1); then
   fail "missing dataset accepted"

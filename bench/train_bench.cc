@@ -1,0 +1,58 @@
+// Training throughput: one FaceTuneGAN step (D update with R1 + G update with
+// every loss) at the default architecture and batch 8 on the ICT topology
+// (6,706 vertices), in samples/s, to compare with the PyTorch peer
+// (../shared/peer/ftgan_ref.py) run in the same session.
+//
+//   FACETUNE_THREADS=2 build/release/bench/train_bench --benchmark_repetitions=3
+#include <benchmark/benchmark.h>
+#include <malloc.h>
+#include <ATen/Parallel.h>
+
+#include <cstdlib>
+
+#include "core/data/ict_synth.h"
+#include "core/topology/hierarchy.h"
+#include "core/topology/spiral.h"
+#include "tests/testing/test_data.h"
+#include "trainer/training.h"
+
+namespace facetune {
+namespace {
+
+// Args: preset (0 default, 1 quick), batch.
+void BM_TrainStep(benchmark::State& state) {
+  static const Dataset* ds = [] {
+    auto model = LoadIctModel(testing::IctDataDir());
+    SynthOptions o;
+    o.subjects = 4;
+    auto synth = IctSynth::Create(*std::move(model), o);
+    return new Dataset(*GenerateIctCoupled(*synth, testing::TempDir() + "/bench"));
+  }();
+  auto opt = *PresetOptions(state.range(0) == 0 ? "default" : "quick");
+  opt.batch = state.range(1);
+  opt.steps = 1 << 30;
+  auto hierarchy = BuildHierarchy(ds->topology);
+  auto spirals = ComputeHierarchySpirals(*hierarchy);
+  auto topo = *MakeNetTopology(*hierarchy, *spirals);
+  auto trainer = *Trainer::Create(*MakeTrainingData(*ds, {0, 1, 2, 3}, topo), opt);
+  trainer->Step();  // warm-up
+  for (auto _ : state) trainer->Step();
+  state.counters["samples_per_s"] = benchmark::Counter(
+      static_cast<double>(state.iterations() * opt.batch), benchmark::Counter::kIsRate);
+  state.SetLabel(state.range(0) == 0 ? "default" : "quick");
+}
+BENCHMARK(BM_TrainStep)->Args({0, 8})->Args({1, 8})->Unit(benchmark::kMillisecond)
+    ->UseRealTime()->MinTime(5);
+
+}  // namespace
+}  // namespace facetune
+
+int main(int argc, char** argv) {
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  const char* env = std::getenv("FACETUNE_THREADS");
+  at::set_num_threads(env ? std::atoi(env) : 2);
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  return 0;
+}

@@ -1,0 +1,123 @@
+#include "trainer/eval_command.h"
+
+#include <filesystem>
+#include <iostream>
+
+#include "absl/strings/str_format.h"
+#include "core/data/dataset.h"
+#include "core/eval/report.h"
+#include "core/model/bundle.h"
+#include "core/model/face_model.h"
+#include "core/util/file.h"
+#include "core/util/status_macros.h"
+#include "trainer/figures.h"
+
+namespace facetune {
+namespace {
+
+absl::StatusOr<Positions> One(absl::StatusOr<std::vector<Positions>> batch) {
+  if (!batch.ok()) return batch.status();
+  if (batch->size() != 1) return absl::InternalError("expected one face");
+  return std::move(batch->front());
+}
+
+}  // namespace
+
+absl::Status RunEval(const EvalCommandOptions& options) {
+  ASSIGN_OR_RETURN(const BundleContents bundle, ReadBundle(options.model_path));
+  ASSIGN_OR_RETURN(const std::shared_ptr<const FaceModel> model,
+                   FaceModel::Create(bundle));
+  FaceScapeOptions load;
+  load.threads = options.threads;
+  load.topology = &model->template_mesh();
+  ASSIGN_OR_RETURN(const Dataset ds, LoadFaceScape(options.data_dir, load));
+  if (ds.expressions != model->expressions()) {
+    return absl::InvalidArgumentError(
+        "the dataset's expression classes differ from the model's");
+  }
+  const Split split = SplitBySubject(ds, options.test_fraction, options.split_seed);
+  const std::vector<Triplet> triplets =
+      SampleTriplets(ds, split.test_subjects, options.triplets);
+
+  const TransferFn net_transfer =
+      [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
+    return One(model->Transfer({*in.content_neutral}, StyleFromMesh{*in.style_face}));
+  };
+  const MeshFn reconstruct = [&](const FaceSample& x) -> absl::StatusOr<Positions> {
+    ASSIGN_OR_RETURN(const Codes c, model->Encode({x.positions}));
+    return One(model->Decode(c));
+  };
+  const MeshFn neutralize = [&](const FaceSample& x) -> absl::StatusOr<Positions> {
+    return One(model->Neutralize({x.positions}));
+  };
+
+  MethodReport net;
+  net.name = absl::StrFormat("%s v%d", model->name(), model->version());
+  ASSIGN_OR_RETURN(net.transfer, EvaluateTransfer(ds, triplets, net_transfer));
+  net.has_reconstruction = true;
+  ASSIGN_OR_RETURN(net.reconstruction,
+                   EvaluateReconstruction(ds, split.test_subjects, reconstruct));
+  net.has_neutralization = true;
+  ASSIGN_OR_RETURN(net.neutralization,
+                   EvaluateNeutralization(ds, split.test_subjects, neutralize));
+  net.has_id_decomp = true;
+  ASSIGN_OR_RETURN(net.id_decomp,
+                   EvaluateIdentityDecomposition(ds, split.test_subjects, neutralize));
+
+  MethodReport offset;
+  offset.name = "offset copy / class-mean offset";
+  ASSIGN_OR_RETURN(offset.transfer, EvaluateTransfer(ds, triplets, OffsetCopy()));
+  ASSIGN_OR_RETURN(const MeshFn class_mean,
+                   ClassMeanOffsetNeutralizer(ds, split.train_subjects));
+  offset.has_neutralization = true;
+  ASSIGN_OR_RETURN(offset.neutralization,
+                   EvaluateNeutralization(ds, split.test_subjects, class_mean));
+  offset.has_id_decomp = true;
+  ASSIGN_OR_RETURN(offset.id_decomp,
+                   EvaluateIdentityDecomposition(ds, split.test_subjects, class_mean));
+  std::cout << absl::StrFormat(
+      "E_transfer %.4f mm (offset copy %.4f, ratio %.3f); E_rec %.4f mm; "
+      "E_neu %.4f mm (class-mean offset %.4f); E_id_decomp %.4f mm (%.4f)\n",
+      net.transfer.overall, offset.transfer.overall,
+      net.transfer.overall / offset.transfer.overall, net.reconstruction.overall,
+      net.neutralization.overall, offset.neutralization.overall, net.id_decomp,
+      offset.id_decomp);
+
+  std::error_code ec;
+  std::filesystem::create_directories(options.report_dir, ec);
+  ReportContext ctx;
+  ctx.dataset = options.data_dir;
+  ctx.command = options.command_line;
+  ctx.test_subjects = static_cast<int>(split.test_subjects.size());
+  ctx.triplets = static_cast<int>(triplets.size());
+  ctx.extra["model"] = options.model_path;
+  const std::vector<MethodReport> methods = {net, offset};
+  RETURN_IF_ERROR(WriteFileAtomically(options.report_dir + "/report.md",
+                                      ReportMarkdown(ds.expressions, methods, ctx)));
+  RETURN_IF_ERROR(WriteFileAtomically(options.report_dir + "/report.json",
+                                      ReportJson(ds.expressions, methods, ctx)));
+  std::vector<Triplet> shown;
+  std::vector<std::vector<NamedPrediction>> preds;
+  const int stride = std::max(1, options.triplets.per_expression) * 4;
+  for (size_t i = 0; i < triplets.size() &&
+                     static_cast<int>(shown.size()) < options.error_map_rows;
+       i += stride) {
+    const Triplet& t = triplets[i];
+    TransferInputs in{&ds.samples[ds.Find(t.content_subject, 0)].positions,
+                      &ds.samples[ds.Find(t.style_subject, t.expression)].positions,
+                      &ds.samples[ds.Find(t.style_subject, 0)].positions,
+                      t.content_subject};
+    ASSIGN_OR_RETURN(Positions a, net_transfer(in));
+    ASSIGN_OR_RETURN(Positions b, OffsetCopy()(in));
+    shown.push_back(t);
+    preds.push_back({{"net", std::move(a)}, {"offset", std::move(b)}});
+  }
+  if (!shown.empty()) {
+    RETURN_IF_ERROR(WriteErrorMaps(ds, shown, preds,
+                                   options.report_dir + "/error_maps.png"));
+  }
+  std::cout << "report: " << options.report_dir << "/report.md\n";
+  return absl::OkStatus();
+}
+
+}  // namespace facetune

@@ -1,0 +1,31 @@
+// `facetune-train eval`: scores a model bundle on any dataset of its topology
+// with the paper's protocol, next to offset copy and the class-mean
+// neutralizer; writes report.md, report.json and error_maps.png.
+#ifndef FACETUNE_TRAINER_EVAL_COMMAND_H_
+#define FACETUNE_TRAINER_EVAL_COMMAND_H_
+
+#include <cstdint>
+#include <string>
+
+#include "absl/status/status.h"
+#include "core/eval/metrics.h"
+
+namespace facetune {
+
+struct EvalCommandOptions {
+  std::string model_path;       // model.ftb
+  std::string data_dir;         // FaceScape layout
+  std::string report_dir;
+  double test_fraction = 0.1;   // as train / eval-baselines
+  uint64_t split_seed = 7;
+  TripletOptions triplets;
+  int threads = 2;
+  int error_map_rows = 4;
+  std::string command_line;
+};
+
+absl::Status RunEval(const EvalCommandOptions& options);
+
+}  // namespace facetune
+
+#endif  // FACETUNE_TRAINER_EVAL_COMMAND_H_
