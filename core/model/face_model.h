@@ -45,13 +45,18 @@ enum class InterpolationSpace { kContent, kStyle, kBoth };
 
 class FaceModel {
  public:
+  // Checks the bundle (ValidateBundle), decodes its hierarchy and spirals
+  // and checks them against the template and the architecture, builds the
+  // Generator and loads its weights, comparing every parameter's shape.
+  // InvalidArgument when they do not fit together (DataLoss for corrupt
+  // topology bytes). About 25 ms for the 6,706-vertex ICT template.
   static absl::StatusOr<std::shared_ptr<const FaceModel>> Create(
       const BundleContents& bundle);
   ~FaceModel();
 
   const std::string& name() const;
   int64_t version() const;
-  const Mesh& template_mesh() const;                 // topology of every face
+  const Mesh& template_mesh() const;  // topology of every face
   const std::vector<std::string>& expressions() const;
   int neutral_expression() const;
   int64_t content_dim() const;
