@@ -77,12 +77,7 @@ absl::Status RunEvalBaselines(const EvalBaselinesOptions& options) {
                    ClassMeanOffsetNeutralizer(ds, split.train_subjects));
   MethodReport neu;
   neu.name = "class-mean offset";
-  neu.has_neutralization = true;
-  ASSIGN_OR_RETURN(neu.neutralization,
-                   EvaluateNeutralization(ds, split.test_subjects, neutralize));
-  neu.has_id_decomp = true;
-  ASSIGN_OR_RETURN(neu.id_decomp,
-                   EvaluateIdentityDecomposition(ds, split.test_subjects, neutralize));
+  RETURN_IF_ERROR(ScoreNeutralizer(ds, split.test_subjects, neutralize, &neu));
   std::cout << absl::StrFormat(
       "class-mean offset neutralizer: E_neu %.4f mm, E_id_decomp %.4f mm\n",
       neu.neutralization.overall, neu.id_decomp);

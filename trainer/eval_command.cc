@@ -57,24 +57,14 @@ absl::Status RunEval(const EvalCommandOptions& options) {
   net.has_reconstruction = true;
   ASSIGN_OR_RETURN(net.reconstruction,
                    EvaluateReconstruction(ds, split.test_subjects, reconstruct));
-  net.has_neutralization = true;
-  ASSIGN_OR_RETURN(net.neutralization,
-                   EvaluateNeutralization(ds, split.test_subjects, neutralize));
-  net.has_id_decomp = true;
-  ASSIGN_OR_RETURN(net.id_decomp,
-                   EvaluateIdentityDecomposition(ds, split.test_subjects, neutralize));
+  RETURN_IF_ERROR(ScoreNeutralizer(ds, split.test_subjects, neutralize, &net));
 
   MethodReport offset;
   offset.name = "offset copy / class-mean offset";
   ASSIGN_OR_RETURN(offset.transfer, EvaluateTransfer(ds, triplets, OffsetCopy()));
   ASSIGN_OR_RETURN(const MeshFn class_mean,
                    ClassMeanOffsetNeutralizer(ds, split.train_subjects));
-  offset.has_neutralization = true;
-  ASSIGN_OR_RETURN(offset.neutralization,
-                   EvaluateNeutralization(ds, split.test_subjects, class_mean));
-  offset.has_id_decomp = true;
-  ASSIGN_OR_RETURN(offset.id_decomp,
-                   EvaluateIdentityDecomposition(ds, split.test_subjects, class_mean));
+  RETURN_IF_ERROR(ScoreNeutralizer(ds, split.test_subjects, class_mean, &offset));
   std::cout << absl::StrFormat(
       "E_transfer %.4f mm (offset copy %.4f, ratio %.3f); E_rec %.4f mm; "
       "E_neu %.4f mm (class-mean offset %.4f); E_id_decomp %.4f mm (%.4f)\n",

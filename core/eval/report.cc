@@ -4,6 +4,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/util/status_macros.h"
 
 namespace facetune {
 namespace {
@@ -65,6 +66,18 @@ nlohmann::json SummaryJson(const ErrorSummary& s,
 }
 
 }  // namespace
+
+absl::Status ScoreNeutralizer(const Dataset& dataset,
+                              const std::vector<int>& subjects,
+                              const MeshFn& neutralize, MethodReport* report) {
+  ASSIGN_OR_RETURN(report->neutralization,
+                   EvaluateNeutralization(dataset, subjects, neutralize));
+  ASSIGN_OR_RETURN(report->id_decomp,
+                   EvaluateIdentityDecomposition(dataset, subjects, neutralize));
+  report->has_neutralization = true;
+  report->has_id_decomp = true;
+  return absl::OkStatus();
+}
 
 std::string ReportMarkdown(const std::vector<std::string>& expressions,
                            const std::vector<MethodReport>& methods,

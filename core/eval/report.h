@@ -23,6 +23,12 @@ struct MethodReport {
   ErrorSummary reconstruction;     // E_rec (Eq. 11)
 };
 
+// Scores a neutralizer over `subjects` into `report`: E_neu (Eq. 13) and
+// E_id_decomp (Eq. 12, with the neutralizer as the decomposition).
+absl::Status ScoreNeutralizer(const Dataset& dataset,
+                              const std::vector<int>& subjects,
+                              const MeshFn& neutralize, MethodReport* report);
+
 struct ReportContext {
   std::string dataset;             // path or name
   std::string command;             // the command line that produced it

@@ -1,7 +1,5 @@
 #include "core/mesh/draco_codec.h"
 
-#include <zlib.h>
-
 #include <algorithm>
 #include <cstring>
 #include <memory>
@@ -11,6 +9,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/mesh/draco_header.h"
+#include "core/util/crc32.h"
 #include "core/util/status_macros.h"
 #include "draco/compression/decode.h"
 #include "draco/compression/expert_encode.h"
@@ -88,10 +87,8 @@ void AppendTrailer(uint32_t flags, std::string* out) {
   std::memcpy(trailer, kTrailerMagic, 4);
   std::memcpy(trailer + 4, &flags, 4);
   std::memcpy(trailer + 8, &payload, 4);
-  uLong crc = crc32(0L, Z_NULL, 0);
-  crc = crc32(crc, reinterpret_cast<const Bytef*>(out->data()), out->size());
-  crc = crc32(crc, reinterpret_cast<const Bytef*>(trailer), 12);
-  const uint32_t crc32v = static_cast<uint32_t>(crc);
+  const uint32_t crc32v =
+      Crc32(trailer, 12, Crc32(out->data(), out->size()));
   std::memcpy(trailer + 12, &crc32v, 4);
   out->append(trailer, kTrailerBytes);
 }

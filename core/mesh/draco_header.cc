@@ -2,8 +2,7 @@
 // untrusted bytes: Draco 1.5.5 trusts the counts it reads (a crafted metadata
 // count or point count makes it loop for seconds or allocate gigabytes).
 #include "core/mesh/draco_header.h"
-
-#include <zlib.h>
+#include "core/util/crc32.h"
 
 #include <cstring>
 
@@ -117,10 +116,7 @@ absl::StatusOr<DracoHeaderInfo> InspectDraco(absl::string_view bytes) {
           "Draco data is truncated or padded: the trailer records ", payload,
           " payload bytes, found ", bytes.size() - kTrailerBytes));
     }
-    uLong crc = crc32(0L, Z_NULL, 0);
-    crc = crc32(crc, reinterpret_cast<const Bytef*>(bytes.data()),
-                bytes.size() - 4);
-    if (static_cast<uint32_t>(crc) != stored_crc) {
+    if (Crc32(bytes.data(), bytes.size() - 4) != stored_crc) {
       return absl::DataLossError(
           "Draco data is corrupt: checksum mismatch (bytes were altered in "
           "transit or storage)");

@@ -1,6 +1,5 @@
 #include "core/model/bundle.h"
 
-#include <zlib.h>
 
 #include <algorithm>
 #include <cmath>
@@ -14,6 +13,7 @@
 #include "absl/strings/string_view.h"
 #include "core/model/bundle.pb.h"
 #include "core/util/file.h"
+#include "core/util/crc32.h"
 #include "core/util/status_macros.h"
 
 namespace facetune {
@@ -26,18 +26,6 @@ constexpr size_t kHeaderBytes = 8 + 4 + 8;
 constexpr size_t kTrailerBytes = 4;
 // protobuf refuses messages of 2 GiB or more.
 constexpr uint64_t kMaxPayloadBytes = (uint64_t{1} << 31) - 1;
-
-uint32_t Crc32(const char* data, size_t size) {
-  uLong crc = crc32(0L, Z_NULL, 0);
-  while (size > 0) {  // zlib takes uInt lengths
-    const uInt chunk = static_cast<uInt>(
-        std::min<size_t>(size, std::numeric_limits<uInt>::max()));
-    crc = crc32(crc, reinterpret_cast<const Bytef*>(data), chunk);
-    data += chunk;
-    size -= chunk;
-  }
-  return static_cast<uint32_t>(crc);
-}
 
 void PutLe(uint64_t v, int n, std::string* out) {
   for (int k = 0; k < n; ++k) out->push_back(static_cast<char>(v >> (8 * k)));

@@ -1,6 +1,5 @@
 #include "core/topology/serialize.h"
 
-#include <zlib.h>
 
 #include <cstring>
 #include <exception>
@@ -10,6 +9,7 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "core/mesh/validate.h"
+#include "core/util/crc32.h"
 #include "core/util/status_macros.h"
 
 namespace facetune {
@@ -19,18 +19,6 @@ constexpr char kHierarchyMagic[8] = {'F', 'T', 'H', 'I', 'E', 'R', 0, 1};
 constexpr char kSpiralsMagic[8] = {'F', 'T', 'S', 'P', 'I', 'R', 0, 1};
 constexpr size_t kHeaderBytes = 8 + 4 + 4 + 8;
 constexpr size_t kTrailerBytes = 4;
-
-uint32_t Crc32(const char* data, size_t size) {
-  uLong crc = crc32(0L, Z_NULL, 0);
-  while (size > 0) {  // zlib takes uInt lengths
-    const uInt chunk = static_cast<uInt>(
-        std::min<size_t>(size, std::numeric_limits<uInt>::max()));
-    crc = crc32(crc, reinterpret_cast<const Bytef*>(data), chunk);
-    data += chunk;
-    size -= chunk;
-  }
-  return static_cast<uint32_t>(crc);
-}
 
 class Writer {
  public:
