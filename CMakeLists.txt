@@ -56,6 +56,7 @@ add_subdirectory(core)
 add_subdirectory(proto)
 add_subdirectory(client)
 add_subdirectory(trainer)
+add_subdirectory(server)
 
 # Test-data locator shared by tests and benchmarks (no GoogleTest in it).
 add_library(facetune_testing_data tests/testing/test_data.cc)

@@ -270,6 +270,79 @@ at::Tensor PositionsTensor(const Positions& p) {
       .clone();
 }
 
+// Checks a target style source; returns the class index for a class source
+// and -1 otherwise.
+absl::StatusOr<int> CheckStyle(const State& s, const StyleSource& style,
+                               absl::string_view label) {
+  if (const auto* m = std::get_if<StyleFromMesh>(&style)) {
+    RETURN_IF_ERROR(CheckFace(s, m->face, absl::StrCat(label, " face")));
+    return -1;
+  }
+  if (const auto* c = std::get_if<StyleFromCode>(&style)) {
+    RETURN_IF_ERROR(
+        CheckCode(c->code, s.style_dim, absl::StrCat(label, " code")));
+    return -1;
+  }
+  return ExpressionIndex(s, std::get<StyleFromClass>(style).expression);
+}
+
+absl::Status CheckNeutral(const State& s, const NeutralSource& neutral) {
+  if (const auto* m = std::get_if<StyleFromMesh>(&neutral)) {
+    return CheckFace(s, m->face, "neutral face");
+  }
+  if (const auto* c = std::get_if<StyleFromCode>(&neutral)) {
+    return CheckCode(c->code, s.style_dim, "neutral code");
+  }
+  return absl::OkStatus();
+}
+
+// [1, style_dim] code of a checked source; under InferenceMode.
+at::Tensor StyleTensor(const State& s, const StyleSource& style,
+                       int class_index) {
+  if (const auto* m = std::get_if<StyleFromMesh>(&style)) {
+    return s.generator->style(
+        Normalize(s, std::vector<const Positions*>{&m->face}));
+  }
+  if (const auto* c = std::get_if<StyleFromCode>(&style)) {
+    return CodesTensor({c->code}, s.style_dim);
+  }
+  return s.class_styles.narrow(0, class_index, 1);
+}
+
+at::Tensor NeutralTensor(const State& s, const NeutralSource& neutral) {
+  if (const auto* m = std::get_if<StyleFromMesh>(&neutral)) {
+    return s.generator->style(
+        Normalize(s, std::vector<const Positions*>{&m->face}));
+  }
+  if (const auto* c = std::get_if<StyleFromCode>(&neutral)) {
+    return CodesTensor({c->code}, s.style_dim);
+  }
+  return s.class_styles.narrow(0, s.neutral, 1);
+}
+
+absl::Status CheckEndpoint(const State& s, const FaceSource& f,
+                           absl::string_view label) {
+  if (const auto* p = std::get_if<Positions>(&f)) {
+    return CheckFace(s, *p, label);
+  }
+  const FaceCodes& c = std::get<FaceCodes>(f);
+  RETURN_IF_ERROR(CheckCode(c.content, s.content_dim,
+                            absl::StrCat(label, " content code")));
+  return CheckCode(c.style, s.style_dim, absl::StrCat(label, " style code"));
+}
+
+// Content [1, C] and style [1, S] of a checked endpoint; under InferenceMode.
+std::pair<at::Tensor, at::Tensor> EndpointCodes(const State& s,
+                                                const FaceSource& f) {
+  if (const auto* p = std::get_if<Positions>(&f)) {
+    const at::Tensor x = Normalize(s, std::vector<const Positions*>{p});
+    return {s.generator->content(x), s.generator->style(x)};
+  }
+  const FaceCodes& c = std::get<FaceCodes>(f);
+  return {CodesTensor({c.content}, s.content_dim),
+          CodesTensor({c.style}, s.style_dim)};
+}
+
 }  // namespace
 
 struct FaceModel::State : ModelState {};
@@ -456,6 +529,140 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Interpolate(
                                      ? Lerp(sa, st.narrow(0, 1, 1), tt)
                                      : sa.expand({n, s.style_dim}).contiguous();
         return Denormalize(s, s.generator->decode(content, style));
+      });
+}
+
+absl::StatusOr<std::vector<float>> FaceModel::ClassStyle(
+    const std::string& expression) const {
+  const State& s = *state_;
+  ASSIGN_OR_RETURN(const int index, ExpressionIndex(s, expression));
+  return CodesVector(s.class_styles.narrow(0, index, 1))[0];
+}
+
+absl::StatusOr<FacesWithCodes> FaceModel::TransferWithCodes(
+    const std::vector<Positions>& content_faces, const StyleSource& style,
+    float alpha, const NeutralSource& neutral) const {
+  const State& s = *state_;
+  RETURN_IF_ERROR(CheckFaces(s, content_faces));
+  if (!std::isfinite(alpha)) {
+    return absl::InvalidArgumentError("alpha must be finite");
+  }
+  ASSIGN_OR_RETURN(const int target_class, CheckStyle(s, style, "style"));
+  const bool use_neutral = alpha != 1.0f;
+  if (use_neutral) RETURN_IF_ERROR(CheckNeutral(s, neutral));
+  const int64_t n = static_cast<int64_t>(content_faces.size());
+  if (n == 0) return FacesWithCodes{};
+  return Guarded(
+      absl::StatusCode::kInternal, "Transfer",
+      [&]() -> absl::StatusOr<FacesWithCodes> {
+        c10::InferenceMode guard;
+        const at::Tensor content =
+            s.generator->content(Normalize(s, Pointers(content_faces)));
+        at::Tensor code = StyleTensor(s, style, target_class);
+        if (use_neutral) {
+          code = Lerp(NeutralTensor(s, neutral), code,
+                      at::full({1, 1}, alpha, at::kFloat));
+        }
+        code = code.expand({n, s.style_dim}).contiguous();
+        FacesWithCodes out;
+        out.faces = Denormalize(s, s.generator->decode(content, code));
+        out.codes.content = CodesVector(content);
+        out.codes.style = CodesVector(code);
+        return out;
+      });
+}
+
+absl::StatusOr<std::vector<Positions>> FaceModel::Neutralize(
+    const std::vector<Positions>& faces, const NeutralSource& neutral) const {
+  const State& s = *state_;
+  RETURN_IF_ERROR(CheckFaces(s, faces));
+  RETURN_IF_ERROR(CheckNeutral(s, neutral));
+  const int64_t n = static_cast<int64_t>(faces.size());
+  if (n == 0) return std::vector<Positions>{};
+  return Guarded(
+      absl::StatusCode::kInternal, "Neutralize",
+      [&]() -> absl::StatusOr<std::vector<Positions>> {
+        c10::InferenceMode guard;
+        const at::Tensor content =
+            s.generator->content(Normalize(s, Pointers(faces)));
+        const at::Tensor code =
+            NeutralTensor(s, neutral).expand({n, s.style_dim}).contiguous();
+        return Denormalize(s, s.generator->decode(content, code));
+      });
+}
+
+absl::StatusOr<std::vector<Positions>> FaceModel::Interpolate(
+    const FaceSource& a, const FaceSource& b, const std::vector<float>& t,
+    InterpolationSpace space) const {
+  const State& s = *state_;
+  RETURN_IF_ERROR(CheckEndpoint(s, a, "start"));
+  RETURN_IF_ERROR(CheckEndpoint(s, b, "end"));
+  for (size_t i = 0; i < t.size(); ++i) {
+    if (!std::isfinite(t[i])) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("interpolation parameter ", i, " is not finite"));
+    }
+  }
+  if (t.empty()) return std::vector<Positions>{};
+  return Guarded(
+      absl::StatusCode::kInternal, "Interpolate",
+      [&]() -> absl::StatusOr<std::vector<Positions>> {
+        c10::InferenceMode guard;
+        const auto [ca, sa] = EndpointCodes(s, a);
+        const auto [cb, sb] = EndpointCodes(s, b);
+        const int64_t n = static_cast<int64_t>(t.size());
+        const at::Tensor tt =
+            at::from_blob(const_cast<float*>(t.data()), {n, 1}, at::kFloat)
+                .clone();
+        const bool lerp_c = space != InterpolationSpace::kStyle;
+        const bool lerp_s = space != InterpolationSpace::kContent;
+        const at::Tensor content =
+            lerp_c ? Lerp(ca, cb, tt)
+                   : ca.expand({n, s.content_dim}).contiguous();
+        const at::Tensor style = lerp_s
+                                     ? Lerp(sa, sb, tt)
+                                     : sa.expand({n, s.style_dim}).contiguous();
+        return Denormalize(s, s.generator->decode(content, style));
+      });
+}
+
+absl::StatusOr<std::vector<Positions>> FaceModel::GenerateRig(
+    const Positions& face, const std::vector<std::string>& expressions,
+    float alpha, const NeutralSource& neutral) const {
+  const State& s = *state_;
+  RETURN_IF_ERROR(CheckFace(s, face, "face"));
+  if (!std::isfinite(alpha)) {
+    return absl::InvalidArgumentError("alpha must be finite");
+  }
+  std::vector<int64_t> classes;
+  if (expressions.empty()) {
+    for (size_t i = 0; i < s.expressions.size(); ++i) classes.push_back(i);
+  } else {
+    for (const std::string& e : expressions) {
+      ASSIGN_OR_RETURN(const int index, ExpressionIndex(s, e));
+      classes.push_back(index);
+    }
+  }
+  const bool use_neutral = alpha != 1.0f;
+  if (use_neutral) RETURN_IF_ERROR(CheckNeutral(s, neutral));
+  const int64_t k = static_cast<int64_t>(classes.size());
+  return Guarded(
+      absl::StatusCode::kInternal, "GenerateRig",
+      [&]() -> absl::StatusOr<std::vector<Positions>> {
+        c10::InferenceMode guard;
+        const at::Tensor content =
+            s.generator
+                ->content(Normalize(s, std::vector<const Positions*>{&face}))
+                .expand({k, s.content_dim})
+                .contiguous();
+        const at::Tensor index =
+            at::from_blob(classes.data(), {k}, at::kLong).clone();
+        at::Tensor code = s.class_styles.index_select(0, index);
+        if (use_neutral) {
+          code = Lerp(NeutralTensor(s, neutral), code,
+                      at::full({1, 1}, alpha, at::kFloat));
+        }
+        return Denormalize(s, s.generator->decode(content, code.contiguous()));
       });
 }
 

@@ -43,6 +43,28 @@ using StyleSource = std::variant<StyleFromMesh, StyleFromCode, StyleFromClass>;
 
 enum class InterpolationSpace { kContent, kStyle, kBoth };
 
+// The reference neutral style s_neutral of Transfer's alpha, Neutralize and
+// GenerateRig: the model's neutral class code (NeutralFromClass, the
+// default), the style code of a face (typically the same person's resting
+// face) or a code.
+struct NeutralFromClass {};
+using NeutralSource =
+    std::variant<NeutralFromClass, StyleFromMesh, StyleFromCode>;
+
+// One end of an interpolation: a face (encoded by the model) or its codes.
+struct FaceCodes {
+  std::vector<float> content;  // [content_dim]
+  std::vector<float> style;    // [style_dim]
+};
+using FaceSource = std::variant<Positions, FaceCodes>;
+
+// Faces and the codes that made them (content of each input face, the final
+// style code), one entry per input face.
+struct FacesWithCodes {
+  std::vector<Positions> faces;
+  Codes codes;
+};
+
 class FaceModel {
  public:
   // Checks the bundle (ValidateBundle), decodes its hierarchy and spirals
@@ -80,6 +102,33 @@ class FaceModel {
   absl::StatusOr<std::vector<Positions>> Interpolate(
       const Positions& a, const Positions& b, const std::vector<float>& t,
       InterpolationSpace space) const;
+
+  // The expression class's mean style code ([style_dim]); NotFound for an
+  // unknown name.
+  absl::StatusOr<std::vector<float>> ClassStyle(
+      const std::string& expression) const;
+
+  // Transfer with an explicit neutral reference (ignored, and a neutral face
+  // not even encoded, when alpha == 1), returning the codes used too.
+  absl::StatusOr<FacesWithCodes> TransferWithCodes(
+      const std::vector<Positions>& content_faces, const StyleSource& style,
+      float alpha, const NeutralSource& neutral) const;
+  // decode(content(face), s_neutral) for each face, s_neutral from `neutral`.
+  absl::StatusOr<std::vector<Positions>> Neutralize(
+      const std::vector<Positions>& faces, const NeutralSource& neutral) const;
+  // Interpolate with endpoints given as faces or codes.
+  absl::StatusOr<std::vector<Positions>> Interpolate(
+      const FaceSource& a, const FaceSource& b, const std::vector<float>& t,
+      InterpolationSpace space) const;
+  // A blendshape rig: for each expression class named in `expressions`
+  // (empty: every class, in expressions() order), decode(content(face), s)
+  // with s = s_neutral + alpha * (class_code - s_neutral). One face per
+  // class, in the order of `expressions` (or expressions()). NotFound for an
+  // unknown class.
+  absl::StatusOr<std::vector<Positions>> GenerateRig(
+      const Positions& face, const std::vector<std::string>& expressions,
+      float alpha = 1.0f,
+      const NeutralSource& neutral = NeutralFromClass{}) const;
 
  private:
   struct State;

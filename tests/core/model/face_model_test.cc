@@ -363,5 +363,120 @@ TEST_F(FaceModelTest, ConcurrentTransfersMatchASerialCall) {
   }
 }
 
+TEST_F(FaceModelTest, ClassStyleIsTheBundlesCode) {
+  auto smile = model().ClassStyle("smile");
+  ASSERT_TRUE(smile.ok()) << smile.status();
+  EXPECT_EQ(*smile, IctTestModel().contents.class_styles[1]);
+  EXPECT_EQ(model().ClassStyle("frown").status().code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST_F(FaceModelTest, TransferWithCodesMatchesTransferAndUsesTheNeutral) {
+  const std::vector<Positions> in = Slice(faces(), 1, 3);
+  const std::vector<float> code = {0.3f, -0.2f, 0.1f, 0.5f};
+  auto plain = model().Transfer(in, StyleFromCode{code}, 0.5f);
+  ASSERT_TRUE(plain.ok());
+  auto with = model().TransferWithCodes(in, StyleFromCode{code}, 0.5f,
+                                        NeutralFromClass{});
+  ASSERT_TRUE(with.ok()) << with.status();
+  ExpectNear(with->faces, *plain, 1e-4);
+  auto codes = model().Encode(in);
+  ASSERT_TRUE(codes.ok());
+  ASSERT_EQ(with->codes.content.size(), 2u);
+  ASSERT_EQ(with->codes.style.size(), 2u);
+  const auto& neutral = IctTestModel().contents.class_styles[0];
+  for (int i = 0; i < 2; ++i) {
+    for (int d = 0; d < 4; ++d) {
+      EXPECT_NEAR(with->codes.content[i][d], codes->content[i][d], 1e-5);
+      EXPECT_NEAR(with->codes.style[i][d],
+                  neutral[d] + 0.5f * (code[d] - neutral[d]), 1e-5);
+    }
+  }
+  // A neutral code: s = n + alpha (target - n).
+  const std::vector<float> n = {1.0f, 1.0f, -1.0f, 0.0f};
+  auto own = model().TransferWithCodes(in, StyleFromClass{"smile"}, 0.0f,
+                                       StyleFromCode{n});
+  ASSERT_TRUE(own.ok());
+  ExpectNear(own->faces, DecodeWithStyle(model(), *codes, n), 1e-3);
+  // alpha = 1 ignores the neutral, even an invalid one.
+  auto ignored = model().TransferWithCodes(in, StyleFromCode{code}, 1.0f,
+                                           StyleFromCode{{1.0f}});
+  ASSERT_TRUE(ignored.ok()) << ignored.status();
+  ExpectNear(ignored->faces, DecodeWithStyle(model(), *codes, code), 1e-3);
+  EXPECT_EQ(model()
+                .TransferWithCodes(in, StyleFromCode{code}, 0.5f,
+                                   StyleFromCode{{1.0f}})
+                .status()
+                .code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(model()
+                .TransferWithCodes(in, StyleFromClass{"nope"}, 1.0f,
+                                   NeutralFromClass{})
+                .status()
+                .code(),
+            absl::StatusCode::kNotFound);
+}
+
+TEST_F(FaceModelTest, NeutralizeWithASourceMatchesThePointerForm) {
+  const std::vector<Positions> in = Slice(faces(), 2, 4);
+  auto by_face =
+      model().Neutralize(in, NeutralSource{StyleFromMesh{faces()[0]}});
+  auto by_pointer = model().Neutralize(in, &faces()[0]);
+  ASSERT_TRUE(by_face.ok() && by_pointer.ok());
+  ExpectNear(*by_face, *by_pointer, 1e-4);
+  auto by_class = model().Neutralize(in, NeutralSource{NeutralFromClass{}});
+  auto mean = model().Neutralize(in);
+  ASSERT_TRUE(by_class.ok() && mean.ok());
+  ExpectNear(*by_class, *mean, 1e-5);
+}
+
+TEST_F(FaceModelTest, InterpolateFromCodesMatchesFromFaces) {
+  auto codes = model().Encode({faces()[1], faces()[6]});
+  ASSERT_TRUE(codes.ok());
+  const FaceCodes a{codes->content[0], codes->style[0]};
+  const std::vector<float> t = {0.0f, 0.25f, 1.0f};
+  for (InterpolationSpace space :
+       {InterpolationSpace::kContent, InterpolationSpace::kStyle,
+        InterpolationSpace::kBoth}) {
+    auto faces_form = model().Interpolate(faces()[1], faces()[6], t, space);
+    auto mixed =
+        model().Interpolate(FaceSource{a}, FaceSource{faces()[6]}, t, space);
+    ASSERT_TRUE(faces_form.ok() && mixed.ok()) << mixed.status();
+    ExpectNear(*mixed, *faces_form, 1e-3);
+  }
+  EXPECT_EQ(
+      model()
+          .Interpolate(FaceSource{FaceCodes{{1.0f}, {1.0f}}},
+                       FaceSource{faces()[6]}, t, InterpolationSpace::kBoth)
+          .status()
+          .code(),
+      absl::StatusCode::kInvalidArgument);
+}
+
+TEST_F(FaceModelTest, GenerateRigGivesEveryClassInOrder) {
+  auto codes = model().Encode({faces()[3]});
+  ASSERT_TRUE(codes.ok());
+  const auto& classes = IctTestModel().contents.class_styles;
+  auto all = model().GenerateRig(faces()[3], {});
+  ASSERT_TRUE(all.ok()) << all.status();
+  ASSERT_EQ(all->size(), 3u);
+  for (size_t k = 0; k < 3; ++k) {
+    ExpectNear({(*all)[k]}, DecodeWithStyle(model(), *codes, classes[k]), 1e-3);
+  }
+  auto some = model().GenerateRig(faces()[3], {"jaw_open", "neutral"}, 0.5f);
+  ASSERT_TRUE(some.ok());
+  ASSERT_EQ(some->size(), 2u);
+  std::vector<float> half(4);
+  for (int d = 0; d < 4; ++d) {
+    half[d] = classes[0][d] + 0.5f * (classes[2][d] - classes[0][d]);
+  }
+  ExpectNear({(*some)[0]}, DecodeWithStyle(model(), *codes, half), 1e-3);
+  ExpectNear({(*some)[1]}, DecodeWithStyle(model(), *codes, classes[0]), 1e-3);
+  EXPECT_EQ(model().GenerateRig(faces()[3], {"smile", "frown"}).status().code(),
+            absl::StatusCode::kNotFound);
+  EXPECT_EQ(model().GenerateRig(faces()[3], {}, std::nanf("")).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 }  // namespace
 }  // namespace facetune

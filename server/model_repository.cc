@@ -1,0 +1,271 @@
+#include "server/model_repository.h"
+
+#include <glog/logging.h>
+#include <sys/stat.h>
+
+#include <filesystem>
+#include <system_error>
+
+#include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
+#include "core/model/bundle.h"
+
+namespace facetune::server {
+namespace {
+
+namespace fs = std::filesystem;
+
+// A positive decimal integer without a leading zero or sign.
+bool ParseVersion(const std::string& s, int64_t* out) {
+  if (s.empty() || s[0] == '0') return false;
+  for (char c : s) {
+    if (c < '0' || c > '9') return false;
+  }
+  return absl::SimpleAtoi(s, out) && *out > 0;
+}
+
+struct FileId {
+  int64_t size = 0;
+  int64_t mtime_ns = 0;
+};
+
+bool StatFile(const std::string& path, FileId* id) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;
+  id->size = static_cast<int64_t>(st.st_size);
+  id->mtime_ns =
+      static_cast<int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
+  return true;
+}
+
+absl::StatusOr<std::shared_ptr<const LoadedModel>> LoadOne(
+    const std::string& name, int64_t version, const std::string& path,
+    const FileId& id) {
+  const auto start = std::chrono::steady_clock::now();
+  absl::StatusOr<BundleContents> bundle = ReadBundle(path);
+  if (!bundle.ok()) return bundle.status();
+  if (bundle->name != name || bundle->version != version) {
+    LOG(INFO) << "model " << name << " v" << version << ": bundle " << path
+              << " calls itself " << bundle->name << " v" << bundle->version
+              << "; serving it as " << name << " v" << version
+              << " (the directory names win)";
+  }
+  bundle->name = name;
+  bundle->version = version;
+  absl::StatusOr<std::shared_ptr<const FaceModel>> model =
+      FaceModel::Create(*bundle);
+  if (!model.ok()) return model.status();
+  auto loaded = std::make_shared<LoadedModel>();
+  loaded->name = name;
+  loaded->version = version;
+  loaded->path = path;
+  loaded->model = *std::move(model);
+  loaded->training_config_json = std::move(bundle->training_config_json);
+  loaded->evaluation_json = std::move(bundle->evaluation_json);
+  loaded->file_size = id.size;
+  loaded->file_mtime_ns = id.mtime_ns;
+  loaded->load_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
+  return std::shared_ptr<const LoadedModel>(std::move(loaded));
+}
+
+}  // namespace
+
+ModelRepository::ModelRepository(ModelRepositoryOptions options)
+    : options_(std::move(options)),
+      current_(std::make_shared<const Snapshot>()) {}
+
+ModelRepository::~ModelRepository() { Stop(); }
+
+absl::StatusOr<std::unique_ptr<ModelRepository>> ModelRepository::Create(
+    const ModelRepositoryOptions& options) {
+  if (options.root.empty()) {
+    return absl::InvalidArgumentError("model repository: no directory given");
+  }
+  std::error_code ec;
+  if (!fs::is_directory(options.root, ec)) {
+    return absl::NotFoundError(
+        absl::StrCat("model repository ", options.root, " is not a directory"));
+  }
+  if (options.poll_interval.count() < 0) {
+    return absl::InvalidArgumentError(
+        "model repository: negative poll interval");
+  }
+  std::unique_ptr<ModelRepository> repo(new ModelRepository(options));
+  absl::StatusOr<ReloadReport> first = repo->Reload();
+  if (!first.ok()) return first.status();
+  if (options.poll_interval.count() > 0) {
+    repo->poller_ = std::thread([r = repo.get()] { r->PollLoop(); });
+  }
+  return repo;
+}
+
+void ModelRepository::Stop() {
+  {
+    std::lock_guard<std::mutex> lock(stop_mu_);
+    stop_ = true;
+  }
+  stop_cv_.notify_all();
+  if (poller_.joinable()) poller_.join();
+}
+
+void ModelRepository::PollLoop() {
+  std::unique_lock<std::mutex> lock(stop_mu_);
+  while (!stop_cv_.wait_for(lock, options_.poll_interval,
+                            [this] { return stop_; })) {
+    lock.unlock();
+    absl::StatusOr<ReloadReport> r = Reload();
+    if (!r.ok()) LOG(WARNING) << "model reload: " << r.status();
+    lock.lock();
+  }
+}
+
+std::shared_ptr<const ModelRepository::Snapshot> ModelRepository::snapshot()
+    const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return current_;
+}
+
+int ModelRepository::size() const {
+  int n = 0;
+  for (const auto& [name, versions] : *snapshot()) {
+    n += static_cast<int>(versions.size());
+  }
+  return n;
+}
+
+void ModelRepository::SetOnSwap(std::function<void(const Snapshot&)> on_swap) {
+  std::lock_guard<std::mutex> lock(mu_);
+  on_swap_ = std::move(on_swap);
+}
+
+absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelRepository::Get(
+    const std::string& name, int64_t version) const {
+  if (name.empty()) {
+    return absl::InvalidArgumentError("model.name is required");
+  }
+  if (version < 0) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("model.version must be >= 0 (0 = newest), got ", version));
+  }
+  const std::shared_ptr<const Snapshot> snap = snapshot();
+  const auto it = snap->find(name);
+  if (it == snap->end() || it->second.empty()) {
+    std::vector<std::string> names;
+    for (const auto& [n, v] : *snap) names.push_back(n);
+    return absl::NotFoundError(absl::StrCat(
+        "unknown model '", name, "'; loaded: ",
+        names.empty() ? std::string("none") : absl::StrJoin(names, ", ")));
+  }
+  if (version == 0) return it->second.rbegin()->second;
+  const auto v = it->second.find(version);
+  if (v == it->second.end()) {
+    std::vector<int64_t> versions;
+    for (const auto& [n, m] : it->second) versions.push_back(n);
+    return absl::NotFoundError(
+        absl::StrCat("model '", name, "' has no version ", version,
+                     "; loaded versions: ", absl::StrJoin(versions, ", ")));
+  }
+  return v->second;
+}
+
+absl::StatusOr<ReloadReport> ModelRepository::Reload() {
+  std::lock_guard<std::mutex> reload_lock(reload_mu_);
+  const std::shared_ptr<const Snapshot> old = snapshot();
+  auto next = std::make_shared<Snapshot>();
+  ReloadReport report;
+  std::error_code ec;
+  fs::directory_iterator names(options_.root, ec);
+  if (ec) {
+    return absl::UnavailableError(absl::StrCat(
+        "cannot list model repository ", options_.root, ": ", ec.message()));
+  }
+  for (const fs::directory_entry& name_dir : names) {
+    std::error_code e;
+    if (!name_dir.is_directory(e)) continue;
+    const std::string name = name_dir.path().filename().string();
+    if (name.empty() || name[0] == '.') continue;
+    fs::directory_iterator versions(name_dir.path(), e);
+    if (e) {
+      LOG(WARNING) << "cannot list " << name_dir.path() << ": " << e.message();
+      continue;
+    }
+    for (const fs::directory_entry& version_dir : versions) {
+      if (!version_dir.is_directory(e)) continue;
+      const std::string vname = version_dir.path().filename().string();
+      int64_t version = 0;
+      if (!ParseVersion(vname, &version)) {
+        if (vname.empty() || vname[0] != '.') {
+          LOG(WARNING) << "skipping " << version_dir.path()
+                       << ": a version directory is a positive integer";
+        }
+        continue;
+      }
+      const std::string path = (version_dir.path() / kBundleFileName).string();
+      std::shared_ptr<const LoadedModel> previous;
+      if (const auto n = old->find(name); n != old->end()) {
+        if (const auto v = n->second.find(version); v != n->second.end()) {
+          previous = v->second;
+        }
+      }
+      FileId id;
+      if (!StatFile(path, &id)) {
+        LOG(WARNING) << "skipping model " << name << " v" << version << ": no "
+                     << path;
+        ++report.failed;
+        continue;
+      }
+      if (previous != nullptr && previous->file_size == id.size &&
+          previous->file_mtime_ns == id.mtime_ns) {
+        (*next)[name][version] = previous;
+        ++report.unchanged;
+        continue;
+      }
+      absl::StatusOr<std::shared_ptr<const LoadedModel>> loaded =
+          LoadOne(name, version, path, id);
+      if (!loaded.ok()) {
+        ++report.failed;
+        if (previous != nullptr) {
+          LOG(ERROR) << "model " << name << " v" << version << " (" << path
+                     << ") changed but failed to load, keeping the loaded one: "
+                     << loaded.status();
+          (*next)[name][version] = previous;
+        } else {
+          LOG(ERROR) << "model " << name << " v" << version << " (" << path
+                     << ") failed to load, skipped: " << loaded.status();
+        }
+        continue;
+      }
+      LOG(INFO) << (previous != nullptr ? "reloaded" : "loaded") << " model "
+                << name << " v" << version << " from " << path << " in "
+                << static_cast<int>((*loaded)->load_seconds * 1000) << " ms ("
+                << (*loaded)->model->template_mesh().num_vertices()
+                << " vertices, " << (*loaded)->model->expressions().size()
+                << " expressions)";
+      (*next)[name][version] = *std::move(loaded);
+      ++report.loaded;
+    }
+  }
+  for (const auto& [name, versions] : *old) {
+    for (const auto& [version, model] : versions) {
+      const auto n = next->find(name);
+      if (n == next->end() || n->second.count(version) == 0) {
+        LOG(INFO) << "model " << name << " v" << version
+                  << " is gone from the repository; unloaded";
+        ++report.removed;
+      }
+    }
+  }
+  std::function<void(const Snapshot&)> on_swap;
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    current_ = next;
+    on_swap = on_swap_;
+  }
+  if (on_swap) on_swap(*next);
+  return report;
+}
+
+}  // namespace facetune::server

@@ -1,0 +1,6 @@
+# In-process tests of facetune-server's library against a real model bundle
+# (tests/core/model's IctTestModel, written into a temporary repository).
+facetune_test(server_model_repository_test
+  SOURCES model_repository_test.cc server_test_util.cc
+  LIBS facetune_server_lib facetune_model_testing facetune_bundle)
+target_compile_options(server_model_repository_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
