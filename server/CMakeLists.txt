@@ -2,10 +2,20 @@
 # server/README.md). facetune_server_lib holds everything but main() so that
 # tests/server can run the real service in-process.
 add_library(facetune_server_lib
-  model_repository.cc)
+  model_repository.cc
+  facetune_service.cc
+  server.cc)
 target_include_directories(facetune_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_server_lib
-  PUBLIC facetune_model facetune_proto gRPC::grpc++ absl::status
+  PUBLIC facetune_model facetune_proto gRPC::grpc++ gRPC::grpc++_reflection
+    absl::status
     absl::statusor
   PRIVATE facetune_mesh facetune_bundle glog::glog absl::strings
     absl::synchronization facetune_warnings)
+
+add_executable(facetune-server main.cc)
+target_link_libraries(facetune-server PRIVATE facetune_server_lib CLI11::CLI11
+  glog::glog torch facetune_warnings)
+# ATen/Parallel.h (at::set_num_threads) trips -Wpedantic and -Wextra.
+target_compile_options(facetune-server PRIVATE -Wno-unused-parameter -Wno-pedantic)
+install(TARGETS facetune-server RUNTIME DESTINATION bin)

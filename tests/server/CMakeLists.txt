@@ -4,3 +4,9 @@ facetune_test(server_model_repository_test
   SOURCES model_repository_test.cc server_test_util.cc
   LIBS facetune_server_lib facetune_model_testing facetune_bundle)
 target_compile_options(server_model_repository_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
+
+facetune_test(server_service_test
+  SOURCES facetune_service_test.cc server_test_util.cc
+  LIBS facetune_server_lib facetune_model_testing facetune_bundle facetune_mesh
+    GTest::gmock)
+target_compile_options(server_service_test PRIVATE -Wno-unused-parameter -Wno-pedantic)

@@ -1,0 +1,601 @@
+#include "server/facetune_service.h"
+
+#include <chrono>
+#include <cmath>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "absl/strings/str_cat.h"
+#include "absl/strings/string_view.h"
+#include "core/mesh/draco_codec.h"
+#include "core/util/status_macros.h"
+
+namespace facetune::server {
+namespace {
+
+constexpr int kDefaultPositionBits = 15;
+constexpr char kUnits[] = "mm";
+
+// "the template of model 'ict' version 3: 6706 vertices, 13380 triangles"
+std::string TopologyName(const LoadedModel& m) {
+  const Mesh& t = m.model->template_mesh();
+  return absl::StrCat("the template of model '", m.name, "' version ",
+                      m.version, ": ", t.num_vertices(), " vertices, ",
+                      t.num_faces(), " triangles");
+}
+
+// Any failure to decode is the client's: INVALID_ARGUMENT (a checksum
+// mismatch, DataLoss in the codec, included), naming the field and topology.
+absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
+                                     absl::string_view field,
+                                     int64_t max_bytes) {
+  if (mesh.draco().empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        field, ": empty Draco bytes; expected a mesh of ", TopologyName(m)));
+  }
+  DracoDecodeOptions o;
+  o.max_input_bytes = max_bytes;
+  o.expected_vertices = m.model->template_mesh().num_vertices();
+  absl::StatusOr<Mesh> decoded =
+      DecodeDracoWithTopology(mesh.draco(), m.model->template_mesh(), o);
+  if (!decoded.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": ", decoded.status().message(), " (expected ",
+                     TopologyName(m), ")"));
+  }
+  const Positions& p = decoded->positions;
+  for (int64_t i = 0; i < p.size(); ++i) {
+    if (!std::isfinite(p.data()[i])) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          field, ": vertex ", i / 3, " has a non-finite coordinate (",
+          TopologyName(m), ", finite positions in mm)"));
+    }
+  }
+  return std::move(decoded->positions);
+}
+
+absl::StatusOr<std::vector<Positions>> DecodeMeshes(
+    const LoadedModel& m,
+    const google::protobuf::RepeatedPtrField<v1::Mesh>& meshes,
+    absl::string_view field, int64_t max_bytes) {
+  if (meshes.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": at least one mesh is required"));
+  }
+  std::vector<Positions> out;
+  out.reserve(meshes.size());
+  for (int i = 0; i < meshes.size(); ++i) {
+    ASSIGN_OR_RETURN(
+        Positions p,
+        DecodeMesh(m, meshes[i], absl::StrCat(field, "[", i, "]"), max_bytes));
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+absl::StatusOr<std::vector<float>> CheckedCode(
+    const google::protobuf::RepeatedField<float>& values, int64_t dim,
+    absl::string_view field, const LoadedModel& m) {
+  if (values.size() != dim) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": expected ", dim, " floats (model '", m.name,
+                     "' version ", m.version, "), got ", values.size()));
+  }
+  for (int i = 0; i < values.size(); ++i) {
+    if (!std::isfinite(values[i])) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(field, "[", i, "] is not finite"));
+    }
+  }
+  return std::vector<float>(values.begin(), values.end());
+}
+
+absl::StatusOr<FaceCodes> CheckedCodes(const v1::Codes& codes,
+                                       absl::string_view field,
+                                       const LoadedModel& m) {
+  FaceCodes out;
+  ASSIGN_OR_RETURN(out.content,
+                   CheckedCode(codes.content(), m.model->content_dim(),
+                               absl::StrCat(field, ".content"), m));
+  ASSIGN_OR_RETURN(out.style, CheckedCode(codes.style(), m.model->style_dim(),
+                                          absl::StrCat(field, ".style"), m));
+  return out;
+}
+
+// Validated output options, before any heavy work.
+absl::StatusOr<DracoEncodeOptions> OutputEncoding(const v1::OutputOptions& o) {
+  DracoEncodeOptions e;
+  e.position_bits =
+      o.position_bits_set_case() == v1::OutputOptions::kPositionBits
+          ? o.position_bits()
+          : kDefaultPositionBits;
+  if (e.position_bits < 0 || e.position_bits > 30) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("output.position_bits must be in 0..30 (0 = raw float32), "
+                     "got ",
+                     e.position_bits));
+  }
+  if (!o.full_mesh()) {
+    e.method = DracoMethod::kPositionsOnly;
+  } else {
+    // Edgebreaker quantizes; raw float32 full meshes go sequential.
+    e.method = e.position_bits == 0 ? DracoMethod::kSequential
+                                    : DracoMethod::kEdgebreaker;
+  }
+  return e;
+}
+
+absl::Status EncodeMeshes(const LoadedModel& m,
+                          const std::vector<Positions>& faces,
+                          const DracoEncodeOptions& e,
+                          google::protobuf::RepeatedPtrField<v1::Mesh>* out) {
+  Mesh mesh;
+  if (e.method != DracoMethod::kPositionsOnly) {
+    mesh.triangles = m.model->template_mesh().triangles;
+  }
+  for (const Positions& p : faces) {
+    mesh.positions = p;
+    absl::StatusOr<std::string> bytes = EncodeDraco(mesh, e);
+    if (!bytes.ok()) {
+      return absl::InternalError(
+          absl::StrCat("encoding an output mesh: ", bytes.status().message()));
+    }
+    *out->Add()->mutable_draco() = *std::move(bytes);
+  }
+  return absl::OkStatus();
+}
+
+absl::StatusOr<float> Alpha(bool set, float alpha) {
+  if (!set) return 1.0f;
+  if (!std::isfinite(alpha)) {
+    return absl::InvalidArgumentError("alpha must be finite");
+  }
+  return alpha;
+}
+
+// The neutral reference; not decoded (ignored) when alpha == 1.
+absl::StatusOr<NeutralSource> Neutral(const LoadedModel& m,
+                                      const v1::NeutralStyle& n, float alpha,
+                                      int64_t max_bytes) {
+  if (alpha == 1.0f) return NeutralSource{NeutralFromClass{}};
+  switch (n.source_case()) {
+    case v1::NeutralStyle::kFace: {
+      ASSIGN_OR_RETURN(Positions p,
+                       DecodeMesh(m, n.face(), "neutral.face", max_bytes));
+      return NeutralSource{StyleFromMesh{std::move(p)}};
+    }
+    case v1::NeutralStyle::kCode: {
+      ASSIGN_OR_RETURN(std::vector<float> c,
+                       CheckedCode(n.code().values(), m.model->style_dim(),
+                                   "neutral.code.values", m));
+      return NeutralSource{StyleFromCode{std::move(c)}};
+    }
+    default:
+      return NeutralSource{NeutralFromClass{}};
+  }
+}
+
+void SetRef(const LoadedModel& m, v1::ModelRef* ref) {
+  ref->set_name(m.name);
+  ref->set_version(m.version);
+}
+
+void FillInfo(const LoadedModel& m, v1::ModelInfo* info) {
+  SetRef(m, info->mutable_model());
+  for (const std::string& e : m.model->expressions()) info->add_expressions(e);
+  info->set_content_size(static_cast<int32_t>(m.model->content_dim()));
+  info->set_style_size(static_cast<int32_t>(m.model->style_dim()));
+  info->set_vertex_count(
+      static_cast<int32_t>(m.model->template_mesh().num_vertices()));
+  info->set_face_count(
+      static_cast<int32_t>(m.model->template_mesh().num_faces()));
+  info->set_units(kUnits);
+  auto& md = *info->mutable_metadata();
+  if (!m.training_config_json.empty()) {
+    md["training_config"] = m.training_config_json;
+  }
+  if (!m.evaluation_json.empty()) md["evaluation"] = m.evaluation_json;
+  md["load_seconds"] = absl::StrCat(m.load_seconds);
+}
+
+// Stops work for cancelled or expired calls.
+absl::Status CheckAlive(grpc::CallbackServerContext* context) {
+  const bool expired = context->deadline() <= std::chrono::system_clock::now();
+  if (expired) {
+    return absl::DeadlineExceededError("the call's deadline passed");
+  }
+  if (context->IsCancelled()) {
+    return absl::CancelledError("the client cancelled the call");
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+grpc::Status ToGrpcStatus(const absl::Status& status) {
+  if (status.ok()) return grpc::Status::OK;
+  grpc::StatusCode code = grpc::StatusCode::UNKNOWN;
+  switch (status.code()) {
+    case absl::StatusCode::kOk:
+      code = grpc::StatusCode::OK;
+      break;
+    case absl::StatusCode::kCancelled:
+      code = grpc::StatusCode::CANCELLED;
+      break;
+    case absl::StatusCode::kUnknown:
+      code = grpc::StatusCode::UNKNOWN;
+      break;
+    case absl::StatusCode::kInvalidArgument:
+      code = grpc::StatusCode::INVALID_ARGUMENT;
+      break;
+    case absl::StatusCode::kDeadlineExceeded:
+      code = grpc::StatusCode::DEADLINE_EXCEEDED;
+      break;
+    case absl::StatusCode::kNotFound:
+      code = grpc::StatusCode::NOT_FOUND;
+      break;
+    case absl::StatusCode::kAlreadyExists:
+      code = grpc::StatusCode::ALREADY_EXISTS;
+      break;
+    case absl::StatusCode::kPermissionDenied:
+      code = grpc::StatusCode::PERMISSION_DENIED;
+      break;
+    case absl::StatusCode::kResourceExhausted:
+      code = grpc::StatusCode::RESOURCE_EXHAUSTED;
+      break;
+    case absl::StatusCode::kFailedPrecondition:
+      code = grpc::StatusCode::FAILED_PRECONDITION;
+      break;
+    case absl::StatusCode::kAborted:
+      code = grpc::StatusCode::ABORTED;
+      break;
+    case absl::StatusCode::kOutOfRange:
+      code = grpc::StatusCode::OUT_OF_RANGE;
+      break;
+    case absl::StatusCode::kUnimplemented:
+      code = grpc::StatusCode::UNIMPLEMENTED;
+      break;
+    case absl::StatusCode::kInternal:
+      code = grpc::StatusCode::INTERNAL;
+      break;
+    case absl::StatusCode::kUnavailable:
+      code = grpc::StatusCode::UNAVAILABLE;
+      break;
+    case absl::StatusCode::kDataLoss:
+      code = grpc::StatusCode::DATA_LOSS;
+      break;
+    case absl::StatusCode::kUnauthenticated:
+      code = grpc::StatusCode::UNAUTHENTICATED;
+      break;
+    default:
+      code = grpc::StatusCode::UNKNOWN;
+      break;
+  }
+  return grpc::Status(code, std::string(status.message()));
+}
+
+// Holds one in-flight slot for the lifetime of a call.
+class FaceTuneService::Admission {
+ public:
+  explicit Admission(FaceTuneService* s) : s_(s) {
+    if (s_->draining_.load()) {
+      status_ = absl::UnavailableError(
+          "the server is draining (shutting down); retry on another replica");
+      return;
+    }
+    if (s_->inflight_.fetch_add(1) + 1 > s_->options_.max_inflight) {
+      s_->inflight_.fetch_sub(1);
+      status_ = absl::ResourceExhaustedError(absl::StrCat(
+          "the server is at its in-flight limit (", s_->options_.max_inflight,
+          " calls); retry with backoff"));
+      return;
+    }
+    held_ = true;
+  }
+  ~Admission() {
+    if (held_) s_->inflight_.fetch_sub(1);
+  }
+  const absl::Status& status() const { return status_; }
+
+ private:
+  FaceTuneService* const s_;
+  absl::Status status_;
+  bool held_ = false;
+};
+
+FaceTuneService::FaceTuneService(const ModelRepository* repository,
+                                 FaceTuneServiceOptions options)
+    : repository_(repository), options_(options) {}
+
+void FaceTuneService::StartDraining() { draining_.store(true); }
+
+template <typename Body>
+grpc::ServerUnaryReactor* FaceTuneService::Run(
+    grpc::CallbackServerContext* context, Body&& body) {
+  grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
+  absl::Status status;
+  {
+    Admission admission(this);
+    status = admission.status();
+    if (status.ok()) status = CheckAlive(context);
+    if (status.ok()) status = body();
+  }
+  reactor->Finish(ToGrpcStatus(status));
+  return reactor;
+}
+
+// Shorthands inside handlers.
+#define FACETUNE_MODEL_OR_RETURN(var, ref)                           \
+  ASSIGN_OR_RETURN(const std::shared_ptr<const LoadedModel> var,     \
+                   repository_->Get((ref).name(), (ref).version())); \
+  SetRef(*var, response->mutable_model())
+
+grpc::ServerUnaryReactor* FaceTuneService::Encode(
+    grpc::CallbackServerContext* context, const v1::EncodeRequest* request,
+    v1::EncodeResponse* response) {
+  return Run(context, [&]() -> absl::Status {
+    FACETUNE_MODEL_OR_RETURN(m, request->model());
+    ASSIGN_OR_RETURN(
+        std::vector<Positions> faces,
+        DecodeMeshes(*m, request->meshes(), "meshes", options_.max_mesh_bytes));
+    RETURN_IF_ERROR(CheckAlive(context));
+    ASSIGN_OR_RETURN(const facetune::Codes codes, m->model->Encode(faces));
+    for (size_t i = 0; i < codes.content.size(); ++i) {
+      v1::Codes* c = response->add_codes();
+      c->mutable_content()->Add(codes.content[i].begin(),
+                                codes.content[i].end());
+      c->mutable_style()->Add(codes.style[i].begin(), codes.style[i].end());
+    }
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* FaceTuneService::Decode(
+    grpc::CallbackServerContext* context, const v1::DecodeRequest* request,
+    v1::DecodeResponse* response) {
+  return Run(context, [&]() -> absl::Status {
+    FACETUNE_MODEL_OR_RETURN(m, request->model());
+    ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
+                     OutputEncoding(request->output()));
+    if (request->codes().empty()) {
+      return absl::InvalidArgumentError("codes: at least one code is required");
+    }
+    facetune::Codes codes;
+    for (int i = 0; i < request->codes_size(); ++i) {
+      ASSIGN_OR_RETURN(
+          FaceCodes c,
+          CheckedCodes(request->codes(i), absl::StrCat("codes[", i, "]"), *m));
+      codes.content.push_back(std::move(c.content));
+      codes.style.push_back(std::move(c.style));
+    }
+    RETURN_IF_ERROR(CheckAlive(context));
+    ASSIGN_OR_RETURN(const std::vector<Positions> faces,
+                     m->model->Decode(codes));
+    return EncodeMeshes(*m, faces, enc, response->mutable_meshes());
+  });
+}
+
+grpc::ServerUnaryReactor* FaceTuneService::Transfer(
+    grpc::CallbackServerContext* context, const v1::TransferRequest* request,
+    v1::TransferResponse* response) {
+  return Run(context, [&]() -> absl::Status {
+    FACETUNE_MODEL_OR_RETURN(m, request->model());
+    ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
+                     OutputEncoding(request->output()));
+    ASSIGN_OR_RETURN(const float alpha, Alpha(request->alpha_set_case() ==
+                                                  v1::TransferRequest::kAlpha,
+                                              request->alpha()));
+    ASSIGN_OR_RETURN(std::vector<Positions> contents,
+                     DecodeMeshes(*m, request->contents(), "contents",
+                                  options_.max_mesh_bytes));
+    StyleSource style;
+    const v1::Style& s = request->style();
+    switch (s.source_case()) {
+      case v1::Style::kMesh: {
+        ASSIGN_OR_RETURN(Positions p, DecodeMesh(*m, s.mesh(), "style.mesh",
+                                                 options_.max_mesh_bytes));
+        style = StyleFromMesh{std::move(p)};
+        break;
+      }
+      case v1::Style::kCode: {
+        ASSIGN_OR_RETURN(std::vector<float> c,
+                         CheckedCode(s.code().values(), m->model->style_dim(),
+                                     "style.code.values", *m));
+        style = StyleFromCode{std::move(c)};
+        break;
+      }
+      case v1::Style::kExpression:
+        style = StyleFromClass{s.expression()};
+        break;
+      default:
+        return absl::InvalidArgumentError(
+            "style is required: set style.mesh, style.code or "
+            "style.expression");
+    }
+    ASSIGN_OR_RETURN(
+        NeutralSource neutral,
+        Neutral(*m, request->neutral(), alpha, options_.max_mesh_bytes));
+    RETURN_IF_ERROR(CheckAlive(context));
+    ASSIGN_OR_RETURN(
+        const FacesWithCodes out,
+        m->model->TransferWithCodes(contents, style, alpha, neutral));
+    if (request->return_codes()) {
+      for (size_t i = 0; i < out.codes.content.size(); ++i) {
+        v1::Codes* c = response->add_codes();
+        c->mutable_content()->Add(out.codes.content[i].begin(),
+                                  out.codes.content[i].end());
+        c->mutable_style()->Add(out.codes.style[i].begin(),
+                                out.codes.style[i].end());
+      }
+    }
+    return EncodeMeshes(*m, out.faces, enc, response->mutable_meshes());
+  });
+}
+
+grpc::ServerUnaryReactor* FaceTuneService::Neutralize(
+    grpc::CallbackServerContext* context, const v1::NeutralizeRequest* request,
+    v1::NeutralizeResponse* response) {
+  return Run(context, [&]() -> absl::Status {
+    FACETUNE_MODEL_OR_RETURN(m, request->model());
+    ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
+                     OutputEncoding(request->output()));
+    ASSIGN_OR_RETURN(
+        std::vector<Positions> faces,
+        DecodeMeshes(*m, request->meshes(), "meshes", options_.max_mesh_bytes));
+    // alpha 0 is never 1: the neutral is always used here.
+    ASSIGN_OR_RETURN(
+        NeutralSource neutral,
+        Neutral(*m, request->neutral(), 0.0f, options_.max_mesh_bytes));
+    RETURN_IF_ERROR(CheckAlive(context));
+    ASSIGN_OR_RETURN(const std::vector<Positions> out,
+                     m->model->Neutralize(faces, neutral));
+    return EncodeMeshes(*m, out, enc, response->mutable_meshes());
+  });
+}
+
+grpc::ServerUnaryReactor* FaceTuneService::Interpolate(
+    grpc::CallbackServerContext* context, const v1::InterpolateRequest* request,
+    v1::InterpolateResponse* response) {
+  return Run(context, [&]() -> absl::Status {
+    FACETUNE_MODEL_OR_RETURN(m, request->model());
+    ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
+                     OutputEncoding(request->output()));
+    InterpolationSpace space;
+    switch (request->space()) {
+      case v1::INTERPOLATION_SPACE_CONTENT:
+        space = InterpolationSpace::kContent;
+        break;
+      case v1::INTERPOLATION_SPACE_STYLE:
+        space = InterpolationSpace::kStyle;
+        break;
+      case v1::INTERPOLATION_SPACE_BOTH:
+        space = InterpolationSpace::kBoth;
+        break;
+      default:
+        return absl::InvalidArgumentError(absl::StrCat(
+            "space must be INTERPOLATION_SPACE_CONTENT, _STYLE or _BOTH, got ",
+            static_cast<int>(request->space())));
+    }
+    if (request->t().empty()) {
+      return absl::InvalidArgumentError("t: at least one value is required");
+    }
+    for (int i = 0; i < request->t_size(); ++i) {
+      if (!std::isfinite(request->t(i))) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("t[", i, "] is not finite"));
+      }
+    }
+    FaceSource ends[2];
+    const v1::Endpoint* endpoints[2] = {&request->start(), &request->end()};
+    const char* names[2] = {"start", "end"};
+    for (int k = 0; k < 2; ++k) {
+      switch (endpoints[k]->source_case()) {
+        case v1::Endpoint::kMesh: {
+          ASSIGN_OR_RETURN(Positions p,
+                           DecodeMesh(*m, endpoints[k]->mesh(),
+                                      absl::StrCat(names[k], ".mesh"),
+                                      options_.max_mesh_bytes));
+          ends[k] = std::move(p);
+          break;
+        }
+        case v1::Endpoint::kCodes: {
+          ASSIGN_OR_RETURN(FaceCodes c,
+                           CheckedCodes(endpoints[k]->codes(),
+                                        absl::StrCat(names[k], ".codes"), *m));
+          ends[k] = std::move(c);
+          break;
+        }
+        default:
+          return absl::InvalidArgumentError(
+              absl::StrCat(names[k], " is required: set ", names[k],
+                           ".mesh or ", names[k], ".codes"));
+      }
+    }
+    const std::vector<float> t(request->t().begin(), request->t().end());
+    RETURN_IF_ERROR(CheckAlive(context));
+    ASSIGN_OR_RETURN(const std::vector<Positions> out,
+                     m->model->Interpolate(ends[0], ends[1], t, space));
+    return EncodeMeshes(*m, out, enc, response->mutable_meshes());
+  });
+}
+
+grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
+    grpc::CallbackServerContext* context, const v1::GenerateRigRequest* request,
+    v1::GenerateRigResponse* response) {
+  return Run(context, [&]() -> absl::Status {
+    FACETUNE_MODEL_OR_RETURN(m, request->model());
+    ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
+                     OutputEncoding(request->output()));
+    ASSIGN_OR_RETURN(
+        const float alpha,
+        Alpha(request->alpha_set_case() == v1::GenerateRigRequest::kAlpha,
+              request->alpha()));
+    if (!request->has_face()) {
+      return absl::InvalidArgumentError("face is required");
+    }
+    ASSIGN_OR_RETURN(
+        const Positions face,
+        DecodeMesh(*m, request->face(), "face", options_.max_mesh_bytes));
+    std::vector<std::string> expressions(request->expressions().begin(),
+                                         request->expressions().end());
+    ASSIGN_OR_RETURN(
+        NeutralSource neutral,
+        Neutral(*m, request->neutral(), alpha, options_.max_mesh_bytes));
+    RETURN_IF_ERROR(CheckAlive(context));
+    ASSIGN_OR_RETURN(const std::vector<Positions> out,
+                     m->model->GenerateRig(face, expressions, alpha, neutral));
+    if (expressions.empty()) expressions = m->model->expressions();
+    google::protobuf::RepeatedPtrField<v1::Mesh> meshes;
+    RETURN_IF_ERROR(EncodeMeshes(*m, out, enc, &meshes));
+    for (int i = 0; i < meshes.size(); ++i) {
+      v1::RigShape* shape = response->add_shapes();
+      shape->set_expression(expressions[i]);
+      *shape->mutable_mesh() = std::move(meshes[i]);
+    }
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* FaceTuneService::ListModels(
+    grpc::CallbackServerContext* context, const v1::ListModelsRequest* request,
+    v1::ListModelsResponse* response) {
+  return Run(context, [&]() -> absl::Status {
+    const std::shared_ptr<const ModelRepository::Snapshot> snap =
+        repository_->snapshot();
+    for (const auto& [name, versions] : *snap) {
+      for (auto v = versions.rbegin(); v != versions.rend(); ++v) {
+        FillInfo(*v->second, response->add_models());
+      }
+    }
+    return absl::OkStatus();
+  });
+}
+
+grpc::ServerUnaryReactor* FaceTuneService::GetModel(
+    grpc::CallbackServerContext* context, const v1::GetModelRequest* request,
+    v1::GetModelResponse* response) {
+  return Run(context, [&]() -> absl::Status {
+    ASSIGN_OR_RETURN(
+        const std::shared_ptr<const LoadedModel> m,
+        repository_->Get(request->model().name(), request->model().version()));
+    FillInfo(*m, response->mutable_info());
+    if (!request->omit_template()) {
+      DracoEncodeOptions e;  // edgebreaker + vertex index, 15 bits
+      e.position_bits = kDefaultPositionBits;
+      absl::StatusOr<std::string> bytes =
+          EncodeDraco(m->model->template_mesh(), e);
+      if (!bytes.ok()) {
+        return absl::InternalError(
+            absl::StrCat("encoding the template: ", bytes.status().message()));
+      }
+      *response->mutable_template_mesh()->mutable_draco() = *std::move(bytes);
+    }
+    return absl::OkStatus();
+  });
+}
+
+#undef FACETUNE_MODEL_OR_RETURN
+
+}  // namespace facetune::server

@@ -1,0 +1,99 @@
+// FaceTuneService: facetune.v1.FaceTune over a ModelRepository, with gRPC's
+// callback API.
+//
+// Every handler does the same five steps: admit the call (UNAVAILABLE while
+// draining, RESOURCE_EXHAUSTED beyond max_inflight), look the model up,
+// validate and decode the request (Draco with the model's template), call
+// one FaceModel method, encode the reply. Errors are absl::Status throughout
+// and become a grpc::Status once, in the handler (ToGrpcStatus). Cancelled or
+// expired calls are stopped before the model call.
+//
+// Handlers run inline on gRPC's callback threads (no extra pool); the
+// in-flight limit bounds how many of them compute at once.
+//
+// Thread-safety: all methods may be called concurrently.
+#ifndef FACETUNE_SERVER_FACETUNE_SERVICE_H_
+#define FACETUNE_SERVER_FACETUNE_SERVICE_H_
+
+#include <grpcpp/grpcpp.h>
+
+#include <atomic>
+#include <cstdint>
+
+#include "absl/status/status.h"
+#include "facetune/v1/facetune.grpc.pb.h"
+#include "server/model_repository.h"
+
+namespace facetune::server {
+
+struct FaceTuneServiceOptions {
+  // FaceTune calls executing at once (every RPC counts, ListModels and
+  // GetModel included; health does not). Beyond it: RESOURCE_EXHAUSTED.
+  // 0 rejects every call (tests); facetune-server requires >= 1.
+  int max_inflight = 16;
+  // Largest Draco mesh accepted, bytes (the decoder refuses more before
+  // allocating).
+  int64_t max_mesh_bytes = int64_t{64} << 20;
+};
+
+// absl::StatusCode -> grpc::StatusCode, code for code (the canonical codes).
+grpc::Status ToGrpcStatus(const absl::Status& status);
+
+class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
+ public:
+  // `repository` must outlive the service.
+  FaceTuneService(const ModelRepository* repository,
+                  FaceTuneServiceOptions options);
+
+  // From now on every new call fails with UNAVAILABLE (calls already
+  // admitted finish). Idempotent.
+  void StartDraining();
+  bool draining() const { return draining_.load(); }
+  // Calls admitted and not finished.
+  int inflight() const { return inflight_.load(); }
+
+  grpc::ServerUnaryReactor* Encode(grpc::CallbackServerContext* context,
+                                   const v1::EncodeRequest* request,
+                                   v1::EncodeResponse* response) override;
+  grpc::ServerUnaryReactor* Decode(grpc::CallbackServerContext* context,
+                                   const v1::DecodeRequest* request,
+                                   v1::DecodeResponse* response) override;
+  grpc::ServerUnaryReactor* Transfer(grpc::CallbackServerContext* context,
+                                     const v1::TransferRequest* request,
+                                     v1::TransferResponse* response) override;
+  grpc::ServerUnaryReactor* Neutralize(
+      grpc::CallbackServerContext* context,
+      const v1::NeutralizeRequest* request,
+      v1::NeutralizeResponse* response) override;
+  grpc::ServerUnaryReactor* Interpolate(
+      grpc::CallbackServerContext* context,
+      const v1::InterpolateRequest* request,
+      v1::InterpolateResponse* response) override;
+  grpc::ServerUnaryReactor* GenerateRig(
+      grpc::CallbackServerContext* context,
+      const v1::GenerateRigRequest* request,
+      v1::GenerateRigResponse* response) override;
+  grpc::ServerUnaryReactor* ListModels(
+      grpc::CallbackServerContext* context,
+      const v1::ListModelsRequest* request,
+      v1::ListModelsResponse* response) override;
+  grpc::ServerUnaryReactor* GetModel(grpc::CallbackServerContext* context,
+                                     const v1::GetModelRequest* request,
+                                     v1::GetModelResponse* response) override;
+
+ private:
+  class Admission;
+  // Admits the call, runs `body` and finishes the reactor with its status.
+  template <typename Body>
+  grpc::ServerUnaryReactor* Run(grpc::CallbackServerContext* context,
+                                Body&& body);
+
+  const ModelRepository* const repository_;
+  const FaceTuneServiceOptions options_;
+  std::atomic<int> inflight_{0};
+  std::atomic<bool> draining_{false};
+};
+
+}  // namespace facetune::server
+
+#endif  // FACETUNE_SERVER_FACETUNE_SERVICE_H_

@@ -1,0 +1,189 @@
+// facetune-server: the gRPC service (facetune.v1.FaceTune, grpc.health.v1,
+// reflection) over a model repository. Flags and environment variables in
+// --help and deploy/README.md; layout and behaviour in server/README.md.
+//
+// Signals: SIGTERM and SIGINT are blocked in every thread from the start of
+// main() (so threads that libtorch, gRPC or glog create inherit the mask) and
+// taken synchronously with sigwait() on the main thread: no signal handler,
+// no global state.
+#include <ATen/Parallel.h>
+#include <glog/logging.h>
+#include <malloc.h>
+#include <sched.h>
+#include <signal.h>
+
+#include <chrono>
+#include <cstdio>
+#include <memory>
+#include <string>
+
+#include "CLI/CLI.hpp"
+#include "absl/strings/str_cat.h"
+#include "server/model_repository.h"
+#include "server/server.h"
+
+namespace {
+
+struct Flags {
+  int port = 8080;
+  int health_port = 8081;
+  int metrics_port = 9090;
+  std::string model_repository = "/models";
+  int threads = 0;
+  int max_inflight = 16;
+  int drain_seconds = 25;
+  int reload_seconds = 10;
+  std::string host = "0.0.0.0";
+};
+
+// CPUs this process may run on (the affinity mask; a cgroup CPU quota is not
+// visible here: deployments pass --threads from limits.cpu).
+int AvailableCpus() {
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (sched_getaffinity(0, sizeof(set), &set) != 0) return 1;
+  const int n = CPU_COUNT(&set);
+  return n > 0 ? n : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  // Large tensors come from the heap, not fresh mmaps that are unmapped and
+  // page-faulted again on every call.
+  mallopt(M_MMAP_THRESHOLD, 1 << 30);
+
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  Flags f;
+  CLI::App app{
+      "facetune-server: facial expression transfer over gRPC "
+      "(facetune.v1.FaceTune, grpc.health.v1, server reflection).\n"
+      "Every flag is also read from the environment variable FACETUNE_<NAME> "
+      "(upper case, '-' -> '_'); the command line wins.\n"
+      "SIGTERM/SIGINT: readiness NOT_SERVING, in-flight calls get "
+      "--drain-seconds, exit 0."};
+  app.add_option("--port", f.port, "gRPC port (FaceTune, health, reflection)")
+      ->envname("FACETUNE_PORT")
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
+  app.add_option("--health-port", f.health_port,
+                 "second plaintext port for kubelet gRPC probes (the same "
+                 "server: it carries every service); 0 = none")
+      ->envname("FACETUNE_HEALTH_PORT")
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
+  app.add_option("--metrics-port", f.metrics_port,
+                 "Prometheus /metrics port (accepted; metrics are not "
+                 "implemented yet)")
+      ->envname("FACETUNE_METRICS_PORT")
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
+  app.add_option("--model-repository", f.model_repository,
+                 "model repository: <dir>/<name>/<version>/model.ftb, "
+                 "version a positive integer; rescanned every "
+                 "--reload-seconds")
+      ->envname("FACETUNE_MODEL_REPOSITORY")
+      ->capture_default_str();
+  app.add_option("--threads", f.threads,
+                 "libtorch intra-op threads; 0 = the CPUs in this process's "
+                 "affinity mask")
+      ->envname("FACETUNE_THREADS")
+      ->check(CLI::Range(0, 1024))
+      ->capture_default_str();
+  app.add_option("--max-inflight", f.max_inflight,
+                 "FaceTune calls executing at once; more get "
+                 "RESOURCE_EXHAUSTED")
+      ->envname("FACETUNE_MAX_INFLIGHT")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  app.add_option("--drain-seconds", f.drain_seconds,
+                 "after SIGTERM/SIGINT, seconds in-flight calls get before "
+                 "they are cancelled")
+      ->envname("FACETUNE_DRAIN_SECONDS")
+      ->check(CLI::Range(0, 3600))
+      ->capture_default_str();
+  app.add_option("--reload-seconds", f.reload_seconds,
+                 "seconds between model repository rescans (hot reload); "
+                 "0 = load once")
+      ->envname("FACETUNE_RELOAD_SECONDS")
+      ->check(CLI::Range(0, 86400))
+      ->capture_default_str();
+  app.add_option("--host", f.host, "address to listen on")
+      ->envname("FACETUNE_HOST")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+
+  FLAGS_logtostderr = true;
+  google::InitGoogleLogging(argv[0]);
+
+  const int threads = f.threads > 0 ? f.threads : AvailableCpus();
+  at::set_num_threads(threads);
+  LOG(INFO) << "facetune-server starting: port " << f.port << ", health port "
+            << f.health_port << ", model repository " << f.model_repository
+            << ", " << threads << " libtorch threads, max in-flight "
+            << f.max_inflight << ", drain " << f.drain_seconds
+            << " s, reload every " << f.reload_seconds << " s";
+  if (f.metrics_port != 0) {
+    LOG(WARNING) << "--metrics-port " << f.metrics_port
+                 << ": Prometheus metrics are not implemented yet; nothing "
+                    "listens there";
+  }
+
+  facetune::server::ModelRepositoryOptions ro;
+  ro.root = f.model_repository;
+  ro.poll_interval = std::chrono::seconds(f.reload_seconds);
+  const auto load_start = std::chrono::steady_clock::now();
+  auto repo = facetune::server::ModelRepository::Create(ro);
+  if (!repo.ok()) {
+    LOG(ERROR) << "cannot open the model repository: " << repo.status();
+    return 1;
+  }
+  LOG(INFO) << (*repo)->size() << " model version(s) loaded in "
+            << std::chrono::duration_cast<std::chrono::milliseconds>(
+                   std::chrono::steady_clock::now() - load_start)
+                   .count()
+            << " ms"
+            << ((*repo)->size() == 0 ? "; not ready until one is published"
+                                     : "");
+
+  facetune::server::ServerOptions so;
+  so.address = absl::StrCat(f.host, ":", f.port);
+  if (f.health_port != 0 && f.health_port != f.port) {
+    so.health_address = absl::StrCat(f.host, ":", f.health_port);
+  }
+  so.service.max_inflight = f.max_inflight;
+  auto server = facetune::server::Server::Start(repo->get(), so);
+  if (!server.ok()) {
+    LOG(ERROR) << server.status();
+    return 1;
+  }
+  LOG(INFO) << "listening on " << f.host << ":" << (*server)->port()
+            << (so.health_address.empty()
+                    ? std::string()
+                    : absl::StrCat(", health on ", f.host, ":",
+                                   (*server)->health_port()))
+            << "; ready: " << ((*server)->ready() ? "yes" : "no");
+
+  int sig = 0;
+  sigwait(&signals, &sig);
+  LOG(INFO) << "received " << (sig == SIGTERM ? "SIGTERM" : "SIGINT")
+            << ": readiness NOT_SERVING, draining "
+            << (*server)->service().inflight()
+            << " in-flight call(s) for up to " << f.drain_seconds << " s";
+  const auto drain_start = std::chrono::steady_clock::now();
+  (*server)->Shutdown(std::chrono::system_clock::now() +
+                      std::chrono::seconds(f.drain_seconds));
+  (*repo)->Stop();
+  LOG(INFO) << "stopped after "
+            << std::chrono::duration_cast<std::chrono::milliseconds>(
+                   std::chrono::steady_clock::now() - drain_start)
+                   .count()
+            << " ms of drain; exit 0";
+  server->reset();
+  return 0;
+}

@@ -1,0 +1,682 @@
+// facetune.v1.FaceTune over real gRPC (loopback TCP, port 0) against the real
+// service and a real model bundle (tests/core/model's IctTestModel).
+#include "server/facetune_service.h"
+
+#include <grpcpp/generic/generic_stub.h>
+#include <grpcpp/grpcpp.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <future>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "core/mesh/draco_codec.h"
+#include "facetune/v1/facetune.grpc.pb.h"
+#include "gmock/gmock.h"
+#include "gtest/gtest.h"
+#include "server/model_repository.h"
+#include "server/server.h"
+#include "tests/core/model/test_model.h"
+#include "tests/server/server_test_util.h"
+
+namespace facetune::server {
+namespace {
+
+using ::facetune::server::testing::TempRepository;
+using ::facetune::testing::IctTestModel;
+using ::testing::HasSubstr;
+
+const std::vector<Positions>& Faces() { return IctTestModel().faces; }
+
+std::string Wire(const Positions& p, int bits = 15) {
+  Mesh m;
+  m.positions = p;
+  DracoEncodeOptions o;
+  o.method = DracoMethod::kPositionsOnly;
+  o.position_bits = bits;
+  auto bytes = EncodeDraco(m, o);
+  EXPECT_TRUE(bytes.ok()) << bytes.status();
+  return bytes.ok() ? *bytes : std::string();
+}
+
+v1::Mesh WireMesh(const Positions& p) {
+  v1::Mesh m;
+  m.set_draco(Wire(p));
+  return m;
+}
+
+double MaxDiff(const Positions& a, const Positions& b) {
+  if (a.rows() != b.rows()) return std::numeric_limits<double>::infinity();
+  return (a - b).cwiseAbs().maxCoeff();
+}
+
+// Health status by hand-encoded grpc.health.v1 messages: 1 SERVING,
+// 2 NOT_SERVING, 0 UNKNOWN; -code for a failed call.
+int HealthStatus(const std::shared_ptr<grpc::Channel>& channel,
+                 const std::string& service) {
+  grpc::GenericStub stub(channel);
+  std::string req;
+  req.push_back('\x0a');
+  req.push_back(static_cast<char>(service.size()));
+  req += service;
+  grpc::Slice slice(req);
+  grpc::ByteBuffer in(&slice, 1), out;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+  std::promise<grpc::Status> done;
+  stub.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &in,
+                 &out, [&](grpc::Status s) { done.set_value(s); });
+  const grpc::Status s = done.get_future().get();
+  if (!s.ok()) return -static_cast<int>(s.error_code());
+  std::vector<grpc::Slice> slices;
+  EXPECT_TRUE(out.Dump(&slices).ok());
+  std::string bytes;
+  for (const auto& sl : slices) {
+    bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+  }
+  if (bytes.size() < 2 || bytes[0] != '\x08') return 0;
+  return bytes[1];
+}
+
+// One repository + server + client.
+struct Harness {
+  explicit Harness(FaceTuneServiceOptions service = {},
+                   bool with_models = true) {
+    if (with_models) {
+      dir.AddModel("ict", 1);
+      dir.AddModel("ict", 3);
+    }
+    ModelRepositoryOptions ro;
+    ro.root = dir.root();
+    auto r = ModelRepository::Create(ro);
+    EXPECT_TRUE(r.ok()) << r.status();
+    repo = *std::move(r);
+    ServerOptions so;
+    so.address = "127.0.0.1:0";
+    so.health_address = "127.0.0.1:0";
+    so.service = service;
+    auto s = Server::Start(repo.get(), so);
+    EXPECT_TRUE(s.ok()) << s.status();
+    server = *std::move(s);
+    channel = grpc::CreateChannel(absl::StrCat("127.0.0.1:", server->port()),
+                                  grpc::InsecureChannelCredentials());
+    health_channel =
+        grpc::CreateChannel(absl::StrCat("127.0.0.1:", server->health_port()),
+                            grpc::InsecureChannelCredentials());
+    stub = v1::FaceTune::NewStub(channel);
+  }
+  ~Harness() {
+    server.reset();
+    repo.reset();
+  }
+  std::shared_ptr<const FaceModel> Model(int64_t version = 3) const {
+    auto m = repo->Get("ict", version);
+    EXPECT_TRUE(m.ok());
+    return (*m)->model;
+  }
+
+  TempRepository dir;
+  std::unique_ptr<ModelRepository> repo;
+  std::unique_ptr<Server> server;
+  std::shared_ptr<grpc::Channel> channel, health_channel;
+  std::unique_ptr<v1::FaceTune::Stub> stub;
+};
+
+class ServiceTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { h_ = new Harness(); }
+  static void TearDownTestSuite() {
+    delete h_;
+    h_ = nullptr;
+  }
+  static v1::FaceTune::Stub& stub() { return *h_->stub; }
+  static const FaceModel& model() { return *h_->Model(); }
+  static const Mesh& tmpl() { return model().template_mesh(); }
+
+  static std::unique_ptr<grpc::ClientContext> Ctx() {
+    auto c = std::make_unique<grpc::ClientContext>();
+    c->set_deadline(std::chrono::system_clock::now() +
+                    std::chrono::seconds(60));
+    return c;
+  }
+  // What the server sees of a face sent at 15 bits.
+  static Positions Received(const Positions& p) {
+    auto m = DecodeDracoWithTopology(Wire(p), tmpl());
+    EXPECT_TRUE(m.ok()) << m.status();
+    return m->positions;
+  }
+  static Positions Positions_(const v1::Mesh& m) {
+    auto d = DecodeDracoWithTopology(m.draco(), tmpl());
+    EXPECT_TRUE(d.ok()) << d.status();
+    return d.ok() ? d->positions : Positions();
+  }
+  static void SetModel(v1::ModelRef* ref, int64_t version = 0) {
+    ref->set_name("ict");
+    ref->set_version(version);
+  }
+  static Harness* h_;
+};
+Harness* ServiceTest::h_ = nullptr;
+
+#define EXPECT_CODE(status, code_, substring)                                  \
+  do {                                                                         \
+    const grpc::Status _s = (status);                                          \
+    EXPECT_EQ(_s.error_code(), grpc::StatusCode::code_) << _s.error_message(); \
+    EXPECT_THAT(_s.error_message(), HasSubstr(substring));                     \
+  } while (0)
+
+// 15-bit output quantization over a ~200 mm face: ~0.005 mm.
+constexpr double kWireMm = 0.02;
+
+TEST_F(ServiceTest, ListModelsNewestFirst) {
+  v1::ListModelsResponse r;
+  ASSERT_TRUE(stub().ListModels(Ctx().get(), {}, &r).ok());
+  ASSERT_EQ(r.models_size(), 2);
+  EXPECT_EQ(r.models(0).model().name(), "ict");
+  EXPECT_EQ(r.models(0).model().version(), 3);
+  EXPECT_EQ(r.models(1).model().version(), 1);
+  const v1::ModelInfo& i = r.models(0);
+  ASSERT_EQ(i.expressions_size(), 3);
+  EXPECT_EQ(i.expressions(0), "neutral");
+  EXPECT_EQ(i.expressions(1), "smile");
+  EXPECT_EQ(i.content_size(), 4);
+  EXPECT_EQ(i.style_size(), 4);
+  EXPECT_EQ(i.vertex_count(), 6706);
+  EXPECT_EQ(i.face_count(), tmpl().num_faces());
+  EXPECT_EQ(i.units(), "mm");
+}
+
+TEST_F(ServiceTest, GetModel) {
+  v1::GetModelRequest req;
+  SetModel(req.mutable_model());
+  v1::GetModelResponse r;
+  ASSERT_TRUE(stub().GetModel(Ctx().get(), req, &r).ok());
+  EXPECT_EQ(r.info().model().version(), 3);
+  auto t = DecodeDraco(r.template_mesh().draco());
+  ASSERT_TRUE(t.ok()) << t.status();
+  EXPECT_EQ(t->num_vertices(), 6706);
+  // Edgebreaker returns the triangles in canonical order: the same set.
+  EXPECT_EQ(t->num_faces(), tmpl().num_faces());
+  EXPECT_TRUE(DecodeDracoWithTopology(r.template_mesh().draco(), tmpl()).ok());
+  EXPECT_LE(MaxDiff(t->positions, tmpl().positions), kWireMm);
+
+  req.set_omit_template(true);
+  req.mutable_model()->set_version(1);
+  r.Clear();
+  ASSERT_TRUE(stub().GetModel(Ctx().get(), req, &r).ok());
+  EXPECT_EQ(r.info().model().version(), 1);
+  EXPECT_TRUE(r.template_mesh().draco().empty());
+
+  req.mutable_model()->set_version(9);
+  EXPECT_CODE(stub().GetModel(Ctx().get(), req, &r), NOT_FOUND,
+              "model 'ict' has no version 9; loaded versions: 1, 3");
+  req.mutable_model()->set_name("nope");
+  req.mutable_model()->set_version(0);
+  EXPECT_CODE(stub().GetModel(Ctx().get(), req, &r), NOT_FOUND,
+              "unknown model 'nope'; loaded: ict");
+  req.mutable_model()->set_name("");
+  EXPECT_CODE(stub().GetModel(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "model.name is required");
+}
+
+TEST_F(ServiceTest, EncodeMatchesTheModel) {
+  v1::EncodeRequest req;
+  SetModel(req.mutable_model());
+  *req.add_meshes() = WireMesh(Faces()[1]);
+  *req.add_meshes() = WireMesh(Faces()[2]);
+  v1::EncodeResponse r;
+  ASSERT_TRUE(stub().Encode(Ctx().get(), req, &r).ok());
+  EXPECT_EQ(r.model().name(), "ict");
+  EXPECT_EQ(r.model().version(), 3);
+  auto want = model().Encode({Received(Faces()[1]), Received(Faces()[2])});
+  ASSERT_TRUE(want.ok());
+  ASSERT_EQ(r.codes_size(), 2);
+  for (int i = 0; i < 2; ++i) {
+    ASSERT_EQ(r.codes(i).content_size(), 4);
+    ASSERT_EQ(r.codes(i).style_size(), 4);
+    for (int d = 0; d < 4; ++d) {
+      EXPECT_FLOAT_EQ(r.codes(i).content(d), want->content[i][d]);
+      EXPECT_FLOAT_EQ(r.codes(i).style(d), want->style[i][d]);
+    }
+  }
+}
+
+TEST_F(ServiceTest, DecodeWithOutputOptions) {
+  auto codes = model().Encode({Faces()[3]});
+  ASSERT_TRUE(codes.ok());
+  auto want = model().Decode(*codes);
+  ASSERT_TRUE(want.ok());
+  v1::DecodeRequest req;
+  SetModel(req.mutable_model(), 3);
+  v1::Codes* c = req.add_codes();
+  c->mutable_content()->Add(codes->content[0].begin(), codes->content[0].end());
+  c->mutable_style()->Add(codes->style[0].begin(), codes->style[0].end());
+  v1::DecodeResponse r;
+  ASSERT_TRUE(stub().Decode(Ctx().get(), req, &r).ok());
+  ASSERT_EQ(r.meshes_size(), 1);
+  EXPECT_LE(MaxDiff(Positions_(r.meshes(0)), (*want)[0]), kWireMm);
+  // Positions only by default: no triangles in the bytes.
+  auto bare = DecodeDraco(r.meshes(0).draco());
+  ASSERT_TRUE(bare.ok());
+  EXPECT_EQ(bare->num_faces(), 0);
+
+  // Raw float32: lossless.
+  req.mutable_output()->set_position_bits(0);
+  r.Clear();
+  ASSERT_TRUE(stub().Decode(Ctx().get(), req, &r).ok());
+  EXPECT_EQ(MaxDiff(Positions_(r.meshes(0)), (*want)[0]), 0.0);
+
+  // A full mesh: self-contained, the template's triangles.
+  req.mutable_output()->set_position_bits(14);
+  req.mutable_output()->set_full_mesh(true);
+  r.Clear();
+  ASSERT_TRUE(stub().Decode(Ctx().get(), req, &r).ok());
+  auto full = DecodeDraco(r.meshes(0).draco());
+  ASSERT_TRUE(full.ok()) << full.status();
+  EXPECT_EQ(full->num_faces(), tmpl().num_faces());
+  EXPECT_TRUE(DecodeDracoWithTopology(r.meshes(0).draco(), tmpl()).ok());
+  EXPECT_LE(MaxDiff(full->positions, (*want)[0]), 2 * kWireMm);
+
+  req.mutable_output()->set_position_bits(31);
+  EXPECT_CODE(stub().Decode(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "output.position_bits must be in 0..30");
+}
+
+TEST_F(ServiceTest, DecodeRejectsBadCodes) {
+  v1::DecodeRequest req;
+  SetModel(req.mutable_model());
+  v1::DecodeResponse r;
+  EXPECT_CODE(stub().Decode(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "codes: at least one code is required");
+  v1::Codes* c = req.add_codes();
+  for (float x : {0.1f, 0.2f, 0.3f, 0.4f}) c->add_content(x), c->add_style(x);
+  v1::Codes* bad = req.add_codes();
+  *bad = *c;
+  bad->mutable_content()->RemoveLast();
+  EXPECT_CODE(stub().Decode(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "codes[1].content: expected 4 floats (model 'ict' version 3), "
+              "got 3");
+  bad->add_content(std::nanf(""));
+  EXPECT_CODE(stub().Decode(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "codes[1].content[3] is not finite");
+  bad->set_content(3, 0.0f);
+  bad->set_style(0, std::numeric_limits<float>::infinity());
+  EXPECT_CODE(stub().Decode(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "codes[1].style[0] is not finite");
+}
+
+TEST_F(ServiceTest, TransferEveryStyleSource) {
+  const std::vector<Positions> in = {Received(Faces()[1]),
+                                     Received(Faces()[2])};
+  v1::TransferRequest req;
+  SetModel(req.mutable_model());
+  *req.add_contents() = WireMesh(Faces()[1]);
+  *req.add_contents() = WireMesh(Faces()[2]);
+  req.mutable_style()->set_expression("smile");
+  req.set_return_codes(true);
+  v1::TransferResponse r;
+  ASSERT_TRUE(stub().Transfer(Ctx().get(), req, &r).ok());
+  EXPECT_EQ(r.model().version(), 3);
+  auto want = model().TransferWithCodes(in, StyleFromClass{"smile"}, 1.0f,
+                                        NeutralFromClass{});
+  ASSERT_TRUE(want.ok());
+  ASSERT_EQ(r.meshes_size(), 2);
+  ASSERT_EQ(r.codes_size(), 2);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_LE(MaxDiff(Positions_(r.meshes(i)), want->faces[i]), kWireMm);
+    for (int d = 0; d < 4; ++d) {
+      EXPECT_FLOAT_EQ(r.codes(i).style(d), want->codes.style[i][d]);
+      EXPECT_FLOAT_EQ(r.codes(i).content(d), want->codes.content[i][d]);
+    }
+  }
+
+  // A style face at half intensity against a neutral code.
+  req.set_return_codes(false);
+  *req.mutable_style()->mutable_mesh() = WireMesh(Faces()[5]);
+  req.set_alpha(0.5f);
+  const std::vector<float> n = {0.5f, -0.5f, 0.25f, 0.0f};
+  req.mutable_neutral()->mutable_code()->mutable_values()->Add(n.begin(),
+                                                               n.end());
+  r.Clear();
+  ASSERT_TRUE(stub().Transfer(Ctx().get(), req, &r).ok());
+  EXPECT_EQ(r.codes_size(), 0);
+  want = model().TransferWithCodes(in, StyleFromMesh{Received(Faces()[5])},
+                                   0.5f, StyleFromCode{n});
+  ASSERT_TRUE(want.ok());
+  EXPECT_LE(MaxDiff(Positions_(r.meshes(1)), want->faces[1]), kWireMm);
+
+  // A style code with a neutral face.
+  const std::vector<float> s = {1.0f, 0.0f, -1.0f, 0.5f};
+  req.mutable_style()->mutable_code()->mutable_values()->Add(s.begin(),
+                                                             s.end());
+  *req.mutable_neutral()->mutable_face() = WireMesh(Faces()[0]);
+  r.Clear();
+  ASSERT_TRUE(stub().Transfer(Ctx().get(), req, &r).ok());
+  want = model().TransferWithCodes(in, StyleFromCode{s}, 0.5f,
+                                   StyleFromMesh{Received(Faces()[0])});
+  ASSERT_TRUE(want.ok());
+  EXPECT_LE(MaxDiff(Positions_(r.meshes(0)), want->faces[0]), kWireMm);
+}
+
+TEST_F(ServiceTest, TransferErrors) {
+  v1::TransferRequest req;
+  SetModel(req.mutable_model());
+  v1::TransferResponse r;
+  req.mutable_style()->set_expression("smile");
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "contents: at least one mesh is required");
+
+  *req.add_contents() = WireMesh(Faces()[1]);
+  req.add_contents()->set_draco("definitely not draco");
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "contents[1]: ");
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "the template of model 'ict' version 3: 6706 vertices");
+
+  // Wrong vertex count.
+  Positions small = Faces()[1].topRows(100);
+  req.mutable_contents(1)->set_draco(Wire(small));
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "contents[1]: ");
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "6706 vertices");
+
+  // Flipped bit: checksum mismatch.
+  std::string flipped = Wire(Faces()[1]);
+  flipped[flipped.size() / 2] ^= 0x10;
+  req.mutable_contents(1)->set_draco(flipped);
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "contents[1]: ");
+
+  // Empty bytes.
+  req.mutable_contents(1)->clear_draco();
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "contents[1]: empty Draco bytes; expected a mesh of the "
+              "template of model 'ict' version 3");
+
+  req.mutable_contents(1)->set_draco(Wire(Faces()[2]));
+  req.mutable_style()->set_expression("frown");
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), NOT_FOUND,
+              "unknown expression \"frown\"");
+  req.clear_style();
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "style is required");
+  req.mutable_style()->mutable_code()->add_values(1.0f);
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "style.code.values: expected 4 floats");
+  req.mutable_style()->set_expression("smile");
+  req.set_alpha(std::nanf(""));
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "alpha must be finite");
+  req.set_alpha(0.5f);
+  req.mutable_neutral()->mutable_code()->add_values(1.0f);
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "neutral.code.values: expected 4 floats");
+  req.clear_neutral();
+  req.mutable_model()->set_version(2);
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), NOT_FOUND,
+              "model 'ict' has no version 2");
+  req.mutable_model()->set_name("other");
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), NOT_FOUND,
+              "unknown model 'other'");
+  req.clear_model();
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "model.name is required");
+}
+
+TEST_F(ServiceTest, NonFiniteCoordinatesAreInvalid) {
+  // A raw float32 point cloud with vertex 7's x patched to NaN (no trailer,
+  // so the patch is not a checksum error).
+  const Positions& p = Faces()[1];
+  Mesh m;
+  m.positions = p;
+  DracoEncodeOptions o;
+  o.method = DracoMethod::kPositionsOnly;
+  o.position_bits = 0;
+  o.checksum = false;
+  auto bytes = EncodeDraco(m, o);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  const size_t at =
+      bytes->find(std::string(reinterpret_cast<const char*>(&p(7, 0)), 12));
+  ASSERT_NE(at, std::string::npos);
+  const float nan = std::nanf("");
+  std::memcpy(bytes->data() + at, &nan, 4);
+  v1::EncodeRequest req;
+  SetModel(req.mutable_model());
+  req.add_meshes()->set_draco(*bytes);
+  v1::EncodeResponse r;
+  EXPECT_CODE(stub().Encode(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "meshes[0]: ");
+  EXPECT_CODE(stub().Encode(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "non-finite");
+}
+
+TEST_F(ServiceTest, Neutralize) {
+  const std::vector<Positions> in = {Received(Faces()[4])};
+  v1::NeutralizeRequest req;
+  SetModel(req.mutable_model());
+  *req.add_meshes() = WireMesh(Faces()[4]);
+  v1::NeutralizeResponse r;
+  ASSERT_TRUE(stub().Neutralize(Ctx().get(), req, &r).ok());
+  auto want = model().Neutralize(in, NeutralSource{NeutralFromClass{}});
+  ASSERT_TRUE(want.ok());
+  ASSERT_EQ(r.meshes_size(), 1);
+  EXPECT_LE(MaxDiff(Positions_(r.meshes(0)), (*want)[0]), kWireMm);
+
+  *req.mutable_neutral()->mutable_face() = WireMesh(Faces()[0]);
+  r.Clear();
+  ASSERT_TRUE(stub().Neutralize(Ctx().get(), req, &r).ok());
+  want = model().Neutralize(in, StyleFromMesh{Received(Faces()[0])});
+  ASSERT_TRUE(want.ok());
+  EXPECT_LE(MaxDiff(Positions_(r.meshes(0)), (*want)[0]), kWireMm);
+
+  req.mutable_neutral()->mutable_face()->set_draco("bad");
+  EXPECT_CODE(stub().Neutralize(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "neutral.face: ");
+  req.clear_meshes();
+  EXPECT_CODE(stub().Neutralize(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "meshes: at least one mesh is required");
+}
+
+TEST_F(ServiceTest, InterpolateFacesAndCodes) {
+  auto codes = model().Encode({Received(Faces()[6])});
+  ASSERT_TRUE(codes.ok());
+  v1::InterpolateRequest req;
+  SetModel(req.mutable_model());
+  *req.mutable_start()->mutable_mesh() = WireMesh(Faces()[1]);
+  v1::Codes* end = req.mutable_end()->mutable_codes();
+  end->mutable_content()->Add(codes->content[0].begin(),
+                              codes->content[0].end());
+  end->mutable_style()->Add(codes->style[0].begin(), codes->style[0].end());
+  req.set_space(v1::INTERPOLATION_SPACE_BOTH);
+  for (float t : {0.0f, 0.5f, 1.0f, 1.5f}) req.add_t(t);
+  v1::InterpolateResponse r;
+  ASSERT_TRUE(stub().Interpolate(Ctx().get(), req, &r).ok());
+  auto want =
+      model().Interpolate(Received(Faces()[1]), Received(Faces()[6]),
+                          {0.0f, 0.5f, 1.0f, 1.5f}, InterpolationSpace::kBoth);
+  ASSERT_TRUE(want.ok());
+  ASSERT_EQ(r.meshes_size(), 4);
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_LE(MaxDiff(Positions_(r.meshes(i)), (*want)[i]), kWireMm) << i;
+  }
+
+  req.set_space(v1::INTERPOLATION_SPACE_UNSPECIFIED);
+  EXPECT_CODE(stub().Interpolate(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "space must be");
+  req.set_space(static_cast<v1::InterpolationSpace>(7));
+  EXPECT_CODE(stub().Interpolate(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "got 7");
+  req.set_space(v1::INTERPOLATION_SPACE_STYLE);
+  req.set_t(2, std::numeric_limits<float>::infinity());
+  EXPECT_CODE(stub().Interpolate(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "t[2] is not finite");
+  req.clear_t();
+  EXPECT_CODE(stub().Interpolate(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "t: at least one value is required");
+  req.add_t(0.5f);
+  req.clear_end();
+  EXPECT_CODE(stub().Interpolate(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "end is required");
+  req.mutable_end()->mutable_codes()->add_content(1.0f);
+  EXPECT_CODE(stub().Interpolate(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "end.codes.content: expected 4 floats");
+}
+
+TEST_F(ServiceTest, GenerateRig) {
+  v1::GenerateRigRequest req;
+  SetModel(req.mutable_model());
+  *req.mutable_face() = WireMesh(Faces()[2]);
+  v1::GenerateRigResponse r;
+  ASSERT_TRUE(stub().GenerateRig(Ctx().get(), req, &r).ok());
+  auto want = model().GenerateRig(Received(Faces()[2]), {});
+  ASSERT_TRUE(want.ok());
+  ASSERT_EQ(r.shapes_size(), 3);
+  const char* names[] = {"neutral", "smile", "jaw_open"};
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(r.shapes(i).expression(), names[i]);
+    EXPECT_LE(MaxDiff(Positions_(r.shapes(i).mesh()), (*want)[i]), kWireMm);
+  }
+
+  req.add_expressions("jaw_open");
+  req.set_alpha(0.5f);
+  r.Clear();
+  ASSERT_TRUE(stub().GenerateRig(Ctx().get(), req, &r).ok());
+  ASSERT_EQ(r.shapes_size(), 1);
+  EXPECT_EQ(r.shapes(0).expression(), "jaw_open");
+  want = model().GenerateRig(Received(Faces()[2]), {"jaw_open"}, 0.5f);
+  ASSERT_TRUE(want.ok());
+  EXPECT_LE(MaxDiff(Positions_(r.shapes(0).mesh()), (*want)[0]), kWireMm);
+
+  req.add_expressions("frown");
+  EXPECT_CODE(stub().GenerateRig(Ctx().get(), req, &r), NOT_FOUND,
+              "unknown expression \"frown\"");
+  req.set_alpha(std::numeric_limits<float>::infinity());
+  EXPECT_CODE(stub().GenerateRig(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "alpha must be finite");
+  req.clear_face();
+  req.set_alpha(1.0f);
+  EXPECT_CODE(stub().GenerateRig(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "face is required");
+}
+
+TEST_F(ServiceTest, ExpiredAndCancelledCalls) {
+  v1::ListModelsResponse r;
+  grpc::ClientContext expired;
+  expired.set_deadline(std::chrono::system_clock::now() -
+                       std::chrono::seconds(1));
+  EXPECT_EQ(stub().ListModels(&expired, {}, &r).error_code(),
+            grpc::StatusCode::DEADLINE_EXCEEDED);
+  grpc::ClientContext cancelled;
+  cancelled.TryCancel();
+  EXPECT_EQ(stub().ListModels(&cancelled, {}, &r).error_code(),
+            grpc::StatusCode::CANCELLED);
+  // The server is fine afterwards and holds no slot.
+  EXPECT_TRUE(stub().ListModels(Ctx().get(), {}, &r).ok());
+  EXPECT_EQ(h_->server->service().inflight(), 0);
+}
+
+TEST(ServiceLimitsTest, InflightLimitGivesResourceExhausted) {
+  FaceTuneServiceOptions o;
+  o.max_inflight = 0;
+  Harness h(o);
+  v1::ListModelsResponse r;
+  grpc::ClientContext ctx;
+  EXPECT_CODE(h.stub->ListModels(&ctx, {}, &r), RESOURCE_EXHAUSTED,
+              "in-flight limit (0 calls); retry with backoff");
+  EXPECT_EQ(h.server->service().inflight(), 0);
+}
+
+TEST(ServiceLimitsTest, ConcurrentCallsAtLimitOneEitherRunOrAreRejected) {
+  FaceTuneServiceOptions o;
+  o.max_inflight = 1;
+  Harness h(o);
+  v1::TransferRequest req;
+  req.mutable_model()->set_name("ict");
+  for (int i = 0; i < 4; ++i) *req.add_contents() = WireMesh(Faces()[i]);
+  req.mutable_style()->set_expression("smile");
+  constexpr int kCalls = 6;
+  std::vector<std::future<grpc::Status>> calls;
+  for (int i = 0; i < kCalls; ++i) {
+    calls.push_back(std::async(std::launch::async, [&] {
+      grpc::ClientContext ctx;
+      v1::TransferResponse r;
+      return h.stub->Transfer(&ctx, req, &r);
+    }));
+  }
+  int ok = 0, exhausted = 0;
+  for (auto& c : calls) {
+    const grpc::Status s = c.get();
+    if (s.ok()) ++ok;
+    if (s.error_code() == grpc::StatusCode::RESOURCE_EXHAUSTED) ++exhausted;
+  }
+  EXPECT_GE(ok, 1);
+  EXPECT_EQ(ok + exhausted, kCalls);
+  EXPECT_EQ(h.server->service().inflight(), 0);
+}
+
+TEST(ServiceLimitsTest, DrainingGivesUnavailable) {
+  Harness h;
+  h.server->service().StartDraining();
+  v1::ListModelsResponse r;
+  grpc::ClientContext ctx;
+  EXPECT_CODE(h.stub->ListModels(&ctx, {}, &r), UNAVAILABLE,
+              "the server is draining");
+}
+
+TEST(ServerHealthTest, ReadinessFollowsModelsAndDrain) {
+  Harness h({}, /*with_models=*/false);
+  EXPECT_EQ(HealthStatus(h.channel, ""), 1);
+  EXPECT_EQ(HealthStatus(h.channel, kFaceTuneServiceName), 2);
+  EXPECT_EQ(HealthStatus(h.health_channel, ""), 1);
+  EXPECT_EQ(HealthStatus(h.health_channel, kFaceTuneServiceName), 2);
+  EXPECT_FALSE(h.server->ready());
+  v1::ListModelsResponse r;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(h.stub->ListModels(&ctx, {}, &r).ok());
+  EXPECT_EQ(r.models_size(), 0);
+
+  h.dir.AddModel("ict", 1);
+  ASSERT_TRUE(h.repo->Reload().ok());
+  EXPECT_EQ(HealthStatus(h.channel, kFaceTuneServiceName), 1);
+  EXPECT_EQ(HealthStatus(h.health_channel, kFaceTuneServiceName), 1);
+  EXPECT_TRUE(h.server->ready());
+
+  h.server->Shutdown(std::chrono::system_clock::now() +
+                     std::chrono::seconds(1));
+  EXPECT_FALSE(h.server->ready());
+  EXPECT_LT(HealthStatus(h.health_channel, ""), 0);  // no longer listening
+}
+
+TEST(ServerHotReloadTest, NewestVersionServesAndHeldModelsKeepWorking) {
+  Harness h;
+  const std::shared_ptr<const FaceModel> held = h.Model(3);
+  h.dir.AddModel("ict", 5);
+  std::filesystem::remove_all(std::filesystem::path(h.dir.root()) / "ict" /
+                              "3");
+  ASSERT_TRUE(h.repo->Reload().ok());
+  v1::TransferRequest req;
+  req.mutable_model()->set_name("ict");
+  *req.add_contents() = WireMesh(Faces()[1]);
+  req.mutable_style()->set_expression("smile");
+  v1::TransferResponse r;
+  grpc::ClientContext ctx;
+  ASSERT_TRUE(h.stub->Transfer(&ctx, req, &r).ok());
+  EXPECT_EQ(r.model().version(), 5);
+  // The handle taken before the reload (version 3, now unloaded) still runs.
+  auto out = held->Transfer({Faces()[1]}, StyleFromClass{"smile"});
+  EXPECT_TRUE(out.ok()) << out.status();
+  req.mutable_model()->set_version(3);
+  grpc::ClientContext ctx2;
+  EXPECT_CODE(h.stub->Transfer(&ctx2, req, &r), NOT_FOUND,
+              "model 'ict' has no version 3; loaded versions: 1, 5");
+}
+
+}  // namespace
+}  // namespace facetune::server
