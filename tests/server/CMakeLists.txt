@@ -10,3 +10,13 @@ facetune_test(server_service_test
   LIBS facetune_server_lib facetune_model_testing facetune_bundle facetune_mesh
     GTest::gmock)
 target_compile_options(server_service_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
+
+# The real binary, started by the test (fork + exec) on free loopback ports.
+facetune_test(server_binary_test
+  SOURCES server_binary_test.cc server_test_util.cc
+  LIBS facetune_model_testing facetune_bundle facetune_mesh facetune_proto
+    gRPC::grpc++ absl::strings)
+target_compile_options(server_binary_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
+target_compile_definitions(server_binary_test PRIVATE
+  FACETUNE_SERVER_BINARY="$<TARGET_FILE:facetune-server>")
+add_dependencies(server_binary_test facetune-server)
