@@ -51,12 +51,16 @@ absl::StatusOr<TrainOptions> PresetOptions(const std::string& preset) {
   } else if (preset == "quick") {
     o.generator.channels = {16, 16, 16, 32};
     o.discriminator.channels = {16, 16, 16, 32};
+    o.generator.content_dim = 20;  // the paper's FaceScape sizes: 20 + 5
+    o.generator.style_dim = 5;
     o.batch = 8;
     o.steps = 1500;
     o.lr = 5e-4;
     o.log_every = 25;
     o.eval_every = 500;
   } else if (preset == "default") {
+    o.generator.content_dim = 20;  // the paper's FaceScape sizes: 20 + 5
+    o.generator.style_dim = 5;
     o.batch = 8;
     o.steps = 5000;
     o.log_every = 50;
