@@ -9,10 +9,13 @@
 #include <cmath>
 #include <cstring>
 #include <filesystem>
+#include <functional>
 #include <future>
 #include <limits>
 #include <memory>
 #include <string>
+#include <thread>
+#include <utility>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -82,6 +85,15 @@ int HealthStatus(const std::shared_ptr<grpc::Channel>& channel,
   }
   if (bytes.size() < 2 || bytes[0] != '\x08') return 0;
   return bytes[1];
+}
+
+bool WaitUntil(const std::function<bool()>& f) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+  while (!f()) {
+    if (std::chrono::steady_clock::now() > end) return false;
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  return true;
 }
 
 // One repository + server + client.
@@ -630,6 +642,28 @@ TEST(ServiceLimitsTest, DrainingGivesUnavailable) {
               "the server is draining");
 }
 
+TEST(ServerDrainTest, InFlightCallsFinishDuringShutdown) {
+  Harness h;
+  v1::TransferRequest req;
+  req.mutable_model()->set_name("ict");
+  for (int k = 0; k < 3; ++k) {
+    for (const Positions& f : Faces()) *req.add_contents() = WireMesh(f);
+  }
+  req.mutable_style()->set_expression("smile");
+  auto call = std::async(std::launch::async, [&] {
+    grpc::ClientContext ctx;
+    v1::TransferResponse r;
+    grpc::Status s = h.stub->Transfer(&ctx, req, &r);
+    return std::make_pair(s, r.meshes_size());
+  });
+  ASSERT_TRUE(WaitUntil([&] { return h.server->service().inflight() > 0; }));
+  h.server->Shutdown(std::chrono::system_clock::now() +
+                     std::chrono::seconds(30));
+  const auto [status, meshes] = call.get();
+  EXPECT_TRUE(status.ok()) << status.error_message();
+  EXPECT_EQ(meshes, 24);
+}
+
 TEST(ServerHealthTest, ReadinessFollowsModelsAndDrain) {
   Harness h({}, /*with_models=*/false);
   EXPECT_EQ(HealthStatus(h.channel, ""), 1);
@@ -652,6 +686,33 @@ TEST(ServerHealthTest, ReadinessFollowsModelsAndDrain) {
                      std::chrono::seconds(1));
   EXPECT_FALSE(h.server->ready());
   EXPECT_LT(HealthStatus(h.health_channel, ""), 0);  // no longer listening
+}
+
+TEST(ServerReflectionTest, ListsTheFaceTuneService) {
+  Harness h;
+  // ServerReflectionRequest{list_services: ""} on the bidi stream, as one
+  // request and one response.
+  grpc::GenericStub stub(h.channel);
+  const std::string req("\x3a\x00", 2);
+  grpc::Slice slice(req);
+  grpc::ByteBuffer in(&slice, 1), out;
+  grpc::ClientContext ctx;
+  std::promise<grpc::Status> done;
+  stub.UnaryCall(&ctx,
+                 "/grpc.reflection.v1alpha.ServerReflection/"
+                 "ServerReflectionInfo",
+                 grpc::StubOptions(), &in, &out,
+                 [&](grpc::Status s) { done.set_value(s); });
+  const grpc::Status s = done.get_future().get();
+  ASSERT_TRUE(s.ok()) << s.error_message();
+  std::vector<grpc::Slice> slices;
+  ASSERT_TRUE(out.Dump(&slices).ok());
+  std::string bytes;
+  for (const auto& sl : slices) {
+    bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+  }
+  EXPECT_NE(bytes.find("facetune.v1.FaceTune"), std::string::npos);
+  EXPECT_NE(bytes.find("grpc.health.v1.Health"), std::string::npos);
 }
 
 TEST(ServerHotReloadTest, NewestVersionServesAndHeldModelsKeepWorking) {
