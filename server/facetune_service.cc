@@ -1,5 +1,7 @@
 #include "server/facetune_service.h"
 
+#include <glog/logging.h>
+
 #include <chrono>
 #include <cmath>
 #include <string>
@@ -321,6 +323,10 @@ grpc::ServerUnaryReactor* FaceTuneService::Run(
     status = admission.status();
     if (status.ok()) status = CheckAlive(context);
     if (status.ok()) status = body();
+  }
+  if (status.code() == absl::StatusCode::kInternal ||
+      status.code() == absl::StatusCode::kUnknown) {
+    LOG(ERROR) << "internal error in a call: " << status;
   }
   reactor->Finish(ToGrpcStatus(status));
   return reactor;

@@ -664,6 +664,17 @@ TEST(ServerDrainTest, InFlightCallsFinishDuringShutdown) {
   EXPECT_EQ(meshes, 24);
 }
 
+TEST(ServerStartTest, ABusyPortIsAnError) {
+  Harness h;
+  ServerOptions so;
+  so.address = absl::StrCat("127.0.0.1:", h.server->port());
+  auto second = Server::Start(h.repo.get(), so);
+  EXPECT_EQ(second.status().code(), absl::StatusCode::kUnavailable);
+  EXPECT_THAT(
+      std::string(second.status().message()),
+      HasSubstr(absl::StrCat("cannot listen on 127.0.0.1:", h.server->port())));
+}
+
 TEST(ServerHealthTest, ReadinessFollowsModelsAndDrain) {
   Harness h({}, /*with_models=*/false);
   EXPECT_EQ(HealthStatus(h.channel, ""), 1);
