@@ -4,7 +4,8 @@
 add_library(facetune_server_lib
   model_repository.cc
   facetune_service.cc
-  server.cc)
+  server.cc
+  worker_pool.cc)
 target_include_directories(facetune_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_server_lib
   PUBLIC facetune_model facetune_proto gRPC::grpc++ gRPC::grpc++_reflection

@@ -309,7 +309,7 @@ class FaceTuneService::Admission {
 
 FaceTuneService::FaceTuneService(const ModelRepository* repository,
                                  FaceTuneServiceOptions options)
-    : repository_(repository), options_(options) {}
+    : repository_(repository), options_(options), pool_(options.workers) {}
 
 void FaceTuneService::StartDraining() { draining_.store(true); }
 
@@ -317,18 +317,24 @@ template <typename Body>
 grpc::ServerUnaryReactor* FaceTuneService::Run(
     grpc::CallbackServerContext* context, Body&& body) {
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  absl::Status status;
-  {
-    Admission admission(this);
-    status = admission.status();
-    if (status.ok()) status = CheckAlive(context);
+  auto admission = std::make_shared<Admission>(this);
+  if (!admission->status().ok()) {
+    reactor->Finish(ToGrpcStatus(admission->status()));
+    return reactor;
+  }
+  // The request, response and context live until Finish(); `body` captures
+  // those pointers by value.
+  pool_.Submit([context, reactor, admission = std::move(admission),
+                body = std::forward<Body>(body)]() mutable {
+    absl::Status status = CheckAlive(context);
     if (status.ok()) status = body();
-  }
-  if (status.code() == absl::StatusCode::kInternal ||
-      status.code() == absl::StatusCode::kUnknown) {
-    LOG(ERROR) << "internal error in a call: " << status;
-  }
-  reactor->Finish(ToGrpcStatus(status));
+    if (status.code() == absl::StatusCode::kInternal ||
+        status.code() == absl::StatusCode::kUnknown) {
+      LOG(ERROR) << "internal error in a call: " << status;
+    }
+    admission.reset();  // the slot is free before the client hears back
+    reactor->Finish(ToGrpcStatus(status));
+  });
   return reactor;
 }
 
@@ -341,7 +347,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Run(
 grpc::ServerUnaryReactor* FaceTuneService::Encode(
     grpc::CallbackServerContext* context, const v1::EncodeRequest* request,
     v1::EncodeResponse* response) {
-  return Run(context, [&]() -> absl::Status {
+  return Run(context, [this, context, request, response]() -> absl::Status {
     FACETUNE_MODEL_OR_RETURN(m, request->model());
     ASSIGN_OR_RETURN(
         std::vector<Positions> faces,
@@ -361,7 +367,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Encode(
 grpc::ServerUnaryReactor* FaceTuneService::Decode(
     grpc::CallbackServerContext* context, const v1::DecodeRequest* request,
     v1::DecodeResponse* response) {
-  return Run(context, [&]() -> absl::Status {
+  return Run(context, [this, context, request, response]() -> absl::Status {
     FACETUNE_MODEL_OR_RETURN(m, request->model());
     ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
                      OutputEncoding(request->output()));
@@ -386,7 +392,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Decode(
 grpc::ServerUnaryReactor* FaceTuneService::Transfer(
     grpc::CallbackServerContext* context, const v1::TransferRequest* request,
     v1::TransferResponse* response) {
-  return Run(context, [&]() -> absl::Status {
+  return Run(context, [this, context, request, response]() -> absl::Status {
     FACETUNE_MODEL_OR_RETURN(m, request->model());
     ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
                      OutputEncoding(request->output()));
@@ -443,7 +449,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Transfer(
 grpc::ServerUnaryReactor* FaceTuneService::Neutralize(
     grpc::CallbackServerContext* context, const v1::NeutralizeRequest* request,
     v1::NeutralizeResponse* response) {
-  return Run(context, [&]() -> absl::Status {
+  return Run(context, [this, context, request, response]() -> absl::Status {
     FACETUNE_MODEL_OR_RETURN(m, request->model());
     ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
                      OutputEncoding(request->output()));
@@ -464,7 +470,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Neutralize(
 grpc::ServerUnaryReactor* FaceTuneService::Interpolate(
     grpc::CallbackServerContext* context, const v1::InterpolateRequest* request,
     v1::InterpolateResponse* response) {
-  return Run(context, [&]() -> absl::Status {
+  return Run(context, [this, context, request, response]() -> absl::Status {
     FACETUNE_MODEL_OR_RETURN(m, request->model());
     ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
                      OutputEncoding(request->output()));
@@ -530,7 +536,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Interpolate(
 grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
     grpc::CallbackServerContext* context, const v1::GenerateRigRequest* request,
     v1::GenerateRigResponse* response) {
-  return Run(context, [&]() -> absl::Status {
+  return Run(context, [this, context, request, response]() -> absl::Status {
     FACETUNE_MODEL_OR_RETURN(m, request->model());
     ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
                      OutputEncoding(request->output()));
@@ -567,7 +573,7 @@ grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
 grpc::ServerUnaryReactor* FaceTuneService::ListModels(
     grpc::CallbackServerContext* context, const v1::ListModelsRequest* request,
     v1::ListModelsResponse* response) {
-  return Run(context, [&]() -> absl::Status {
+  return Run(context, [this, context, request, response]() -> absl::Status {
     const std::shared_ptr<const ModelRepository::Snapshot> snap =
         repository_->snapshot();
     for (const auto& [name, versions] : *snap) {
@@ -582,7 +588,7 @@ grpc::ServerUnaryReactor* FaceTuneService::ListModels(
 grpc::ServerUnaryReactor* FaceTuneService::GetModel(
     grpc::CallbackServerContext* context, const v1::GetModelRequest* request,
     v1::GetModelResponse* response) {
-  return Run(context, [&]() -> absl::Status {
+  return Run(context, [this, context, request, response]() -> absl::Status {
     ASSIGN_OR_RETURN(
         const std::shared_ptr<const LoadedModel> m,
         repository_->Get(request->model().name(), request->model().version()));

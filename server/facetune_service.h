@@ -8,8 +8,11 @@
 // and become a grpc::Status once, in the handler (ToGrpcStatus). Cancelled or
 // expired calls are stopped before the model call.
 //
-// Handlers run inline on gRPC's callback threads (no extra pool); the
-// in-flight limit bounds how many of them compute at once.
+// Admission runs on gRPC's callback thread; the rest of a call runs on the
+// service's WorkerPool (`workers` threads), so gRPC's threads stay free for
+// health checks and cancellations under load. Admitted calls beyond the
+// workers wait in the pool's queue (bounded by max_inflight); their
+// deadline is checked when a worker takes them.
 //
 // Thread-safety: all methods may be called concurrently.
 #ifndef FACETUNE_SERVER_FACETUNE_SERVICE_H_
@@ -23,6 +26,7 @@
 #include "absl/status/status.h"
 #include "facetune/v1/facetune.grpc.pb.h"
 #include "server/model_repository.h"
+#include "server/worker_pool.h"
 
 namespace facetune::server {
 
@@ -34,6 +38,8 @@ struct FaceTuneServiceOptions {
   // Largest Draco mesh accepted, bytes (the decoder refuses more before
   // allocating).
   int64_t max_mesh_bytes = int64_t{64} << 20;
+  // Threads that run admitted calls (decode, model, encode), >= 1.
+  int workers = 2;
 };
 
 // absl::StatusCode -> grpc::StatusCode, code for code (the canonical codes).
@@ -92,6 +98,7 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
   const FaceTuneServiceOptions options_;
   std::atomic<int> inflight_{0};
   std::atomic<bool> draining_{false};
+  WorkerPool pool_;  // last: joined first, while the rest is alive
 };
 
 }  // namespace facetune::server

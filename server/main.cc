@@ -33,6 +33,7 @@ struct Flags {
   int max_inflight = 16;
   int drain_seconds = 25;
   int reload_seconds = 10;
+  int workers = 0;
   std::string host = "0.0.0.0";
 };
 
@@ -113,6 +114,12 @@ int main(int argc, char** argv) {
       ->envname("FACETUNE_RELOAD_SECONDS")
       ->check(CLI::Range(0, 86400))
       ->capture_default_str();
+  app.add_option("--workers", f.workers,
+                 "threads that run admitted calls (gRPC's own threads only "
+                 "admit them); 0 = the --threads value")
+      ->envname("FACETUNE_WORKERS")
+      ->check(CLI::Range(0, 1024))
+      ->capture_default_str();
   app.add_option("--host", f.host, "address to listen on")
       ->envname("FACETUNE_HOST")
       ->capture_default_str();
@@ -127,7 +134,8 @@ int main(int argc, char** argv) {
             << f.health_port << ", model repository " << f.model_repository
             << ", " << threads << " libtorch threads, max in-flight "
             << f.max_inflight << ", drain " << f.drain_seconds
-            << " s, reload every " << f.reload_seconds << " s";
+            << " s, reload every " << f.reload_seconds << " s, "
+            << (f.workers > 0 ? f.workers : threads) << " workers";
   if (f.metrics_port != 0) {
     LOG(WARNING) << "--metrics-port " << f.metrics_port
                  << ": Prometheus metrics are not implemented yet; nothing "
@@ -157,6 +165,7 @@ int main(int argc, char** argv) {
     so.health_address = absl::StrCat(f.host, ":", f.health_port);
   }
   so.service.max_inflight = f.max_inflight;
+  so.service.workers = f.workers > 0 ? f.workers : threads;
   auto server = facetune::server::Server::Start(repo->get(), so);
   if (!server.ok()) {
     LOG(ERROR) << server.status();

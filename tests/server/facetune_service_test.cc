@@ -5,6 +5,8 @@
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -673,6 +675,43 @@ TEST(ServerStartTest, ABusyPortIsAnError) {
   EXPECT_THAT(
       std::string(second.status().message()),
       HasSubstr(absl::StrCat("cannot listen on 127.0.0.1:", h.server->port())));
+}
+
+// Model calls run on the service's workers, not on gRPC's threads: health
+// answers promptly while every worker computes and calls queue (before the
+// pool, health took ~2.6 s here with 12 busy clients).
+TEST(ServerHealthTest, HealthAnswersPromptlyUnderLoad) {
+  Harness h;
+  v1::TransferRequest req;
+  req.mutable_model()->set_name("ict");
+  for (const Positions& f : Faces()) *req.add_contents() = WireMesh(f);
+  req.mutable_style()->set_expression("smile");
+  std::atomic<bool> stop{false};
+  std::atomic<int> ok{0};
+  std::vector<std::thread> load;
+  for (int i = 0; i < 8; ++i) {
+    load.emplace_back([&] {
+      while (!stop.load()) {
+        grpc::ClientContext ctx;
+        v1::TransferResponse r;
+        if (h.stub->Transfer(&ctx, req, &r).ok()) ++ok;
+      }
+    });
+  }
+  ASSERT_TRUE(WaitUntil([&] { return h.server->service().inflight() >= 4; }));
+  double worst_ms = 0;
+  for (int i = 0; i < 10; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_EQ(HealthStatus(h.health_channel, kFaceTuneServiceName), 1);
+    worst_ms = std::max(worst_ms, std::chrono::duration<double, std::milli>(
+                                      std::chrono::steady_clock::now() - t0)
+                                      .count());
+  }
+  stop = true;
+  for (auto& t : load) t.join();
+  EXPECT_LT(worst_ms, 1000.0);
+  EXPECT_GT(ok.load(), 0);
+  EXPECT_EQ(h.server->service().inflight(), 0);
 }
 
 TEST(ServerHealthTest, ReadinessFollowsModelsAndDrain) {
