@@ -100,8 +100,8 @@ bool WaitUntil(const std::function<bool()>& f) {
 
 // One repository + server + client.
 struct Harness {
-  explicit Harness(FaceTuneServiceOptions service = {},
-                   bool with_models = true) {
+  explicit Harness(FaceTuneServiceOptions service = {}, bool with_models = true,
+                   int max_message_bytes = 0) {
     if (with_models) {
       dir.AddModel("ict", 1);
       dir.AddModel("ict", 3);
@@ -115,6 +115,7 @@ struct Harness {
     so.address = "127.0.0.1:0";
     so.health_address = "127.0.0.1:0";
     so.service = service;
+    if (max_message_bytes > 0) so.max_message_bytes = max_message_bytes;
     auto s = Server::Start(repo.get(), so);
     EXPECT_TRUE(s.ok()) << s.status();
     server = *std::move(s);
@@ -633,6 +634,17 @@ TEST(ServiceLimitsTest, ConcurrentCallsAtLimitOneEitherRunOrAreRejected) {
   EXPECT_GE(ok, 1);
   EXPECT_EQ(ok + exhausted, kCalls);
   EXPECT_EQ(h.server->service().inflight(), 0);
+}
+
+TEST(ServiceLimitsTest, OversizedMessageGivesResourceExhausted) {
+  Harness h({}, /*with_models=*/true, /*max_message_bytes=*/4096);
+  v1::EncodeRequest req;
+  req.mutable_model()->set_name("ict");
+  *req.add_meshes() = WireMesh(Faces()[1]);  // ~25 KB
+  v1::EncodeResponse r;
+  grpc::ClientContext ctx;
+  EXPECT_EQ(h.stub->Encode(&ctx, req, &r).error_code(),
+            grpc::StatusCode::RESOURCE_EXHAUSTED);
 }
 
 TEST(ServiceLimitsTest, DrainingGivesUnavailable) {
