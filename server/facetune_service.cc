@@ -202,6 +202,18 @@ void FillInfo(const LoadedModel& m, v1::ModelInfo* info) {
   md["load_seconds"] = absl::StrCat(m.load_seconds);
 }
 
+// The model of a ModelRef. While nothing is loaded the server is not ready:
+// UNAVAILABLE (retry elsewhere) rather than NOT_FOUND.
+absl::StatusOr<std::shared_ptr<const LoadedModel>> FindModel(
+    const ModelRepository& repository, const v1::ModelRef& ref) {
+  if (!ref.name().empty() && repository.size() == 0) {
+    return absl::UnavailableError(
+        "no model is loaded yet: the server is not ready; retry, preferably "
+        "on another replica");
+  }
+  return repository.Get(ref.name(), ref.version());
+}
+
 // Stops work for cancelled or expired calls.
 absl::Status CheckAlive(grpc::CallbackServerContext* context) {
   const bool expired = context->deadline() <= std::chrono::system_clock::now();
@@ -339,9 +351,9 @@ grpc::ServerUnaryReactor* FaceTuneService::Run(
 }
 
 // Shorthands inside handlers.
-#define FACETUNE_MODEL_OR_RETURN(var, ref)                           \
-  ASSIGN_OR_RETURN(const std::shared_ptr<const LoadedModel> var,     \
-                   repository_->Get((ref).name(), (ref).version())); \
+#define FACETUNE_MODEL_OR_RETURN(var, ref)                       \
+  ASSIGN_OR_RETURN(const std::shared_ptr<const LoadedModel> var, \
+                   FindModel(*repository_, (ref)));              \
   SetRef(*var, response->mutable_model())
 
 grpc::ServerUnaryReactor* FaceTuneService::Encode(
@@ -589,9 +601,8 @@ grpc::ServerUnaryReactor* FaceTuneService::GetModel(
     grpc::CallbackServerContext* context, const v1::GetModelRequest* request,
     v1::GetModelResponse* response) {
   return Run(context, [this, context, request, response]() -> absl::Status {
-    ASSIGN_OR_RETURN(
-        const std::shared_ptr<const LoadedModel> m,
-        repository_->Get(request->model().name(), request->model().version()));
+    ASSIGN_OR_RETURN(const std::shared_ptr<const LoadedModel> m,
+                     FindModel(*repository_, request->model()));
     FillInfo(*m, response->mutable_info());
     if (!request->omit_template()) {
       DracoEncodeOptions e;  // edgebreaker + vertex index, 15 bits

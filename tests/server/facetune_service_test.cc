@@ -737,6 +737,13 @@ TEST(ServerHealthTest, ReadinessFollowsModelsAndDrain) {
   grpc::ClientContext ctx;
   ASSERT_TRUE(h.stub->ListModels(&ctx, {}, &r).ok());
   EXPECT_EQ(r.models_size(), 0);
+  // Not ready: model calls are UNAVAILABLE, not NOT_FOUND.
+  v1::GetModelRequest get;
+  get.mutable_model()->set_name("ict");
+  v1::GetModelResponse got;
+  grpc::ClientContext ctx2;
+  EXPECT_CODE(h.stub->GetModel(&ctx2, get, &got), UNAVAILABLE,
+              "no model is loaded yet");
 
   h.dir.AddModel("ict", 1);
   ASSERT_TRUE(h.repo->Reload().ok());
