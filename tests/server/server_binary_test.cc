@@ -11,8 +11,12 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <future>
+#include <sstream>
 #include <string>
 #include <thread>
 #include <vector>
@@ -104,8 +108,19 @@ TEST(ServerBinaryTest, HealthTransferReloadAndSigterm) {
   EXPECT_EQ(HealthStatus(health, "facetune.v1.FaceTune"), 2);
   EXPECT_EQ(HealthStatus(main_channel, "facetune.v1.FaceTune"), 2);
 
-  // Publish a model: the poll picks it up.
-  dir.AddModel("ict", 2);
+  // Publish a model: the poll picks it up. FACETUNE_TEST_BUNDLE (e.g. a
+  // trained smoke bundle over the ICT template) replaces the untrained one.
+  if (const char* bundle = std::getenv("FACETUNE_TEST_BUNDLE")) {
+    std::ifstream in(bundle, std::ios::binary);
+    ASSERT_TRUE(in.good()) << bundle;
+    std::ostringstream bytes;
+    bytes << in.rdbuf();
+    dir.AddFile("ict/2/model.ftb.tmp", bytes.str());
+    std::filesystem::rename(dir.root() + "/ict/2/model.ftb.tmp",
+                            dir.root() + "/ict/2/model.ftb");
+  } else {
+    dir.AddModel("ict", 2);
+  }
   EXPECT_TRUE(
       WaitFor([&] { return HealthStatus(health, "facetune.v1.FaceTune") == 1; },
               std::chrono::seconds(30)));
