@@ -605,15 +605,7 @@ grpc::ServerUnaryReactor* FaceTuneService::GetModel(
                      FindModel(*repository_, request->model()));
     FillInfo(*m, response->mutable_info());
     if (!request->omit_template()) {
-      DracoEncodeOptions e;  // edgebreaker + vertex index, 15 bits
-      e.position_bits = kDefaultPositionBits;
-      absl::StatusOr<std::string> bytes =
-          EncodeDraco(m->model->template_mesh(), e);
-      if (!bytes.ok()) {
-        return absl::InternalError(
-            absl::StrCat("encoding the template: ", bytes.status().message()));
-      }
-      *response->mutable_template_mesh()->mutable_draco() = *std::move(bytes);
+      response->mutable_template_mesh()->set_draco(m->template_draco);
     }
     return absl::OkStatus();
   });

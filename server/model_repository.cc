@@ -9,6 +9,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/mesh/draco_codec.h"
 #include "core/model/bundle.h"
 
 namespace facetune::server {
@@ -56,7 +57,16 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> LoadOne(
   absl::StatusOr<std::shared_ptr<const FaceModel>> model =
       FaceModel::Create(*bundle);
   if (!model.ok()) return model.status();
+  DracoEncodeOptions template_encoding;  // edgebreaker, 15 bits, trailer
+  template_encoding.position_bits = 15;
+  absl::StatusOr<std::string> template_draco =
+      EncodeDraco((*model)->template_mesh(), template_encoding);
+  if (!template_draco.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "encoding the template: ", template_draco.status().message()));
+  }
   auto loaded = std::make_shared<LoadedModel>();
+  loaded->template_draco = *std::move(template_draco);
   loaded->name = name;
   loaded->version = version;
   loaded->path = path;

@@ -62,7 +62,10 @@ struct LoadedModel {
   // ModelInfo.metadata.
   std::string training_config_json;
   std::string evaluation_json;
-  double load_seconds = 0;  // read + FaceModel::Create
+  // The template as GetModel returns it: a full Draco mesh (edgebreaker +
+  // vertex-index attribute, 15 bits, with trailer), encoded once at load.
+  std::string template_draco;
+  double load_seconds = 0;  // read + FaceModel::Create + template encoding
   // File identity when loaded; a change triggers a rebuild on Reload().
   int64_t file_size = 0;
   int64_t file_mtime_ns = 0;
