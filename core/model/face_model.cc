@@ -343,6 +343,37 @@ std::pair<at::Tensor, at::Tensor> EndpointCodes(const State& s,
           CodesTensor({c.style}, s.style_dim)};
 }
 
+// Every t must be finite (t outside [0, 1] extrapolates).
+absl::Status CheckInterpolationParameters(const std::vector<float>& t) {
+  for (size_t i = 0; i < t.size(); ++i) {
+    if (!std::isfinite(t[i])) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("interpolation parameter ", i, " is not finite"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+// Decodes (1 - t) a + t b for each t in the chosen space; the other space
+// keeps a's code. ca, cb [1, C]; sa, sb [1, S]. Under InferenceMode.
+std::vector<Positions> DecodeInterpolated(const State& s, const at::Tensor& ca,
+                                          const at::Tensor& sa,
+                                          const at::Tensor& cb,
+                                          const at::Tensor& sb,
+                                          const std::vector<float>& t,
+                                          InterpolationSpace space) {
+  const int64_t n = static_cast<int64_t>(t.size());
+  const at::Tensor tt =
+      at::from_blob(const_cast<float*>(t.data()), {n, 1}, at::kFloat).clone();
+  const at::Tensor content = space != InterpolationSpace::kStyle
+                                 ? Lerp(ca, cb, tt)
+                                 : ca.expand({n, s.content_dim}).contiguous();
+  const at::Tensor style = space != InterpolationSpace::kContent
+                               ? Lerp(sa, sb, tt)
+                               : sa.expand({n, s.style_dim}).contiguous();
+  return Denormalize(s, s.generator->decode(content, style));
+}
+
 }  // namespace
 
 struct FaceModel::State : ModelState {};
@@ -499,37 +530,19 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Interpolate(
   const State& s = *state_;
   RETURN_IF_ERROR(CheckFace(s, a, "face a"));
   RETURN_IF_ERROR(CheckFace(s, b, "face b"));
-  for (size_t i = 0; i < t.size(); ++i) {
-    if (!std::isfinite(t[i])) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("interpolation parameter ", i, " is not finite"));
-    }
-  }
+  RETURN_IF_ERROR(CheckInterpolationParameters(t));
   if (t.empty()) return std::vector<Positions>{};
-  return Guarded(
-      absl::StatusCode::kInternal, "Interpolate",
-      [&]() -> absl::StatusOr<std::vector<Positions>> {
-        c10::InferenceMode guard;
-        const at::Tensor x =
-            Normalize(s, std::vector<const Positions*>{&a, &b});
-        const at::Tensor c = s.generator->content(x);  // [2, C]
-        const at::Tensor st = s.generator->style(x);   // [2, S]
-        const int64_t n = static_cast<int64_t>(t.size());
-        const at::Tensor tt =
-            at::from_blob(const_cast<float*>(t.data()), {n, 1}, at::kFloat)
-                .clone();
-        const bool lerp_c = space != InterpolationSpace::kStyle;
-        const bool lerp_s = space != InterpolationSpace::kContent;
-        const at::Tensor ca = c.narrow(0, 0, 1);
-        const at::Tensor sa = st.narrow(0, 0, 1);
-        const at::Tensor content =
-            lerp_c ? Lerp(ca, c.narrow(0, 1, 1), tt)
-                   : ca.expand({n, s.content_dim}).contiguous();
-        const at::Tensor style = lerp_s
-                                     ? Lerp(sa, st.narrow(0, 1, 1), tt)
-                                     : sa.expand({n, s.style_dim}).contiguous();
-        return Denormalize(s, s.generator->decode(content, style));
-      });
+  return Guarded(absl::StatusCode::kInternal, "Interpolate",
+                 [&]() -> absl::StatusOr<std::vector<Positions>> {
+                   c10::InferenceMode guard;
+                   const at::Tensor x =
+                       Normalize(s, std::vector<const Positions*>{&a, &b});
+                   const at::Tensor c = s.generator->content(x);  // [2, C]
+                   const at::Tensor st = s.generator->style(x);   // [2, S]
+                   return DecodeInterpolated(
+                       s, c.narrow(0, 0, 1), st.narrow(0, 0, 1),
+                       c.narrow(0, 1, 1), st.narrow(0, 1, 1), t, space);
+                 });
 }
 
 absl::StatusOr<std::vector<float>> FaceModel::ClassStyle(
@@ -597,33 +610,15 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Interpolate(
   const State& s = *state_;
   RETURN_IF_ERROR(CheckEndpoint(s, a, "start"));
   RETURN_IF_ERROR(CheckEndpoint(s, b, "end"));
-  for (size_t i = 0; i < t.size(); ++i) {
-    if (!std::isfinite(t[i])) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("interpolation parameter ", i, " is not finite"));
-    }
-  }
+  RETURN_IF_ERROR(CheckInterpolationParameters(t));
   if (t.empty()) return std::vector<Positions>{};
-  return Guarded(
-      absl::StatusCode::kInternal, "Interpolate",
-      [&]() -> absl::StatusOr<std::vector<Positions>> {
-        c10::InferenceMode guard;
-        const auto [ca, sa] = EndpointCodes(s, a);
-        const auto [cb, sb] = EndpointCodes(s, b);
-        const int64_t n = static_cast<int64_t>(t.size());
-        const at::Tensor tt =
-            at::from_blob(const_cast<float*>(t.data()), {n, 1}, at::kFloat)
-                .clone();
-        const bool lerp_c = space != InterpolationSpace::kStyle;
-        const bool lerp_s = space != InterpolationSpace::kContent;
-        const at::Tensor content =
-            lerp_c ? Lerp(ca, cb, tt)
-                   : ca.expand({n, s.content_dim}).contiguous();
-        const at::Tensor style = lerp_s
-                                     ? Lerp(sa, sb, tt)
-                                     : sa.expand({n, s.style_dim}).contiguous();
-        return Denormalize(s, s.generator->decode(content, style));
-      });
+  return Guarded(absl::StatusCode::kInternal, "Interpolate",
+                 [&]() -> absl::StatusOr<std::vector<Positions>> {
+                   c10::InferenceMode guard;
+                   const auto [ca, sa] = EndpointCodes(s, a);
+                   const auto [cb, sb] = EndpointCodes(s, b);
+                   return DecodeInterpolated(s, ca, sa, cb, sb, t, space);
+                 });
 }
 
 absl::StatusOr<std::vector<Positions>> FaceModel::GenerateRig(
