@@ -2,8 +2,11 @@
 # server/README.md). facetune_server_lib holds everything but main() so that
 # tests/server can run the real service in-process.
 add_library(facetune_server_lib
+  auth.cc
   model_repository.cc
   facetune_service.cc
+  metrics_endpoint.cc
+  prometheus_metrics.cc
   server.cc
   worker_pool.cc)
 target_include_directories(facetune_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
@@ -11,7 +14,9 @@ target_link_libraries(facetune_server_lib
   PUBLIC facetune_model facetune_proto gRPC::grpc++ gRPC::grpc++_reflection
     absl::status
     absl::statusor
-  PRIVATE facetune_mesh facetune_bundle glog::glog absl::strings
+    absl::strings
+    prometheus-cpp::core
+  PRIVATE facetune_mesh facetune_bundle glog::glog
     absl::synchronization facetune_warnings)
 
 add_executable(facetune-server main.cc)

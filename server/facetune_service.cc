@@ -13,12 +13,25 @@
 #include "absl/strings/string_view.h"
 #include "core/mesh/draco_codec.h"
 #include "core/util/status_macros.h"
+#include "server/auth.h"
 
 namespace facetune::server {
 namespace {
 
 constexpr int kDefaultPositionBits = 15;
 constexpr char kUnits[] = "mm";
+
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+      .count();
+}
+
+// What one call decoded and encoded, for Metrics.
+struct CallStats {
+  Metrics* metrics;
+  int64_t bytes_in = 0;
+  int64_t bytes_out = 0;
+};
 
 // "the template of model 'ict' version 3: 6706 vertices, 13380 triangles"
 std::string TopologyName(const LoadedModel& m) {
@@ -31,8 +44,8 @@ std::string TopologyName(const LoadedModel& m) {
 // Any failure to decode is the client's: INVALID_ARGUMENT (a checksum
 // mismatch, DataLoss in the codec, included), naming the field and topology.
 absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
-                                     absl::string_view field,
-                                     int64_t max_bytes) {
+                                     absl::string_view field, int64_t max_bytes,
+                                     CallStats& stats) {
   if (mesh.draco().empty()) {
     return absl::InvalidArgumentError(absl::StrCat(
         field, ": empty Draco bytes; expected a mesh of ", TopologyName(m)));
@@ -40,8 +53,11 @@ absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
   DracoDecodeOptions o;
   o.max_input_bytes = max_bytes;
   o.expected_vertices = m.model->template_mesh().num_vertices();
+  stats.bytes_in += static_cast<int64_t>(mesh.draco().size());
+  const auto start = std::chrono::steady_clock::now();
   absl::StatusOr<Mesh> decoded =
       DecodeDracoWithTopology(mesh.draco(), m.model->template_mesh(), o);
+  stats.metrics->CodecTime(CodecOp::kDecode, SecondsSince(start));
   if (!decoded.ok()) {
     return absl::InvalidArgumentError(
         absl::StrCat(field, ": ", decoded.status().message(), " (expected ",
@@ -61,7 +77,7 @@ absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
 absl::StatusOr<std::vector<Positions>> DecodeMeshes(
     const LoadedModel& m,
     const google::protobuf::RepeatedPtrField<v1::Mesh>& meshes,
-    absl::string_view field, int64_t max_bytes) {
+    absl::string_view field, int64_t max_bytes, CallStats& stats) {
   if (meshes.empty()) {
     return absl::InvalidArgumentError(
         absl::StrCat(field, ": at least one mesh is required"));
@@ -69,9 +85,9 @@ absl::StatusOr<std::vector<Positions>> DecodeMeshes(
   std::vector<Positions> out;
   out.reserve(meshes.size());
   for (int i = 0; i < meshes.size(); ++i) {
-    ASSIGN_OR_RETURN(
-        Positions p,
-        DecodeMesh(m, meshes[i], absl::StrCat(field, "[", i, "]"), max_bytes));
+    ASSIGN_OR_RETURN(Positions p,
+                     DecodeMesh(m, meshes[i], absl::StrCat(field, "[", i, "]"),
+                                max_bytes, stats));
     out.push_back(std::move(p));
   }
   return out;
@@ -132,18 +148,22 @@ absl::StatusOr<DracoEncodeOptions> OutputEncoding(const v1::OutputOptions& o) {
 absl::Status EncodeMeshes(const LoadedModel& m,
                           const std::vector<Positions>& faces,
                           const DracoEncodeOptions& e,
-                          google::protobuf::RepeatedPtrField<v1::Mesh>* out) {
+                          google::protobuf::RepeatedPtrField<v1::Mesh>* out,
+                          CallStats& stats) {
   Mesh mesh;
   if (e.method != DracoMethod::kPositionsOnly) {
     mesh.triangles = m.model->template_mesh().triangles;
   }
   for (const Positions& p : faces) {
     mesh.positions = p;
+    const auto start = std::chrono::steady_clock::now();
     absl::StatusOr<std::string> bytes = EncodeDraco(mesh, e);
+    stats.metrics->CodecTime(CodecOp::kEncode, SecondsSince(start));
     if (!bytes.ok()) {
       return absl::InternalError(
           absl::StrCat("encoding an output mesh: ", bytes.status().message()));
     }
+    stats.bytes_out += static_cast<int64_t>(bytes->size());
     *out->Add()->mutable_draco() = *std::move(bytes);
   }
   return absl::OkStatus();
@@ -160,12 +180,12 @@ absl::StatusOr<float> Alpha(bool set, float alpha) {
 // The neutral reference; not decoded (ignored) when alpha == 1.
 absl::StatusOr<NeutralSource> Neutral(const LoadedModel& m,
                                       const v1::NeutralStyle& n, float alpha,
-                                      int64_t max_bytes) {
+                                      int64_t max_bytes, CallStats& stats) {
   if (alpha == 1.0f) return NeutralSource{NeutralFromClass{}};
   switch (n.source_case()) {
     case v1::NeutralStyle::kFace: {
-      ASSIGN_OR_RETURN(Positions p,
-                       DecodeMesh(m, n.face(), "neutral.face", max_bytes));
+      ASSIGN_OR_RETURN(Positions p, DecodeMesh(m, n.face(), "neutral.face",
+                                               max_bytes, stats));
       return NeutralSource{StyleFromMesh{std::move(p)}};
     }
     case v1::NeutralStyle::kCode: {
@@ -307,9 +327,12 @@ class FaceTuneService::Admission {
       return;
     }
     held_ = true;
+    s_->metrics_->AddInflight(1);
   }
   ~Admission() {
-    if (held_) s_->inflight_.fetch_sub(1);
+    if (!held_) return;
+    s_->inflight_.fetch_sub(1);
+    s_->metrics_->AddInflight(-1);
   }
   const absl::Status& status() const { return status_; }
 
@@ -320,31 +343,55 @@ class FaceTuneService::Admission {
 };
 
 FaceTuneService::FaceTuneService(const ModelRepository* repository,
-                                 FaceTuneServiceOptions options)
-    : repository_(repository), options_(options), pool_(options.workers) {}
+                                 FaceTuneServiceOptions options,
+                                 Metrics* metrics)
+    : repository_(repository),
+      options_(std::move(options)),
+      metrics_(metrics != nullptr ? metrics : &no_metrics_),
+      pool_(options_.workers) {}
 
 void FaceTuneService::StartDraining() { draining_.store(true); }
 
 template <typename Body>
 grpc::ServerUnaryReactor* FaceTuneService::Run(
-    grpc::CallbackServerContext* context, Body&& body) {
+    const char* rpc, grpc::CallbackServerContext* context, Body&& body) {
+  const auto start = std::chrono::steady_clock::now();
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  auto admission = std::make_shared<Admission>(this);
-  if (!admission->status().ok()) {
-    reactor->Finish(ToGrpcStatus(admission->status()));
+  absl::Status rejected;
+  if (!options_.bearer_token.empty()) {
+    const auto& md = context->client_metadata();
+    const auto it = md.find("authorization");
+    rejected = CheckBearerToken(
+        it == md.end()
+            ? absl::string_view()
+            : absl::string_view(it->second.data(), it->second.size()),
+        options_.bearer_token);
+  }
+  std::shared_ptr<Admission> admission;
+  if (rejected.ok()) {
+    admission = std::make_shared<Admission>(this);
+    rejected = admission->status();
+  }
+  if (!rejected.ok()) {
+    metrics_->CallFinished(rpc, rejected.code(), SecondsSince(start), 0, 0);
+    reactor->Finish(ToGrpcStatus(rejected));
     return reactor;
   }
   // The request, response and context live until Finish(); `body` captures
   // those pointers by value.
-  pool_.Submit([context, reactor, admission = std::move(admission),
+  pool_.Submit([this, rpc, start, context, reactor,
+                admission = std::move(admission),
                 body = std::forward<Body>(body)]() mutable {
+    CallStats stats{metrics_};
     absl::Status status = CheckAlive(context);
-    if (status.ok()) status = body();
+    if (status.ok()) status = body(stats);
     if (status.code() == absl::StatusCode::kInternal ||
         status.code() == absl::StatusCode::kUnknown) {
       LOG(ERROR) << "internal error in a call: " << status;
     }
     admission.reset();  // the slot is free before the client hears back
+    metrics_->CallFinished(rpc, status.code(), SecondsSince(start),
+                           stats.bytes_in, stats.bytes_out);
     reactor->Finish(ToGrpcStatus(status));
   });
   return reactor;
@@ -359,256 +406,282 @@ grpc::ServerUnaryReactor* FaceTuneService::Run(
 grpc::ServerUnaryReactor* FaceTuneService::Encode(
     grpc::CallbackServerContext* context, const v1::EncodeRequest* request,
     v1::EncodeResponse* response) {
-  return Run(context, [this, context, request, response]() -> absl::Status {
-    FACETUNE_MODEL_OR_RETURN(m, request->model());
-    ASSIGN_OR_RETURN(
-        std::vector<Positions> faces,
-        DecodeMeshes(*m, request->meshes(), "meshes", options_.max_mesh_bytes));
-    RETURN_IF_ERROR(CheckAlive(context));
-    ASSIGN_OR_RETURN(const facetune::Codes codes, m->model->Encode(faces));
-    for (size_t i = 0; i < codes.content.size(); ++i) {
-      v1::Codes* c = response->add_codes();
-      c->mutable_content()->Add(codes.content[i].begin(),
-                                codes.content[i].end());
-      c->mutable_style()->Add(codes.style[i].begin(), codes.style[i].end());
-    }
-    return absl::OkStatus();
-  });
+  return Run(
+      "Encode", context,
+      [this, context, request, response](CallStats& stats) -> absl::Status {
+        FACETUNE_MODEL_OR_RETURN(m, request->model());
+        ASSIGN_OR_RETURN(std::vector<Positions> faces,
+                         DecodeMeshes(*m, request->meshes(), "meshes",
+                                      options_.max_mesh_bytes, stats));
+        RETURN_IF_ERROR(CheckAlive(context));
+        ASSIGN_OR_RETURN(const facetune::Codes codes, m->model->Encode(faces));
+        for (size_t i = 0; i < codes.content.size(); ++i) {
+          v1::Codes* c = response->add_codes();
+          c->mutable_content()->Add(codes.content[i].begin(),
+                                    codes.content[i].end());
+          c->mutable_style()->Add(codes.style[i].begin(), codes.style[i].end());
+        }
+        return absl::OkStatus();
+      });
 }
 
 grpc::ServerUnaryReactor* FaceTuneService::Decode(
     grpc::CallbackServerContext* context, const v1::DecodeRequest* request,
     v1::DecodeResponse* response) {
-  return Run(context, [this, context, request, response]() -> absl::Status {
-    FACETUNE_MODEL_OR_RETURN(m, request->model());
-    ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
-                     OutputEncoding(request->output()));
-    if (request->codes().empty()) {
-      return absl::InvalidArgumentError("codes: at least one code is required");
-    }
-    facetune::Codes codes;
-    for (int i = 0; i < request->codes_size(); ++i) {
-      ASSIGN_OR_RETURN(
-          FaceCodes c,
-          CheckedCodes(request->codes(i), absl::StrCat("codes[", i, "]"), *m));
-      codes.content.push_back(std::move(c.content));
-      codes.style.push_back(std::move(c.style));
-    }
-    RETURN_IF_ERROR(CheckAlive(context));
-    ASSIGN_OR_RETURN(const std::vector<Positions> faces,
-                     m->model->Decode(codes));
-    return EncodeMeshes(*m, faces, enc, response->mutable_meshes());
-  });
+  return Run(
+      "Decode", context,
+      [this, context, request, response](CallStats& stats) -> absl::Status {
+        FACETUNE_MODEL_OR_RETURN(m, request->model());
+        ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
+                         OutputEncoding(request->output()));
+        if (request->codes().empty()) {
+          return absl::InvalidArgumentError(
+              "codes: at least one code is required");
+        }
+        facetune::Codes codes;
+        for (int i = 0; i < request->codes_size(); ++i) {
+          ASSIGN_OR_RETURN(FaceCodes c,
+                           CheckedCodes(request->codes(i),
+                                        absl::StrCat("codes[", i, "]"), *m));
+          codes.content.push_back(std::move(c.content));
+          codes.style.push_back(std::move(c.style));
+        }
+        RETURN_IF_ERROR(CheckAlive(context));
+        ASSIGN_OR_RETURN(const std::vector<Positions> faces,
+                         m->model->Decode(codes));
+        return EncodeMeshes(*m, faces, enc, response->mutable_meshes(), stats);
+      });
 }
 
 grpc::ServerUnaryReactor* FaceTuneService::Transfer(
     grpc::CallbackServerContext* context, const v1::TransferRequest* request,
     v1::TransferResponse* response) {
-  return Run(context, [this, context, request, response]() -> absl::Status {
-    FACETUNE_MODEL_OR_RETURN(m, request->model());
-    ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
-                     OutputEncoding(request->output()));
-    ASSIGN_OR_RETURN(const float alpha, Alpha(request->alpha_set_case() ==
-                                                  v1::TransferRequest::kAlpha,
-                                              request->alpha()));
-    ASSIGN_OR_RETURN(std::vector<Positions> contents,
-                     DecodeMeshes(*m, request->contents(), "contents",
-                                  options_.max_mesh_bytes));
-    StyleSource style;
-    const v1::Style& s = request->style();
-    switch (s.source_case()) {
-      case v1::Style::kMesh: {
-        ASSIGN_OR_RETURN(Positions p, DecodeMesh(*m, s.mesh(), "style.mesh",
-                                                 options_.max_mesh_bytes));
-        style = StyleFromMesh{std::move(p)};
-        break;
-      }
-      case v1::Style::kCode: {
-        ASSIGN_OR_RETURN(std::vector<float> c,
-                         CheckedCode(s.code().values(), m->model->style_dim(),
-                                     "style.code.values", *m));
-        style = StyleFromCode{std::move(c)};
-        break;
-      }
-      case v1::Style::kExpression:
-        style = StyleFromClass{s.expression()};
-        break;
-      default:
-        return absl::InvalidArgumentError(
-            "style is required: set style.mesh, style.code or "
-            "style.expression");
-    }
-    ASSIGN_OR_RETURN(
-        NeutralSource neutral,
-        Neutral(*m, request->neutral(), alpha, options_.max_mesh_bytes));
-    RETURN_IF_ERROR(CheckAlive(context));
-    ASSIGN_OR_RETURN(
-        const FacesWithCodes out,
-        m->model->TransferWithCodes(contents, style, alpha, neutral));
-    if (request->return_codes()) {
-      for (size_t i = 0; i < out.codes.content.size(); ++i) {
-        v1::Codes* c = response->add_codes();
-        c->mutable_content()->Add(out.codes.content[i].begin(),
-                                  out.codes.content[i].end());
-        c->mutable_style()->Add(out.codes.style[i].begin(),
-                                out.codes.style[i].end());
-      }
-    }
-    return EncodeMeshes(*m, out.faces, enc, response->mutable_meshes());
-  });
+  return Run(
+      "Transfer", context,
+      [this, context, request, response](CallStats& stats) -> absl::Status {
+        FACETUNE_MODEL_OR_RETURN(m, request->model());
+        ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
+                         OutputEncoding(request->output()));
+        ASSIGN_OR_RETURN(
+            const float alpha,
+            Alpha(request->alpha_set_case() == v1::TransferRequest::kAlpha,
+                  request->alpha()));
+        ASSIGN_OR_RETURN(std::vector<Positions> contents,
+                         DecodeMeshes(*m, request->contents(), "contents",
+                                      options_.max_mesh_bytes, stats));
+        StyleSource style;
+        const v1::Style& s = request->style();
+        switch (s.source_case()) {
+          case v1::Style::kMesh: {
+            ASSIGN_OR_RETURN(Positions p,
+                             DecodeMesh(*m, s.mesh(), "style.mesh",
+                                        options_.max_mesh_bytes, stats));
+            style = StyleFromMesh{std::move(p)};
+            break;
+          }
+          case v1::Style::kCode: {
+            ASSIGN_OR_RETURN(
+                std::vector<float> c,
+                CheckedCode(s.code().values(), m->model->style_dim(),
+                            "style.code.values", *m));
+            style = StyleFromCode{std::move(c)};
+            break;
+          }
+          case v1::Style::kExpression:
+            style = StyleFromClass{s.expression()};
+            break;
+          default:
+            return absl::InvalidArgumentError(
+                "style is required: set style.mesh, style.code or "
+                "style.expression");
+        }
+        ASSIGN_OR_RETURN(NeutralSource neutral,
+                         Neutral(*m, request->neutral(), alpha,
+                                 options_.max_mesh_bytes, stats));
+        RETURN_IF_ERROR(CheckAlive(context));
+        ASSIGN_OR_RETURN(
+            const FacesWithCodes out,
+            m->model->TransferWithCodes(contents, style, alpha, neutral));
+        if (request->return_codes()) {
+          for (size_t i = 0; i < out.codes.content.size(); ++i) {
+            v1::Codes* c = response->add_codes();
+            c->mutable_content()->Add(out.codes.content[i].begin(),
+                                      out.codes.content[i].end());
+            c->mutable_style()->Add(out.codes.style[i].begin(),
+                                    out.codes.style[i].end());
+          }
+        }
+        return EncodeMeshes(*m, out.faces, enc, response->mutable_meshes(),
+                            stats);
+      });
 }
 
 grpc::ServerUnaryReactor* FaceTuneService::Neutralize(
     grpc::CallbackServerContext* context, const v1::NeutralizeRequest* request,
     v1::NeutralizeResponse* response) {
-  return Run(context, [this, context, request, response]() -> absl::Status {
-    FACETUNE_MODEL_OR_RETURN(m, request->model());
-    ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
-                     OutputEncoding(request->output()));
-    ASSIGN_OR_RETURN(
-        std::vector<Positions> faces,
-        DecodeMeshes(*m, request->meshes(), "meshes", options_.max_mesh_bytes));
-    // alpha 0 is never 1: the neutral is always used here.
-    ASSIGN_OR_RETURN(
-        NeutralSource neutral,
-        Neutral(*m, request->neutral(), 0.0f, options_.max_mesh_bytes));
-    RETURN_IF_ERROR(CheckAlive(context));
-    ASSIGN_OR_RETURN(const std::vector<Positions> out,
-                     m->model->Neutralize(faces, neutral));
-    return EncodeMeshes(*m, out, enc, response->mutable_meshes());
-  });
+  return Run(
+      "Neutralize", context,
+      [this, context, request, response](CallStats& stats) -> absl::Status {
+        FACETUNE_MODEL_OR_RETURN(m, request->model());
+        ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
+                         OutputEncoding(request->output()));
+        ASSIGN_OR_RETURN(std::vector<Positions> faces,
+                         DecodeMeshes(*m, request->meshes(), "meshes",
+                                      options_.max_mesh_bytes, stats));
+        // alpha 0 is never 1: the neutral is always used here.
+        ASSIGN_OR_RETURN(NeutralSource neutral,
+                         Neutral(*m, request->neutral(), 0.0f,
+                                 options_.max_mesh_bytes, stats));
+        RETURN_IF_ERROR(CheckAlive(context));
+        ASSIGN_OR_RETURN(const std::vector<Positions> out,
+                         m->model->Neutralize(faces, neutral));
+        return EncodeMeshes(*m, out, enc, response->mutable_meshes(), stats);
+      });
 }
 
 grpc::ServerUnaryReactor* FaceTuneService::Interpolate(
     grpc::CallbackServerContext* context, const v1::InterpolateRequest* request,
     v1::InterpolateResponse* response) {
-  return Run(context, [this, context, request, response]() -> absl::Status {
-    FACETUNE_MODEL_OR_RETURN(m, request->model());
-    ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
-                     OutputEncoding(request->output()));
-    InterpolationSpace space;
-    switch (request->space()) {
-      case v1::INTERPOLATION_SPACE_CONTENT:
-        space = InterpolationSpace::kContent;
-        break;
-      case v1::INTERPOLATION_SPACE_STYLE:
-        space = InterpolationSpace::kStyle;
-        break;
-      case v1::INTERPOLATION_SPACE_BOTH:
-        space = InterpolationSpace::kBoth;
-        break;
-      default:
-        return absl::InvalidArgumentError(absl::StrCat(
-            "space must be INTERPOLATION_SPACE_CONTENT, _STYLE or _BOTH, got ",
-            static_cast<int>(request->space())));
-    }
-    if (request->t().empty()) {
-      return absl::InvalidArgumentError("t: at least one value is required");
-    }
-    for (int i = 0; i < request->t_size(); ++i) {
-      if (!std::isfinite(request->t(i))) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("t[", i, "] is not finite"));
-      }
-    }
-    FaceSource ends[2];
-    const v1::Endpoint* endpoints[2] = {&request->start(), &request->end()};
-    const char* names[2] = {"start", "end"};
-    for (int k = 0; k < 2; ++k) {
-      switch (endpoints[k]->source_case()) {
-        case v1::Endpoint::kMesh: {
-          ASSIGN_OR_RETURN(Positions p,
-                           DecodeMesh(*m, endpoints[k]->mesh(),
-                                      absl::StrCat(names[k], ".mesh"),
-                                      options_.max_mesh_bytes));
-          ends[k] = std::move(p);
-          break;
+  return Run(
+      "Interpolate", context,
+      [this, context, request, response](CallStats& stats) -> absl::Status {
+        FACETUNE_MODEL_OR_RETURN(m, request->model());
+        ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
+                         OutputEncoding(request->output()));
+        InterpolationSpace space;
+        switch (request->space()) {
+          case v1::INTERPOLATION_SPACE_CONTENT:
+            space = InterpolationSpace::kContent;
+            break;
+          case v1::INTERPOLATION_SPACE_STYLE:
+            space = InterpolationSpace::kStyle;
+            break;
+          case v1::INTERPOLATION_SPACE_BOTH:
+            space = InterpolationSpace::kBoth;
+            break;
+          default:
+            return absl::InvalidArgumentError(
+                absl::StrCat("space must be INTERPOLATION_SPACE_CONTENT, "
+                             "_STYLE or _BOTH, got ",
+                             static_cast<int>(request->space())));
         }
-        case v1::Endpoint::kCodes: {
-          ASSIGN_OR_RETURN(FaceCodes c,
-                           CheckedCodes(endpoints[k]->codes(),
-                                        absl::StrCat(names[k], ".codes"), *m));
-          ends[k] = std::move(c);
-          break;
-        }
-        default:
+        if (request->t().empty()) {
           return absl::InvalidArgumentError(
-              absl::StrCat(names[k], " is required: set ", names[k],
-                           ".mesh or ", names[k], ".codes"));
-      }
-    }
-    const std::vector<float> t(request->t().begin(), request->t().end());
-    RETURN_IF_ERROR(CheckAlive(context));
-    ASSIGN_OR_RETURN(const std::vector<Positions> out,
-                     m->model->Interpolate(ends[0], ends[1], t, space));
-    return EncodeMeshes(*m, out, enc, response->mutable_meshes());
-  });
+              "t: at least one value is required");
+        }
+        for (int i = 0; i < request->t_size(); ++i) {
+          if (!std::isfinite(request->t(i))) {
+            return absl::InvalidArgumentError(
+                absl::StrCat("t[", i, "] is not finite"));
+          }
+        }
+        FaceSource ends[2];
+        const v1::Endpoint* endpoints[2] = {&request->start(), &request->end()};
+        const char* names[2] = {"start", "end"};
+        for (int k = 0; k < 2; ++k) {
+          switch (endpoints[k]->source_case()) {
+            case v1::Endpoint::kMesh: {
+              ASSIGN_OR_RETURN(Positions p,
+                               DecodeMesh(*m, endpoints[k]->mesh(),
+                                          absl::StrCat(names[k], ".mesh"),
+                                          options_.max_mesh_bytes, stats));
+              ends[k] = std::move(p);
+              break;
+            }
+            case v1::Endpoint::kCodes: {
+              ASSIGN_OR_RETURN(
+                  FaceCodes c,
+                  CheckedCodes(endpoints[k]->codes(),
+                               absl::StrCat(names[k], ".codes"), *m));
+              ends[k] = std::move(c);
+              break;
+            }
+            default:
+              return absl::InvalidArgumentError(
+                  absl::StrCat(names[k], " is required: set ", names[k],
+                               ".mesh or ", names[k], ".codes"));
+          }
+        }
+        const std::vector<float> t(request->t().begin(), request->t().end());
+        RETURN_IF_ERROR(CheckAlive(context));
+        ASSIGN_OR_RETURN(const std::vector<Positions> out,
+                         m->model->Interpolate(ends[0], ends[1], t, space));
+        return EncodeMeshes(*m, out, enc, response->mutable_meshes(), stats);
+      });
 }
 
 grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
     grpc::CallbackServerContext* context, const v1::GenerateRigRequest* request,
     v1::GenerateRigResponse* response) {
-  return Run(context, [this, context, request, response]() -> absl::Status {
-    FACETUNE_MODEL_OR_RETURN(m, request->model());
-    ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
-                     OutputEncoding(request->output()));
-    ASSIGN_OR_RETURN(
-        const float alpha,
-        Alpha(request->alpha_set_case() == v1::GenerateRigRequest::kAlpha,
-              request->alpha()));
-    if (!request->has_face()) {
-      return absl::InvalidArgumentError("face is required");
-    }
-    ASSIGN_OR_RETURN(
-        const Positions face,
-        DecodeMesh(*m, request->face(), "face", options_.max_mesh_bytes));
-    std::vector<std::string> expressions(request->expressions().begin(),
-                                         request->expressions().end());
-    ASSIGN_OR_RETURN(
-        NeutralSource neutral,
-        Neutral(*m, request->neutral(), alpha, options_.max_mesh_bytes));
-    RETURN_IF_ERROR(CheckAlive(context));
-    ASSIGN_OR_RETURN(const std::vector<Positions> out,
-                     m->model->GenerateRig(face, expressions, alpha, neutral));
-    if (expressions.empty()) expressions = m->model->expressions();
-    google::protobuf::RepeatedPtrField<v1::Mesh> meshes;
-    RETURN_IF_ERROR(EncodeMeshes(*m, out, enc, &meshes));
-    for (int i = 0; i < meshes.size(); ++i) {
-      v1::RigShape* shape = response->add_shapes();
-      shape->set_expression(expressions[i]);
-      *shape->mutable_mesh() = std::move(meshes[i]);
-    }
-    return absl::OkStatus();
-  });
+  return Run(
+      "GenerateRig", context,
+      [this, context, request, response](CallStats& stats) -> absl::Status {
+        FACETUNE_MODEL_OR_RETURN(m, request->model());
+        ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
+                         OutputEncoding(request->output()));
+        ASSIGN_OR_RETURN(
+            const float alpha,
+            Alpha(request->alpha_set_case() == v1::GenerateRigRequest::kAlpha,
+                  request->alpha()));
+        if (!request->has_face()) {
+          return absl::InvalidArgumentError("face is required");
+        }
+        ASSIGN_OR_RETURN(const Positions face,
+                         DecodeMesh(*m, request->face(), "face",
+                                    options_.max_mesh_bytes, stats));
+        std::vector<std::string> expressions(request->expressions().begin(),
+                                             request->expressions().end());
+        ASSIGN_OR_RETURN(NeutralSource neutral,
+                         Neutral(*m, request->neutral(), alpha,
+                                 options_.max_mesh_bytes, stats));
+        RETURN_IF_ERROR(CheckAlive(context));
+        ASSIGN_OR_RETURN(
+            const std::vector<Positions> out,
+            m->model->GenerateRig(face, expressions, alpha, neutral));
+        if (expressions.empty()) expressions = m->model->expressions();
+        google::protobuf::RepeatedPtrField<v1::Mesh> meshes;
+        RETURN_IF_ERROR(EncodeMeshes(*m, out, enc, &meshes, stats));
+        for (int i = 0; i < meshes.size(); ++i) {
+          v1::RigShape* shape = response->add_shapes();
+          shape->set_expression(expressions[i]);
+          *shape->mutable_mesh() = std::move(meshes[i]);
+        }
+        return absl::OkStatus();
+      });
 }
 
 grpc::ServerUnaryReactor* FaceTuneService::ListModels(
     grpc::CallbackServerContext* context, const v1::ListModelsRequest* request,
     v1::ListModelsResponse* response) {
-  return Run(context, [this, context, request, response]() -> absl::Status {
-    const std::shared_ptr<const ModelRepository::Snapshot> snap =
-        repository_->snapshot();
-    for (const auto& [name, versions] : *snap) {
-      for (auto v = versions.rbegin(); v != versions.rend(); ++v) {
-        FillInfo(*v->second, response->add_models());
-      }
-    }
-    return absl::OkStatus();
-  });
+  return Run(
+      "ListModels", context,
+      [this, context, request, response](CallStats& /*stats*/) -> absl::Status {
+        const std::shared_ptr<const ModelRepository::Snapshot> snap =
+            repository_->snapshot();
+        for (const auto& [name, versions] : *snap) {
+          for (auto v = versions.rbegin(); v != versions.rend(); ++v) {
+            FillInfo(*v->second, response->add_models());
+          }
+        }
+        return absl::OkStatus();
+      });
 }
 
 grpc::ServerUnaryReactor* FaceTuneService::GetModel(
     grpc::CallbackServerContext* context, const v1::GetModelRequest* request,
     v1::GetModelResponse* response) {
-  return Run(context, [this, context, request, response]() -> absl::Status {
-    ASSIGN_OR_RETURN(const std::shared_ptr<const LoadedModel> m,
-                     FindModel(*repository_, request->model()));
-    FillInfo(*m, response->mutable_info());
-    if (!request->omit_template()) {
-      response->mutable_template_mesh()->set_draco(m->template_draco);
-    }
-    return absl::OkStatus();
-  });
+  return Run(
+      "GetModel", context,
+      [this, context, request, response](CallStats& stats) -> absl::Status {
+        ASSIGN_OR_RETURN(const std::shared_ptr<const LoadedModel> m,
+                         FindModel(*repository_, request->model()));
+        FillInfo(*m, response->mutable_info());
+        if (!request->omit_template()) {
+          response->mutable_template_mesh()->set_draco(m->template_draco);
+          stats.bytes_out += static_cast<int64_t>(m->template_draco.size());
+        }
+        return absl::OkStatus();
+      });
 }
 
 #undef FACETUNE_MODEL_OR_RETURN

@@ -1,18 +1,22 @@
 // FaceTuneService: facetune.v1.FaceTune over a ModelRepository, with gRPC's
 // callback API.
 //
-// Every handler does the same five steps: admit the call (UNAVAILABLE while
-// draining, RESOURCE_EXHAUSTED beyond max_inflight), look the model up,
-// validate and decode the request (Draco with the model's template), call
-// one FaceModel method, encode the reply. Errors are absl::Status throughout
-// and become a grpc::Status once, in the handler (ToGrpcStatus). Cancelled or
-// expired calls are stopped before the model call.
+// Every handler does the same five steps: admit the call (UNAUTHENTICATED
+// without the bearer token when one is configured, see server/auth.h;
+// UNAVAILABLE while draining, RESOURCE_EXHAUSTED beyond max_inflight), look the
+// model up, validate and decode the request (Draco with the model's template),
+// call one FaceModel method, encode the reply. Errors are absl::Status
+// throughout and become a grpc::Status once, in the handler (ToGrpcStatus).
+// Cancelled or expired calls are stopped before the model call.
 //
 // Admission runs on gRPC's callback thread; the rest of a call runs on the
 // service's WorkerPool (`workers` threads), so gRPC's threads stay free for
 // health checks and cancellations under load. Admitted calls beyond the
 // workers wait in the pool's queue (bounded by max_inflight); their
 // deadline is checked when a worker takes them.
+//
+// Every call, rejected ones included, is reported to the Metrics given at
+// construction (method, code, latency, mesh bytes; codec times; in-flight).
 //
 // Thread-safety: all methods may be called concurrently.
 #ifndef FACETUNE_SERVER_FACETUNE_SERVICE_H_
@@ -22,9 +26,11 @@
 
 #include <atomic>
 #include <cstdint>
+#include <string>
 
 #include "absl/status/status.h"
 #include "facetune/v1/facetune.grpc.pb.h"
+#include "server/metrics.h"
 #include "server/model_repository.h"
 #include "server/worker_pool.h"
 
@@ -40,6 +46,9 @@ struct FaceTuneServiceOptions {
   int64_t max_mesh_bytes = int64_t{64} << 20;
   // Threads that run admitted calls (decode, model, encode), >= 1.
   int workers = 2;
+  // When not empty, every call must carry "authorization: Bearer <token>"
+  // with this token, or it fails with UNAUTHENTICATED (server/auth.h).
+  std::string bearer_token;
 };
 
 // absl::StatusCode -> grpc::StatusCode, code for code (the canonical codes).
@@ -47,9 +56,9 @@ grpc::Status ToGrpcStatus(const absl::Status& status);
 
 class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
  public:
-  // `repository` must outlive the service.
+  // `repository` and `metrics` (null: none) must outlive the service.
   FaceTuneService(const ModelRepository* repository,
-                  FaceTuneServiceOptions options);
+                  FaceTuneServiceOptions options, Metrics* metrics = nullptr);
 
   // From now on every new call fails with UNAVAILABLE (calls already
   // admitted finish). Idempotent.
@@ -89,13 +98,17 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
 
  private:
   class Admission;
-  // Admits the call, runs `body` and finishes the reactor with its status.
+  // Admits the call, runs `body` (absl::Status(CallStats&)) on the pool,
+  // finishes the reactor with its status and reports the call as `rpc`.
   template <typename Body>
-  grpc::ServerUnaryReactor* Run(grpc::CallbackServerContext* context,
+  grpc::ServerUnaryReactor* Run(const char* rpc,
+                                grpc::CallbackServerContext* context,
                                 Body&& body);
 
   const ModelRepository* const repository_;
   const FaceTuneServiceOptions options_;
+  NoMetrics no_metrics_;
+  Metrics* const metrics_;  // never null
   std::atomic<int> inflight_{0};
   std::atomic<bool> draining_{false};
   WorkerPool pool_;  // last: joined first, while the rest is alive

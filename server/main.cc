@@ -14,12 +14,19 @@
 
 #include <chrono>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <memory>
+#include <sstream>
 #include <string>
 
 #include "CLI/CLI.hpp"
+#include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
+#include "server/auth.h"
+#include "server/metrics_endpoint.h"
 #include "server/model_repository.h"
+#include "server/prometheus_metrics.h"
 #include "server/server.h"
 
 namespace {
@@ -35,7 +42,24 @@ struct Flags {
   int reload_seconds = 10;
   int workers = 0;
   std::string host = "0.0.0.0";
+  std::string tls_cert;
+  std::string tls_key;
+  std::string tls_client_ca;
+  bool tls_require_client_cert = false;
+  std::string auth_token_file;
 };
+
+// The whole of a PEM file named by `flag`; "" for an empty name.
+absl::StatusOr<std::string> ReadPem(const std::string& path, const char* flag) {
+  if (path.empty()) return std::string();
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream bytes;
+  if (!in || !(bytes << in.rdbuf())) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(flag, ": cannot read ", path));
+  }
+  return bytes.str();
+}
 
 // CPUs this process may run on (the affinity mask; a cgroup CPU quota is not
 // visible here: deployments pass --threads from limits.cpu).
@@ -66,21 +90,24 @@ int main(int argc, char** argv) {
       "(facetune.v1.FaceTune, grpc.health.v1, server reflection).\n"
       "Every flag is also read from the environment variable FACETUNE_<NAME> "
       "(upper case, '-' -> '_'); the command line wins.\n"
+      "FACETUNE_AUTH_TOKEN (environment only, never a flag): the bearer "
+      "token, instead of --auth-token-file.\n"
       "SIGTERM/SIGINT: readiness NOT_SERVING, in-flight calls get "
       "--drain-seconds, exit 0."};
-  app.add_option("--port", f.port, "gRPC port (FaceTune, health, reflection)")
+  app.add_option("--port", f.port,
+                 "gRPC port (FaceTune, health, reflection); TLS with "
+                 "--tls-cert")
       ->envname("FACETUNE_PORT")
       ->check(CLI::Range(0, 65535))
       ->capture_default_str();
   app.add_option("--health-port", f.health_port,
-                 "second plaintext port for kubelet gRPC probes (the same "
-                 "server: it carries every service); 0 = none")
+                 "plaintext port with grpc.health.v1 only, for kubelet gRPC "
+                 "probes (they cannot use TLS); 0 = none")
       ->envname("FACETUNE_HEALTH_PORT")
       ->check(CLI::Range(0, 65535))
       ->capture_default_str();
   app.add_option("--metrics-port", f.metrics_port,
-                 "Prometheus /metrics port (accepted; metrics are not "
-                 "implemented yet)")
+                 "Prometheus GET /metrics port (plain HTTP); 0 = none")
       ->envname("FACETUNE_METRICS_PORT")
       ->check(CLI::Range(0, 65535))
       ->capture_default_str();
@@ -120,9 +147,28 @@ int main(int argc, char** argv) {
       ->envname("FACETUNE_WORKERS")
       ->check(CLI::Range(0, 1024))
       ->capture_default_str();
-  app.add_option("--host", f.host, "address to listen on")
+  app.add_option("--host", f.host, "address to listen on (every port)")
       ->envname("FACETUNE_HOST")
       ->capture_default_str();
+  app.add_option("--tls-cert", f.tls_cert,
+                 "PEM certificate chain: TLS on --port (needs --tls-key); "
+                 "unset = plaintext")
+      ->envname("FACETUNE_TLS_CERT");
+  app.add_option("--tls-key", f.tls_key, "PEM private key of --tls-cert")
+      ->envname("FACETUNE_TLS_KEY");
+  app.add_option("--tls-client-ca", f.tls_client_ca,
+                 "PEM CA bundle: client certificates are requested and "
+                 "verified against it (mTLS)")
+      ->envname("FACETUNE_TLS_CLIENT_CA");
+  app.add_flag("--tls-require-client-cert", f.tls_require_client_cert,
+               "refuse TLS clients without a valid certificate (needs "
+               "--tls-client-ca)")
+      ->envname("FACETUNE_TLS_REQUIRE_CLIENT_CERT");
+  app.add_option("--auth-token-file", f.auth_token_file,
+                 "file holding the bearer token FaceTune calls must send as "
+                 "'authorization: Bearer <token>' (health and reflection stay "
+                 "open); unset and no FACETUNE_AUTH_TOKEN = no auth")
+      ->envname("FACETUNE_AUTH_TOKEN_FILE");
   CLI11_PARSE(app, argc, argv);
 
   FLAGS_logtostderr = true;
@@ -136,10 +182,45 @@ int main(int argc, char** argv) {
             << f.max_inflight << ", drain " << f.drain_seconds
             << " s, reload every " << f.reload_seconds << " s, "
             << (f.workers > 0 ? f.workers : threads) << " workers";
+
+  facetune::server::ServerOptions so;
+  {
+    auto cert = ReadPem(f.tls_cert, "--tls-cert");
+    auto key = ReadPem(f.tls_key, "--tls-key");
+    auto ca = ReadPem(f.tls_client_ca, "--tls-client-ca");
+    for (const auto* r : {&cert, &key, &ca}) {
+      if (!r->ok()) {
+        LOG(ERROR) << r->status();
+        return 1;
+      }
+    }
+    so.tls.cert_chain_pem = *std::move(cert);
+    so.tls.private_key_pem = *std::move(key);
+    so.tls.client_ca_pem = *std::move(ca);
+    so.tls.require_client_cert = f.tls_require_client_cert;
+  }
+  absl::StatusOr<std::string> token = facetune::server::LoadBearerToken(
+      f.auth_token_file, std::getenv("FACETUNE_AUTH_TOKEN"));
+  if (!token.ok()) {
+    LOG(ERROR) << token.status();
+    return 1;
+  }
+  so.service.bearer_token = *std::move(token);
+
+  // Before the repository: it reports model loads from its poll thread.
+  facetune::server::PrometheusMetrics metrics;
+  std::unique_ptr<facetune::server::MetricsEndpoint> metrics_endpoint;
   if (f.metrics_port != 0) {
-    LOG(WARNING) << "--metrics-port " << f.metrics_port
-                 << ": Prometheus metrics are not implemented yet; nothing "
-                    "listens there";
+    facetune::server::MetricsEndpointOptions mo;
+    mo.host = f.host;
+    mo.port = f.metrics_port;
+    auto e = facetune::server::MetricsEndpoint::Start(
+        mo, [&metrics] { return metrics.Render(); });
+    if (!e.ok()) {
+      LOG(ERROR) << e.status();
+      return 1;
+    }
+    metrics_endpoint = *std::move(e);
   }
 
   facetune::server::ModelRepositoryOptions ro;
@@ -159,14 +240,17 @@ int main(int argc, char** argv) {
             << ((*repo)->size() == 0 ? "; not ready until one is published"
                                      : "");
 
-  facetune::server::ServerOptions so;
   so.address = absl::StrCat(f.host, ":", f.port);
   if (f.health_port != 0 && f.health_port != f.port) {
     so.health_address = absl::StrCat(f.host, ":", f.health_port);
   }
+  if (so.tls.enabled() && so.health_address.empty()) {
+    LOG(WARNING) << "TLS is on and there is no --health-port: kubelet gRPC "
+                    "probes cannot use TLS";
+  }
   so.service.max_inflight = f.max_inflight;
   so.service.workers = f.workers > 0 ? f.workers : threads;
-  auto server = facetune::server::Server::Start(repo->get(), so);
+  auto server = facetune::server::Server::Start(repo->get(), so, &metrics);
   if (!server.ok()) {
     LOG(ERROR) << server.status();
     return 1;
@@ -176,6 +260,18 @@ int main(int argc, char** argv) {
                     ? std::string()
                     : absl::StrCat(", health on ", f.host, ":",
                                    (*server)->health_port()))
+            << (metrics_endpoint == nullptr
+                    ? std::string()
+                    : absl::StrCat(", metrics on http://", f.host, ":",
+                                   metrics_endpoint->port(), "/metrics"))
+            << "; TLS "
+            << (!so.tls.enabled()            ? "off"
+                : so.tls.require_client_cert ? "on, client certificate required"
+                : !so.tls.client_ca_pem.empty()
+                    ? "on, client certificates verified"
+                    : "on")
+            << ", bearer-token auth "
+            << (so.service.bearer_token.empty() ? "off" : "on")
             << "; ready: " << ((*server)->ready() ? "yes" : "no");
 
   int sig = 0;

@@ -6,6 +6,7 @@
 
 #include <mutex>
 #include <utility>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 
@@ -16,35 +17,67 @@ namespace facetune::server {
 // the server goes away.
 struct Server::Readiness {
   std::mutex mu;
-  grpc::HealthCheckServiceInterface* health = nullptr;  // null: stopped
+  // The main server's and the health server's; empty: stopped.
+  std::vector<grpc::HealthCheckServiceInterface*> health;
+  Metrics* metrics = nullptr;  // told about every swap until Shutdown()
   bool draining = false;
   bool have_models = false;
   bool ready = false;  // what "facetune.v1.FaceTune" was last set to
 
   void Update() {  // mu held
-    if (health == nullptr) return;
     ready = have_models && !draining;
-    health->SetServingStatus(kFaceTuneServiceName, ready);
+    for (auto* h : health) h->SetServingStatus(kFaceTuneServiceName, ready);
   }
 };
 
+namespace {
+
+absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MainCredentials(
+    const TlsOptions& tls) {
+  if (tls.cert_chain_pem.empty() != tls.private_key_pem.empty()) {
+    return absl::InvalidArgumentError(
+        "TLS needs both a certificate chain and its private key");
+  }
+  if (!tls.enabled()) {
+    if (!tls.client_ca_pem.empty() || tls.require_client_cert) {
+      return absl::InvalidArgumentError(
+          "client certificate options need TLS (a certificate and key)");
+    }
+    return grpc::InsecureServerCredentials();
+  }
+  if (tls.require_client_cert && tls.client_ca_pem.empty()) {
+    return absl::InvalidArgumentError(
+        "requiring client certificates needs the client CA");
+  }
+  grpc::SslServerCredentialsOptions o(
+      tls.client_ca_pem.empty()
+          ? GRPC_SSL_DONT_REQUEST_CLIENT_CERTIFICATE
+          : (tls.require_client_cert
+                 ? GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY
+                 : GRPC_SSL_REQUEST_CLIENT_CERTIFICATE_AND_VERIFY));
+  o.pem_root_certs = tls.client_ca_pem;
+  o.pem_key_cert_pairs.push_back({tls.private_key_pem, tls.cert_chain_pem});
+  return grpc::SslServerCredentials(o);
+}
+
+}  // namespace
+
 absl::StatusOr<std::unique_ptr<Server>> Server::Start(
-    ModelRepository* repository, const ServerOptions& options) {
+    ModelRepository* repository, const ServerOptions& options,
+    Metrics* metrics) {
+  absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> creds =
+      MainCredentials(options.tls);
+  if (!creds.ok()) return creds.status();
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
 
   std::unique_ptr<Server> s(new Server());
   s->repository_ = repository;
   s->readiness_ = std::make_shared<Readiness>();
-  s->service_ = std::make_unique<FaceTuneService>(repository, options.service);
+  s->service_ =
+      std::make_unique<FaceTuneService>(repository, options.service, metrics);
   grpc::ServerBuilder builder;
-  builder.AddListeningPort(options.address, grpc::InsecureServerCredentials(),
-                           &s->port_);
-  if (!options.health_address.empty()) {
-    builder.AddListeningPort(options.health_address,
-                             grpc::InsecureServerCredentials(),
-                             &s->health_port_);
-  }
+  builder.AddListeningPort(options.address, *creds, &s->port_);
   // gRPC sets SO_REUSEPORT by default: a second server on a busy port would
   // share it silently. Refuse instead.
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
@@ -52,23 +85,43 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(
   builder.SetMaxSendMessageSize(options.max_message_bytes);
   builder.RegisterService(s->service_.get());
   s->server_ = builder.BuildAndStart();
-  if (s->server_ == nullptr || s->port_ == 0 ||
-      (!options.health_address.empty() && s->health_port_ == 0)) {
-    return absl::UnavailableError(
-        absl::StrCat("cannot listen on ", options.address,
-                     options.health_address.empty() ? "" : " and ",
-                     options.health_address, " (in use or not an address?)"));
+  if (s->server_ == nullptr || s->port_ == 0) {
+    return absl::UnavailableError(absl::StrCat(
+        "cannot listen on ", options.address,
+        options.tls.enabled() ? " (in use, not an address, or TLS material "
+                                "gRPC rejects?)"
+                              : " (in use or not an address?)"));
+  }
+  if (!options.health_address.empty()) {
+    // Health only: the default health service, no FaceTune.
+    grpc::ServerBuilder hb;
+    hb.AddListeningPort(options.health_address,
+                        grpc::InsecureServerCredentials(), &s->health_port_);
+    hb.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
+    s->health_server_ = hb.BuildAndStart();
+    if (s->health_server_ == nullptr || s->health_port_ == 0) {
+      return absl::UnavailableError(
+          absl::StrCat("cannot listen on ", options.health_address,
+                       " (health port; in use or not an address?)"));
+    }
   }
   {
     std::lock_guard<std::mutex> lock(s->readiness_->mu);
-    s->readiness_->health = s->server_->GetHealthCheckService();
-    s->readiness_->health->SetServingStatus("", true);
+    s->readiness_->health.push_back(s->server_->GetHealthCheckService());
+    if (s->health_server_ != nullptr) {
+      s->readiness_->health.push_back(
+          s->health_server_->GetHealthCheckService());
+    }
+    for (auto* h : s->readiness_->health) h->SetServingStatus("", true);
     s->readiness_->have_models = repository->size() > 0;
     s->readiness_->Update();
+    s->readiness_->metrics = metrics;
+    if (metrics != nullptr) metrics->ModelsLoaded(*repository->snapshot());
   }
   repository->SetOnSwap(
       [r = s->readiness_](const ModelRepository::Snapshot& snap) {
         std::lock_guard<std::mutex> lock(r->mu);
+        if (r->metrics != nullptr) r->metrics->ModelsLoaded(snap);
         r->have_models = !snap.empty();
         r->Update();
       });
@@ -93,8 +146,14 @@ void Server::Shutdown(std::chrono::system_clock::time_point deadline) {
   service_->StartDraining();
   server_->Shutdown(deadline);
   server_->Wait();
+  // Probes see the main server's drain until it has stopped.
+  if (health_server_ != nullptr) {
+    health_server_->Shutdown(std::chrono::system_clock::now());
+    health_server_->Wait();
+  }
   std::lock_guard<std::mutex> lock(readiness_->mu);
-  readiness_->health = nullptr;
+  readiness_->health.clear();
+  readiness_->metrics = nullptr;
 }
 
 }  // namespace facetune::server

@@ -5,9 +5,11 @@
 // Health: "" is SERVING from Start() on; "facetune.v1.FaceTune" is SERVING
 // while at least one model is loaded and the server is not draining.
 //
-// The health port is a second listening port of the same grpc::Server, so it
-// carries every service, in plaintext, like the main port (there is no TLS
-// yet); kubelet probes use it so that the main port can later require TLS.
+// The main port is plaintext, TLS or mutual TLS (ServerOptions::tls). The
+// health port is a second, plaintext grpc::Server that carries
+// grpc.health.v1 only (and reflection, a process-wide plugin), mirroring the
+// main server's statuses: kubelet gRPC probes cannot speak TLS, and
+// FaceTune calls must not bypass TLS or auth through it.
 //
 // Process-wide effects: Start() calls grpc::EnableDefaultHealthCheckService
 // and grpc::reflection::InitProtoReflectionServerBuilderPlugin, both global
@@ -23,18 +25,36 @@
 
 #include "absl/status/statusor.h"
 #include "server/facetune_service.h"
+#include "server/metrics.h"
 #include "server/model_repository.h"
 
 namespace facetune::server {
 
 inline constexpr char kFaceTuneServiceName[] = "facetune.v1.FaceTune";
 
+// TLS for the main port: PEM text, not file names (main() reads the files).
+struct TlsOptions {
+  // Server certificate chain and private key; both empty: plaintext.
+  std::string cert_chain_pem;
+  std::string private_key_pem;
+  // CAs that client certificates must chain to; empty: no client
+  // certificates are requested. With it, a client certificate that is sent
+  // is verified.
+  std::string client_ca_pem;
+  // Mutual TLS: a handshake without a valid client certificate fails.
+  // Requires client_ca_pem.
+  bool require_client_cert = false;
+
+  bool enabled() const { return !cert_chain_pem.empty(); }
+};
+
 struct ServerOptions {
   // Main listening address, e.g. "0.0.0.0:8080"; port 0 picks a free one
   // (see port()).
   std::string address = "0.0.0.0:8080";
-  // Health port address; empty: none.
+  // Health port address (plaintext, health only); empty: none.
   std::string health_address;
+  TlsOptions tls;
   // Largest message received or sent, bytes: 64 MiB of mesh plus room for
   // the rest of the request.
   int max_message_bytes = (64 << 20) + (1 << 20);
@@ -43,11 +63,16 @@ struct ServerOptions {
 
 class Server {
  public:
-  // Builds and starts the server over `repository` (which must outlive it)
-  // and hooks readiness to its reloads. Unavailable when a port cannot be
-  // bound.
+  // Builds and starts the server over `repository` (which must outlive
+  // it), reporting to `metrics` (null: none; used until Shutdown()), and hooks
+  // readiness and the model metrics to the repository's reloads.
+  // InvalidArgument for inconsistent TLS options (a certificate without a
+  // key or the reverse, a required client certificate without a CA; PEM
+  // contents are checked by gRPC when it binds); Unavailable when a port
+  // cannot be bound or the TLS material is rejected.
   static absl::StatusOr<std::unique_ptr<Server>> Start(
-      ModelRepository* repository, const ServerOptions& options);
+      ModelRepository* repository, const ServerOptions& options,
+      Metrics* metrics = nullptr);
   ~Server();  // Shutdown() with no grace if still running
 
   int port() const { return port_; }
@@ -68,6 +93,7 @@ class Server {
   ModelRepository* repository_ = nullptr;
   std::unique_ptr<FaceTuneService> service_;
   std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<grpc::Server> health_server_;  // null without a health port
   std::shared_ptr<Readiness> readiness_;
   int port_ = 0;
   int health_port_ = 0;

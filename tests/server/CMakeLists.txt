@@ -20,3 +20,17 @@ target_compile_options(server_binary_test PRIVATE -Wno-unused-parameter -Wno-ped
 target_compile_definitions(server_binary_test PRIVATE
   FACETUNE_SERVER_BINARY="$<TARGET_FILE:facetune-server>")
 add_dependencies(server_binary_test facetune-server)
+
+# Metrics (HTTP endpoint, Prometheus series from real calls), bearer-token
+# auth and TLS / mTLS (certificates made with the openssl CLI at test time).
+facetune_test(server_metrics_test
+  SOURCES metrics_test.cc server_test_util.cc
+  LIBS facetune_server_lib facetune_model_testing facetune_bundle facetune_mesh
+    GTest::gmock)
+target_compile_options(server_metrics_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
+
+facetune_test(server_auth_tls_test
+  SOURCES auth_tls_test.cc server_test_util.cc
+  LIBS facetune_server_lib facetune_model_testing facetune_bundle
+    GTest::gmock)
+target_compile_options(server_auth_tls_test PRIVATE -Wno-unused-parameter -Wno-pedantic)

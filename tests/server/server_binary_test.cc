@@ -1,6 +1,9 @@
 // End to end: the real facetune-server binary on loopback ports, configured
 // through the environment (deploy/README.md's contract), with a real bundle:
-// health transitions, a Transfer, hot reload, SIGTERM -> exit 0.
+// health transitions, a Transfer, hot reload, /metrics scraped over TCP from
+// the process that has libtorch, OpenBLAS and glog loaded (where
+// prometheus-cpp's civetweb Exposer cannot start its threads), bearer-token
+// auth, TLS and mTLS from files, SIGTERM -> exit 0.
 #include <arpa/inet.h>
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
@@ -11,6 +14,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -31,6 +35,8 @@
 namespace facetune::server {
 namespace {
 
+using ::facetune::server::testing::Http;
+using ::facetune::server::testing::PromSample;
 using ::facetune::server::testing::TempRepository;
 
 // A port that was free a moment ago.
@@ -81,9 +87,43 @@ bool WaitFor(const std::function<bool()>& f, std::chrono::seconds limit) {
   return f();
 }
 
-TEST(ServerBinaryTest, HealthTransferReloadAndSigterm) {
+// Sends SIGTERM and expects exit 0 within 20 s.
+void StopAndExpectZero(pid_t pid) {
+  ASSERT_EQ(kill(pid, SIGTERM), 0);
+  int status = 0;
+  pid_t done = 0;
+  EXPECT_TRUE(WaitFor(
+      [&] {
+        done = waitpid(pid, &status, WNOHANG);
+        return done == pid;
+      },
+      std::chrono::seconds(20)));
+  if (done != pid) {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+  }
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+}
+
+v1::TransferRequest SmileRequest() {
+  v1::TransferRequest req;
+  req.mutable_model()->set_name("ict");
+  Mesh face;
+  face.positions = facetune::testing::IctTestModel().faces[1];
+  DracoEncodeOptions o;
+  o.method = DracoMethod::kPositionsOnly;
+  req.add_contents()->set_draco(*EncodeDraco(face, o));
+  req.mutable_style()->set_expression("smile");
+  return req;
+}
+
+constexpr char kToken[] = "binary-test-token";
+
+TEST(ServerBinaryTest, HealthTransferReloadMetricsAuthAndSigterm) {
   TempRepository dir;
-  const int port = FreePort(), health_port = FreePort();
+  const int port = FreePort(), health_port = FreePort(),
+            metrics_port = FreePort();
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
@@ -93,7 +133,8 @@ TEST(ServerBinaryTest, HealthTransferReloadAndSigterm) {
     setenv("FACETUNE_THREADS", "1", 1);
     setenv("FACETUNE_MAX_INFLIGHT", "4", 1);
     setenv("FACETUNE_DRAIN_SECONDS", "5", 1);
-    setenv("FACETUNE_METRICS_PORT", "0", 1);
+    setenv("FACETUNE_METRICS_PORT", std::to_string(metrics_port).c_str(), 1);
+    setenv("FACETUNE_AUTH_TOKEN", kToken, 1);
     execl(FACETUNE_SERVER_BINARY, FACETUNE_SERVER_BINARY, "--host", "127.0.0.1",
           "--reload-seconds", "1", static_cast<char*>(nullptr));
     _exit(127);
@@ -125,17 +166,31 @@ TEST(ServerBinaryTest, HealthTransferReloadAndSigterm) {
       WaitFor([&] { return HealthStatus(health, "facetune.v1.FaceTune") == 1; },
               std::chrono::seconds(30)));
 
+  // /metrics answers in this process (libtorch loaded) and knows the model.
+  auto scrape = Http(metrics_port, "GET", "/metrics");
+  ASSERT_EQ(scrape.status, 200) << scrape.headers;
+  EXPECT_EQ(PromSample(scrape.body,
+                       "facetune_model_info{name=\"ict\",version=\"2\"}"),
+            1);
+  EXPECT_GT(
+      PromSample(scrape.body,
+                 "facetune_model_load_seconds{name=\"ict\",version=\"2\"}"),
+      0);
+  const std::string ok_series =
+      "facetune_requests_total{code=\"OK\",rpc=\"Transfer\"}";
+  EXPECT_TRUE(std::isnan(PromSample(scrape.body, ok_series)));  // no call yet
+
   auto stub = v1::FaceTune::NewStub(main_channel);
-  v1::TransferRequest req;
-  req.mutable_model()->set_name("ict");
-  Mesh face;
-  face.positions = facetune::testing::IctTestModel().faces[1];
-  DracoEncodeOptions o;
-  o.method = DracoMethod::kPositionsOnly;
-  req.add_contents()->set_draco(*EncodeDraco(face, o));
-  req.mutable_style()->set_expression("smile");
+  const v1::TransferRequest req = SmileRequest();
   v1::TransferResponse r;
+  {
+    grpc::ClientContext ctx;  // no token
+    const grpc::Status s = stub->Transfer(&ctx, req, &r);
+    EXPECT_EQ(s.error_code(), grpc::StatusCode::UNAUTHENTICATED)
+        << s.error_message();
+  }
   grpc::ClientContext ctx;
+  ctx.AddMetadata("authorization", absl::StrCat("Bearer ", kToken));
   const grpc::Status s = stub->Transfer(&ctx, req, &r);
   ASSERT_TRUE(s.ok()) << s.error_message();
   EXPECT_EQ(r.model().version(), 2);
@@ -145,21 +200,95 @@ TEST(ServerBinaryTest, HealthTransferReloadAndSigterm) {
                   facetune::testing::IctTestModel().contents.template_mesh)
                   .ok());
 
-  ASSERT_EQ(kill(pid, SIGTERM), 0);
-  int status = 0;
-  pid_t done = 0;
-  EXPECT_TRUE(WaitFor(
-      [&] {
-        done = waitpid(pid, &status, WNOHANG);
-        return done == pid;
-      },
-      std::chrono::seconds(20)));
-  if (done != pid) {
-    kill(pid, SIGKILL);
-    waitpid(pid, &status, 0);
+  scrape = Http(metrics_port, "GET", "/metrics");
+  ASSERT_EQ(scrape.status, 200);
+  const std::string& m = scrape.body;
+  EXPECT_EQ(PromSample(m, ok_series), 1);
+  EXPECT_EQ(PromSample(m,
+                       "facetune_requests_total{code=\"UNAUTHENTICATED\","
+                       "rpc=\"Transfer\"}"),
+            1);
+  EXPECT_EQ(PromSample(m,
+                       "facetune_request_duration_seconds_bucket{rpc="
+                       "\"Transfer\",le=\"+Inf\"}"),
+            2);
+  EXPECT_EQ(PromSample(m,
+                       "facetune_request_duration_seconds_count{rpc="
+                       "\"Transfer\"}"),
+            2);
+  EXPECT_GT(PromSample(m,
+                       "facetune_request_duration_seconds_sum{rpc="
+                       "\"Transfer\"}"),
+            0);
+  EXPECT_EQ(PromSample(m,
+                       "facetune_mesh_received_bytes_total{rpc="
+                       "\"Transfer\"}"),
+            static_cast<double>(req.contents(0).draco().size()));
+  EXPECT_EQ(PromSample(m,
+                       "facetune_codec_duration_seconds_count{op="
+                       "\"encode\"}"),
+            1);
+  EXPECT_EQ(PromSample(m, "facetune_inflight_requests"), 0);
+
+  StopAndExpectZero(pid);
+}
+
+// TLS with a required client certificate, configured from the environment;
+// the health port stays plaintext.
+TEST(ServerBinaryTest, MutualTlsFromTheEnvironment) {
+  TempRepository dir;
+  testing::TestPki pki;
+  ASSERT_TRUE(testing::MakeTestPki(dir.root(), &pki));
+  dir.AddModel("ict", 1);
+  const int port = FreePort(), health_port = FreePort();
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    setenv("FACETUNE_PORT", std::to_string(port).c_str(), 1);
+    setenv("FACETUNE_HEALTH_PORT", std::to_string(health_port).c_str(), 1);
+    setenv("FACETUNE_METRICS_PORT", "0", 1);
+    setenv("FACETUNE_MODEL_REPOSITORY", dir.root().c_str(), 1);
+    setenv("FACETUNE_THREADS", "1", 1);
+    setenv("FACETUNE_TLS_CERT", pki.server_cert.c_str(), 1);
+    setenv("FACETUNE_TLS_KEY", pki.server_key.c_str(), 1);
+    setenv("FACETUNE_TLS_CLIENT_CA", pki.ca_cert.c_str(), 1);
+    setenv("FACETUNE_TLS_REQUIRE_CLIENT_CERT", "true", 1);
+    execl(FACETUNE_SERVER_BINARY, FACETUNE_SERVER_BINARY, "--host", "127.0.0.1",
+          static_cast<char*>(nullptr));
+    _exit(127);
   }
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0);
+  auto health = grpc::CreateChannel(absl::StrCat("127.0.0.1:", health_port),
+                                    grpc::InsecureChannelCredentials());
+  EXPECT_TRUE(
+      WaitFor([&] { return HealthStatus(health, "facetune.v1.FaceTune") == 1; },
+              std::chrono::seconds(30)));
+  auto channel = [&](bool with_cert) {
+    grpc::SslCredentialsOptions o;
+    o.pem_root_certs = testing::ReadFileOrDie(pki.ca_cert);
+    if (with_cert) {
+      o.pem_cert_chain = testing::ReadFileOrDie(pki.client_cert);
+      o.pem_private_key = testing::ReadFileOrDie(pki.client_key);
+    }
+    grpc::ChannelArguments args;
+    args.SetSslTargetNameOverride("localhost");
+    return grpc::CreateCustomChannel(absl::StrCat("127.0.0.1:", port),
+                                     grpc::SslCredentials(o), args);
+  };
+  auto list = [](const std::shared_ptr<grpc::Channel>& ch) {
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() +
+                     std::chrono::seconds(10));
+    v1::ListModelsResponse r;
+    return v1::FaceTune::NewStub(ch)->ListModels(&ctx, {}, &r);
+  };
+  const grpc::Status with_cert = list(channel(true));
+  EXPECT_TRUE(with_cert.ok()) << with_cert.error_message();
+  EXPECT_EQ(list(channel(false)).error_code(), grpc::StatusCode::UNAVAILABLE);
+  EXPECT_NE(list(grpc::CreateChannel(absl::StrCat("127.0.0.1:", port),
+                                     grpc::InsecureChannelCredentials()))
+                .error_code(),
+            grpc::StatusCode::OK);
+  StopAndExpectZero(pid);
 }
 
 TEST(ServerBinaryTest, BadRepositoryExitsNonZero) {

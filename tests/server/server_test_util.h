@@ -1,6 +1,8 @@
 // Test helpers for tests/server: a temporary model repository filled with
 // tests/core/model's IctTestModel bundle (real ICT template, untrained
-// generator; about 0.5 s to build once per process).
+// generator; about 0.5 s to build once per process), an HTTP/1.0 GET over
+// loopback, a Prometheus text-format lookup, and a throwaway PKI made with
+// the openssl CLI.
 #ifndef FACETUNE_TESTS_SERVER_SERVER_TEST_UTIL_H_
 #define FACETUNE_TESTS_SERVER_SERVER_TEST_UTIL_H_
 
@@ -27,6 +29,33 @@ class TempRepository {
  private:
   std::string root_;
 };
+
+// One HTTP/1.0 request to 127.0.0.1:`port`; status -1 when nothing came
+// back (refused, closed, 10 s timeout).
+struct HttpResponse {
+  int status = -1;
+  std::string headers;  // the status line and headers
+  std::string body;
+};
+HttpResponse Http(int port, const std::string& method, const std::string& path);
+
+// The value of the sample `series` (name and labels exactly as rendered,
+// e.g. `facetune_requests_total{code="OK",rpc="Transfer"}`) in a Prometheus
+// text page; NaN when absent.
+double PromSample(const std::string& text, const std::string& series);
+
+// A CA, a server certificate for localhost / 127.0.0.1 and a client
+// certificate signed by it, and a client certificate from another CA, as
+// PEM files in `dir` (EC P-256, one day), made with `openssl`.
+struct TestPki {
+  std::string ca_cert, server_cert, server_key, client_cert, client_key,
+      other_client_cert, other_client_key;  // file paths
+};
+// False (and a message on stderr) when openssl fails.
+bool MakeTestPki(const std::string& dir, TestPki* pki);
+
+// The whole file; aborts when it cannot be read.
+std::string ReadFileOrDie(const std::string& path);
 
 }  // namespace facetune::server::testing
 

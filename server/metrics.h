@@ -1,0 +1,53 @@
+// Metrics: what FaceTuneService and Server report about their work, as a
+// small interface so that the service neither owns nor names a metrics
+// library (PrometheusMetrics in server/prometheus_metrics.h implements it;
+// tests may record calls). No registry is global: main() builds one
+// PrometheusMetrics and passes it down.
+//
+// Thread-safety: implementations must accept calls from any thread at once.
+#ifndef FACETUNE_SERVER_METRICS_H_
+#define FACETUNE_SERVER_METRICS_H_
+
+#include <cstdint>
+
+#include "absl/status/status.h"
+#include "absl/strings/string_view.h"
+#include "server/model_repository.h"
+
+namespace facetune::server {
+
+enum class CodecOp { kDecode, kEncode };
+
+class Metrics {
+ public:
+  virtual ~Metrics() = default;
+
+  // An in-flight slot was taken (+1) or given back (-1).
+  virtual void AddInflight(int delta) = 0;
+  // One facetune.v1.FaceTune call (`rpc` is the method name, e.g.
+  // "Transfer") finished with `code` after `seconds` (handler entry to
+  // Finish; rejected calls included), having received `mesh_bytes_in` bytes
+  // of Draco meshes to decode and sent `mesh_bytes_out`.
+  virtual void CallFinished(absl::string_view rpc, absl::StatusCode code,
+                            double seconds, int64_t mesh_bytes_in,
+                            int64_t mesh_bytes_out) = 0;
+  // One Draco mesh decoded or encoded in `seconds` (failures included).
+  virtual void CodecTime(CodecOp op, double seconds) = 0;
+  // The models loaded now: called once when the server starts and after
+  // every repository swap.
+  virtual void ModelsLoaded(const ModelRepository::Snapshot& snapshot) = 0;
+};
+
+// Does nothing: the service's default.
+class NoMetrics final : public Metrics {
+ public:
+  void AddInflight(int) override {}
+  void CallFinished(absl::string_view, absl::StatusCode, double, int64_t,
+                    int64_t) override {}
+  void CodecTime(CodecOp, double) override {}
+  void ModelsLoaded(const ModelRepository::Snapshot&) override {}
+};
+
+}  // namespace facetune::server
+
+#endif  // FACETUNE_SERVER_METRICS_H_
