@@ -1,3 +1,20 @@
-add_executable(facetune main.cc convert.cc)
-target_link_libraries(facetune PRIVATE facetune_mesh CLI11::CLI11 facetune_warnings)
+# client/: the `facetune` CLI. facetune_client_lib holds everything but
+# main() (the RPC client, the subcommands, batch jobs, channel setup) so that
+# tests/client can drive it against an in-process server.
+add_library(facetune_client_lib
+  convert.cc
+  rpc_client.cc
+  commands.cc
+  batch.cc
+  channel.cc)
+target_include_directories(facetune_client_lib PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facetune_client_lib
+  PUBLIC facetune_mesh facetune_proto gRPC::grpc++ absl::status absl::statusor
+    absl::synchronization
+  PRIVATE facetune_util nlohmann_json::nlohmann_json absl::strings
+    facetune_warnings)
+
+add_executable(facetune main.cc)
+target_link_libraries(facetune PRIVATE facetune_client_lib CLI11::CLI11
+  absl::strings facetune_warnings)
 install(TARGETS facetune RUNTIME DESTINATION bin)

@@ -2,3 +2,28 @@
 add_test(NAME client.convert_e2e
   COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
     bash ${CMAKE_CURRENT_SOURCE_DIR}/convert_e2e_test.sh $<TARGET_FILE:facetune>)
+
+# The client functions (every subcommand, batch, retries, token, balancing)
+# against the real server library in-process, on loopback.
+facetune_test(client_test
+  SOURCES client_test.cc ../server/server_test_util.cc
+  LIBS facetune_client_lib facetune_server_lib facetune_model_testing
+    facetune_bundle facetune_mesh facetune_util nlohmann_json::nlohmann_json
+    GTest::gmock)
+target_compile_options(client_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
+
+# Writes the test bundle into a model repository, for end-to-end scripts
+# that start the real facetune-server binary.
+add_executable(write_test_bundle write_test_bundle.cc)
+target_link_libraries(write_test_bundle PRIVATE facetune_model_testing
+  facetune_bundle facetune_warnings)
+target_compile_options(write_test_bundle PRIVATE -Wno-unused-parameter -Wno-pedantic)
+
+# End-to-end: the real facetune-server binary on a loopback port and the real
+# facetune binary: models, transfer, rig, a batch with a failing job, resume.
+add_test(NAME client.rpc_e2e
+  COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/rpc_e2e_test.sh
+      $<TARGET_FILE:facetune> $<TARGET_FILE:facetune-server>
+      $<TARGET_FILE:write_test_bundle>)
+set_tests_properties(client.rpc_e2e PROPERTIES TIMEOUT 300)
