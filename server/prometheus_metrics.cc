@@ -6,6 +6,8 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "facetune/v1/facetune.pb.h"
+#include "google/protobuf/descriptor.h"
 
 namespace facetune::server {
 namespace {
@@ -77,7 +79,23 @@ PrometheusMetrics::PrometheusMetrics()
                       .Name("facetune_model_load_seconds")
                       .Help("time to load a model version (read, build, "
                             "template encoding)")
-                      .Register(*registry_)) {}
+                      .Register(*registry_)) {
+  const google::protobuf::ServiceDescriptor* service =
+      v1::TransferRequest::descriptor()->file()->FindServiceByName("FaceTune");
+  for (int i = 0; service != nullptr && i < service->method_count(); ++i) {
+    const std::string& rpc = service->method(i)->name();
+    rpcs_.emplace(rpc, MakeRpcSeries(rpc));
+  }
+}
+
+PrometheusMetrics::RpcSeries PrometheusMetrics::MakeRpcSeries(
+    const std::string& rpc) {
+  RpcSeries s;
+  s.latency = &latency_.Add({{"rpc", rpc}}, LatencyBuckets());
+  s.bytes_in = &bytes_in_.Add({{"rpc", rpc}});
+  s.bytes_out = &bytes_out_.Add({{"rpc", rpc}});
+  return s;
+}
 
 void PrometheusMetrics::AddInflight(int delta) { inflight_.Increment(delta); }
 
@@ -89,11 +107,11 @@ void PrometheusMetrics::CallFinished(absl::string_view rpc,
   // absl's canonical code names are gRPC's ("OK", "INVALID_ARGUMENT", ...).
   requests_.Add({{"rpc", method}, {"code", absl::StatusCodeToString(code)}})
       .Increment();
-  latency_.Add({{"rpc", method}}, LatencyBuckets()).Observe(seconds);
-  bytes_in_.Add({{"rpc", method}})
-      .Increment(static_cast<double>(mesh_bytes_in));
-  bytes_out_.Add({{"rpc", method}})
-      .Increment(static_cast<double>(mesh_bytes_out));
+  const auto it = rpcs_.find(rpc);
+  const RpcSeries s = it != rpcs_.end() ? it->second : MakeRpcSeries(method);
+  s.latency->Observe(seconds);
+  s.bytes_in->Increment(static_cast<double>(mesh_bytes_in));
+  s.bytes_out->Increment(static_cast<double>(mesh_bytes_out));
 }
 
 void PrometheusMetrics::CodecTime(CodecOp op, double seconds) {

@@ -15,6 +15,9 @@
 //   facetune_model_info{name,version}               gauge, always 1
 //   facetune_model_load_seconds{name,version}       gauge
 //
+// The per-method series of every facetune.v1.FaceTune method exist (at 0)
+// from construction on.
+//
 // Thread-safety: every method may be called from any thread.
 #ifndef FACETUNE_SERVER_PROMETHEUS_METRICS_H_
 #define FACETUNE_SERVER_PROMETHEUS_METRICS_H_
@@ -26,6 +29,7 @@
 #include <prometheus/registry.h>
 
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -65,6 +69,17 @@ class PrometheusMetrics final : public Metrics {
   prometheus::Gauge& models_loaded_;
   prometheus::Family<prometheus::Gauge>& model_info_;
   prometheus::Family<prometheus::Gauge>& model_load_;
+
+  // The series of one FaceTune method, made once (Family::Add builds a
+  // metric on every call, even for labels that exist).
+  struct RpcSeries {
+    prometheus::Histogram* latency = nullptr;
+    prometheus::Counter* bytes_in = nullptr;
+    prometheus::Counter* bytes_out = nullptr;
+  };
+  RpcSeries MakeRpcSeries(const std::string& rpc);
+  // Every method of facetune.v1.FaceTune; immutable after construction.
+  std::map<std::string, RpcSeries, std::less<>> rpcs_;
 
   struct ModelSeries {
     prometheus::Gauge* info = nullptr;

@@ -144,6 +144,22 @@ TEST(ServerPrometheusMetricsTest, ServiceCallsModelsAndCodecAreReported) {
                           grpc::InsecureChannelCredentials()));
 
   std::string text = metrics.Render();
+  // Per-method series exist, at 0, for every method before any call.
+  for (const char* rpc : {"Encode", "Decode", "Transfer", "Neutralize",
+                          "Interpolate", "GenerateRig", "ListModels",
+                          "GetModel"}) {
+    EXPECT_EQ(PromSample(text,
+                         absl::StrCat("facetune_request_duration_seconds_count"
+                                      "{rpc=\"",
+                                      rpc, "\"}")),
+              0)
+        << rpc;
+    EXPECT_EQ(PromSample(text, absl::StrCat("facetune_mesh_sent_bytes_total"
+                                            "{rpc=\"",
+                                            rpc, "\"}")),
+              0)
+        << rpc;
+  }
   EXPECT_EQ(PromSample(text, "facetune_models_loaded"), 2);
   EXPECT_EQ(PromSample(text, "facetune_model_info{name=\"ict\",version=\"1\"}"),
             1);
