@@ -84,7 +84,9 @@ int FreePort() {
 
 // A real repository (ict versions 1 and 3) and server.
 struct Backend {
-  explicit Backend(const std::string& address = "127.0.0.1:0") {
+  explicit Backend(const std::string& address = "127.0.0.1:0",
+                   const server::TlsOptions& tls = {},
+                   const std::string& token = "") {
     dir.AddModel("ict", 1);
     dir.AddModel("ict", 3);
     ModelRepositoryOptions ro;
@@ -95,6 +97,8 @@ struct Backend {
     ServerOptions so;
     so.address = address;
     so.service.workers = 2;
+    so.service.bearer_token = token;
+    so.tls = tls;
     auto s = Server::Start(repo.get(), so);
     EXPECT_TRUE(s.ok()) << s.status();
     server = *std::move(s);
@@ -797,6 +801,59 @@ TEST_F(ClientTest, RoundRobinSpreadsCallsOverEveryAddress) {
   FaceTuneClient first_client(first_stub.get(), co);
   for (int i = 0; i < 10; ++i) ASSERT_TRUE(first_client.ListModels().ok());
   EXPECT_EQ(std::max(c.service.calls(), d.service.calls()), 10);
+}
+
+TEST_F(ClientTest, MutualTlsAndBearerToken) {
+  const std::string pki_dir = Path("pki");
+  fs::create_directories(pki_dir);
+  server::testing::TestPki pki;
+  ASSERT_TRUE(server::testing::MakeTestPki(pki_dir, &pki));
+  server::TlsOptions tls;
+  tls.cert_chain_pem = server::testing::ReadFileOrDie(pki.server_cert);
+  tls.private_key_pem = server::testing::ReadFileOrDie(pki.server_key);
+  tls.client_ca_pem = server::testing::ReadFileOrDie(pki.ca_cert);
+  tls.require_client_cert = true;
+  Backend secure("127.0.0.1:0", tls, "t0ken");
+
+  ChannelOptions o;
+  o.target = absl::StrCat("localhost:", secure.server->port());
+  o.ca_file = pki.ca_cert;
+  o.cert_file = pki.client_cert;
+  o.key_file = pki.client_key;
+  auto channel = MakeChannel(o);
+  ASSERT_TRUE(channel.ok()) << channel.status();
+  auto stub = v1::FaceTune::NewStub(*channel);
+  ClientOptions co = Raw();
+  co.token = "t0ken";
+  FaceTuneClient client(stub.get(), co);
+  TransferCommand c;
+  c.input = WriteFace(1, "face.obj");
+  c.output = Path("out.obj");
+  c.expression = "smile";
+  ASSERT_TRUE(RunTransfer(client, c).ok());
+  EXPECT_EQ(ReadBack(c.output).num_vertices(), 6706);
+
+  // Without the token: UNAUTHENTICATED, not retried.
+  co.token.clear();
+  co.retry.retries = 3;
+  FaceTuneClient anonymous(stub.get(), co);
+  auto r = anonymous.ListModels();
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kUnauthenticated)
+      << r.status();
+  EXPECT_EQ(anonymous.attempts(), 1);
+
+  // Without a client certificate the handshake fails.
+  ChannelOptions no_cert = o;
+  no_cert.cert_file.clear();
+  no_cert.key_file.clear();
+  auto plain_channel = MakeChannel(no_cert);
+  ASSERT_TRUE(plain_channel.ok());
+  auto plain_stub = v1::FaceTune::NewStub(*plain_channel);
+  co.token = "t0ken";
+  co.retry.retries = 0;
+  FaceTuneClient no_cert_client(plain_stub.get(), co);
+  EXPECT_EQ(no_cert_client.ListModels().status().code(),
+            absl::StatusCode::kUnavailable);
 }
 
 TEST_F(ClientTest, DnsTargetWithRoundRobinReachesTheServer) {
