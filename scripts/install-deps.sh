@@ -27,6 +27,8 @@ packages=(
   libcli11-dev nlohmann-json3-dev
   # Tests and benchmarks.
   libgtest-dev libgmock-dev googletest libbenchmark-dev
+  # The Python client test (tests/python) and TLS test certificates.
+  python3 python3-grpcio python3-grpc-tools openssl
 )
 
 SUDO=""
