@@ -48,7 +48,7 @@ struct ConnectionFlags {
 };
 
 void AddConnectionFlags(CLI::App* cmd, ConnectionFlags* f) {
-  cmd->add_option("--server", f->channel.target,
+  cmd->add_option("--server,--target", f->channel.target,
                   "gRPC target: host:port, dns:///host:port (every address "
                   "of the name, round-robin), ipv4:a:p,b:p, unix:path")
       ->envname("FACETUNE_SERVER")
