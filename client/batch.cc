@@ -220,6 +220,7 @@ class Progress {
           now - last_draw_ > std::chrono::milliseconds(100)) {
         last_draw_ = now;
         DrawBar(done);
+        drawn_final_ = done == total_;
       }
     }
   }
@@ -227,7 +228,7 @@ class Progress {
   void Finish() {
     absl::MutexLock lock(&mu_);
     if (style_ == ProgressStyle::kBar) {
-      DrawBar(ok_ + failed_ + skipped_);
+      if (!drawn_final_) DrawBar(ok_ + failed_ + skipped_);
       out_ << "\n";
       out_.flush();
     }
@@ -269,6 +270,7 @@ class Progress {
   int failed_ ABSL_GUARDED_BY(mu_) = 0;
   int skipped_ ABSL_GUARDED_BY(mu_) = 0;
   Clock::time_point last_draw_ ABSL_GUARDED_BY(mu_);
+  bool drawn_final_ ABSL_GUARDED_BY(mu_) = false;
 };
 
 // The file whose existence marks the job done.

@@ -83,7 +83,7 @@ absl::Status RunEncode(FaceTuneClient& client, const EncodeCommand& command,
 // decode: codes file -> faces.
 
 struct DecodeCommand {
-  ModelSelection model;  // empty name: the codes file's model
+  ModelSelection model;  // empty name: the codes file's model and version
   std::string codes;     // codes file
   // One mesh file per code, in order.
   std::vector<std::string> outputs;

@@ -234,7 +234,9 @@ int main(int argc, char** argv) {
   // decode ------------------------------------------------------------------
   fc::DecodeCommand decode;
   CLI::App* decode_cmd = app.add_subcommand(
-      "decode", "Faces from a codes file (Decode), one output per code");
+      "decode",
+      "Faces from a codes file (Decode), one output per code; the model is "
+      "the codes file's unless --model or --version is given");
   AddConnectionFlags(decode_cmd, &conn);
   AddModelFlags(decode_cmd, &conn, /*with_bits=*/true);
   decode_cmd->add_option("codes", decode.codes, "codes file (from encode)")
@@ -243,10 +245,6 @@ int main(int argc, char** argv) {
   decode_cmd->add_option("outputs", decode.outputs,
                          "mesh files to write, one per code in order")
       ->required();
-  bool decode_use_file_model = false;
-  decode_cmd->add_flag("--file-model", decode_use_file_model,
-                       "use the model named in the codes file instead of "
-                       "--model/--version");
 
   // transfer ----------------------------------------------------------------
   fc::TransferCommand transfer;
@@ -441,7 +439,10 @@ int main(int argc, char** argv) {
     status = fc::RunEncode(client, encode, std::cout);
   } else if (cmd == decode_cmd) {
     decode.model = conn.model;
-    if (decode_use_file_model) decode.model.name.clear();
+    if (decode_cmd->get_option("--model")->count() == 0 &&
+        decode_cmd->get_option("--version")->count() == 0) {
+      decode.model.name.clear();  // the codes file's model
+    }
     decode.output = conn.output;
     status = fc::RunDecode(client, decode);
   } else if (cmd == transfer_cmd) {

@@ -4,13 +4,17 @@ add_test(NAME client.convert_e2e
     bash ${CMAKE_CURRENT_SOURCE_DIR}/convert_e2e_test.sh $<TARGET_FILE:facetune>)
 
 # The client functions (every subcommand, batch, retries, token, balancing)
-# against the real server library in-process, on loopback.
-facetune_test(client_test
-  SOURCES client_test.cc ../server/server_test_util.cc
-  LIBS facetune_client_lib facetune_server_lib facetune_model_testing
-    facetune_bundle facetune_mesh facetune_util nlohmann_json::nlohmann_json
-    GTest::gmock)
+# against the real server library in-process, on loopback. Registered like
+# facetune_test() but with a "client." prefix, so `ctest -R client` runs
+# them with the end-to-end tests.
+add_executable(client_test client_test.cc ../server/server_test_util.cc)
+target_link_libraries(client_test PRIVATE facetune_client_lib
+  facetune_server_lib facetune_model_testing facetune_bundle facetune_mesh
+  facetune_util nlohmann_json::nlohmann_json GTest::gmock facetune_testing
+  GTest::gtest_main facetune_warnings)
 target_compile_options(client_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
+gtest_discover_tests(client_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "client."
+  PROPERTIES ENVIRONMENT "FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}")
 
 # Writes the test bundle into a model repository, for end-to-end scripts
 # that start the real facetune-server binary.

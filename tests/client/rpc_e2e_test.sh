@@ -87,6 +87,17 @@ for e in neutral smile jaw_open; do
 done
 grep -q '"base": "neutral.drc"' "$tmp/rig/rig.json" || fail "rig.json: $(cat "$tmp/rig/rig.json")"
 
+# encode -> decode (the codes file's model), neutralize, interpolate.
+"$cli" encode "${srv[@]}" "$data/identity/identity003.obj" "$data/identity/identity004.obj" \
+  -o "$tmp/codes.json" || fail "encode"
+grep -q '"version": 1' "$tmp/codes.json" || fail "codes file: $(head -c 300 "$tmp/codes.json")"
+"$cli" decode "${srv[@]}" "$tmp/codes.json" "$tmp/dec3.obj" "$tmp/dec4.off" || fail "decode"
+"$cli" convert "$tmp/dec4.off" "$tmp/dec4.obj" | grep -q "6706 vertices" || fail "decode output"
+"$cli" neutralize "${srv[@]}" "$data/identity/identity003.obj" "$tmp/neutral.obj" || fail "neutralize"
+"$cli" interpolate "${srv[@]}" "$data/identity/identity003.obj" "$tmp/codes.json" \
+  "$tmp/interp" --t 0,0.5,1 --space both --format ply || fail "interpolate"
+[ -s "$tmp/interp/002.ply" ] && [ ! -e "$tmp/interp/003.ply" ] || fail "interpolate outputs"
+
 # batch: a CSV jobs file with one failing job -> exit 1 and the failure listed.
 mkdir -p "$tmp/batch"
 {
