@@ -11,3 +11,24 @@ add_executable(train_bench train_bench.cc)
 target_link_libraries(train_bench PRIVATE facetune_training facetune_data
   facetune_testing_data benchmark::benchmark facetune_warnings)
 target_compile_options(train_bench PRIVATE -Wno-unused-parameter -Wno-pedantic)
+
+# facetune-loadgen: closed-loop Transfer load on facetune-server against the
+# in-process model call (docs/benchmarks.md, "Service").
+add_executable(facetune-loadgen load_gen.cc)
+target_link_libraries(facetune-loadgen PRIVATE facetune_model facetune_bundle
+  facetune_mesh facetune_proto facetune_testing_data gRPC::grpc++
+  CLI11::CLI11 nlohmann_json::nlohmann_json absl::str_format torch
+  facetune_warnings)
+# ATen/Parallel.h (at::set_num_threads) trips -Wpedantic and -Wextra.
+target_compile_options(facetune-loadgen PRIVATE -Wno-unused-parameter -Wno-pedantic)
+
+# A few seconds of load at concurrency 2 on the real server binary, so that
+# the load generator does not rot.
+if(FACETUNE_BUILD_TESTS AND TARGET write_test_bundle)
+  add_test(NAME bench.loadgen_smoke
+    COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+      bash ${CMAKE_CURRENT_SOURCE_DIR}/loadgen_smoke_test.sh
+        $<TARGET_FILE:facetune-loadgen> $<TARGET_FILE:facetune-server>
+        $<TARGET_FILE:write_test_bundle>)
+  set_tests_properties(bench.loadgen_smoke PROPERTIES TIMEOUT 60)
+endif()

@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# facetune-loadgen against the real facetune-server binary that it starts on
+# loopback: 2 s at concurrency 2 with the test bundle (tests/core/model's
+# untrained generator over the ICT template), the in-process baseline, the
+# JSON report. Checks plumbing, not speed.
+#
+#   loadgen_smoke_test.sh FACETUNE_LOADGEN FACETUNE_SERVER WRITE_TEST_BUNDLE
+set -euo pipefail
+loadgen="$1"
+server_bin="$2"
+write_bundle="$3"
+: "${FACETUNE_DATA_DIR:?}"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+fail() {
+  echo "FAIL: $*" >&2
+  [ -f "$tmp/server.log" ] && { echo "--- server log" >&2; tail -20 "$tmp/server.log" >&2; }
+  exit 1
+}
+
+"$loadgen" --help | grep -q -- "--concurrency" || fail "--help lacks --concurrency"
+set +e
+"$loadgen" --duration 1 > /dev/null 2>&1; rc=$?
+set -e
+[ "$rc" -eq 2 ] || fail "no --target / --server-binary exits $rc, not 2"
+
+"$write_bundle" "$tmp/models" ict 1 > /dev/null
+out=$("$loadgen" --server-binary "$server_bin" --model-repository "$tmp/models" \
+  --server-log "$tmp/server.log" --threads 1 --concurrency 2 --duration 2 \
+  --warmup 0.5 --model-seconds 1 --expression smile --min-ok 1 \
+  --json "$tmp/out.json") || fail "loadgen exit code: $out"
+echo "$out"
+echo "$out" | grep -q "^2 .* OK " || fail "no OK row in the table"
+echo "$out" | grep -q "FaceModel::Transfer" || fail "no in-process row"
+echo "$out" | grep -q "server memory: VmRSS" || fail "no server memory line"
+python3 - "$tmp/out.json" <<'PY' || fail "JSON report"
+import json, sys
+r = json.load(open(sys.argv[1]))
+level = r["levels"][0]
+assert level["concurrency"] == 2, level
+ok = level["codes"]["OK"]
+assert ok["count"] > 0 and ok["p50_ms"] > 0 and ok["max_ms"] >= ok["p99_ms"], ok
+assert sum(b["count"] for b in ok["histogram"]) == ok["count"], ok["histogram"]
+assert level["throughput_per_s_median"] > 0
+assert r["in_process"]["model"]["count"] > 0
+assert r["server_memory"]["vmhwm_kb"] > 0
+assert r["server"]["exit_code"] == 0, r["server"]
+assert r["workload"]["vertices"] == 6706
+print("json ok:", ok["count"], "OK calls, p50", round(ok["p50_ms"], 2), "ms")
+PY
+echo "loadgen smoke: all checks passed"
