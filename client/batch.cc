@@ -32,8 +32,8 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-const char* const kColumns[] = {"input",        "output",      "expression",
-                                "style_mesh",   "alpha",       "neutral_face",
+const char* const kColumns[] = {"input",      "output", "expression",
+                                "style_mesh", "alpha",  "neutral_face",
                                 "expressions"};
 
 bool IsKnownColumn(const std::string& name) {
@@ -64,8 +64,8 @@ absl::StatusOr<std::vector<std::string>> SplitCsvLine(const std::string& line) {
       quoted = was_quoted = true;
       field.clear();
     } else if (c == ',') {
-      fields.push_back(was_quoted ? field
-                                  : std::string(absl::StripAsciiWhitespace(field)));
+      fields.push_back(
+          was_quoted ? field : std::string(absl::StripAsciiWhitespace(field)));
       field.clear();
       was_quoted = false;
     } else {
@@ -116,8 +116,8 @@ absl::Status SetField(BatchJob* job, const std::string& key,
     }
     job->alpha = alpha;
   } else {
-    return absl::InvalidArgumentError(absl::StrCat("unknown column '", key,
-                                                   "'"));
+    return absl::InvalidArgumentError(
+        absl::StrCat("unknown column '", key, "'"));
   }
   return absl::OkStatus();
 }
@@ -137,8 +137,7 @@ absl::Status SetJsonField(BatchJob* job, const std::string& key,
   if (key == "expressions" && value.is_array()) {
     for (const json& e : value) {
       if (!e.is_string()) {
-        return absl::InvalidArgumentError(
-            "\"expressions\" must hold strings");
+        return absl::InvalidArgumentError("\"expressions\" must hold strings");
       }
       job->expressions.push_back(e.get<std::string>());
     }
@@ -188,9 +187,15 @@ class Progress {
             double seconds) {
     absl::MutexLock lock(&mu_);
     switch (outcome) {
-      case Outcome::kOk: ++ok_; break;
-      case Outcome::kFailed: ++failed_; break;
-      case Outcome::kSkipped: ++skipped_; break;
+      case Outcome::kOk:
+        ++ok_;
+        break;
+      case Outcome::kFailed:
+        ++failed_;
+        break;
+      case Outcome::kSkipped:
+        ++skipped_;
+        break;
     }
     const int done = ok_ + failed_ + skipped_;
     if (style_ == ProgressStyle::kLines) {
@@ -201,8 +206,7 @@ class Progress {
         out_ << "ok " << job.input << " -> " << job.output << " (" << ms
              << ")\n";
       } else if (outcome == Outcome::kSkipped) {
-        out_ << "skipped " << job.input << " (" << job.output
-             << " exists)\n";
+        out_ << "skipped " << job.input << " (" << job.output << " exists)\n";
       } else {
         out_ << "FAILED " << job.origin << " (" << job.input
              << "): " << absl::StatusCodeToString(status.code()) << ": "
@@ -211,7 +215,8 @@ class Progress {
       out_.flush();
     } else if (style_ == ProgressStyle::kBar) {
       if (outcome == Outcome::kFailed) {
-        out_ << "\r\033[K" << "FAILED " << job.origin << " (" << job.input
+        out_ << "\r\033[K"
+             << "FAILED " << job.origin << " (" << job.input
              << "): " << absl::StatusCodeToString(status.code()) << ": "
              << status.message() << "\n";
       }
@@ -241,12 +246,11 @@ class Progress {
     const int processed = ok_ + failed_;
     const double rate = elapsed > 0 ? processed / elapsed : 0;
     const int remaining = total_ - done;
-    const double eta =
-        processed > 0 ? remaining * (elapsed / processed) : -1.0;
+    const double eta = processed > 0 ? remaining * (elapsed / processed) : -1.0;
     const int filled =
-        total_ > 0 ? static_cast<int>(static_cast<int64_t>(bar_width_) * done /
-                                      total_)
-                   : bar_width_;
+        total_ > 0
+            ? static_cast<int>(static_cast<int64_t>(bar_width_) * done / total_)
+            : bar_width_;
     std::string bar(filled, '#');
     bar.append(bar_width_ - filled, '.');
     char line[256];
@@ -298,7 +302,8 @@ absl::Status RunJob(FaceTuneClient& client, const BatchOptions& options,
   const BatchJobDefaults& d = options.defaults;
   NeutralSelection neutral;
   neutral.face = job.neutral_face.empty() ? d.neutral_face : job.neutral_face;
-  const std::optional<float> alpha = job.alpha.has_value() ? job.alpha : d.alpha;
+  const std::optional<float> alpha =
+      job.alpha.has_value() ? job.alpha : d.alpha;
   switch (options.rpc) {
     case BatchRpc::kTransfer: {
       RETURN_IF_ERROR(MakeParent(job.output));
@@ -366,10 +371,14 @@ absl::StatusOr<BatchRpc> ParseBatchRpc(const std::string& name) {
 
 const char* BatchRpcName(BatchRpc rpc) {
   switch (rpc) {
-    case BatchRpc::kTransfer: return "transfer";
-    case BatchRpc::kNeutralize: return "neutralize";
-    case BatchRpc::kRig: return "rig";
-    case BatchRpc::kEncode: return "encode";
+    case BatchRpc::kTransfer:
+      return "transfer";
+    case BatchRpc::kNeutralize:
+      return "neutralize";
+    case BatchRpc::kRig:
+      return "rig";
+    case BatchRpc::kEncode:
+      return "encode";
   }
   return "?";
 }
@@ -378,8 +387,8 @@ absl::StatusOr<std::vector<BatchJob>> ReadJobsFile(const std::string& path) {
   const std::string ext = LowerExtension(path);
   const bool csv = ext == "csv";
   if (!csv && ext != "jsonl" && ext != "ndjson") {
-    return absl::InvalidArgumentError(absl::StrCat(
-        path, ": jobs files are .csv or .jsonl (by extension)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": jobs files are .csv or .jsonl (by extension)"));
   }
   ASSIGN_OR_RETURN(const std::string text,
                    ReadFileToString(path, int64_t{1} << 30));
@@ -405,16 +414,15 @@ absl::StatusOr<std::vector<BatchJob>> ReadJobsFile(const std::string& path) {
         for (std::string& f : *fields) {
           f = absl::AsciiStrToLower(f);
           if (!IsKnownColumn(f)) {
-            return error(absl::InvalidArgumentError(absl::StrCat(
-                "unknown column '", f,
-                "' (input, output, expression, style_mesh, alpha, "
-                "neutral_face, expressions)")));
+            return error(absl::InvalidArgumentError(
+                absl::StrCat("unknown column '", f,
+                             "' (input, output, expression, style_mesh, alpha, "
+                             "neutral_face, expressions)")));
           }
         }
         header = *std::move(fields);
         if (std::find(header.begin(), header.end(), "input") == header.end() ||
-            std::find(header.begin(), header.end(), "output") ==
-                header.end()) {
+            std::find(header.begin(), header.end(), "output") == header.end()) {
           return error(absl::InvalidArgumentError(
               "the header row needs 'input' and 'output' columns"));
         }
@@ -454,8 +462,8 @@ absl::StatusOr<std::vector<BatchJob>> ReadJobsFile(const std::string& path) {
 }
 
 absl::StatusOr<std::vector<BatchJob>> JobsFromInputs(
-    const std::string& dir_or_glob, const std::string& output_dir,
-    BatchRpc rpc, const std::string& format) {
+    const std::string& dir_or_glob, const std::string& output_dir, BatchRpc rpc,
+    const std::string& format) {
   std::vector<std::string> inputs;
   std::error_code ec;
   if (fs::is_directory(dir_or_glob, ec)) {
@@ -521,7 +529,8 @@ absl::StatusOr<BatchSummary> RunBatchJobs(FaceTuneClient& client,
   // Validate every job before calling anything.
   std::map<std::string, std::string> outputs;  // normalized output -> origin
   for (const BatchJob& job : jobs) {
-    const std::string key = fs::absolute(job.output).lexically_normal().string();
+    const std::string key =
+        fs::absolute(job.output).lexically_normal().string();
     auto [it, inserted] = outputs.emplace(key, job.origin);
     if (!inserted) {
       return absl::InvalidArgumentError(
@@ -551,8 +560,7 @@ absl::StatusOr<BatchSummary> RunBatchJobs(FaceTuneClient& client,
 
   // Which jobs run; the others are skipped.
   std::vector<bool> skip(jobs.size(), false);
-  Progress report(options.progress, summary.total, options.bar_width,
-                  progress);
+  Progress report(options.progress, summary.total, options.bar_width, progress);
   bool any_to_run = false;
   for (size_t i = 0; i < jobs.size(); ++i) {
     std::error_code ec;
@@ -585,14 +593,14 @@ absl::StatusOr<BatchSummary> RunBatchJobs(FaceTuneClient& client,
       results[i] = RunJob(client, options, jobs[i]);
       const double seconds =
           std::chrono::duration<double>(Clock::now() - t0).count();
-      report.Done(jobs[i],
-                  results[i].ok() ? Progress::Outcome::kOk
-                                  : Progress::Outcome::kFailed,
-                  results[i], seconds);
+      report.Done(
+          jobs[i],
+          results[i].ok() ? Progress::Outcome::kOk : Progress::Outcome::kFailed,
+          results[i], seconds);
     }
   };
-  const int threads = std::max(
-      1, std::min(options.concurrency, static_cast<int>(jobs.size())));
+  const int threads =
+      std::max(1, std::min(options.concurrency, static_cast<int>(jobs.size())));
   std::vector<std::thread> pool;
   pool.reserve(threads);
   for (int t = 0; t < threads; ++t) pool.emplace_back(worker);

@@ -77,8 +77,8 @@ absl::StatusOr<std::vector<BatchJob>> ReadJobsFile(const std::string& path);
 // Jobs for every input of a directory or glob (see above). NotFound when
 // nothing matches.
 absl::StatusOr<std::vector<BatchJob>> JobsFromInputs(
-    const std::string& dir_or_glob, const std::string& output_dir,
-    BatchRpc rpc, const std::string& format);
+    const std::string& dir_or_glob, const std::string& output_dir, BatchRpc rpc,
+    const std::string& format);
 
 enum class ProgressStyle { kNone, kLines, kBar };
 
@@ -111,8 +111,8 @@ struct BatchSummary {
   int ok = 0;
   int failed = 0;
   int skipped = 0;
-  double seconds = 0;       // wall time of the whole batch
-  int64_t retries = 0;      // call retries made during the batch
+  double seconds = 0;                  // wall time of the whole batch
+  int64_t retries = 0;                 // call retries made during the batch
   std::vector<BatchFailure> failures;  // in job order
 };
 

@@ -17,9 +17,9 @@ absl::StatusOr<std::string> ResolveLbPolicy(const ChannelOptions& options) {
   if (options.lb == "round_robin" || options.lb == "pick_first") {
     return options.lb;
   }
-  return absl::InvalidArgumentError(absl::StrCat(
-      "unknown load-balancing policy '", options.lb,
-      "' (round_robin or pick_first)"));
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown load-balancing policy '", options.lb,
+                   "' (round_robin or pick_first)"));
 }
 
 absl::StatusOr<grpc::ChannelArguments> MakeChannelArguments(

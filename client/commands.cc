@@ -44,9 +44,8 @@ absl::Status CheckCount(const char* rpc, int got, int expected) {
 absl::StatusOr<v1::Codes> CodeAt(const std::string& path, int index) {
   ASSIGN_OR_RETURN(CodesFile file, ReadCodesFile(path));
   if (index < 0 || index >= static_cast<int>(file.codes.size())) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(path, ": no code ", index, " (the file has ",
-                     file.codes.size(), ")"));
+    return absl::InvalidArgumentError(absl::StrCat(
+        path, ": no code ", index, " (the file has ", file.codes.size(), ")"));
   }
   return file.codes[index];
 }
@@ -139,8 +138,8 @@ absl::StatusOr<CodesFile> ReadCodesFile(const std::string& path) {
     for (const char* key : {"content", "style"}) {
       const auto values = entry.find(key);
       if (values == entry.end() || !values->is_array()) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            path, ": codes[", i, "] has no \"", key, "\" array"));
+        return absl::InvalidArgumentError(
+            absl::StrCat(path, ": codes[", i, "] has no \"", key, "\" array"));
       }
       auto* out = std::string(key) == "content" ? code.mutable_content()
                                                 : code.mutable_style();
@@ -167,7 +166,8 @@ absl::Status WriteCodesFile(const CodesFile& codes, const std::string& path,
     const v1::Codes& c = codes.codes[i];
     json entry;
     if (i < codes.inputs.size()) entry["input"] = codes.inputs[i];
-    entry["content"] = std::vector<float>(c.content().begin(), c.content().end());
+    entry["content"] =
+        std::vector<float>(c.content().begin(), c.content().end());
     entry["style"] = std::vector<float>(c.style().begin(), c.style().end());
     list.push_back(std::move(entry));
   }
@@ -209,14 +209,14 @@ absl::Status RunModels(FaceTuneClient& client, const ModelsCommand& command,
     }
     out << std::left << std::setw(20) << "NAME" << std::setw(9) << "VERSION"
         << std::setw(10) << "VERTICES" << std::setw(11) << "TRIANGLES"
-        << std::setw(9) << "CONTENT" << std::setw(7) << "STYLE"
-        << std::setw(7) << "UNITS" << "EXPRESSIONS\n";
+        << std::setw(9) << "CONTENT" << std::setw(7) << "STYLE" << std::setw(7)
+        << "UNITS"
+        << "EXPRESSIONS\n";
     for (const v1::ModelInfo& m : list.models()) {
       out << std::left << std::setw(20) << m.model().name() << std::setw(9)
           << m.model().version() << std::setw(10) << m.vertex_count()
-          << std::setw(11) << m.face_count() << std::setw(9)
-          << m.content_size() << std::setw(7) << m.style_size()
-          << std::setw(7) << m.units()
+          << std::setw(11) << m.face_count() << std::setw(9) << m.content_size()
+          << std::setw(7) << m.style_size() << std::setw(7) << m.units()
           << absl::StrJoin(m.expressions(), ",") << "\n";
     }
     return absl::OkStatus();
@@ -233,9 +233,9 @@ absl::Status RunModels(FaceTuneClient& client, const ModelsCommand& command,
     decode.validate.reject_degenerate_faces = false;
     auto mesh = DecodeDraco(response.template_mesh().draco(), decode);
     if (!mesh.ok()) {
-      return absl::Status(mesh.status().code(),
-                          absl::StrCat("GetModel: template: ",
-                                       mesh.status().message()));
+      return absl::Status(
+          mesh.status().code(),
+          absl::StrCat("GetModel: template: ", mesh.status().message()));
     }
     RETURN_IF_ERROR(WriteMesh(command.template_output, *mesh));
   }
@@ -252,8 +252,8 @@ absl::Status RunModels(FaceTuneClient& client, const ModelsCommand& command,
   }
   out << "model:       " << m.model().name() << " version "
       << m.model().version() << "\n"
-      << "template:    " << m.vertex_count() << " vertices, "
-      << m.face_count() << " triangles, units " << m.units() << "\n"
+      << "template:    " << m.vertex_count() << " vertices, " << m.face_count()
+      << " triangles, units " << m.units() << "\n"
       << "codes:       content " << m.content_size() << ", style "
       << m.style_size() << "\n"
       << "expressions: " << absl::StrJoin(m.expressions(), ", ") << "\n";
@@ -279,9 +279,9 @@ absl::Status RunEncode(FaceTuneClient& client, const EncodeCommand& command,
   }
   ASSIGN_OR_RETURN(const v1::EncodeResponse response, client.Encode(request));
   if (response.codes_size() != request.meshes_size()) {
-    return absl::InternalError(absl::StrCat(
-        "Encode: the server returned ", response.codes_size(),
-        " codes, expected ", request.meshes_size()));
+    return absl::InternalError(
+        absl::StrCat("Encode: the server returned ", response.codes_size(),
+                     " codes, expected ", request.meshes_size()));
   }
   CodesFile file;
   file.model = response.model();
@@ -293,9 +293,9 @@ absl::Status RunEncode(FaceTuneClient& client, const EncodeCommand& command,
 absl::Status RunDecode(FaceTuneClient& client, const DecodeCommand& command) {
   ASSIGN_OR_RETURN(const CodesFile file, ReadCodesFile(command.codes));
   if (command.outputs.size() != file.codes.size()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        command.codes, " holds ", file.codes.size(), " codes but ",
-        command.outputs.size(), " output files were given"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(command.codes, " holds ", file.codes.size(), " codes but ",
+                     command.outputs.size(), " output files were given"));
   }
   v1::DecodeRequest request;
   *request.mutable_model() =
@@ -315,8 +315,7 @@ absl::Status RunDecode(FaceTuneClient& client, const DecodeCommand& command) {
 absl::Status RunTransfer(FaceTuneClient& client,
                          const TransferCommand& command) {
   const int sources = !command.expression.empty() +
-                      !command.style_mesh.empty() +
-                      !command.style_code.empty();
+                      !command.style_mesh.empty() + !command.style_code.empty();
   if (sources != 1) {
     return absl::InvalidArgumentError(
         "transfer: give exactly one of --expression, --style-mesh and "
@@ -341,8 +340,8 @@ absl::Status RunTransfer(FaceTuneClient& client,
   }
   if (command.alpha.has_value()) request.set_alpha(*command.alpha);
   if (!command.neutral.face.empty() || !command.neutral.code.empty()) {
-    RETURN_IF_ERROR(
-        SetNeutral(client, request.model(), command.neutral, request.mutable_neutral()));
+    RETURN_IF_ERROR(SetNeutral(client, request.model(), command.neutral,
+                               request.mutable_neutral()));
   }
   SetOutput(command.output_options, request.mutable_output());
   request.set_return_codes(!command.codes_output.empty());
@@ -371,8 +370,8 @@ absl::Status RunNeutralize(FaceTuneClient& client,
       *request.add_meshes()->mutable_draco(),
       client.ReadWireMesh(command.input, request.model(), &triangles));
   if (!command.neutral.face.empty() || !command.neutral.code.empty()) {
-    RETURN_IF_ERROR(
-        SetNeutral(client, request.model(), command.neutral, request.mutable_neutral()));
+    RETURN_IF_ERROR(SetNeutral(client, request.model(), command.neutral,
+                               request.mutable_neutral()));
   }
   SetOutput(command.output_options, request.mutable_output());
   ASSIGN_OR_RETURN(const v1::NeutralizeResponse response,
@@ -388,9 +387,9 @@ absl::Status RunInterpolate(FaceTuneClient& client,
   v1::InterpolateRequest request;
   *request.mutable_model() = Ref(command.model);
   Triangles triangles, end_triangles;
-  ASSIGN_OR_RETURN(*request.mutable_start(),
-                   ReadEndpoint(client, request.model(), command.start,
-                                &triangles));
+  ASSIGN_OR_RETURN(
+      *request.mutable_start(),
+      ReadEndpoint(client, request.model(), command.start, &triangles));
   ASSIGN_OR_RETURN(
       *request.mutable_end(),
       ReadEndpoint(client, request.model(), command.end, &end_triangles));
@@ -421,9 +420,8 @@ absl::Status RunInterpolate(FaceTuneClient& client,
     std::snprintf(name, sizeof(name), "%03d.", i);
     const std::string path =
         (fs::path(command.output_dir) / (name + command.format)).string();
-    RETURN_IF_ERROR(
-        client.WriteWireMesh(response.meshes(i), response.model(), path,
-                             triangles));
+    RETURN_IF_ERROR(client.WriteWireMesh(response.meshes(i), response.model(),
+                                         path, triangles));
     if (written != nullptr) written->push_back(path);
   }
   return absl::OkStatus();
@@ -439,17 +437,16 @@ absl::Status RunRig(FaceTuneClient& client, const RigCommand& command) {
   for (const std::string& e : command.expressions) request.add_expressions(e);
   if (command.alpha.has_value()) request.set_alpha(*command.alpha);
   if (!command.neutral.face.empty() || !command.neutral.code.empty()) {
-    RETURN_IF_ERROR(
-        SetNeutral(client, request.model(), command.neutral, request.mutable_neutral()));
+    RETURN_IF_ERROR(SetNeutral(client, request.model(), command.neutral,
+                               request.mutable_neutral()));
   }
   SetOutput(command.output_options, request.mutable_output());
   RETURN_IF_ERROR(MakeDirectory(command.output_dir));
   ASSIGN_OR_RETURN(const v1::GenerateRigResponse response,
                    client.GenerateRig(request));
   if (!command.expressions.empty()) {
-    RETURN_IF_ERROR(
-        CheckCount("GenerateRig", response.shapes_size(),
-                   static_cast<int>(command.expressions.size())));
+    RETURN_IF_ERROR(CheckCount("GenerateRig", response.shapes_size(),
+                               static_cast<int>(command.expressions.size())));
   }
   json shapes = json::array();
   std::string base;

@@ -96,8 +96,8 @@ absl::Status RunDecode(FaceTuneClient& client, const DecodeCommand& command);
 // Style and neutral references shared by transfer, neutralize and rig.
 
 struct NeutralSelection {
-  std::string face;        // mesh file: its style code is the neutral
-  std::string code;        // codes file: its code_index's style
+  std::string face;  // mesh file: its style code is the neutral
+  std::string code;  // codes file: its code_index's style
   int code_index = 0;
 };
 

@@ -212,8 +212,9 @@ int main(int argc, char** argv) {
   AddConnectionFlags(models_cmd, &conn);
   models_cmd->add_option("--model", models.name,
                          "describe this model (GetModel)");
-  models_cmd->add_option("--version", models.version,
-                         "with --model: the version (0 = newest)")
+  models_cmd
+      ->add_option("--version", models.version,
+                   "with --model: the version (0 = newest)")
       ->check(CLI::NonNegativeNumber);
   models_cmd->add_option("--template", models.template_output,
                          "with --model: write the template mesh here");
@@ -227,8 +228,9 @@ int main(int argc, char** argv) {
   AddModelFlags(encode_cmd, &conn, /*with_bits=*/false);
   encode_cmd->add_option("inputs", encode.inputs, "face mesh files")
       ->required();
-  encode_cmd->add_option("-o,--out", encode.output,
-                         "codes file to write ('-' = stdout)")
+  encode_cmd
+      ->add_option("-o,--out", encode.output,
+                   "codes file to write ('-' = stdout)")
       ->capture_default_str();
 
   // decode ------------------------------------------------------------------
@@ -242,8 +244,9 @@ int main(int argc, char** argv) {
   decode_cmd->add_option("codes", decode.codes, "codes file (from encode)")
       ->required()
       ->check(CLI::ExistingFile);
-  decode_cmd->add_option("outputs", decode.outputs,
-                         "mesh files to write, one per code in order")
+  decode_cmd
+      ->add_option("outputs", decode.outputs,
+                   "mesh files to write, one per code in order")
       ->required();
 
   // transfer ----------------------------------------------------------------
@@ -255,8 +258,7 @@ int main(int argc, char** argv) {
       "face's expression or a style code");
   AddConnectionFlags(transfer_cmd, &conn);
   AddModelFlags(transfer_cmd, &conn, /*with_bits=*/true);
-  transfer_cmd->add_option("input", transfer.input, "content face")
-      ->required();
+  transfer_cmd->add_option("input", transfer.input, "content face")->required();
   transfer_cmd->add_option("output", transfer.output, "mesh file to write")
       ->required();
   transfer_cmd->add_option("-e,--expression", transfer.expression,
@@ -265,8 +267,9 @@ int main(int argc, char** argv) {
                            "copy the expression of this face");
   transfer_cmd->add_option("--style-code", transfer.style_code,
                            "use the style of a codes file (see encode)");
-  transfer_cmd->add_option("--style-code-index", transfer.style_code_index,
-                           "which entry of --style-code")
+  transfer_cmd
+      ->add_option("--style-code-index", transfer.style_code_index,
+                   "which entry of --style-code")
       ->capture_default_str();
   CLI::Option* transfer_alpha_opt = transfer_cmd->add_option(
       "--alpha", transfer_alpha,
@@ -300,8 +303,8 @@ int main(int argc, char** argv) {
       ->required();
   interpolate_cmd->add_option("end", interpolate.end, "end face or codes file")
       ->required();
-  interpolate_cmd->add_option("output_dir", interpolate.output_dir,
-                              "directory to write")
+  interpolate_cmd
+      ->add_option("output_dir", interpolate.output_dir, "directory to write")
       ->required();
   interpolate_cmd
       ->add_option("--t", interpolate.t,
@@ -371,8 +374,8 @@ int main(int argc, char** argv) {
       ->add_option("--format", batch.format,
                    "output extension for --inputs (default: the input's)")
       ->check(CLI::IsMember({"", "obj", "ply", "off", "stl", "drc"}));
-  batch_cmd->add_option("-c,--concurrency", batch.concurrency,
-                        "requests in flight")
+  batch_cmd
+      ->add_option("-c,--concurrency", batch.concurrency, "requests in flight")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
   batch_cmd->add_flag("--skip-existing", batch.skip_existing,

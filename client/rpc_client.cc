@@ -31,10 +31,9 @@ FaceTuneClient::FaceTuneClient(v1::FaceTune::StubInterface* stub,
 
 double FaceTuneClient::BackoffSeconds(int retry_index) {
   const RetryOptions& r = options_.retry;
-  const double base =
-      std::min(r.max_backoff_seconds,
-               r.initial_backoff_seconds *
-                   std::pow(r.backoff_multiplier, retry_index));
+  const double base = std::min(
+      r.max_backoff_seconds,
+      r.initial_backoff_seconds * std::pow(r.backoff_multiplier, retry_index));
   const double jitter = std::clamp(r.jitter, 0.0, 1.0);
   absl::MutexLock lock(&mu_);
   std::uniform_real_distribution<double> factor(1.0 - jitter, 1.0);
@@ -61,9 +60,9 @@ absl::Status FaceTuneClient::Call(
     if (status.ok() || !IsRetryable(status.code()) ||
         retry >= options_.retry.retries) {
       if (!status.ok() && retry > 0) {
-        return absl::Status(status.code(),
-                            absl::StrCat(status.message(), " (after ",
-                                         retry + 1, " attempts)"));
+        return absl::Status(
+            status.code(), absl::StrCat(status.message(), " (after ", retry + 1,
+                                        " attempts)"));
       }
       return status;
     }
@@ -74,15 +73,15 @@ absl::Status FaceTuneClient::Call(
 }
 
 // One RPC through Call(): the response is cleared before every attempt.
-#define FACETUNE_CLIENT_RPC(Method, Request, Response)                      \
-  absl::StatusOr<v1::Response> FaceTuneClient::Method(                      \
-      const v1::Request& request) {                                         \
-    v1::Response response;                                                  \
-    RETURN_IF_ERROR(Call(#Method, [&](grpc::ClientContext* context) {       \
-      response.Clear();                                                     \
-      return stub_->Method(context, request, &response);                    \
-    }));                                                                    \
-    return response;                                                        \
+#define FACETUNE_CLIENT_RPC(Method, Request, Response)                \
+  absl::StatusOr<v1::Response> FaceTuneClient::Method(                \
+      const v1::Request& request) {                                   \
+    v1::Response response;                                            \
+    RETURN_IF_ERROR(Call(#Method, [&](grpc::ClientContext* context) { \
+      response.Clear();                                               \
+      return stub_->Method(context, request, &response);              \
+    }));                                                              \
+    return response;                                                  \
   }
 
 FACETUNE_CLIENT_RPC(Encode, EncodeRequest, EncodeResponse)
@@ -127,10 +126,10 @@ absl::StatusOr<std::shared_ptr<const ModelTemplate>> FaceTuneClient::Template(
   decode.validate.reject_degenerate_faces = false;
   auto mesh = DecodeDraco(response.template_mesh().draco(), decode);
   if (!mesh.ok()) {
-    return absl::Status(mesh.status().code(),
-                        absl::StrCat("template of model '", ref.name(),
-                                     "' version ", ref.version(), ": ",
-                                     mesh.status().message()));
+    return absl::Status(
+        mesh.status().code(),
+        absl::StrCat("template of model '", ref.name(), "' version ",
+                     ref.version(), ": ", mesh.status().message()));
   }
   if (mesh->num_vertices() != response.info().vertex_count() ||
       mesh->num_faces() == 0) {
@@ -158,9 +157,9 @@ absl::StatusOr<Positions> RestoreStlVertexOrder(const std::string& path,
       " (STL keeps no vertex order; facetune restores it from the triangle "
       "list, which must be the template's, in order)";
   if (stl.num_faces() != topology.num_faces()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(path, ": ", stl.num_faces(), " triangles, the template has ",
-                     topology.num_faces(), why));
+    return absl::InvalidArgumentError(absl::StrCat(
+        path, ": ", stl.num_faces(), " triangles, the template has ",
+        topology.num_faces(), why));
   }
   std::vector<int32_t> source(topology.num_vertices(), -1);
   for (int64_t k = 0; k < topology.num_faces(); ++k) {
@@ -178,9 +177,9 @@ absl::StatusOr<Positions> RestoreStlVertexOrder(const std::string& path,
   Positions out(topology.num_vertices(), 3);
   for (int64_t t = 0; t < topology.num_vertices(); ++t) {
     if (source[t] < 0) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          path, ": template vertex ", t,
-          " is in no triangle, so an STL file cannot carry it"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ": template vertex ", t,
+                       " is in no triangle, so an STL file cannot carry it"));
     }
     out.row(t) = stl.positions.row(source[t]);
   }
@@ -190,8 +189,7 @@ absl::StatusOr<Positions> RestoreStlVertexOrder(const std::string& path,
 }  // namespace
 
 absl::StatusOr<std::string> FaceTuneClient::ReadWireMesh(
-    const std::string& path, const v1::ModelRef& model,
-    Triangles* triangles) {
+    const std::string& path, const v1::ModelRef& model, Triangles* triangles) {
   ReadMeshOptions read;
   read.validate.reject_degenerate_faces = false;
   read.validate.require_faces = false;  // only positions travel

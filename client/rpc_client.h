@@ -71,7 +71,8 @@ struct ModelTemplate {
 };
 
 // grpc::Status -> absl::Status, code for code; `what` prefixes the message.
-absl::Status FromGrpcStatus(const grpc::Status& status, const std::string& what);
+absl::Status FromGrpcStatus(const grpc::Status& status,
+                            const std::string& what);
 
 // Whether `code` is retried (UNAVAILABLE, RESOURCE_EXHAUSTED).
 bool IsRetryable(absl::StatusCode code);

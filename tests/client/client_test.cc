@@ -129,8 +129,7 @@ std::shared_ptr<grpc::Channel> Connect(const std::string& target) {
 // authorization metadata.
 class ProxyService final : public v1::FaceTune::Service {
  public:
-  ProxyService(const std::string& backend, int failures,
-               grpc::StatusCode code)
+  ProxyService(const std::string& backend, int failures, grpc::StatusCode code)
       : backend_(v1::FaceTune::NewStub(Connect(backend))),
         failures_(failures),
         code_(code) {}
@@ -143,13 +142,13 @@ class ProxyService final : public v1::FaceTune::Service {
     return authorizations_;
   }
 
-#define FACETUNE_PROXY(Method)                                                \
-  grpc::Status Method(grpc::ServerContext* context,                           \
-                      const v1::Method##Request* request,                     \
-                      v1::Method##Response* response) override {              \
-    if (grpc::Status s = Before(context); !s.ok()) return s;                  \
-    grpc::ClientContext forward;                                              \
-    return backend_->Method(&forward, *request, response);                    \
+#define FACETUNE_PROXY(Method)                                   \
+  grpc::Status Method(grpc::ServerContext* context,              \
+                      const v1::Method##Request* request,        \
+                      v1::Method##Response* response) override { \
+    if (grpc::Status s = Before(context); !s.ok()) return s;     \
+    grpc::ClientContext forward;                                 \
+    return backend_->Method(&forward, *request, response);       \
   }
   FACETUNE_PROXY(Encode)
   FACETUNE_PROXY(Decode)
@@ -193,8 +192,7 @@ struct Proxy {
         grpc::StatusCode code = grpc::StatusCode::UNAVAILABLE)
       : service(backend, failures, code) {
     grpc::ServerBuilder b;
-    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(),
-                       &port);
+    b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
     b.RegisterService(&service);
     server = b.BuildAndStart();
     EXPECT_NE(server, nullptr);
@@ -221,10 +219,9 @@ class ClientTest : public ::testing::Test {
   }
   void SetUp() override {
     tmp_ = fs::path(::testing::TempDir()) /
-           absl::StrCat("facetune-client-test-", getpid(), "-",
-                        ::testing::UnitTest::GetInstance()
-                            ->current_test_info()
-                            ->name());
+           absl::StrCat(
+               "facetune-client-test-", getpid(), "-",
+               ::testing::UnitTest::GetInstance()->current_test_info()->name());
     fs::remove_all(tmp_);
     fs::create_directories(tmp_);
   }
@@ -370,11 +367,11 @@ TEST_F(ClientTest, TransferWritesEveryFormat) {
       double worst = 0;
       for (int64_t k = 0; k < out.num_faces(); ++k) {
         for (int j = 0; j < 3; ++j) {
-          worst = std::max<double>(
-              worst, (out.positions.row(out.triangles(k, j)) -
-                      (*expected)[0].row(wire_triangles(k, j)))
-                         .cwiseAbs()
-                         .maxCoeff());
+          worst =
+              std::max<double>(worst, (out.positions.row(out.triangles(k, j)) -
+                                       (*expected)[0].row(wire_triangles(k, j)))
+                                          .cwiseAbs()
+                                          .maxCoeff());
         }
       }
       EXPECT_LT(worst, 0.05);
@@ -406,8 +403,7 @@ TEST_F(ClientTest, TransferStyleMeshAlphaNeutralAndCodes) {
   c.codes_output = Path("codes.json");
   ASSERT_TRUE(RunTransfer(client, c).ok());
   auto expected = model().TransferWithCodes(
-      {Faces()[1]}, StyleFromMesh{Faces()[4]}, 0.5f,
-      StyleFromMesh{Faces()[0]});
+      {Faces()[1]}, StyleFromMesh{Faces()[4]}, 0.5f, StyleFromMesh{Faces()[0]});
   ASSERT_TRUE(expected.ok());
   EXPECT_LT(MaxDiff(ReadBack(c.output).positions, expected->faces[0]), kRawMm);
   auto codes = ReadCodesFile(c.codes_output);
@@ -515,7 +511,8 @@ TEST_F(ClientTest, EncodeThenDecodeMatchesTheModel) {
 }
 
 TEST_F(ClientTest, CodesFileErrorsNameTheFile) {
-  std::ofstream(Path("bad.json")) << R"({"codes": [{"content": [1], "style": "x"}]})";
+  std::ofstream(Path("bad.json"))
+      << R"({"codes": [{"content": [1], "style": "x"}]})";
   auto r = ReadCodesFile(Path("bad.json"));
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(r.status().message(), HasSubstr("bad.json"));
@@ -680,9 +677,9 @@ TEST_F(ClientTest, GivesUpAfterTheRetriesWithTheLastStatus) {
   FaceTuneClient client(stub.get(), o);
   const auto start = std::chrono::steady_clock::now();
   const auto r = client.ListModels();
-  const double seconds = std::chrono::duration<double>(
-                             std::chrono::steady_clock::now() - start)
-                             .count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+          .count();
   EXPECT_EQ(r.status().code(), absl::StatusCode::kUnavailable);
   EXPECT_THAT(r.status().message(), HasSubstr("after 3 attempts"));
   EXPECT_THAT(r.status().message(), HasSubstr("failing on purpose"));
@@ -878,13 +875,12 @@ TEST_F(ClientTest, BatchJobsFileWithAFailingJob) {
   WriteFace(1, "a.obj");
   WriteFace(2, "b.obj");
   WriteFace(3, "c.obj");
-  std::ofstream(Path("jobs.csv"))
-      << "input,output,expression,alpha\n"
-      << "# comment\n"
-      << "a.obj,out/a.ply,smile,\n"
-      << "b.obj,out/b.obj,no_such_class,\n"
-      << "\n"
-      << "c.obj,\"out/sub dir/c.drc\",,0.5\n";
+  std::ofstream(Path("jobs.csv")) << "input,output,expression,alpha\n"
+                                  << "# comment\n"
+                                  << "a.obj,out/a.ply,smile,\n"
+                                  << "b.obj,out/b.obj,no_such_class,\n"
+                                  << "\n"
+                                  << "c.obj,\"out/sub dir/c.drc\",,0.5\n";
   FaceTuneClient client = MakeClient();
   BatchOptions o;
   o.jobs_file = Path("jobs.csv");
@@ -920,16 +916,16 @@ TEST_F(ClientTest, BatchJobsFileWithAFailingJob) {
   PrintBatchSummary(*summary, printed);
   EXPECT_THAT(printed.str(),
               HasSubstr("batch transfer: 3 jobs: 2 ok, 1 failed, 0 skipped"));
-  EXPECT_THAT(printed.str(), HasSubstr("FAILED " + Path("jobs.csv") +
-                                       ":4 (" + Path("b.obj") +
-                                       "): NOT_FOUND"));
+  EXPECT_THAT(printed.str(), HasSubstr("FAILED " + Path("jobs.csv") + ":4 (" +
+                                       Path("b.obj") + "): NOT_FOUND"));
 }
 
 TEST_F(ClientTest, BatchSkipExistingResumes) {
   WriteFace(1, "a.obj");
   WriteFace(2, "b.obj");
   std::ofstream(Path("jobs.jsonl"))
-      << R"({"input": "a.obj", "output": "out/a.obj"})" << "\n"
+      << R"({"input": "a.obj", "output": "out/a.obj"})"
+      << "\n"
       << R"({"input": "b.obj", "output": "out/b.obj", "neutral_face": "a.obj"})"
       << "\n";
   FaceTuneClient client = MakeClient();
@@ -1074,7 +1070,8 @@ TEST_F(ClientTest, BatchRejectsBadJobsBeforeCallingAnything) {
   EXPECT_EQ(proxy.service.calls(), 0);
 
   // An unknown model fails the whole batch up front (GetModel).
-  std::ofstream(Path("ok.csv")) << "input,output,expression\na.obj,z.obj,smile\n";
+  std::ofstream(Path("ok.csv"))
+      << "input,output,expression\na.obj,z.obj,smile\n";
   o.jobs_file = Path("ok.csv");
   o.model.name = "missing";
   r = RunBatch(client, o, std::cerr);
@@ -1107,7 +1104,8 @@ TEST_F(ClientTest, JobsFilesParse) {
   std::ofstream(Path("j.jsonl"))
       << R"({"input": "a.obj", "output": "b.obj", "alpha": 2, "expressions": ["smile"]})"
       << "\n\n# skipped\n"
-      << R"({"input": "c.obj", "output": "d.obj", "colour": "red"})" << "\n";
+      << R"({"input": "c.obj", "output": "d.obj", "colour": "red"})"
+      << "\n";
   auto bad = ReadJobsFile(Path("j.jsonl"));
   EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(bad.status().message(), HasSubstr("j.jsonl:4"));
