@@ -1,6 +1,7 @@
 #include "core/nn/csr_op.h"
 
 #include <ATen/Parallel.h>
+#include <ATen/core/grad_mode.h>
 #include <torch/csrc/autograd/custom_function.h>
 
 #include <algorithm>
@@ -15,6 +16,64 @@ namespace {
 using torch::autograd::AutogradContext;
 using torch::autograd::variable_list;
 
+// Rows [begin, end) of the flattened [B * out_rows] output. kC: the channel
+// count when known at compile time (0: ch at run time), so that the
+// channel loops of the common widths unroll into whole vectors.
+template <int64_t kC>
+inline __attribute__((always_inline)) void CsrRowsT(
+    int64_t begin, int64_t end, int64_t out_rows, int64_t in_rows,
+    int64_t ch_runtime, const float* xp, float* yp, const int64_t* rp,
+    const int64_t* cp, const float* vp, bool unit) {
+  const int64_t ch = kC != 0 ? kC : ch_runtime;
+  for (int64_t i = begin; i < end; ++i) {
+    const int64_t b = i / out_rows, r = i % out_rows;
+    float* __restrict__ dst = yp + i * ch;
+    const float* base = xp + b * in_rows * ch;
+    const int64_t j0 = rp[r], j1 = rp[r + 1];
+    if (j0 == j1) {
+      for (int64_t c = 0; c < ch; ++c) dst[c] = 0.0f;
+      continue;
+    }
+    if (unit) {
+      const float* __restrict__ src = base + cp[j0] * ch;
+      for (int64_t c = 0; c < ch; ++c) dst[c] = src[c];
+      for (int64_t j = j0 + 1; j < j1; ++j) {
+        const float* __restrict__ s = base + cp[j] * ch;
+        for (int64_t c = 0; c < ch; ++c) dst[c] += s[c];
+      }
+    } else {
+      const float w0 = vp[j0];
+      const float* __restrict__ src = base + cp[j0] * ch;
+      for (int64_t c = 0; c < ch; ++c) dst[c] = w0 * src[c];
+      for (int64_t j = j0 + 1; j < j1; ++j) {
+        const float w = vp[j];
+        const float* __restrict__ s = base + cp[j] * ch;
+        for (int64_t c = 0; c < ch; ++c) dst[c] += w * s[c];
+      }
+    }
+  }
+}
+
+// Compiled for AVX-512 and AVX2 as well as the baseline, chosen at load
+// time (the build targets plain x86-64).
+__attribute__((target_clones("arch=skylake-avx512", "arch=haswell", "default")))
+void CsrRows(int64_t begin, int64_t end, int64_t out_rows, int64_t in_rows,
+             int64_t ch, const float* xp, float* yp, const int64_t* rp,
+             const int64_t* cp, const float* vp, bool unit) {
+  switch (ch) {
+    case 3:
+      return CsrRowsT<3>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp, unit);
+    case 16:
+      return CsrRowsT<16>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp, unit);
+    case 32:
+      return CsrRowsT<32>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp, unit);
+    case 64:
+      return CsrRowsT<64>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp, unit);
+    default:
+      return CsrRowsT<0>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp, unit);
+  }
+}
+
 // y[b, r, :] = sum_j val[j] * x[b, col[j], :] over CSR rows, no autograd.
 at::Tensor CsrKernel(const at::Tensor& x, int64_t out_rows,
                      const at::Tensor& row_ptr, const at::Tensor& col,
@@ -28,37 +87,15 @@ at::Tensor CsrKernel(const at::Tensor& x, int64_t out_rows,
   const int64_t* cp = col.data_ptr<int64_t>();
   const float* vp = val.data_ptr<float>();
   const int64_t total = batch * out_rows;
-  // Grain: rows of ~32 channels each; keep tasks >= ~16k floats.
+  // Grain: keep tasks >= ~16k floats.
   const int64_t grain = std::max<int64_t>(1, 16384 / std::max<int64_t>(ch, 1));
-  at::parallel_for(0, total, grain, [&](int64_t begin, int64_t end) {
-    for (int64_t i = begin; i < end; ++i) {
-      const int64_t b = i / out_rows, r = i % out_rows;
-      float* dst = yp + i * ch;
-      const float* base = xp + b * in_rows * ch;
-      const int64_t j0 = rp[r], j1 = rp[r + 1];
-      if (j0 == j1) {
-        std::fill(dst, dst + ch, 0.0f);
-        continue;
-      }
-      if (unit) {
-        const float* src = base + cp[j0] * ch;
-        std::copy(src, src + ch, dst);
-        for (int64_t j = j0 + 1; j < j1; ++j) {
-          const float* s = base + cp[j] * ch;
-          for (int64_t c = 0; c < ch; ++c) dst[c] += s[c];
-        }
-      } else {
-        const float w0 = vp[j0];
-        const float* src = base + cp[j0] * ch;
-        for (int64_t c = 0; c < ch; ++c) dst[c] = w0 * src[c];
-        for (int64_t j = j0 + 1; j < j1; ++j) {
-          const float w = vp[j];
-          const float* s = base + cp[j] * ch;
-          for (int64_t c = 0; c < ch; ++c) dst[c] += w * s[c];
-        }
-      }
-    }
-  });
+  if (total <= grain || at::get_num_threads() == 1) {
+    CsrRows(0, total, out_rows, in_rows, ch, xp, yp, rp, cp, vp, unit);
+  } else {
+    at::parallel_for(0, total, grain, [&](int64_t begin, int64_t end) {
+      CsrRows(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp, unit);
+    });
+  }
   return y;
 }
 
@@ -161,9 +198,97 @@ std::shared_ptr<const CsrOperator> MakeSpiralSumCsr(const Spirals& spirals) {
   return Build(v, v * l, r, c, std::vector<float>(r.size(), 1.0f));
 }
 
+std::shared_ptr<const CsrOperator> MultiplyCsr(const CsrOperator& a,
+                                               const CsrOperator& b) {
+  TORCH_CHECK(a.in == b.out, "MultiplyCsr: ", a.out, "x", a.in, " times ",
+              b.out, "x", b.in);
+  const int64_t* arp = a.row_ptr.data_ptr<int64_t>();
+  const int64_t* acp = a.col.data_ptr<int64_t>();
+  const float* avp = a.val.data_ptr<float>();
+  const int64_t* brp = b.row_ptr.data_ptr<int64_t>();
+  const int64_t* bcp = b.col.data_ptr<int64_t>();
+  const float* bvp = b.val.data_ptr<float>();
+  std::vector<int64_t> r, c;
+  std::vector<float> v;
+  // Dense accumulator per output row, over b's columns.
+  std::vector<float> acc(static_cast<size_t>(b.in), 0.0f);
+  std::vector<int64_t> where(static_cast<size_t>(b.in), -1);
+  std::vector<int64_t> touched;
+  for (int64_t i = 0; i < a.out; ++i) {
+    touched.clear();
+    for (int64_t p = arp[i]; p < arp[i + 1]; ++p) {
+      const int64_t m = acp[p];
+      for (int64_t q = brp[m]; q < brp[m + 1]; ++q) {
+        const int64_t j = bcp[q];
+        if (where[j] != i) {
+          where[j] = i;
+          acc[j] = 0.0f;
+          touched.push_back(j);
+        }
+        acc[j] += avp[p] * bvp[q];
+      }
+    }
+    for (int64_t j : touched) {
+      r.push_back(i);
+      c.push_back(j);
+      v.push_back(acc[j]);
+    }
+  }
+  return Build(a.out, b.in, r, c, v);
+}
+
+std::shared_ptr<const CsrOperator> KronIdentityCsr(const CsrOperator& a,
+                                                   int64_t l) {
+  const int64_t* rp = a.row_ptr.data_ptr<int64_t>();
+  const int64_t* cp = a.col.data_ptr<int64_t>();
+  const float* vp = a.val.data_ptr<float>();
+  std::vector<int64_t> r, c;
+  std::vector<float> v;
+  for (int64_t i = 0; i < a.out; ++i) {
+    for (int64_t k = 0; k < l; ++k) {
+      for (int64_t p = rp[i]; p < rp[i + 1]; ++p) {
+        r.push_back(i * l + k);
+        c.push_back(cp[p] * l + k);
+        v.push_back(vp[p]);
+      }
+    }
+  }
+  return Build(a.out * l, a.in * l, r, c, v);
+}
+
+std::shared_ptr<const CsrOperator> SpiralSumFromGather(const CsrOperator& spiral,
+                                                       int64_t l) {
+  TORCH_CHECK(l > 0 && spiral.out == spiral.in * l && IsRowSelection(spiral),
+              "SpiralSumFromGather: not a spiral gather of length ", l);
+  const int64_t v = spiral.in;
+  const int64_t* cp = spiral.col.data_ptr<int64_t>();
+  std::vector<int64_t> r(static_cast<size_t>(v * l)), c(r.size());
+  for (int64_t i = 0; i < v; ++i) {
+    for (int64_t k = 0; k < l; ++k) {
+      r[i * l + k] = i;
+      c[i * l + k] = cp[i * l + k] * l + k;
+    }
+  }
+  return Build(v, v * l, r, c, std::vector<float>(r.size(), 1.0f));
+}
+
+bool IsRowSelection(const CsrOperator& op) {
+  if (!op.unit) return false;
+  const int64_t* rp = op.row_ptr.data_ptr<int64_t>();
+  for (int64_t i = 0; i < op.out; ++i) {
+    if (rp[i + 1] - rp[i] != 1) return false;
+  }
+  return true;
+}
+
 at::Tensor CsrApply(const at::Tensor& x, const CsrOperator& op) {
   TORCH_CHECK(x.dim() == 3 && x.size(1) == op.in && x.scalar_type() == at::kFloat,
               "CsrApply: expected [B, ", op.in, ", C] float32, got ", x.sizes());
+  if (!at::GradMode::is_enabled() || !x.requires_grad()) {
+    // No graph to record (InferenceMode, no_grad, constants): skip the
+    // autograd node.
+    return CsrKernel(x, op.out, op.row_ptr, op.col, op.val, op.unit);
+  }
   return CsrApplyFunction::apply(x, op.row_ptr, op.col, op.val, op.t_row_ptr,
                                  op.t_col, op.t_val, op.out, op.in, op.unit);
 }

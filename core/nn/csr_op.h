@@ -47,8 +47,27 @@ std::shared_ptr<const CsrOperator> MakeSpiralCsr(const Spirals& spirals);
 // position k) to V rows, row v summing rows spirals(v, k) * L + k over k.
 std::shared_ptr<const CsrOperator> MakeSpiralSumCsr(const Spirals& spirals);
 
-// x [B, in, C] float32 contiguous -> [B, out, C] float32; differentiable in x
-// (any order).
+// The product A B as an operator ([a.out, b.in]; requires a.in == b.out),
+// duplicates summed. Precomputed once, at construction of a layer.
+std::shared_ptr<const CsrOperator> MultiplyCsr(const CsrOperator& a,
+                                               const CsrOperator& b);
+
+// A (x) I_L: row r * L + k holds A[r, c] at column c * L + k ([a.out * L,
+// a.in * L]), i.e. A applied to each of L interleaved channel groups.
+std::shared_ptr<const CsrOperator> KronIdentityCsr(const CsrOperator& a,
+                                                   int64_t l);
+
+// The spiral sum of MakeSpiralSumCsr from the spiral gather of
+// MakeSpiralCsr (whose rows v * L + k hold exactly one column each).
+std::shared_ptr<const CsrOperator> SpiralSumFromGather(const CsrOperator& spiral,
+                                                       int64_t l);
+
+// True when every row holds exactly one entry of value 1 (a row selection,
+// as CoMA's down-sampling).
+bool IsRowSelection(const CsrOperator& op);
+
+// x [B, in, C] float32 -> [B, out, C] float32; differentiable in x (any
+// order). A non-contiguous x is copied first.
 at::Tensor CsrApply(const at::Tensor& x, const CsrOperator& op);
 
 // The same through index_select + index_add (PyTorch's way), for tests and

@@ -30,20 +30,29 @@ bool SpiralConvImpl::multiplies_first() const {
 }
 
 torch::Tensor SpiralConvImpl::forward(const torch::Tensor& x) {
-  const int64_t b = x.size(0), v = x.size(1);
+  if (multiplies_first()) return MultiplyFirst(x, *options_.spiral_sum);
+  return GatherFirst(x, *options_.spiral);
+}
+
+torch::Tensor SpiralConvImpl::GatherFirst(const torch::Tensor& x,
+                                          const CsrOperator& gather) {
+  const int64_t b = x.size(0);
+  const int64_t l = options_.length, cin = options_.in_channels;
+  const torch::Tensor g = CsrApply(x, gather);  // [B, R*L, in]
+  return linear_(g.view({b, gather.out / l, l * cin}));
+}
+
+torch::Tensor SpiralConvImpl::MultiplyFirst(const torch::Tensor& x,
+                                            const CsrOperator& sum) {
+  const int64_t b = x.size(0), u = x.size(1);
   const int64_t l = options_.length, cin = options_.in_channels,
                 cout = options_.out_channels;
-  if (multiplies_first()) {
-    // weight [out, L*in] -> per-position blocks W_k [out, in] stacked as
-    // [L*out, in]; z[b, u, k*out + o] = (x[b, u] W_k^T)[o].
-    const torch::Tensor w =
-        linear_->weight.view({cout, l, cin}).transpose(0, 1).reshape({l * cout, cin});
-    const torch::Tensor z = torch::matmul(x, w.t());  // [B, V, L*out]
-    return CsrApply(z.view({b, v * l, cout}), *options_.spiral_sum) +
-           linear_->bias;
-  }
-  const torch::Tensor g = CsrApply(x, *options_.spiral);  // [B, V*L, in]
-  return linear_(g.view({b, v, l * cin}));
+  // weight [out, L*in] -> per-position blocks W_k [out, in] stacked as
+  // [L*out, in]; z[b, u, k*out + o] = (x[b, u] W_k^T)[o].
+  const torch::Tensor w =
+      linear_->weight.view({cout, l, cin}).transpose(0, 1).reshape({l * cout, cin});
+  const torch::Tensor z = torch::matmul(x, w.t());  // [B, U, L*out]
+  return CsrApply(z.view({b, u * l, cout}), sum) + linear_->bias;
 }
 
 torch::Tensor InstanceNormVertices(const torch::Tensor& x, double eps) {
@@ -60,13 +69,35 @@ torch::Tensor AdaIn(const torch::Tensor& x, const torch::Tensor& mu,
 SpiralBlockImpl::SpiralBlockImpl(SpiralBlockOptions options)
     : options_(std::move(options)) {
   conv_ = register_module("conv", SpiralConv(options_.conv));
+  if (!options_.fuse) return;
+  const SpiralConvOptions& c = options_.conv;
+  const bool select = options_.down && options_.norm == Norm::kNone &&
+                      IsRowSelection(*options_.down);
+  if (options_.up) {
+    TORCH_CHECK(options_.up->out == c.spiral->in,
+                "SpiralBlock: up-sampling does not reach the conv's level");
+    const auto sum =
+        c.spiral_sum ? c.spiral_sum : SpiralSumFromGather(*c.spiral, c.length);
+    up_sum_ = MultiplyCsr(*sum, *KronIdentityCsr(*options_.up, c.length));
+    if (select) up_sum_ = MultiplyCsr(*options_.down, *up_sum_);
+  } else if (select) {
+    down_gather_ =
+        MultiplyCsr(*KronIdentityCsr(*options_.down, c.length), *c.spiral);
+  }
+  down_folded_ = select;
 }
 
 torch::Tensor SpiralBlockImpl::forward(const torch::Tensor& input,
                                        const torch::Tensor& mu,
                                        const torch::Tensor& sigma) {
-  torch::Tensor x = options_.up ? CsrApply(input, *options_.up) : input;
-  x = conv_(x);
+  torch::Tensor x;
+  if (up_sum_) {
+    x = conv_->MultiplyFirst(input, *up_sum_);
+  } else if (down_gather_) {
+    x = conv_->GatherFirst(input, *down_gather_);
+  } else {
+    x = conv_(options_.up ? CsrApply(input, *options_.up) : input);
+  }
   switch (options_.norm) {
     case Norm::kInstance:
       x = InstanceNormVertices(x);
@@ -78,7 +109,7 @@ torch::Tensor SpiralBlockImpl::forward(const torch::Tensor& input,
       break;
   }
   x = torch::nn::functional::elu(x);
-  return options_.down ? CsrApply(x, *options_.down) : x;
+  return options_.down && !down_folded_ ? CsrApply(x, *options_.down) : x;
 }
 
 SpiralResBlockImpl::SpiralResBlockImpl(int64_t channels,

@@ -39,6 +39,19 @@ class SpiralConvImpl : public torch::nn::Module {
   // [B, V, in] -> [B, V, out]
   torch::Tensor forward(const torch::Tensor& x);
   bool multiplies_first() const;
+
+  // The two evaluation orders over another operator than the level's own,
+  // for blocks that fold their sampling into the convolution (the weights
+  // are the same):
+  // gather first: `gather` has R * L rows (row r * L + k: what spiral
+  // position k of output row r sees) over x's rows; [B, gather.in, in] ->
+  // [B, R, out].
+  torch::Tensor GatherFirst(const torch::Tensor& x, const CsrOperator& gather);
+  // multiply first: z[b, u, k * out + o] = (x[b, u] W_k^T)[o], then `sum`
+  // ([R, U * L] over z's rows u * L + k) and the bias; [B, U, in] ->
+  // [B, R, out].
+  torch::Tensor MultiplyFirst(const torch::Tensor& x, const CsrOperator& sum);
+  const SpiralConvOptions& options() const { return options_; }
   void reset_parameters();  // Kaiming-uniform (a = 1), zero bias
 
  private:
@@ -75,6 +88,13 @@ struct SpiralBlockOptions {
   Norm norm = Norm::kNone;
   std::shared_ptr<const CsrOperator> up;    // applied before the conv
   std::shared_ptr<const CsrOperator> down;  // applied after the activation
+  // Fold the sampling into the convolution (the same function, fewer
+  // operations; see docs/nn.md): with `up`, multiply at the coarse level
+  // and apply spiral_sum * (up (x) I_L) (4x fewer GEMM rows on CoMA levels);
+  // with a selecting `down` and Norm::kNone (nothing mixes vertices between
+  // the conv and the selection), compute only the selected rows. Off: the
+  // literal order, for tests.
+  bool fuse = true;
 };
 
 class SpiralBlockImpl : public torch::nn::Module {
@@ -89,6 +109,13 @@ class SpiralBlockImpl : public torch::nn::Module {
  private:
   SpiralBlockOptions options_;
   SpiralConv conv_{nullptr};
+  // Precomputed fused operators (not module buffers: parameters and
+  // serialized state are the unfused block's).
+  // [R, V_coarse * L]: (down?) * spiral_sum * (up (x) I_L), with `up`.
+  std::shared_ptr<const CsrOperator> up_sum_;
+  // [V_coarse * L, V]: (down (x) I_L) * spiral, with a selecting down only.
+  std::shared_ptr<const CsrOperator> down_gather_;
+  bool down_folded_ = false;  // the selection is in up_sum_ or down_gather_
 };
 TORCH_MODULE(SpiralBlock);
 

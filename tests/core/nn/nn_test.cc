@@ -163,3 +163,102 @@ TEST_F(GanTest, MultiplyFirstEqualsGatherFirst) {
 
 }  // namespace
 }  // namespace facetune
+
+namespace facetune {
+namespace {
+
+// Copies a's parameters into b (same architecture).
+void CopyParameters(torch::nn::Module& a, torch::nn::Module& b) {
+  torch::NoGradGuard ng;
+  const auto pa = a.parameters(), pb = b.parameters();
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t i = 0; i < pa.size(); ++i) pb[i].copy_(pa[i]);
+}
+
+// SpiralBlock with the sampling folded into the conv (fuse, the default)
+// against the literal order: forward, gradients in x and the weight, and
+// (for the discriminator's kind of block) the R1 double backward.
+struct FuseCase {
+  const char* name;
+  int64_t level, in, out;
+  bool up, down;
+  Norm norm;
+};
+
+class FusedBlockTest : public GanTest,
+                       public ::testing::WithParamInterface<FuseCase> {};
+
+TEST_P(FusedBlockTest, EqualsTheLiteralOrder) {
+  const FuseCase& p = GetParam();
+  const NetTopology& t = **topo_;
+  torch::manual_seed(7);
+  SpiralBlockOptions o(ConvAt(t, p.level, p.in, p.out));
+  o.norm = p.norm;
+  if (p.up) o.up = t.up[p.level];
+  if (p.down) o.down = t.down[p.level];
+  SpiralBlockOptions literal = o;
+  literal.fuse = false;
+  SpiralBlock a(o), b(literal);
+  CopyParameters(*a, *b);
+  const int64_t v_in = p.up ? t.sizes[p.level + 1] : t.sizes[p.level];
+  torch::Tensor x = torch::randn({3, v_in, p.in}, torch::requires_grad());
+  torch::Tensor mu = torch::randn({3, p.out}), sigma = torch::randn({3, p.out});
+  torch::Tensor ya = a(x, mu, sigma), yb = b(x, mu, sigma);
+  ASSERT_EQ(ya.sizes(), yb.sizes());
+  EXPECT_TRUE(torch::allclose(ya, yb, 1e-4, 1e-5)) << p.name;
+  torch::Tensor g = torch::randn_like(ya);
+  const torch::Tensor wa = a->parameters()[0], wb = b->parameters()[0];
+  auto ga = torch::autograd::grad({ya}, {x, wa}, {g}, true, true);
+  auto gb = torch::autograd::grad({yb}, {x, wb}, {g}, true, true);
+  EXPECT_TRUE(torch::allclose(ga[0], gb[0], 1e-4, 1e-5)) << p.name;
+  // The weight gradient sums over every vertex: compare relative to its
+  // scale (float accumulation order differs).
+  auto rel = [](const torch::Tensor& u, const torch::Tensor& v) {
+    return ((u - v).abs().max() / v.abs().max()).item<float>();
+  };
+  EXPECT_LT(rel(ga[1], gb[1]), 1e-4) << p.name;
+  // R1-style: d/dW of ||d sum(y g) / dx||^2.
+  auto r1 = [&](const torch::Tensor& gx, const torch::Tensor& w) {
+    return torch::autograd::grad({gx.pow(2).sum()}, {w})[0];
+  };
+  EXPECT_LT(rel(r1(ga[0], wa), r1(gb[0], wb)), 1e-4) << p.name;
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Blocks, FusedBlockTest,
+    ::testing::Values(
+        FuseCase{"decoder_up_adain", 0, 32, 32, true, false, Norm::kAdaIn},
+        FuseCase{"decoder_up_widen", 1, 16, 32, true, false, Norm::kNone},
+        FuseCase{"style_down_level0", 0, 3, 32, false, true, Norm::kNone},
+        FuseCase{"style_down_narrow", 1, 32, 8, false, true, Norm::kNone},
+        FuseCase{"content_down_instance", 1, 32, 32, false, true,
+                 Norm::kInstance},
+        FuseCase{"up_and_down", 1, 32, 16, true, true, Norm::kNone}),
+    [](const ::testing::TestParamInfo<FuseCase>& info) {
+      return std::string(info.param.name);
+    });
+
+TEST(CsrOpTest, ProductsAndKroneckerMatchDense) {
+  auto a = MakeCsr(RandomOp(7, 5, 2, 11));
+  auto b = MakeCsr(RandomOp(5, 6, 3, 12));
+  ASSERT_TRUE(a.ok() && b.ok());
+  auto dense = [](const CsrOperator& op) {
+    torch::Tensor eye = torch::eye(op.in).unsqueeze(0).contiguous();  // [1, in, in]
+    return CsrApply(eye, op).squeeze(0);  // [out, in]
+  };
+  EXPECT_TRUE(torch::allclose(dense(*MultiplyCsr(**a, **b)),
+                              dense(**a).matmul(dense(**b)), 1e-5, 1e-6));
+  EXPECT_TRUE(torch::allclose(dense(*KronIdentityCsr(**a, 3)),
+                              torch::kron(dense(**a), torch::eye(3)), 1e-6, 1e-7));
+  Spirals s;
+  s.length = 3;
+  s.indices.resize(3, 3);
+  s.indices << 0, 1, 2, 1, 0, 0, 2, 2, 1;
+  EXPECT_TRUE(torch::equal(dense(*SpiralSumFromGather(*MakeSpiralCsr(s), 3)),
+                           dense(*MakeSpiralSumCsr(s))));
+  EXPECT_TRUE(IsRowSelection(*MakeSpiralCsr(s)));
+  EXPECT_FALSE(IsRowSelection(**a));
+}
+
+}  // namespace
+}  // namespace facetune
