@@ -19,27 +19,23 @@ COPY scripts/install-deps.sh scripts/install-deps.sh
 RUN bash scripts/install-deps.sh && rm -rf /var/lib/apt/lists/*
 
 COPY . .
-# `all` builds every binary that exists in this tree: facetune and
-# facetune-train today, facetune-server once server/ lands. The loop then
-# installs whichever of the three were built (facetune is required), so this
-# file needs no change when the server arrives.
+# Tests and benchmarks off: the three binaries and their libraries only.
 RUN cmake --preset release -DFACETUNE_BUILD_TESTS=OFF -DFACETUNE_BUILD_BENCH=OFF \
- && cmake --build --preset release --target all \
+ && cmake --build --preset release --target facetune-server facetune facetune-train \
  && mkdir -p /out/bin \
- && for b in facetune-server facetune facetune-train; do \
-      f=$(find build/release -type f -name "$b" -perm -u+x | head -n 1); \
-      if [ -n "$f" ]; then install -m 0755 -s "$f" /out/bin/; echo "image: $b"; \
-      else echo "image: $b not built (absent from this tree)"; fi; \
-    done \
- && test -x /out/bin/facetune
+ && install -m 0755 -s build/release/server/facetune-server \
+      build/release/client/facetune build/release/trainer/facetune-train /out/bin/
 
 # ---------------------------------------------------------------------------
 FROM debian:bookworm-slim
 
 # The runtime packages of the -dev packages install-deps.sh builds against
 # (abseil, Draco, OpenMesh, glog/gflags, libtorch, OpenBLAS, gRPC, protobuf,
-# prometheus-cpp, zlib); apt adds their own dependencies. libopenblas0-openmp
-# makes libtorch's BLAS OpenBLAS, not reference BLAS (30x slower).
+# prometheus-cpp core, zlib); apt adds their own dependencies. Only
+# prometheus-cpp's core is linked: the server serves /metrics itself
+# (server/README.md), so neither prometheus-cpp-pull nor civetweb is here.
+# libopenblas0-openmp makes libtorch's BLAS OpenBLAS, not reference BLAS (30x
+# slower).
 # scripts/test-image.sh checks that no binary has an unresolved library.
 RUN apt-get update \
  && DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends \
@@ -51,7 +47,7 @@ RUN apt-get update \
       libopenblas0-openmp \
       libgrpc++1.51 libgrpc29 \
       libprotobuf32 \
-      libprometheus-cpp-core1.0 libprometheus-cpp-pull1.0 \
+      libprometheus-cpp-core1.0 \
       zlib1g \
  && rm -rf /var/lib/apt/lists/*
 

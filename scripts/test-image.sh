@@ -30,6 +30,8 @@
 #   FACETUNE_STORAGE_DRIVER   podman storage driver (default: overlay if it
 #                             works here, else vfs)
 #   FACETUNE_SKIP_BUILD=1     reuse an existing $FACETUNE_IMAGE
+#   FACETUNE_IMAGE_CONTEXT    head (default: git archive HEAD, the committed
+#                             tree) or worktree (the working tree as is)
 # Writes a summary to out/test-image/report.txt.
 set -euo pipefail
 
@@ -137,10 +139,27 @@ fi
 
 # --- 3. build ---------------------------------------------------------------
 if [[ -z "${FACETUNE_SKIP_BUILD:-}" ]]; then
+  # The build context: by default a clean export of the committed tree
+  # (git archive HEAD), so that the image is that commit's, whatever is
+  # being edited in the working tree; FACETUNE_IMAGE_CONTEXT=worktree builds
+  # the working tree as is (.dockerignore applies).
+  context=$root
+  if [[ "${FACETUNE_IMAGE_CONTEXT:-head}" == head ]] && git -C "$root" rev-parse HEAD >/dev/null 2>&1; then
+    context="$work/context"
+    mkdir -p "$context"
+    git -C "$root" archive --format=tar HEAD | tar -x -C "$context"
+    rev=$(git -C "$root" rev-parse --short HEAD)
+    dirty=$(git -C "$root" status --porcelain --untracked-files=no -- Dockerfile scripts core client server trainer proto CMakeLists.txt CMakePresets.json | wc -l)
+    say "context: commit $rev (git archive HEAD; $dirty tracked files differ in the working tree and are not in the image)"
+  else
+    say "context: the working tree $root"
+  fi
   t0=$(now)
   say "building $image (whole project inside the build stage)"
-  pm build --pull=never -t "$image" -f "$root/Dockerfile" "$root" \
-    >"$outdir/build.log" 2>&1 || {
+  # Each log line is prefixed with the wall-clock time, so that the log shows
+  # where the build's time goes.
+  pm build --pull=never -t "$image" -f "$context/Dockerfile" "$context" 2>&1 |
+    awk '{ print strftime("%H:%M:%S"), $0; fflush() }' >"$outdir/build.log" || {
     tail -30 "$outdir/build.log" >&2
     fail "image build failed (log: $outdir/build.log)"
   }
