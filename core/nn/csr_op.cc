@@ -16,20 +16,47 @@ namespace {
 using torch::autograd::AutogradContext;
 using torch::autograd::variable_list;
 
+// 16 floats, unaligned; GCC lowers it to the clone's widest vectors (one
+// zmm, two ymm or four xmm).
+typedef float Vec16 __attribute__((vector_size(64), aligned(4), may_alias));
+
 // Rows [begin, end) of the flattened [B * out_rows] output. kC: the channel
-// count when known at compile time (0: ch at run time), so that the
-// channel loops of the common widths unroll into whole vectors.
+// count when known at compile time (0: ch at run time); kC a multiple of 16
+// accumulates in vector registers.
 template <int64_t kC>
 inline __attribute__((always_inline)) void CsrRowsT(
     int64_t begin, int64_t end, int64_t out_rows, int64_t in_rows,
     int64_t ch_runtime, const float* xp, float* yp, const int64_t* rp,
     const int64_t* cp, const float* vp, bool unit) {
   const int64_t ch = kC != 0 ? kC : ch_runtime;
-  for (int64_t i = begin; i < end; ++i) {
-    const int64_t b = i / out_rows, r = i % out_rows;
+  int64_t b = begin / out_rows, r = begin % out_rows;
+  const float* base = xp + b * in_rows * ch;
+  for (int64_t i = begin; i < end; ++i, ++r) {
+    if (r == out_rows) {
+      r = 0;
+      base += in_rows * ch;
+    }
     float* __restrict__ dst = yp + i * ch;
-    const float* base = xp + b * in_rows * ch;
     const int64_t j0 = rp[r], j1 = rp[r + 1];
+    if constexpr (kC != 0 && kC % 16 == 0) {
+      constexpr int64_t kV = kC / 16;
+      Vec16 acc[kV] = {};
+      if (unit) {
+        for (int64_t j = j0; j < j1; ++j) {
+          const Vec16* s = reinterpret_cast<const Vec16*>(base + cp[j] * kC);
+          for (int64_t q = 0; q < kV; ++q) acc[q] += s[q];
+        }
+      } else {
+        for (int64_t j = j0; j < j1; ++j) {
+          const float w = vp[j];
+          const Vec16* s = reinterpret_cast<const Vec16*>(base + cp[j] * kC);
+          for (int64_t q = 0; q < kV; ++q) acc[q] += w * s[q];
+        }
+      }
+      Vec16* d = reinterpret_cast<Vec16*>(dst);
+      for (int64_t q = 0; q < kV; ++q) d[q] = acc[q];
+      continue;
+    }
     if (j0 == j1) {
       for (int64_t c = 0; c < ch; ++c) dst[c] = 0.0f;
       continue;
@@ -55,8 +82,9 @@ inline __attribute__((always_inline)) void CsrRowsT(
 }
 
 // Compiled for AVX-512 and AVX2 as well as the baseline, chosen at load
-// time (the build targets plain x86-64).
-__attribute__((target_clones("arch=skylake-avx512", "arch=haswell", "default")))
+// time by CPU features (the build targets plain x86-64). Clones may round
+// differently where the compiler contracts to FMA.
+__attribute__((target_clones("avx512f", "avx2", "default")))
 void CsrRows(int64_t begin, int64_t end, int64_t out_rows, int64_t in_rows,
              int64_t ch, const float* xp, float* yp, const int64_t* rp,
              const int64_t* cp, const float* vp, bool unit) {
