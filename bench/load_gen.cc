@@ -118,6 +118,8 @@ struct LoadGenOptions {
   std::string expression;
   std::string style_mesh;
   int input_bits = 15;  // request quantization, as the facetune CLI's default
+  // OutputOptions.position_bits of the request; -1 = unset (server: 15).
+  int output_bits = -1;
   std::vector<int> concurrency = {1, 2, 8};
   double duration_s = 10;
   double warmup_s = 2;
@@ -128,6 +130,10 @@ struct LoadGenOptions {
   std::string json_path;
   bool print_histogram = false;
   int64_t min_ok = 0;
+  // Also time the positions-only Draco codec at other bits and speeds.
+  bool codec_sweep = false;
+  // Alternate each in-process call with one Transfer over gRPC.
+  bool paired = false;
 };
 
 int AvailableCpus() {
@@ -283,6 +289,32 @@ class RssSampler {
   int64_t peak_kb_ = -1;
   std::thread thread_;
 };
+
+// CPU seconds (user + system, every thread) a process has used so far, from
+// /proc/PID/stat (clock-tick resolution); -1 if unreadable.
+double ProcessCpuSeconds(pid_t pid) {
+  std::ifstream in(absl::StrCat("/proc/", pid, "/stat"));
+  std::string all((std::istreambuf_iterator<char>(in)),
+                  std::istreambuf_iterator<char>());
+  const size_t paren = all.rfind(')');
+  if (paren == std::string::npos) return -1;
+  std::istringstream fields(all.substr(paren + 2));
+  std::string f;
+  int64_t utime = 0, stime = 0;
+  // Fields 3.. after "pid (comm)": utime and stime are fields 14 and 15.
+  for (int i = 3; i <= 15 && (fields >> f); ++i) {
+    if (i == 14) utime = std::stoll(f);
+    if (i == 15) stime = std::stoll(f);
+  }
+  return static_cast<double>(utime + stime) /
+         static_cast<double>(sysconf(_SC_CLK_TCK));
+}
+
+double SelfCpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
 
 // ---------------------------------------------------------------------------
 // The started server
@@ -506,6 +538,7 @@ absl::StatusOr<Workload> MakeWorkload(const LoadGenOptions& o,
   ASSIGN_OR_RETURN(const Positions content, ReadFace(content_path, v));
   v1::TransferRequest& r = w.request;
   *r.mutable_model() = w.info.model();
+  if (o.output_bits >= 0) r.mutable_output()->set_position_bits(o.output_bits);
   ASSIGN_OR_RETURN(*r.add_contents()->mutable_draco(),
                    EncodeFace(content, o.input_bits));
   // What the server computes on: the positions after quantization.
@@ -573,6 +606,10 @@ struct LevelResult {
   int64_t request_bytes = 0;   // per call
   int64_t response_bytes = 0;  // of the last OK response
   int64_t idle_rss_kb = -1, peak_rss_kb = -1, hwm_kb = -1, after_rss_kb = -1;
+  // CPU seconds used in the measured window by the server (-1: unknown) and
+  // by this process (the client threads).
+  double server_cpu_s = -1;
+  double client_cpu_s = 0;
 
   int64_t ok() const {
     auto it = latencies_ms.find(grpc::StatusCode::OK);
@@ -594,8 +631,8 @@ struct LoadOptions {
 // N threads, one outstanding call each, on one channel. Calls completing in
 // [warm-up end, end] are recorded; none is started after the end.
 LevelResult RunLoad(v1::FaceTune::Stub& stub,
-                    const v1::TransferRequest& request,
-                    const LoadOptions& o) {
+                    const v1::TransferRequest& request, const LoadOptions& o,
+                    pid_t server_pid) {
   const auto start = Clock::now();
   const auto warm_end = start + std::chrono::duration_cast<Clock::duration>(
                                     std::chrono::duration<double>(o.warmup_s));
@@ -630,10 +667,19 @@ LevelResult RunLoad(v1::FaceTune::Stub& stub,
       }
     });
   }
+  // CPU time of the window, sampled here while the client threads run.
+  std::this_thread::sleep_until(warm_end);
+  const double server0 = server_pid > 0 ? ProcessCpuSeconds(server_pid) : -1;
+  const double client0 = SelfCpuSeconds();
+  std::this_thread::sleep_until(end);
+  const double server1 = server_pid > 0 ? ProcessCpuSeconds(server_pid) : -1;
+  const double client1 = SelfCpuSeconds();
   for (std::thread& t : threads) t.join();
   LevelResult r;
   r.concurrency = o.concurrency;
   r.window_s = o.duration_s;
+  r.server_cpu_s = server_pid > 0 ? server1 - server0 : -1;
+  r.client_cpu_s = client1 - client0;
   r.request_bytes = static_cast<int64_t>(request.ByteSizeLong());
   for (PerThread& p : per) {
     for (auto& [code, v] : p.latencies_ms) {
@@ -652,12 +698,21 @@ struct BaselineResult {
   int round = 0;
   std::vector<double> model_ms;   // FaceModel::Transfer
   std::vector<double> decode_ms;  // DecodeDracoWithTopology of the request
-  std::vector<double> encode_ms;  // EncodeDraco of the output (15 bits)
+  std::vector<double> encode_ms;  // EncodeDraco of the output
+  std::vector<double> model_cpu_ms;  // process CPU time of each model call
+  // With --paired: the Transfer over gRPC right after each in-process call
+  // (OK ones).
+  std::vector<double> grpc_ms;
 };
 
-// Back-to-back calls for `seconds` after `warmup_calls` unrecorded ones.
+// Back-to-back in-process calls (decode, model, encode) for `seconds` after
+// `warmup_calls` unrecorded ones. With `stub`, each is followed by one
+// Transfer over gRPC (paired: both see the same machine conditions, but the
+// server has been idle for one model call before each of its calls).
 absl::StatusOr<BaselineResult> RunBaseline(const FaceModel& model,
-                                           const Workload& w, double seconds,
+                                           const Workload& w,
+                                           v1::FaceTune::Stub* stub,
+                                           double deadline_s, double seconds,
                                            int warmup_calls) {
   StyleSource style;
   if (w.style_face.has_value()) {
@@ -669,7 +724,11 @@ absl::StatusOr<BaselineResult> RunBaseline(const FaceModel& model,
   dec.expected_vertices = model.template_mesh().num_vertices();
   DracoEncodeOptions enc;
   enc.method = DracoMethod::kPositionsOnly;
-  enc.position_bits = 15;  // the server's default output
+  enc.position_bits =  // as the server encodes this request's output
+      w.request.output().position_bits_set_case() ==
+              v1::OutputOptions::kPositionBits
+          ? w.request.output().position_bits()
+          : 15;
   BaselineResult r;
   const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                       std::chrono::duration<double>(seconds));
@@ -682,8 +741,10 @@ absl::StatusOr<BaselineResult> RunBaseline(const FaceModel& model,
                                          model.template_mesh(), dec));
     const std::vector<Positions> contents = {std::move(in.positions)};
     const auto t1 = Clock::now();
+    const double cpu1 = SelfCpuSeconds();
     ASSIGN_OR_RETURN(std::vector<Positions> out,
                      model.Transfer(contents, style));
+    const double cpu2 = SelfCpuSeconds();
     const auto t2 = Clock::now();
     Mesh m;
     m.positions = std::move(out[0]);
@@ -693,9 +754,60 @@ absl::StatusOr<BaselineResult> RunBaseline(const FaceModel& model,
       r.decode_ms.push_back(Ms(t1 - t0));
       r.model_ms.push_back(Ms(t2 - t1));
       r.encode_ms.push_back(Ms(t3 - t2));
+      r.model_cpu_ms.push_back(1000 * (cpu2 - cpu1));
     }
+    if (stub == nullptr) continue;
+    grpc::ClientContext ctx;
+    ctx.set_deadline(std::chrono::system_clock::now() +
+                     std::chrono::milliseconds(
+                         static_cast<int64_t>(deadline_s * 1000)));
+    v1::TransferResponse resp;
+    const grpc::Status s = stub->Transfer(&ctx, w.request, &resp);
+    if (record && s.ok()) r.grpc_ms.push_back(Ms(Clock::now() - t3));
   }
   return r;
+}
+
+// Positions-only encode and decode of `face` at several bits and speeds:
+// what the server's Draco share would be with other encode options. Median
+// of `reps` calls each, in microseconds.
+Json CodecSweep(const Positions& face, int reps) {
+  Json out = Json::array();
+  std::printf("\nPositions-only Draco on this face (median of %d calls, us)\n",
+              reps);
+  std::printf("%5s %6s %8s %9s %9s %9s\n", "bits", "speed", "bytes",
+              "encode", "decode", "both");
+  Mesh m;
+  m.positions = face;
+  for (int bits : {15, 14, 0}) {
+    for (int speed : {0, 5, 7, 10}) {
+      DracoEncodeOptions o;
+      o.method = DracoMethod::kPositionsOnly;
+      o.position_bits = bits;
+      o.speed = speed;
+      std::vector<double> enc, dec;
+      std::string bytes;
+      for (int i = 0; i < reps; ++i) {
+        const auto t0 = Clock::now();
+        bytes = *EncodeDraco(m, o);
+        const auto t1 = Clock::now();
+        const absl::StatusOr<Mesh> back = DecodeDraco(bytes);
+        const auto t2 = Clock::now();
+        if (!back.ok()) return out;
+        enc.push_back(1000 * Ms(t1 - t0));
+        dec.push_back(1000 * Ms(t2 - t1));
+      }
+      const double e = Median(enc), d = Median(dec);
+      std::printf("%5d %6d %8zu %9.0f %9.0f %9.0f\n", bits, speed,
+                  bytes.size(), e, d, e + d);
+      out.push_back(Json{{"bits", bits},
+                         {"speed", speed},
+                         {"bytes", bytes.size()},
+                         {"encode_us", e},
+                         {"decode_us", d}});
+    }
+  }
+  return out;
 }
 
 // ---------------------------------------------------------------------------
@@ -804,13 +916,19 @@ absl::Status Run(const LoadGenOptions& o) {
 
   std::printf(
       "facetune-loadgen: %s, model '%s' v%ld (%d vertices, content %d + "
-      "style %d), Transfer of %s with %s; %d threads (server and in-process), "
-      "%d round(s), %.1f s warm-up + %.1f s per level; load average %s\n",
+      "style %d), Transfer of %s with %s, Draco %d bits in / %s out; %d "
+      "threads (server and in-process)%s, %d round(s), %.1f s warm-up + %.1f "
+      "s per level; load average %s\n",
       address.c_str(), info.model().name().c_str(), info.model().version(),
       info.vertex_count(), info.content_size(), info.style_size(),
       o.content.empty() ? "the ICT template" : o.content.c_str(),
-      w.style_label.c_str(), threads, o.rounds, o.warmup_s, o.duration_s,
-      LoadAverage().c_str());
+      w.style_label.c_str(), o.input_bits,
+      o.output_bits >= 0 ? absl::StrCat(o.output_bits, " bits").c_str()
+                         : "15 bits (server default)",
+      threads,
+      o.workers > 0 ? absl::StrCat(", ", o.workers, " server workers").c_str()
+                    : "",
+      o.rounds, o.warmup_s, o.duration_s, LoadAverage().c_str());
   std::fflush(stdout);
 
   const ProcMemory idle =
@@ -821,7 +939,7 @@ absl::Status Run(const LoadGenOptions& o) {
     if (model != nullptr) {
       ASSIGN_OR_RETURN(
           BaselineResult b,
-          RunBaseline(*model, w,
+          RunBaseline(*model, w, o.paired ? stub.get() : nullptr, o.deadline_s,
                       o.model_seconds > 0 ? o.model_seconds : o.duration_s,
                       3));
       b.round = round;
@@ -839,7 +957,8 @@ absl::Status Run(const LoadGenOptions& o) {
         before = ReadProcMemory(server->pid()).rss_kb;
         sampler.emplace(server->pid(), o.rss_interval_s);
       }
-      LevelResult r = RunLoad(*stub, w.request, lo);
+      LevelResult r =
+          RunLoad(*stub, w.request, lo, server ? server->pid() : -1);
       r.round = round;
       if (server) {
         r.idle_rss_kb = before;
@@ -854,7 +973,7 @@ absl::Status Run(const LoadGenOptions& o) {
   }
   ProcMemory after;
   if (server) {
-    std::this_thread::sleep_for(std::chrono::seconds(1));
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
     after = ReadProcMemory(server->pid());
   }
 
@@ -888,7 +1007,13 @@ absl::Status Run(const LoadGenOptions& o) {
                                      ? r.latencies_ms.at(grpc::StatusCode::OK)
                                      : std::vector<double>{}))},
               {"request_bytes", r.request_bytes},
-              {"response_mesh_bytes", r.response_bytes}};
+              {"response_mesh_bytes", r.response_bytes},
+              {"client_cpu_ms_per_call",
+               r.ok() > 0 ? Json(1000 * r.client_cpu_s / r.ok()) : Json()}};
+      if (r.server_cpu_s >= 0 && r.ok() > 0) {
+        jr["server_cpu_ms_per_call"] = 1000 * r.server_cpu_s / r.ok();
+        jr["server_cpu_utilization"] = r.server_cpu_s / r.window_s;
+      }
       if (server) {
         jr["server_rss_before_kb"] = r.idle_rss_kb;
         jr["server_rss_peak_kb"] = r.peak_rss_kb;
@@ -939,9 +1064,12 @@ absl::Status Run(const LoadGenOptions& o) {
 
   // In-process call and the share of gRPC + Draco over it, per round.
   Json targets = Json::object();
-  std::vector<double> pooled_model, pooled_decode, pooled_encode;
+  std::vector<double> pooled_model, pooled_decode, pooled_encode,
+      pooled_grpc;
   if (!baselines.empty()) {
-    std::vector<double> overhead_p50, overhead_mean, draco_share;
+    std::vector<double> overhead_p50, overhead_mean, draco_share,
+        paired_p50, cpu_share, server_cpu_share, server_cpu_ms, client_cpu_ms,
+        model_cpu_ms;
     Json jb = Json::array();
     for (const BaselineResult& b : baselines) {
       pooled_model.insert(pooled_model.end(), b.model_ms.begin(),
@@ -950,42 +1078,73 @@ absl::Status Run(const LoadGenOptions& o) {
                            b.decode_ms.end());
       pooled_encode.insert(pooled_encode.end(), b.encode_ms.begin(),
                            b.encode_ms.end());
+      pooled_grpc.insert(pooled_grpc.end(), b.grpc_ms.begin(),
+                         b.grpc_ms.end());
       const Summary m = Summarize(b.model_ms);
       const Summary d = Summarize(b.decode_ms);
       const Summary e = Summarize(b.encode_ms);
+      const Summary g = Summarize(b.grpc_ms);
       Json jr{{"round", b.round},
               {"model", SummaryJson(m)},
               {"draco_decode", SummaryJson(d)},
-              {"draco_encode", SummaryJson(e)}};
+              {"draco_encode", SummaryJson(e)},
+              {"grpc_paired", SummaryJson(g)}};
+      if (g.count > 0 && m.count > 0) {
+        paired_p50.push_back(g.p50 / m.p50 - 1);
+        jr["overhead_p50_paired"] = paired_p50.back();
+      }
+      // Against the concurrency-1 level of the same round.
       for (const LevelResult& r : levels) {
         if (r.round != b.round || r.concurrency != 1 || r.ok() == 0) continue;
-        const Summary g = Summarize(r.latencies_ms.at(grpc::StatusCode::OK));
-        overhead_p50.push_back(g.p50 / m.p50 - 1);
-        overhead_mean.push_back(g.mean / m.mean - 1);
+        const Summary l = Summarize(r.latencies_ms.at(grpc::StatusCode::OK));
+        overhead_p50.push_back(l.p50 / m.p50 - 1);
+        overhead_mean.push_back(l.mean / m.mean - 1);
         draco_share.push_back((d.p50 + e.p50) / m.p50);
-        jr["grpc_c1_p50_ms"] = g.p50;
+        jr["grpc_c1_p50_ms"] = l.p50;
         jr["overhead_p50"] = overhead_p50.back();
+        // CPU time per call (robust to other processes' load): server and
+        // client, over the in-process model call's.
+        double model_cpu = 0;
+        for (double x : b.model_cpu_ms) model_cpu += x;
+        model_cpu /= std::max<size_t>(1, b.model_cpu_ms.size());
+        if (r.server_cpu_s >= 0 && model_cpu > 0) {
+          const double server_ms = 1000 * r.server_cpu_s / r.ok();
+          const double client_ms = 1000 * r.client_cpu_s / r.ok();
+          cpu_share.push_back((server_ms + client_ms) / model_cpu - 1);
+          server_cpu_share.push_back(server_ms / model_cpu - 1);
+          server_cpu_ms.push_back(server_ms);
+          client_cpu_ms.push_back(client_ms);
+          model_cpu_ms.push_back(model_cpu);
+          jr["model_cpu_ms_mean"] = model_cpu;
+          jr["cpu_overhead"] = cpu_share.back();
+        }
       }
       jb.push_back(std::move(jr));
     }
     const Summary m = Summarize(pooled_model);
     const Summary d = Summarize(pooled_decode);
     const Summary e = Summarize(pooled_encode);
+    const Summary g = Summarize(pooled_grpc);
     json["in_process"] = Json{{"bundle", bundle_path},
                               {"threads", threads},
                               {"model", SummaryJson(m)},
                               {"draco_decode", SummaryJson(d)},
                               {"draco_encode", SummaryJson(e)},
+                              {"grpc_paired", SummaryJson(g)},
                               {"rounds", std::move(jb)}};
-    std::printf("\nIn process (%s, %d threads; ms)\n", bundle_path.c_str(),
-                threads);
+    std::printf("\nIn process (%s, %d threads; ms)%s\n", bundle_path.c_str(),
+                threads,
+                o.paired ? ", each call followed by one Transfer over gRPC"
+                         : "");
     std::printf("%-34s %7s %8s %8s %8s %8s %8s\n", "", "calls", "mean", "p50",
                 "p90", "p99", "max");
     const std::pair<const char*, const Summary*> rows[] = {
         {"FaceModel::Transfer", &m},
         {"Draco decode of the request", &d},
-        {"Draco encode of the response", &e}};
+        {"Draco encode of the response", &e},
+        {"Transfer over gRPC, paired", &g}};
     for (const auto& [label, s] : rows) {
+      if (s->count == 0) continue;
       std::printf("%-34s %7ld %8s %8s %8s %8s %8s\n", label, s->count,
                   F(s->mean).c_str(), F(s->p50).c_str(), F(s->p90).c_str(),
                   F(s->p99).c_str(), F(s->max, 2).c_str());
@@ -994,14 +1153,33 @@ absl::Status Run(const LoadGenOptions& o) {
       const double share = Median(overhead_p50);
       std::printf(
           "gRPC + Draco over the model call at concurrency 1: %+.1f%% at p50 "
-          "(%+.1f%% at the mean; Draco alone %.1f%%); median of %zu "
+          "(%+.1f%% at the mean; Draco alone %.1f%%%s); median of %zu "
           "round(s); target <= 15%%: %s\n",
           100 * share, 100 * Median(overhead_mean), 100 * Median(draco_share),
+          paired_p50.empty()
+              ? ""
+              : absl::StrFormat("; paired calls: %+.1f%%",
+                                100 * Median(paired_p50))
+                    .c_str(),
           overhead_p50.size(), share <= 0.15 ? "met" : "MISSED");
       targets["overhead_c1_p50"] =
           Json{{"value", share}, {"target_max", 0.15}, {"met", share <= 0.15}};
       targets["overhead_c1_mean"] = Median(overhead_mean);
       targets["draco_share_c1"] = Median(draco_share);
+      if (!paired_p50.empty()) {
+        targets["overhead_c1_p50_paired"] = Median(paired_p50);
+      }
+    }
+    if (!cpu_share.empty()) {
+      std::printf(
+          "CPU time per call at concurrency 1: server %.2f ms + client %.2f "
+          "ms vs the in-process model call's %.2f ms: gRPC + Draco %+.1f%% "
+          "(server side alone %+.1f%%); median of %zu round(s)\n",
+          Median(server_cpu_ms), Median(client_cpu_ms), Median(model_cpu_ms),
+          100 * Median(cpu_share), 100 * Median(server_cpu_share),
+          cpu_share.size());
+      targets["cpu_overhead_c1"] = Median(cpu_share);
+      targets["server_cpu_overhead_c1"] = Median(server_cpu_share);
     }
   }
 
@@ -1041,7 +1219,7 @@ absl::Status Run(const LoadGenOptions& o) {
     }
     std::printf(
         "server memory: VmRSS %.1f MB idle before the load, %.1f MB peak "
-        "sampled under load, %.1f MB 1 s after; VmHWM %.1f MB; target <= 500 "
+        "sampled under load, %.1f MB 0.5 s after; VmHWM %.1f MB; target <= 500 "
         "MB: %s\n",
         idle.rss_kb / 1024.0, peak / 1024.0, after.rss_kb / 1024.0,
         hwm / 1024.0, hwm >= 0 && hwm <= 500 * 1024 ? "met" : "MISSED");
@@ -1053,6 +1231,7 @@ absl::Status Run(const LoadGenOptions& o) {
                                       {"target_max", 500},
                                       {"met", hwm >= 0 && hwm <= 500 * 1024}};
   }
+  if (o.codec_sweep) json["codec_sweep"] = CodecSweep(w.content, 200);
   json["targets"] = std::move(targets);
   json["load_average_end"] = LoadAverage();
   std::printf("load average at the end: %s\n", LoadAverage().c_str());
@@ -1064,6 +1243,7 @@ absl::Status Run(const LoadGenOptions& o) {
                          {"warmup_s", o.warmup_s},
                          {"rounds", o.rounds},
                          {"input_bits", o.input_bits},
+                         {"output_bits", o.output_bits},
                          {"deadline_s", o.deadline_s}};
   json["workload"] = Json{{"model", info.model().name()},
                           {"version", info.model().version()},
@@ -1153,6 +1333,11 @@ int main(int argc, char** argv) {
                  "request position quantization (bits)")
       ->check(CLI::Range(0, 30))
       ->capture_default_str();
+  app.add_option("--output-bits", o.output_bits,
+                 "request OutputOptions.position_bits (0 = raw float32); -1 "
+                 "= unset, the server's 15")
+      ->check(CLI::Range(-1, 30))
+      ->capture_default_str();
   app.add_option("--concurrency", o.concurrency,
                  "outstanding calls per level, e.g. 1,2,8")
       ->delimiter(',')
@@ -1183,6 +1368,11 @@ int main(int argc, char** argv) {
   app.add_option("--json", o.json_path, "write every figure to this file");
   app.add_flag("--histogram", o.print_histogram,
                "print the latency histograms on stdout too");
+  app.add_flag("--paired", o.paired,
+               "follow each in-process call with one Transfer over gRPC "
+               "(the server idle in between)");
+  app.add_flag("--codec-sweep", o.codec_sweep,
+               "also time positions-only Draco at other bits and speeds");
   app.add_option("--min-ok", o.min_ok,
                  "exit 1 when a level gets fewer OK calls")
       ->capture_default_str();

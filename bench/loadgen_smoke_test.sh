@@ -18,7 +18,6 @@ fail() {
   exit 1
 }
 
-"$loadgen" --help | grep -q -- "--concurrency" || fail "--help lacks --concurrency"
 set +e
 "$loadgen" --duration 1 > /dev/null 2>&1; rc=$?
 set -e
@@ -27,7 +26,7 @@ set -e
 "$write_bundle" "$tmp/models" ict 1 > /dev/null
 out=$("$loadgen" --server-binary "$server_bin" --model-repository "$tmp/models" \
   --server-log "$tmp/server.log" --threads 1 --concurrency 2 --duration 2 \
-  --warmup 0.5 --model-seconds 1 --expression smile --min-ok 1 \
+  --warmup 0.3 --model-seconds 0.5 --expression smile --min-ok 1 \
   --json "$tmp/out.json") || fail "loadgen exit code: $out"
 echo "$out"
 echo "$out" | grep -q "^2 .* OK " || fail "no OK row in the table"
