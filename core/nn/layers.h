@@ -81,6 +81,15 @@ torch::Tensor InstanceNormVertices(const torch::Tensor& x, double eps = 1e-5);
 torch::Tensor AdaIn(const torch::Tensor& x, const torch::Tensor& mu,
                     const torch::Tensor& sigma);
 
+// ELU(AdaIn(x, mu, sigma)), or ELU(InstanceNormVertices(x)) when mu and
+// sigma are undefined, in one pass for the statistics and one for the
+// output (backward: two passes, from x and the output), instead of ~10
+// ATen ops each way. x [B, V, C] float32, mu, sigma [B, C] float32;
+// returns [B, V, C]. Differentiable in x, mu and sigma, twice too (double
+// backward through the composite formula).
+torch::Tensor NormElu(const torch::Tensor& x, const torch::Tensor& mu = {},
+                      const torch::Tensor& sigma = {}, double eps = 1e-5);
+
 // [up-sample] -> spiral conv -> norm -> ELU -> [down-sample].
 struct SpiralBlockOptions {
   SpiralBlockOptions(SpiralConvOptions conv) : conv(std::move(conv)) {}

@@ -262,3 +262,44 @@ TEST(CsrOpTest, ProductsAndKroneckerMatchDense) {
 
 }  // namespace
 }  // namespace facetune
+
+namespace facetune {
+namespace {
+
+// NormElu (fused) against ELU(AdaIn(...)) / ELU(InstanceNormVertices(...)):
+// forward, first-order gradients in x, mu, sigma, and double backward.
+TEST(NormEluTest, EqualsTheComposite) {
+  torch::manual_seed(9);
+  for (const bool ada : {false, true}) {
+    for (const int64_t c : {32, 5}) {
+      torch::Tensor x = (3 * torch::randn({3, 700, c}) + 1).requires_grad_();
+      torch::Tensor mu = torch::randn({3, c}, torch::requires_grad());
+      torch::Tensor sigma = torch::randn({3, c}, torch::requires_grad());
+      torch::Tensor y = ada ? NormElu(x, mu, sigma) : NormElu(x);
+      torch::Tensor ref = torch::elu(ada ? AdaIn(x, mu, sigma)
+                                         : InstanceNormVertices(x));
+      EXPECT_TRUE(torch::allclose(y, ref, 1e-4, 1e-5)) << ada << c;
+      torch::Tensor g = torch::randn_like(y);
+      std::vector<torch::Tensor> in = {x};
+      if (ada) in = {x, mu, sigma};
+      auto gy = torch::autograd::grad({y}, in, {g}, true, true);
+      auto gr = torch::autograd::grad({ref}, in, {g}, true, true);
+      for (size_t i = 0; i < in.size(); ++i) {
+        EXPECT_TRUE(torch::allclose(gy[i], gr[i], 1e-3, 1e-4)) << ada << c << i;
+      }
+      // Double backward: d/dmu (or d/dx) of ||gx||^2.
+      auto second = [&](const torch::Tensor& gx) {
+        return torch::autograd::grad({gx.pow(2).sum()}, {ada ? mu : x})[0];
+      };
+      EXPECT_TRUE(torch::allclose(second(gy[0]), second(gr[0]), 1e-3, 1e-4))
+          << ada << c;
+    }
+  }
+  torch::InferenceMode guard;
+  torch::Tensor x = torch::randn({2, 50, 16});
+  EXPECT_TRUE(torch::allclose(NormElu(x), torch::elu(InstanceNormVertices(x)),
+                              1e-4, 1e-5));
+}
+
+}  // namespace
+}  // namespace facetune
