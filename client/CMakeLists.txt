@@ -1,15 +1,16 @@
 # client/: the `facetune` CLI. facetune_client_lib holds everything but
-# main() (the RPC client, the subcommands, batch jobs, channel setup) so that
-# tests/client can drive it against an in-process server.
+# main() (the RPC client, the subcommands, batch jobs, channel setup, render)
+# so that tests/client can drive it against an in-process server.
 add_library(facetune_client_lib
   convert.cc
+  render.cc
   rpc_client.cc
   commands.cc
   batch.cc
   channel.cc)
 target_include_directories(facetune_client_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_client_lib
-  PUBLIC facetune_mesh facetune_proto gRPC::grpc++ absl::status absl::statusor
+  PUBLIC facetune_mesh facetune_render facetune_proto gRPC::grpc++ absl::status absl::statusor
     absl::synchronization
   PRIVATE facetune_util nlohmann_json::nlohmann_json absl::strings
     facetune_warnings)

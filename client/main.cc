@@ -1,6 +1,7 @@
 // facetune: the command-line client (client/README.md).
 //
 //   facetune convert IN OUT            mesh file conversion (no server)
+//   facetune render MESH... -o OUT.png pictures of meshes (no server)
 //   facetune models|encode|decode|transfer|neutralize|interpolate|rig ...
 //                                      one RPC of facetune.v1.FaceTune
 //   facetune batch transfer|neutralize|rig|encode ...
@@ -26,6 +27,7 @@
 #include "client/channel.h"
 #include "client/commands.h"
 #include "client/convert.h"
+#include "client/render.h"
 #include "client/rpc_client.h"
 #include "core/mesh/mesh_io.h"
 #include "core/util/file.h"
@@ -198,6 +200,50 @@ int main(int argc, char** argv) {
   bool ascii = false;
   convert_cmd->add_flag("--ascii", ascii, "Write PLY and STL as ASCII");
   convert_cmd->add_flag("!--quiet", convert.verbose, "No summary line");
+
+  // render ------------------------------------------------------------------
+  facetune::RenderCommand render;
+  CLI::App* render_cmd = app.add_subcommand(
+      "render",
+      "Render mesh files into one PNG contact sheet, a labelled tile each "
+      "(no server); --reference colours each vertex by its distance to a "
+      "mesh of the same topology");
+  render_cmd->add_option("inputs", render.inputs, "mesh files")->required();
+  render_cmd->add_option("-o,--out", render.output, "PNG file to write")
+      ->required();
+  render_cmd
+      ->add_option("--labels", render.labels,
+                   "one label per input, comma-separated (default: the file "
+                   "names without extension)")
+      ->delimiter(',');
+  render_cmd
+      ->add_option("--columns", render.columns, "tiles per row (0: one row)")
+      ->check(CLI::Range(0, 1000))
+      ->capture_default_str();
+  render_cmd->add_option("--size", render.tile, "tile size, pixels")
+      ->check(CLI::Range(16, 4096))
+      ->capture_default_str();
+  render_cmd
+      ->add_option("--yaw", render.yaw_deg,
+                   "degrees about +y (positive shows the face's -x side)")
+      ->capture_default_str();
+  render_cmd
+      ->add_option("--pitch", render.pitch_deg,
+                   "degrees about +x after the yaw (positive shows the top)")
+      ->capture_default_str();
+  render_cmd->add_flag("!--own-framing", render.shared_framing,
+                       "fit each tile to its own mesh (default: one framing "
+                       "box for all, so tiles share a scale)");
+  render_cmd->add_option(
+      "--reference", render.reference,
+      "colour by per-vertex distance to this mesh (e.g. the neutral face), "
+      "Turbo map with a colour bar");
+  render_cmd
+      ->add_option("--max-mm", render.max_mm,
+                   "top of the colour scale with --reference, mesh units")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  render_cmd->add_flag("!--quiet", render.verbose, "No summary line");
 
   ConnectionFlags conn;
   conn.channel.target = absl::StrCat("localhost:", fc::kDefaultServerPort);
@@ -416,6 +462,12 @@ int main(int argc, char** argv) {
       std::cerr << "facetune convert: " << status.message() << "\n";
       return kExitFailure;
     }
+    return 0;
+  }
+
+  if (*render_cmd) {
+    const absl::Status status = facetune::RunRender(render, std::cout);
+    if (!status.ok()) return Fail("render", status);
     return 0;
   }
 

@@ -1,4 +1,4 @@
-# End-to-end: the real `facetune` binary converting real files.
+# End-to-end: the real `facetune` binary converting and rendering real files.
 add_test(NAME client.convert_e2e
   COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
     bash ${CMAKE_CURRENT_SOURCE_DIR}/convert_e2e_test.sh $<TARGET_FILE:facetune>)
@@ -14,6 +14,14 @@ target_link_libraries(client_test PRIVATE facetune_client_lib
   GTest::gtest_main facetune_warnings)
 target_compile_options(client_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
 gtest_discover_tests(client_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "client."
+  PROPERTIES ENVIRONMENT "FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}")
+
+# facetune render (client/render.h): sheets, framing, --reference, errors.
+add_executable(client_render_test render_test.cc)
+target_link_libraries(client_render_test PRIVATE facetune_client_lib facetune_render
+  facetune_mesh facetune_util facetune_testing GTest::gtest_main
+  facetune_warnings)
+gtest_discover_tests(client_render_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "client."
   PROPERTIES ENVIRONMENT "FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}")
 
 # Writes the test bundle into a model repository, for end-to-end scripts

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# facetune convert, end to end: every format pair on the ICT template, exit
-# codes and messages on bad input.
+# facetune convert and render, end to end: every format pair on the ICT
+# template, a rendered sheet, exit codes and messages on bad input.
 set -euo pipefail
 bin="$1"
 data="${FACETUNE_DATA_DIR:?}"
@@ -42,4 +42,14 @@ expect_error "is empty" "$tmp/empty.ply" "$tmp/x.obj"
 if "$bin" convert --bits 40 "$data/neutral.obj" "$tmp/x.drc" 2>/dev/null; then
   fail "--bits 40 accepted"
 fi
+
+# render: a labelled PNG sheet; --reference colours by distance (colour bar).
+"$bin" --help | grep -q render || fail "--help does not list render"
+out=$("$bin" render "$data/neutral.obj" "$data/expression/jawOpen.obj" "$tmp/a.drc" \
+  -o "$tmp/sheet.png" --size 64 --labels n,jaw,drc --reference "$data/neutral.obj")
+echo "$out" | grep -q "3 meshes, .* coloured by distance" || fail "render summary: $out"
+head -c 8 "$tmp/sheet.png" | od -An -c | grep -q "P   N   G" || fail "render: not a PNG"
+if out=$("$bin" render "$tmp/bad.obj" -o "$tmp/x.png" 2>&1); then fail "render bad.obj succeeded"; fi
+echo "$out" | grep -q "bad.obj" || fail "render error does not name the file: $out"
+if "$bin" render "$data/neutral.obj" -o "$tmp/x.jpg" 2>/dev/null; then fail "render to .jpg accepted"; fi
 echo "convert e2e: all checks passed"
