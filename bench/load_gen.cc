@@ -186,7 +186,7 @@ Summary Summarize(std::vector<double> v) {
 
 Json SummaryJson(const Summary& s) {
   auto num = [](double x) { return std::isnan(x) ? Json(nullptr) : Json(x); };
-  return Json{{"count", s.count}, {"mean_ms", num(s.mean)},
+  return Json{{"count", s.count},     {"mean_ms", num(s.mean)},
               {"p50_ms", num(s.p50)}, {"p90_ms", num(s.p90)},
               {"p99_ms", num(s.p99)}, {"min_ms", num(s.min)},
               {"max_ms", num(s.max)}};
@@ -199,29 +199,40 @@ Json Histogram(const std::vector<double>& samples) {
   constexpr int kBuckets = 61;  // 0.1 ms .. 100 s
   std::vector<int64_t> counts(kBuckets + 1, 0);
   for (double x : samples) {
-    int k = x <= 0.1 ? 0
-                     : static_cast<int>(std::ceil(10.0 * std::log10(x / 0.1) -
-                                                  1e-9));
+    int k =
+        x <= 0.1
+            ? 0
+            : static_cast<int>(std::ceil(10.0 * std::log10(x / 0.1) - 1e-9));
     counts[std::clamp(k, 0, kBuckets)]++;
   }
   Json out = Json::array();
   for (int k = 0; k <= kBuckets; ++k) {
     if (counts[k] == 0) continue;
-    Json le = k == kBuckets ? Json("+Inf")
-                            : Json(0.1 * std::pow(10.0, k / 10.0));
+    Json le =
+        k == kBuckets ? Json("+Inf") : Json(0.1 * std::pow(10.0, k / 10.0));
     out.push_back(Json{{"le_ms", le}, {"count", counts[k]}});
   }
   return out;
 }
 
 std::string CodeName(grpc::StatusCode c) {
-  static constexpr const char* kNames[] = {
-      "OK",        "CANCELLED",         "UNKNOWN",
-      "INVALID_ARGUMENT", "DEADLINE_EXCEEDED", "NOT_FOUND",
-      "ALREADY_EXISTS",   "PERMISSION_DENIED", "RESOURCE_EXHAUSTED",
-      "FAILED_PRECONDITION", "ABORTED",     "OUT_OF_RANGE",
-      "UNIMPLEMENTED",    "INTERNAL",          "UNAVAILABLE",
-      "DATA_LOSS",        "UNAUTHENTICATED"};
+  static constexpr const char* kNames[] = {"OK",
+                                           "CANCELLED",
+                                           "UNKNOWN",
+                                           "INVALID_ARGUMENT",
+                                           "DEADLINE_EXCEEDED",
+                                           "NOT_FOUND",
+                                           "ALREADY_EXISTS",
+                                           "PERMISSION_DENIED",
+                                           "RESOURCE_EXHAUSTED",
+                                           "FAILED_PRECONDITION",
+                                           "ABORTED",
+                                           "OUT_OF_RANGE",
+                                           "UNIMPLEMENTED",
+                                           "INTERNAL",
+                                           "UNAVAILABLE",
+                                           "DATA_LOSS",
+                                           "UNAUTHENTICATED"};
   const int i = static_cast<int>(c);
   return i >= 0 && i < 17 ? kNames[i] : absl::StrCat("CODE_", i);
 }
@@ -389,8 +400,8 @@ class ServerProcess {
                                argv.data(), environ);
     posix_spawn_file_actions_destroy(&actions);
     if (rc != 0) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "cannot start ", o.binary, ": ", std::strerror(rc)));
+      return absl::InvalidArgumentError(
+          absl::StrCat("cannot start ", o.binary, ": ", std::strerror(rc)));
     }
     args.erase(args.begin());
     return std::unique_ptr<ServerProcess>(
@@ -466,9 +477,9 @@ std::string Tail(const std::string& path, size_t bytes) {
 struct Workload {
   v1::ModelInfo info;
   v1::TransferRequest request;
-  Positions content;                  // as the server decodes it
+  Positions content;                    // as the server decodes it
   std::optional<Positions> style_face;  // ditto, with --style-mesh
-  std::string style_label;            // "class smile" / "mesh FILE"
+  std::string style_label;              // "class smile" / "mesh FILE"
 };
 
 // The model to load: waits until the server lists one (or `name`).
@@ -517,13 +528,11 @@ absl::StatusOr<std::string> EncodeFace(const Positions& p, int bits) {
   return EncodeDraco(m, o);
 }
 
-absl::StatusOr<Positions> ReadFace(const std::string& path,
-                                   int64_t vertices) {
+absl::StatusOr<Positions> ReadFace(const std::string& path, int64_t vertices) {
   ASSIGN_OR_RETURN(Mesh m, ReadMesh(path));
   if (m.num_vertices() != vertices) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(path, ": ", m.num_vertices(), " vertices, the model has ",
-                     vertices));
+    return absl::InvalidArgumentError(absl::StrCat(
+        path, ": ", m.num_vertices(), " vertices, the model has ", vertices));
   }
   return std::move(m.positions);
 }
@@ -574,15 +583,15 @@ absl::StatusOr<Workload> MakeWorkload(const LoadGenOptions& o,
 absl::Status CheckOneCall(v1::FaceTune::Stub& stub, const Workload& w,
                           double deadline_s) {
   grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() +
-                   std::chrono::milliseconds(
-                       static_cast<int64_t>(deadline_s * 1000)));
+  ctx.set_deadline(
+      std::chrono::system_clock::now() +
+      std::chrono::milliseconds(static_cast<int64_t>(deadline_s * 1000)));
   v1::TransferResponse resp;
   const grpc::Status s = stub.Transfer(&ctx, w.request, &resp);
   if (!s.ok()) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "first Transfer failed: ", CodeName(s.error_code()), " ",
-        s.error_message()));
+    return absl::FailedPreconditionError(
+        absl::StrCat("first Transfer failed: ", CodeName(s.error_code()), " ",
+                     s.error_message()));
   }
   if (resp.meshes_size() != 1) {
     return absl::FailedPreconditionError("Transfer returned no mesh");
@@ -696,9 +705,9 @@ LevelResult RunLoad(v1::FaceTune::Stub& stub,
 
 struct BaselineResult {
   int round = 0;
-  std::vector<double> model_ms;   // FaceModel::Transfer
-  std::vector<double> decode_ms;  // DecodeDracoWithTopology of the request
-  std::vector<double> encode_ms;  // EncodeDraco of the output
+  std::vector<double> model_ms;      // FaceModel::Transfer
+  std::vector<double> decode_ms;     // DecodeDracoWithTopology of the request
+  std::vector<double> encode_ms;     // EncodeDraco of the output
   std::vector<double> model_cpu_ms;  // process CPU time of each model call
   // With --paired: the Transfer over gRPC right after each in-process call
   // (OK ones).
@@ -736,9 +745,9 @@ absl::StatusOr<BaselineResult> RunBaseline(const FaceModel& model,
     const bool record = i >= warmup_calls;
     if (record && Clock::now() >= end) break;
     const auto t0 = Clock::now();
-    ASSIGN_OR_RETURN(
-        Mesh in, DecodeDracoWithTopology(w.request.contents(0).draco(),
-                                         model.template_mesh(), dec));
+    ASSIGN_OR_RETURN(Mesh in,
+                     DecodeDracoWithTopology(w.request.contents(0).draco(),
+                                             model.template_mesh(), dec));
     const std::vector<Positions> contents = {std::move(in.positions)};
     const auto t1 = Clock::now();
     const double cpu1 = SelfCpuSeconds();
@@ -758,9 +767,9 @@ absl::StatusOr<BaselineResult> RunBaseline(const FaceModel& model,
     }
     if (stub == nullptr) continue;
     grpc::ClientContext ctx;
-    ctx.set_deadline(std::chrono::system_clock::now() +
-                     std::chrono::milliseconds(
-                         static_cast<int64_t>(deadline_s * 1000)));
+    ctx.set_deadline(
+        std::chrono::system_clock::now() +
+        std::chrono::milliseconds(static_cast<int64_t>(deadline_s * 1000)));
     v1::TransferResponse resp;
     const grpc::Status s = stub->Transfer(&ctx, w.request, &resp);
     if (record && s.ok()) r.grpc_ms.push_back(Ms(Clock::now() - t3));
@@ -775,8 +784,8 @@ Json CodecSweep(const Positions& face, int reps) {
   Json out = Json::array();
   std::printf("\nPositions-only Draco on this face (median of %d calls, us)\n",
               reps);
-  std::printf("%5s %6s %8s %9s %9s %9s\n", "bits", "speed", "bytes",
-              "encode", "decode", "both");
+  std::printf("%5s %6s %8s %9s %9s %9s\n", "bits", "speed", "bytes", "encode",
+              "decode", "both");
   Mesh m;
   m.positions = face;
   for (int bits : {15, 14, 0}) {
@@ -798,8 +807,8 @@ Json CodecSweep(const Positions& face, int reps) {
         dec.push_back(1000 * Ms(t2 - t1));
       }
       const double e = Median(enc), d = Median(dec);
-      std::printf("%5d %6d %8zu %9.0f %9.0f %9.0f\n", bits, speed,
-                  bytes.size(), e, d, e + d);
+      std::printf("%5d %6d %8zu %9.0f %9.0f %9.0f\n", bits, speed, bytes.size(),
+                  e, d, e + d);
       out.push_back(Json{{"bits", bits},
                          {"speed", speed},
                          {"bytes", bytes.size()},
@@ -839,8 +848,8 @@ std::string LoadAverage() {
 
 absl::Status Run(const LoadGenOptions& o) {
   const int threads = o.threads > 0 ? o.threads : AvailableCpus();
-  const int max_c = *std::max_element(o.concurrency.begin(),
-                                      o.concurrency.end());
+  const int max_c =
+      *std::max_element(o.concurrency.begin(), o.concurrency.end());
   Json json;
   json["load_average_start"] = LoadAverage();
   json["cpus"] = AvailableCpus();
@@ -852,12 +861,12 @@ absl::Status Run(const LoadGenOptions& o) {
     ServerProcessOptions so;
     so.binary = o.server_binary;
     so.model_repository = o.model_repository;
-    so.log_path = o.server_log.empty()
-                      ? (std::filesystem::temp_directory_path() /
-                         absl::StrCat("facetune-loadgen-server-", getpid(),
-                                      ".log"))
-                            .string()
-                      : o.server_log;
+    so.log_path =
+        o.server_log.empty()
+            ? (std::filesystem::temp_directory_path() /
+               absl::StrCat("facetune-loadgen-server-", getpid(), ".log"))
+                  .string()
+            : o.server_log;
     so.threads = threads;
     so.workers = o.workers;
     so.max_inflight = std::max(16, 2 * max_c);
@@ -894,9 +903,8 @@ absl::Status Run(const LoadGenOptions& o) {
   std::string bundle_path = o.bundle;
   if (o.model_baseline) {
     if (bundle_path.empty() && !o.model_repository.empty()) {
-      bundle_path =
-          absl::StrCat(o.model_repository, "/", info.model().name(), "/",
-                       info.model().version(), "/model.ftb");
+      bundle_path = absl::StrCat(o.model_repository, "/", info.model().name(),
+                                 "/", info.model().version(), "/model.ftb");
     }
     if (bundle_path.empty()) {
       return absl::InvalidArgumentError(
@@ -907,10 +915,10 @@ absl::Status Run(const LoadGenOptions& o) {
     json["architecture"] = ArchitectureJson(contents.architecture);
     ASSIGN_OR_RETURN(model, FaceModel::Create(contents));
     if (model->template_mesh().num_vertices() != info.vertex_count()) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          bundle_path, " is not the served model (",
-          model->template_mesh().num_vertices(), " vs ", info.vertex_count(),
-          " vertices)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(bundle_path, " is not the served model (",
+                       model->template_mesh().num_vertices(), " vs ",
+                       info.vertex_count(), " vertices)"));
     }
   }
 
@@ -931,8 +939,7 @@ absl::Status Run(const LoadGenOptions& o) {
       o.rounds, o.warmup_s, o.duration_s, LoadAverage().c_str());
   std::fflush(stdout);
 
-  const ProcMemory idle =
-      server ? ReadProcMemory(server->pid()) : ProcMemory{};
+  const ProcMemory idle = server ? ReadProcMemory(server->pid()) : ProcMemory{};
   std::vector<BaselineResult> baselines;
   std::vector<LevelResult> levels;
   for (int round = 1; round <= o.rounds; ++round) {
@@ -940,8 +947,7 @@ absl::Status Run(const LoadGenOptions& o) {
       ASSIGN_OR_RETURN(
           BaselineResult b,
           RunBaseline(*model, w, o.paired ? stub.get() : nullptr, o.deadline_s,
-                      o.model_seconds > 0 ? o.model_seconds : o.duration_s,
-                      3));
+                      o.model_seconds > 0 ? o.model_seconds : o.duration_s, 3));
       b.round = round;
       baselines.push_back(std::move(b));
     }
@@ -998,18 +1004,19 @@ absl::Status Run(const LoadGenOptions& o) {
       }
       window += r.window_s;
       thr.push_back(r.throughput());
-      Json jr{{"round", r.round},
-              {"window_s", r.window_s},
-              {"ok", r.ok()},
-              {"throughput_per_s", r.throughput()},
-              {"ok_latency", SummaryJson(Summarize(
-                                 r.latencies_ms.count(grpc::StatusCode::OK)
+      Json jr{
+          {"round", r.round},
+          {"window_s", r.window_s},
+          {"ok", r.ok()},
+          {"throughput_per_s", r.throughput()},
+          {"ok_latency",
+           SummaryJson(Summarize(r.latencies_ms.count(grpc::StatusCode::OK)
                                      ? r.latencies_ms.at(grpc::StatusCode::OK)
                                      : std::vector<double>{}))},
-              {"request_bytes", r.request_bytes},
-              {"response_mesh_bytes", r.response_bytes},
-              {"client_cpu_ms_per_call",
-               r.ok() > 0 ? Json(1000 * r.client_cpu_s / r.ok()) : Json()}};
+          {"request_bytes", r.request_bytes},
+          {"response_mesh_bytes", r.response_bytes},
+          {"client_cpu_ms_per_call",
+           r.ok() > 0 ? Json(1000 * r.client_cpu_s / r.ok()) : Json()}};
       if (r.server_cpu_s >= 0 && r.ok() > 0) {
         jr["server_cpu_ms_per_call"] = 1000 * r.server_cpu_s / r.ok();
         jr["server_cpu_utilization"] = r.server_cpu_s / r.window_s;
@@ -1036,8 +1043,7 @@ absl::Status Run(const LoadGenOptions& o) {
                   CodeName(code).c_str(), s.count, F(s.mean).c_str(),
                   F(s.p50).c_str(), F(s.p90).c_str(), F(s.p99).c_str(),
                   F(s.max).c_str(),
-                  code == grpc::StatusCode::OK ? F(thr_median[c]).c_str()
-                                               : "");
+                  code == grpc::StatusCode::OK ? F(thr_median[c]).c_str() : "");
       if (o.print_histogram) {
         const Json h = Histogram(v);
         for (const Json& b : h) {
@@ -1045,11 +1051,11 @@ absl::Status Run(const LoadGenOptions& o) {
                                      ? std::string("+Inf")
                                      : F(b["le_ms"].get<double>(), 1);
           const int64_t n = b["count"].get<int64_t>();
-          std::printf("%31s <= %8s ms %7ld %s\n", "", le.c_str(), n,
-                      std::string(std::min<int64_t>(
-                                      60, (n * 60 + s.count - 1) / s.count),
-                                  '#')
-                          .c_str());
+          std::printf(
+              "%31s <= %8s ms %7ld %s\n", "", le.c_str(), n,
+              std::string(
+                  std::min<int64_t>(60, (n * 60 + s.count - 1) / s.count), '#')
+                  .c_str());
         }
       }
     }
@@ -1064,12 +1070,10 @@ absl::Status Run(const LoadGenOptions& o) {
 
   // In-process call and the share of gRPC + Draco over it, per round.
   Json targets = Json::object();
-  std::vector<double> pooled_model, pooled_decode, pooled_encode,
-      pooled_grpc;
+  std::vector<double> pooled_model, pooled_decode, pooled_encode, pooled_grpc;
   if (!baselines.empty()) {
-    std::vector<double> overhead_p50, overhead_mean, draco_share,
-        paired_p50, cpu_share, server_cpu_share, server_cpu_ms, client_cpu_ms,
-        model_cpu_ms;
+    std::vector<double> overhead_p50, overhead_mean, draco_share, paired_p50,
+        cpu_share, server_cpu_share, server_cpu_ms, client_cpu_ms, model_cpu_ms;
     Json jb = Json::array();
     for (const BaselineResult& b : baselines) {
       pooled_model.insert(pooled_model.end(), b.model_ms.begin(),
@@ -1078,8 +1082,7 @@ absl::Status Run(const LoadGenOptions& o) {
                            b.decode_ms.end());
       pooled_encode.insert(pooled_encode.end(), b.encode_ms.begin(),
                            b.encode_ms.end());
-      pooled_grpc.insert(pooled_grpc.end(), b.grpc_ms.begin(),
-                         b.grpc_ms.end());
+      pooled_grpc.insert(pooled_grpc.end(), b.grpc_ms.begin(), b.grpc_ms.end());
       const Summary m = Summarize(b.model_ms);
       const Summary d = Summarize(b.decode_ms);
       const Summary e = Summarize(b.encode_ms);
@@ -1125,17 +1128,14 @@ absl::Status Run(const LoadGenOptions& o) {
     const Summary d = Summarize(pooled_decode);
     const Summary e = Summarize(pooled_encode);
     const Summary g = Summarize(pooled_grpc);
-    json["in_process"] = Json{{"bundle", bundle_path},
-                              {"threads", threads},
-                              {"model", SummaryJson(m)},
-                              {"draco_decode", SummaryJson(d)},
-                              {"draco_encode", SummaryJson(e)},
-                              {"grpc_paired", SummaryJson(g)},
-                              {"rounds", std::move(jb)}};
-    std::printf("\nIn process (%s, %d threads; ms)%s\n", bundle_path.c_str(),
-                threads,
-                o.paired ? ", each call followed by one Transfer over gRPC"
-                         : "");
+    json["in_process"] =
+        Json{{"bundle", bundle_path},          {"threads", threads},
+             {"model", SummaryJson(m)},        {"draco_decode", SummaryJson(d)},
+             {"draco_encode", SummaryJson(e)}, {"grpc_paired", SummaryJson(g)},
+             {"rounds", std::move(jb)}};
+    std::printf(
+        "\nIn process (%s, %d threads; ms)%s\n", bundle_path.c_str(), threads,
+        o.paired ? ", each call followed by one Transfer over gRPC" : "");
     std::printf("%-34s %7s %8s %8s %8s %8s %8s\n", "", "calls", "mean", "p50",
                 "p90", "p99", "max");
     const std::pair<const char*, const Summary*> rows[] = {
@@ -1156,11 +1156,10 @@ absl::Status Run(const LoadGenOptions& o) {
           "(%+.1f%% at the mean; Draco alone %.1f%%%s); median of %zu "
           "round(s); target <= 15%%: %s\n",
           100 * share, 100 * Median(overhead_mean), 100 * Median(draco_share),
-          paired_p50.empty()
-              ? ""
-              : absl::StrFormat("; paired calls: %+.1f%%",
-                                100 * Median(paired_p50))
-                    .c_str(),
+          paired_p50.empty() ? ""
+                             : absl::StrFormat("; paired calls: %+.1f%%",
+                                               100 * Median(paired_p50))
+                                   .c_str(),
           overhead_p50.size(), share <= 0.15 ? "met" : "MISSED");
       targets["overhead_c1_p50"] =
           Json{{"value", share}, {"target_max", 0.15}, {"met", share <= 0.15}};
@@ -1198,14 +1197,16 @@ absl::Status Run(const LoadGenOptions& o) {
         }
       }
       const double ratio = Median(ratios);
-      std::printf("throughput, concurrency %d over 1: %.2fx (median of %zu "
-                  "round(s))%s\n",
-                  c, ratio, ratios.size(),
-                  c == 8 ? (ratio >= 1.7 ? "; target >= 1.7x: met"
-                                         : "; target >= 1.7x: MISSED")
-                         : "");
+      std::printf(
+          "throughput, concurrency %d over 1: %.2fx (median of %zu "
+          "round(s))%s\n",
+          c, ratio, ratios.size(),
+          c == 8 ? (ratio >= 1.7 ? "; target >= 1.7x: met"
+                                 : "; target >= 1.7x: MISSED")
+                 : "");
       targets[absl::StrCat("throughput_ratio_c", c)] =
-          c == 8 ? Json{{"value", ratio}, {"target_min", 1.7},
+          c == 8 ? Json{{"value", ratio},
+                        {"target_min", 1.7},
                         {"met", ratio >= 1.7}}
                  : Json(ratio);
     }
@@ -1218,44 +1219,41 @@ absl::Status Run(const LoadGenOptions& o) {
       hwm = std::max(hwm, r.hwm_kb);
     }
     std::printf(
-        "server memory: VmRSS %.1f MB idle before the load, %.1f MB peak "
-        "sampled under load, %.1f MB 0.5 s after; VmHWM %.1f MB; target <= 500 "
-        "MB: %s\n",
+        "server memory: VmRSS %.1f MiB idle before the load, %.1f MiB peak "
+        "sampled under load, %.1f MiB 0.5 s after; VmHWM %.1f MiB; target <= "
+        "500 "
+        "MiB: %s\n",
         idle.rss_kb / 1024.0, peak / 1024.0, after.rss_kb / 1024.0,
         hwm / 1024.0, hwm >= 0 && hwm <= 500 * 1024 ? "met" : "MISSED");
     json["server_memory"] = Json{{"idle_rss_kb", idle.rss_kb},
                                  {"peak_rss_kb", peak},
                                  {"after_rss_kb", after.rss_kb},
                                  {"vmhwm_kb", hwm}};
-    targets["server_vmhwm_mb"] = Json{{"value", hwm / 1024.0},
-                                      {"target_max", 500},
-                                      {"met", hwm >= 0 && hwm <= 500 * 1024}};
+    targets["server_vmhwm_mib"] = Json{{"value", hwm / 1024.0},
+                                       {"target_max", 500},
+                                       {"met", hwm >= 0 && hwm <= 500 * 1024}};
   }
   if (o.codec_sweep) json["codec_sweep"] = CodecSweep(w.content, 200);
   json["targets"] = std::move(targets);
   json["load_average_end"] = LoadAverage();
   std::printf("load average at the end: %s\n", LoadAverage().c_str());
 
-  json["options"] = Json{{"threads", threads},
-                         {"workers", o.workers},
-                         {"concurrency", o.concurrency},
-                         {"duration_s", o.duration_s},
-                         {"warmup_s", o.warmup_s},
-                         {"rounds", o.rounds},
-                         {"input_bits", o.input_bits},
-                         {"output_bits", o.output_bits},
-                         {"deadline_s", o.deadline_s}};
-  json["workload"] = Json{{"model", info.model().name()},
-                          {"version", info.model().version()},
-                          {"vertices", info.vertex_count()},
-                          {"content_size", info.content_size()},
-                          {"style_size", info.style_size()},
-                          {"content", o.content.empty()
-                                          ? testing::IctDataDir() +
-                                                "/neutral.obj"
-                                          : o.content},
-                          {"style", w.style_label},
-                          {"request_bytes", w.request.ByteSizeLong()}};
+  json["options"] =
+      Json{{"threads", threads},           {"workers", o.workers},
+           {"concurrency", o.concurrency}, {"duration_s", o.duration_s},
+           {"warmup_s", o.warmup_s},       {"rounds", o.rounds},
+           {"input_bits", o.input_bits},   {"output_bits", o.output_bits},
+           {"deadline_s", o.deadline_s}};
+  json["workload"] = Json{
+      {"model", info.model().name()},
+      {"version", info.model().version()},
+      {"vertices", info.vertex_count()},
+      {"content_size", info.content_size()},
+      {"style_size", info.style_size()},
+      {"content",
+       o.content.empty() ? testing::IctDataDir() + "/neutral.obj" : o.content},
+      {"style", w.style_label},
+      {"request_bytes", w.request.ByteSizeLong()}};
 
   if (server) {
     const int rc = server->Stop();
@@ -1269,15 +1267,14 @@ absl::Status Run(const LoadGenOptions& o) {
     std::ofstream out(o.json_path);
     out << json.dump(2) << "\n";
     if (!out) {
-      return absl::InternalError(
-          absl::StrCat("cannot write ", o.json_path));
+      return absl::InternalError(absl::StrCat("cannot write ", o.json_path));
     }
   }
   for (const LevelResult& r : levels) {
     if (r.ok() < o.min_ok) {
-      return absl::FailedPreconditionError(absl::StrCat(
-          "round ", r.round, ", concurrency ", r.concurrency, ": ", r.ok(),
-          " OK calls, fewer than --min-ok ", o.min_ok));
+      return absl::FailedPreconditionError(
+          absl::StrCat("round ", r.round, ", concurrency ", r.concurrency, ": ",
+                       r.ok(), " OK calls, fewer than --min-ok ", o.min_ok));
     }
   }
   return absl::OkStatus();
