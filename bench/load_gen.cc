@@ -124,6 +124,9 @@ struct LoadGenOptions {
   double duration_s = 10;
   double warmup_s = 2;
   double model_seconds = 0;  // in-process measurement; 0 = --duration
+  // Sleep before each in-process call (not timed), like the server's idle
+  // gap between closed-loop calls, so that the scheduler treats both alike.
+  double model_gap_ms = 0;
   int rounds = 1;
   double deadline_s = 30;
   double rss_interval_s = 0.05;
@@ -722,7 +725,7 @@ absl::StatusOr<BaselineResult> RunBaseline(const FaceModel& model,
                                            const Workload& w,
                                            v1::FaceTune::Stub* stub,
                                            double deadline_s, double seconds,
-                                           int warmup_calls) {
+                                           int warmup_calls, double gap_ms) {
   StyleSource style;
   if (w.style_face.has_value()) {
     style = StyleFromMesh{*w.style_face};
@@ -744,6 +747,10 @@ absl::StatusOr<BaselineResult> RunBaseline(const FaceModel& model,
   for (int i = 0;; ++i) {
     const bool record = i >= warmup_calls;
     if (record && Clock::now() >= end) break;
+    if (gap_ms > 0) {
+      std::this_thread::sleep_for(
+          std::chrono::microseconds(static_cast<int64_t>(gap_ms * 1000)));
+    }
     const auto t0 = Clock::now();
     ASSIGN_OR_RETURN(Mesh in,
                      DecodeDracoWithTopology(w.request.contents(0).draco(),
@@ -947,7 +954,8 @@ absl::Status Run(const LoadGenOptions& o) {
       ASSIGN_OR_RETURN(
           BaselineResult b,
           RunBaseline(*model, w, o.paired ? stub.get() : nullptr, o.deadline_s,
-                      o.model_seconds > 0 ? o.model_seconds : o.duration_s, 3));
+                      o.model_seconds > 0 ? o.model_seconds : o.duration_s, 3,
+                      o.model_gap_ms));
       b.round = round;
       baselines.push_back(std::move(b));
     }
@@ -1348,6 +1356,10 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--model-seconds", o.model_seconds,
                  "seconds of in-process calls per round; 0 = --duration")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--model-gap-ms", o.model_gap_ms,
+                 "untimed sleep before each in-process call")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--rounds", o.rounds,
