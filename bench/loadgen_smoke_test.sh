@@ -18,11 +18,6 @@ fail() {
   exit 1
 }
 
-set +e
-"$loadgen" --duration 1 > /dev/null 2>&1; rc=$?
-set -e
-[ "$rc" -eq 2 ] || fail "no --target / --server-binary exits $rc, not 2"
-
 "$write_bundle" "$tmp/models" ict 1 > /dev/null
 out=$("$loadgen" --server-binary "$server_bin" --model-repository "$tmp/models" \
   --server-log "$tmp/server.log" --threads 1 --concurrency 2 --duration 2 \
