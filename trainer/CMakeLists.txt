@@ -1,4 +1,5 @@
 add_library(facetune_trainer_commands
+  baselines.cc
   figures.cc
   synth_command.cc
   eval_baselines_command.cc)

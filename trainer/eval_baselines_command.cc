@@ -8,7 +8,7 @@
 
 #include "absl/strings/str_format.h"
 #include "core/data/dataset.h"
-#include "core/eval/deformation_transfer.h"
+#include "trainer/baselines.h"
 #include "core/eval/report.h"
 #include "core/util/file.h"
 #include "core/util/status_macros.h"
@@ -20,23 +20,6 @@ namespace {
 double Seconds(std::chrono::steady_clock::time_point since) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - since)
       .count();
-}
-
-// Deformation transfer with one prefactored solver per content subject.
-TransferFn DeformationTransferFn(const Dataset& ds) {
-  auto cache = std::make_shared<std::map<int, std::unique_ptr<DeformationTransfer>>>();
-  return [&ds, cache](const TransferInputs& in) -> absl::StatusOr<Positions> {
-    auto it = cache->find(in.content_subject);
-    if (it == cache->end()) {
-      ASSIGN_OR_RETURN(
-          DeformationTransfer dt,
-          DeformationTransfer::Create(Mesh{*in.content_neutral, ds.topology.triangles}));
-      it = cache->emplace(in.content_subject,
-                          std::make_unique<DeformationTransfer>(std::move(dt)))
-               .first;
-    }
-    return it->second->Transfer(*in.style_neutral, *in.style_face);
-  };
 }
 
 }  // namespace

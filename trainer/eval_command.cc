@@ -3,6 +3,8 @@
 #include <filesystem>
 #include <iostream>
 
+#include <nlohmann/json.hpp>
+
 #include "absl/strings/str_format.h"
 #include "core/data/dataset.h"
 #include "core/eval/report.h"
@@ -10,7 +12,9 @@
 #include "core/model/face_model.h"
 #include "core/util/file.h"
 #include "core/util/status_macros.h"
+#include "trainer/baselines.h"
 #include "trainer/figures.h"
+#include "trainer/train_command.h"
 
 namespace facetune {
 namespace {
@@ -65,6 +69,30 @@ absl::Status RunEval(const EvalCommandOptions& options) {
   ASSIGN_OR_RETURN(const MeshFn class_mean,
                    ClassMeanOffsetNeutralizer(ds, split.train_subjects));
   RETURN_IF_ERROR(ScoreNeutralizer(ds, split.test_subjects, class_mean, &offset));
+  std::vector<MethodReport> methods = {net, offset};
+  if (options.deformation_transfer) {
+    MethodReport dt;
+    dt.name = "deformation transfer";
+    ASSIGN_OR_RETURN(dt.transfer,
+                     EvaluateTransfer(ds, triplets, DeformationTransferFn(ds)));
+    std::cout << absl::StrFormat("deformation transfer: E_transfer %.4f mm\n",
+                                 dt.transfer.overall);
+    methods.push_back(std::move(dt));
+  }
+  std::vector<std::string> unseen_names;
+  if (!bundle.training_config_json.empty()) {
+    const auto config = nlohmann::json::parse(bundle.training_config_json, nullptr,
+                                              /*allow_exceptions=*/false);
+    if (config.is_object() && config.contains("unseen_expressions") &&
+        config["unseen_expressions"].is_array()) {
+      for (const auto& n : config["unseen_expressions"]) {
+        if (n.is_string()) unseen_names.push_back(n.get<std::string>());
+      }
+    }
+  }
+  ASSIGN_OR_RETURN(const std::vector<int> unseen, ClassIndices(ds, unseen_names));
+  const std::string unseen_line = UnseenSummary(ds, unseen, net.transfer, offset.transfer);
+  if (!unseen_line.empty()) std::cout << unseen_line << "\n";
   std::cout << absl::StrFormat(
       "E_transfer %.4f mm (offset copy %.4f, ratio %.3f); E_rec %.4f mm; "
       "E_neu %.4f mm (class-mean offset %.4f); E_id_decomp %.4f mm (%.4f)\n",
@@ -81,7 +109,7 @@ absl::Status RunEval(const EvalCommandOptions& options) {
   ctx.test_subjects = static_cast<int>(split.test_subjects.size());
   ctx.triplets = static_cast<int>(triplets.size());
   ctx.extra["model"] = options.model_path;
-  const std::vector<MethodReport> methods = {net, offset};
+  if (!unseen_line.empty()) ctx.extra["unseen styles"] = unseen_line;
   RETURN_IF_ERROR(WriteFileAtomically(options.report_dir + "/report.md",
                                       ReportMarkdown(ds.expressions, methods, ctx)));
   RETURN_IF_ERROR(WriteFileAtomically(options.report_dir + "/report.json",

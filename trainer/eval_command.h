@@ -1,6 +1,8 @@
 // `facetune-train eval`: scores a model bundle on any dataset of its topology
-// with the paper's protocol, next to offset copy and the class-mean
-// neutralizer; writes report.md, report.json and error_maps.png.
+// with the paper's protocol, next to offset copy (and deformation transfer)
+// and the class-mean neutralizer; writes report.md, report.json and
+// error_maps.png. Expressions the bundle's training held out (its training
+// config's "unseen_expressions") are summarized separately.
 #ifndef FACETUNE_TRAINER_EVAL_COMMAND_H_
 #define FACETUNE_TRAINER_EVAL_COMMAND_H_
 
@@ -21,6 +23,7 @@ struct EvalCommandOptions {
   TripletOptions triplets;
   int threads = 2;
   int error_map_rows = 4;
+  bool deformation_transfer = true;  // also score deformation transfer (slower)
   std::string command_line;
 };
 

@@ -119,12 +119,30 @@ int main(int argc, char** argv) {
       "report.md/json, train.csv and checkpoint.pt to --out");
   train_cmd->add_option("--data", train.data_dir, "Dataset directory")->required();
   train_cmd->add_option("--out", train.out_dir, "Output directory")->required();
-  train_cmd->add_option("--preset", train.preset, "smoke (CI), quick, default")
+  train_cmd->add_option("--preset", train.preset, "smoke (CI), quick, default (ours, docs/training.md), paper (the paper as is)")
       ->check(CLI::IsMember({"smoke", "quick", "default"}))
       ->capture_default_str();
   train_cmd->add_option("--steps", train.steps, "Generator updates (overrides the preset)");
   train_cmd->add_option("--batch", train.batch, "Batch size (overrides the preset)");
   train_cmd->add_option("--lr", train.lr, "Adam learning rate (overrides the preset)");
+  train_cmd->add_option("--content-dim", train.content_dim,
+                        "Content code length (overrides the preset)");
+  train_cmd->add_option("--style-dim", train.style_dim,
+                        "Style code length (overrides the preset)");
+  train_cmd->add_option("--linear-path", train.linear_path,
+                        "1: PCA-initialized linear paths beside the spiral "
+                        "networks, 0: the paper's network (overrides the preset)")
+      ->check(CLI::IsMember({0, 1}));
+  train_cmd->add_option("--pair-weight", train.pair_weight,
+                        "Weight of the paired transfer loss, 0 = the paper's "
+                        "unpaired objective (overrides the preset)");
+ train_cmd->add_option("--adv-weight", train.adv_weight,
+                        "Weight of the adversarial loss (overrides the preset)");
+  train_cmd->add_option("--feat-weight", train.feat_weight,
+                        "Weight of the feature-matching loss (overrides the preset)");
+  train_cmd->add_option("--lr-final", train.lr_final_fraction,
+                        "Cosine-decay the learning rate to this fraction of "
+                        "--lr (1 = constant; overrides the preset)");
   train_cmd->add_option("--seed", train.seed, "Random seed")->capture_default_str();
   train_cmd->add_option("--threads", train.threads,
                         "libtorch intra-op threads (libtorch sees 1 core here otherwise)")
@@ -142,12 +160,16 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   train_cmd->add_option("--name", train.model_name, "Model name in the bundle")
       ->capture_default_str();
+  train_cmd->add_option("--holdout-expressions", train.holdout_expressions,
+                        "Comma-separated expression classes left out of training; "
+                        "their transfer (unseen styles) is reported separately")
+      ->delimiter(',');
 
   facetune::EvalCommandOptions evalm;
   CLI::App* evalm_cmd = app.add_subcommand(
       "eval",
       "Score a model bundle on a dataset of its topology (E_transfer, E_rec, "
-      "E_neu, E_id_decomp) next to offset copy; write report.md/json and "
+      "E_neu, E_id_decomp) next to offset copy and deformation transfer; write report.md/json and "
       "error_maps.png");
   evalm_cmd->add_option("--model", evalm.model_path, "Model bundle (model.ftb)")
       ->required();
@@ -162,6 +184,9 @@ int main(int argc, char** argv) {
                         "Transfer triplets per expression")
       ->capture_default_str();
   evalm_cmd->add_option("--threads", evalm.threads, "Threads")->capture_default_str();
+  bool evalm_no_dt = false;
+  evalm_cmd->add_flag("--no-deformation-transfer", evalm_no_dt,
+                      "Skip the deformation-transfer baseline (slower)");
 
   CLI11_PARSE(app, argc, argv);
   facetune::QuietMeshIoInfoLog();
@@ -180,6 +205,7 @@ int main(int argc, char** argv) {
   } else if (*evalm_cmd) {
     at::set_num_threads(evalm.threads);
     evalm.command_line = command_line;
+    evalm.deformation_transfer = !evalm_no_dt;
     status = facetune::RunEval(evalm);
   } else if (*eval_cmd) {
     eval.deformation_transfer = !no_dt;

@@ -3,6 +3,7 @@
 #include <torch/serialize.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -11,7 +12,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "absl/strings/str_join.h"
 #include "core/data/dataset.h"
 #include "core/eval/report.h"
 #include "core/model/bundle.h"
@@ -35,6 +38,8 @@ nlohmann::json ConfigJson(const TrainOptions& o, const TrainCommandOptions& c) {
   j["content_dim"] = o.generator.content_dim;
   j["style_dim"] = o.generator.style_dim;
   j["mapping"] = o.generator.mapping;
+  j["linear_path"] = o.generator.linear_path;
+  j["lr_final_fraction"] = o.lr_final_fraction;
   j["batch"] = o.batch;
   j["steps"] = o.steps;
   j["lr"] = o.lr;
@@ -44,7 +49,7 @@ nlohmann::json ConfigJson(const TrainOptions& o, const TrainCommandOptions& c) {
   j["weights"] = {{"rec", o.weights.rec},   {"cyc", o.weights.cyc},
                   {"srec", o.weights.srec}, {"adv", o.weights.adv},
                   {"feat", o.weights.feat}, {"r1", o.weights.r1},
-                  {"laplacian", o.weights.laplacian}};
+                  {"laplacian", o.weights.laplacian}, {"pair", o.weights.pair}};
   j["data"] = c.data_dir;
   j["split"] = {{"test_fraction", c.test_fraction}, {"seed", c.split_seed}};
   j["threads"] = c.threads;
@@ -52,6 +57,43 @@ nlohmann::json ConfigJson(const TrainOptions& o, const TrainCommandOptions& c) {
 }
 
 }  // namespace
+
+absl::StatusOr<std::vector<int>> ClassIndices(const Dataset& ds,
+                                              const std::vector<std::string>& names) {
+  std::vector<int> out;
+  for (const std::string& n : names) {
+    const auto it = std::find(ds.expressions.begin(), ds.expressions.end(), n);
+    if (it == ds.expressions.end()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "unknown expression \"", n, "\" (the dataset has ",
+          absl::StrJoin(ds.expressions, ", "), ")"));
+    }
+    if (it == ds.expressions.begin()) {
+      return absl::InvalidArgumentError("the neutral class cannot be held out");
+    }
+    out.push_back(static_cast<int>(it - ds.expressions.begin()));
+  }
+  return out;
+}
+
+std::string UnseenSummary(const Dataset& ds, const std::vector<int>& unseen,
+                          const ErrorSummary& net, const ErrorSummary& offset) {
+  if (unseen.empty()) return "";
+  std::vector<int> seen;
+  for (int c = 1; c < static_cast<int>(ds.expressions.size()); ++c) {
+    if (std::find(unseen.begin(), unseen.end(), c) == unseen.end()) seen.push_back(c);
+  }
+  std::vector<std::string> names;
+  for (int c : unseen) names.push_back(ds.expressions[c]);
+  const ErrorSummary nu = Restrict(net, unseen), ou = Restrict(offset, unseen);
+  const ErrorSummary ns = Restrict(net, seen), os = Restrict(offset, seen);
+  return absl::StrFormat(
+      "unseen expressions (%s): E_transfer %.4f mm vs offset copy %.4f mm (ratio "
+      "%.3f); seen: %.4f mm vs %.4f mm (ratio %.3f)",
+      absl::StrJoin(names, ", "), nu.overall, ou.overall,
+      ou.overall > 0 ? nu.overall / ou.overall : 0.0, ns.overall, os.overall,
+      os.overall > 0 ? ns.overall / os.overall : 0.0);
+}
 
 absl::Status RunTrain(const TrainCommandOptions& options) {
   if (options.device != "cpu") {
@@ -63,6 +105,13 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
   if (options.steps >= 0) train.steps = options.steps;
   if (options.batch > 0) train.batch = options.batch;
   if (options.lr > 0) train.lr = options.lr;
+  if (options.content_dim > 0) train.generator.content_dim = options.content_dim;
+  if (options.style_dim > 0) train.generator.style_dim = options.style_dim;
+  if (options.linear_path >= 0) train.generator.linear_path = options.linear_path != 0;
+  if (options.pair_weight >= 0) train.weights.pair = options.pair_weight;
+  if (options.adv_weight >= 0) train.weights.adv = options.adv_weight;
+  if (options.feat_weight >= 0) train.weights.feat = options.feat_weight;
+  if (options.lr_final_fraction > 0) train.lr_final_fraction = options.lr_final_fraction;
   train.seed = options.seed;
   std::error_code ec;
   std::filesystem::create_directories(options.out_dir, ec);
@@ -76,6 +125,8 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
   load.threads = options.threads;
   ASSIGN_OR_RETURN(const Dataset ds, LoadFaceScape(options.data_dir, load));
   const Split split = SplitBySubject(ds, options.test_fraction, options.split_seed);
+  ASSIGN_OR_RETURN(const std::vector<int> unseen,
+                   ClassIndices(ds, options.holdout_expressions));
   std::cout << absl::StrFormat(
       "data: %d subjects (%d train, %d held out), %d meshes, %.1f s\n",
       static_cast<int>(ds.subjects.size()),
@@ -92,7 +143,7 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
   ASSIGN_OR_RETURN(std::shared_ptr<const NetTopology> topo,
                    MakeNetTopology(hierarchy, spirals));
   ASSIGN_OR_RETURN(TrainingData data,
-                   MakeTrainingData(ds, split.train_subjects, topo));
+                   MakeTrainingData(ds, split.train_subjects, topo, unseen));
   ASSIGN_OR_RETURN(std::unique_ptr<Trainer> trainer,
                    Trainer::Create(std::move(data), train));
   std::cout << absl::StrFormat("topology: levels %d, built in %.2f s\n",
@@ -140,6 +191,8 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
       "held-out E_transfer: FaceTuneGAN %.4f mm, offset copy %.4f mm (ratio %.3f)\n",
       net.transfer.overall, offset.transfer.overall,
       net.transfer.overall / offset.transfer.overall);
+  const std::string unseen_line = UnseenSummary(ds, unseen, net.transfer, offset.transfer);
+  if (!unseen_line.empty()) std::cout << unseen_line << "\n";
 
   // The bundle.
   BundleContents b;
@@ -150,6 +203,7 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
   b.architecture.style_dim = train.generator.style_dim;
   b.architecture.hidden = train.generator.hidden;
   b.architecture.mapping = train.generator.mapping;
+  b.architecture.linear_path = train.generator.linear_path;
   b.architecture.hierarchy_levels = hopt.levels;
   b.architecture.hierarchy_factor = hopt.factor;
   b.template_mesh = ds.topology;
@@ -167,6 +221,7 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
     b.generator_weights = weights.str();
   }
   nlohmann::json config = ConfigJson(train, options);
+  config["unseen_expressions"] = options.holdout_expressions;
   config["train_seconds"] = train_seconds;
   config["command"] = options.command_line;
   b.training_config_json = config.dump(1);
@@ -180,6 +235,7 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
   ctx.extra["training"] = absl::StrFormat("%d steps of batch %d in %.0f s, %d threads",
                                           train.steps, train.batch, train_seconds,
                                           options.threads);
+  if (!unseen_line.empty()) ctx.extra["unseen styles"] = unseen_line;
   const std::vector<MethodReport> methods = {net, offset};
   b.evaluation_json = ReportJson(ds.expressions, methods, ctx);
   RETURN_IF_ERROR(WriteFileAtomically(options.out_dir + "/report.md",

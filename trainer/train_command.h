@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
@@ -19,6 +20,14 @@ struct TrainCommandOptions {
   int64_t steps = -1;            // override the preset's; -1: keep
   int64_t batch = -1;
   double lr = -1;                // override the preset's Adam learning rate
+  // Overrides of the preset's model and objective; -1: keep.
+  int64_t content_dim = -1;
+  int64_t style_dim = -1;
+  int linear_path = -1;          // 0 or 1
+  double pair_weight = -1;
+  double adv_weight = -1;
+  double feat_weight = -1;
+  double lr_final_fraction = -1;
   uint64_t seed = 0;
   int threads = 2;
   bool resume = false;           // continue from <out>/checkpoint.pt
@@ -27,10 +36,22 @@ struct TrainCommandOptions {
   uint64_t split_seed = 7;
   int eval_triplets = 50;        // per expression, final evaluation
   std::string model_name = "ict-coupled";
+  // Expression classes left out of training (unseen-style transfer, reported
+  // separately); never "neutral".
+  std::vector<std::string> holdout_expressions;
   std::string command_line;
 };
 
 absl::Status RunTrain(const TrainCommandOptions& options);
+
+// Class indices of `names` in `dataset`; InvalidArgument naming the classes
+// for an unknown name or "neutral".
+absl::StatusOr<std::vector<int>> ClassIndices(const Dataset& dataset,
+                                              const std::vector<std::string>& names);
+// One line comparing the net with offset copy on the `unseen` classes and on
+// the others; empty when `unseen` is empty.
+std::string UnseenSummary(const Dataset& dataset, const std::vector<int>& unseen,
+                          const ErrorSummary& net, const ErrorSummary& offset);
 
 }  // namespace facetune
 

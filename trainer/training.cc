@@ -4,10 +4,13 @@
 #include <torch/nn/functional/activation.h>
 #include <torch/serialize.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstring>
+#include <cmath>
 #include <fstream>
 #include <sstream>
+#include <unordered_map>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -35,6 +38,19 @@ torch::Tensor ToTensor(const Positions& p) {
       .clone();
 }
 
+// What quick and default add to the paper (docs/training.md): codes sized for
+// the data's identity space, the PCA-initialized linear paths, the paired
+// transfer loss, and a decaying learning rate.
+void SetDefaultObjective(TrainOptions& o) {
+  o.generator.content_dim = 96;
+  o.generator.style_dim = 16;
+  o.generator.linear_path = true;
+  o.weights.pair = 1.0;
+  o.lr = 1e-3;
+  o.lr_final_fraction = 0.05;
+  o.lr_warmup_steps = 200;
+}
+
 }  // namespace
 
 absl::StatusOr<TrainOptions> PresetOptions(const std::string& preset) {
@@ -51,14 +67,22 @@ absl::StatusOr<TrainOptions> PresetOptions(const std::string& preset) {
   } else if (preset == "quick") {
     o.generator.channels = {16, 16, 16, 32};
     o.discriminator.channels = {16, 16, 16, 32};
-    o.generator.content_dim = 20;  // the paper's FaceScape sizes: 20 + 5
-    o.generator.style_dim = 5;
     o.batch = 8;
     o.steps = 1500;
-    o.lr = 5e-4;
     o.log_every = 25;
     o.eval_every = 500;
+    SetDefaultObjective(o);
   } else if (preset == "default") {
+    // The quick network, 5x longer: on this 2-core machine more
+    // steps of a narrow network beat fewer of a wide one (docs/training.md).
+    o.generator.channels = {16, 16, 16, 32};
+    o.discriminator.channels = {16, 16, 16, 32};
+    o.batch = 8;
+    o.steps = 8000;
+    o.log_every = 50;
+    o.eval_every = 1000;
+    SetDefaultObjective(o);
+  } else if (preset == "paper") {  // the paper's network and objective as is
     o.generator.content_dim = 20;  // the paper's FaceScape sizes: 20 + 5
     o.generator.style_dim = 5;
     o.batch = 8;
@@ -67,15 +91,22 @@ absl::StatusOr<TrainOptions> PresetOptions(const std::string& preset) {
     o.eval_every = 1000;
   } else {
     return absl::InvalidArgumentError(absl::StrCat(
-        "unknown preset \"", preset, "\" (smoke, quick, default)"));
+        "unknown preset \"", preset, "\" (smoke, quick, default, paper)"));
   }
   return o;
 }
 
 absl::StatusOr<TrainingData> MakeTrainingData(
     const Dataset& dataset, const std::vector<int>& train_subjects,
-    std::shared_ptr<const NetTopology> topology) {
-  const std::vector<int> idx = dataset.SamplesOf(train_subjects);
+    std::shared_ptr<const NetTopology> topology,
+    const std::vector<int>& excluded_classes) {
+  std::vector<int> idx;
+  for (int i : dataset.SamplesOf(train_subjects)) {
+    if (std::find(excluded_classes.begin(), excluded_classes.end(),
+                  dataset.samples[i].expression) == excluded_classes.end()) {
+      idx.push_back(i);
+    }
+  }
   if (idx.empty()) return absl::InvalidArgumentError("no training samples");
   const int64_t v = dataset.topology.num_vertices();
   if (topology->sizes[0] != v) {
@@ -87,11 +118,25 @@ absl::StatusOr<TrainingData> MakeTrainingData(
   d.num_classes = static_cast<int64_t>(dataset.expressions.size());
   d.positions = torch::empty({static_cast<int64_t>(idx.size()), v, 3});
   d.labels = torch::empty({static_cast<int64_t>(idx.size())}, torch::kLong);
+  d.subjects = torch::empty({static_cast<int64_t>(idx.size())}, torch::kLong);
+  d.pair_index = torch::full(
+      {static_cast<int64_t>(train_subjects.size()), d.num_classes}, -1, torch::kLong);
+  std::unordered_map<int, int64_t> local;
+  for (size_t i = 0; i < train_subjects.size(); ++i) {
+    local[train_subjects[i]] = static_cast<int64_t>(i);
+  }
+  auto labels = d.labels.accessor<int64_t, 1>();
+  auto subjects = d.subjects.accessor<int64_t, 1>();
+  auto pairs = d.pair_index.accessor<int64_t, 2>();
   for (size_t i = 0; i < idx.size(); ++i) {
     const FaceSample& s = dataset.samples[idx[i]];
-    std::memcpy(d.positions[static_cast<int64_t>(i)].data_ptr<float>(),
-                s.positions.data(), sizeof(float) * v * 3);
-    d.labels[static_cast<int64_t>(i)] = s.expression;
+    const auto k = static_cast<int64_t>(i);
+    std::memcpy(d.positions[k].data_ptr<float>(), s.positions.data(),
+                sizeof(float) * v * 3);
+    labels[k] = s.expression;
+    subjects[k] = local.at(s.subject);
+    // Sequences (CoMA) hold many frames of a class: keep the first.
+    if (pairs[subjects[k]][s.expression] < 0) pairs[subjects[k]][s.expression] = k;
   }
   ASSIGN_OR_RETURN(const VertexStats stats,
                    ComputeVertexStats(dataset, train_subjects));
@@ -126,11 +171,56 @@ absl::StatusOr<std::unique_ptr<Trainer>> Trainer::Create(TrainingData data,
     };
     t->opt_g_ = adam(*t->g_);
     t->opt_d_ = adam(*t->d_);
+    if (t->options_.generator.linear_path) {
+      const auto [identity, expression] = t->LinearBases();
+      RETURN_IF_ERROR(t->g_->InitLinearPath(identity, expression));
+    }
   } catch (const std::exception& e) {
     return absl::InvalidArgumentError(
         absl::StrCat("cannot build the networks: ", e.what()));
   }
   return t;
+}
+
+namespace {
+// The first k principal modes of the rows of x [n, d], each scaled to its
+// standard deviation (so that the codes of the data are ~ N(0, 1), as the
+// spiral networks beside them expect): [min(k, n - 1), d].
+torch::Tensor Modes(const torch::Tensor& x, int64_t k, bool centre) {
+  const torch::Tensor y = centre ? x - x.mean(0, /*keepdim=*/true) : x;
+  const auto [u, s, vh] = torch::linalg_svd(y, /*full_matrices=*/false);
+  k = std::min<int64_t>({k, vh.size(0), x.size(0) - 1});
+  k = std::max<int64_t>(k, 0);
+  const torch::Tensor sd = s.narrow(0, 0, k) / std::sqrt(static_cast<double>(x.size(0)));
+  return (vh.narrow(0, 0, k) * sd.unsqueeze(1)).contiguous();
+}
+}  // namespace
+
+std::pair<torch::Tensor, torch::Tensor> Trainer::LinearBases() const {
+  torch::NoGradGuard ng;
+  const torch::Tensor all = Normalize(data_.positions).flatten(1);  // [N, 3V]
+  // Identities: each subject's neutral when the data has them, else all.
+  const torch::Tensor neutral = data_.pair_index.select(1, 0);  // [S]
+  const bool has_neutral =
+      neutral.size(0) >= 2 && neutral.min().item<int64_t>() >= 0;
+  const torch::Tensor identity =
+      Modes(has_neutral ? all.index_select(0, neutral) : all,
+            options_.generator.content_dim, /*centre=*/true);
+  // Expressions: offsets from the subject's neutral (or from the mean), at
+  // most 1024 of them (a fixed stride), without their identity component.
+  torch::Tensor base = has_neutral
+      ? all.index_select(0, neutral.index_select(0, data_.subjects))
+      : all.mean(0, /*keepdim=*/true).expand_as(all);
+  const int64_t n = all.size(0), stride = std::max<int64_t>(1, n / 1024);
+  const torch::Tensor rows = torch::arange(0, n, stride);
+  torch::Tensor offsets = (all - base).index_select(0, rows);
+  if (has_neutral) {
+    // Drop the subjects' neutrals themselves (zero rows).
+    offsets = offsets.index_select(
+        0, (data_.labels.index_select(0, rows) != 0).nonzero().view({-1}));
+  }
+  // Offsets are not centred: their mean is part of every expression.
+  return {identity, Modes(offsets, options_.generator.style_dim, /*centre=*/false)};
 }
 
 torch::Tensor Trainer::Normalize(const torch::Tensor& mm) const {
@@ -140,7 +230,22 @@ torch::Tensor Trainer::Denormalize(const torch::Tensor& n) const {
   return n * data_.std + data_.mean;
 }
 
+void Trainer::ScheduleLearningRate() {
+  const double f = options_.lr_final_fraction;
+  const int64_t warmup = options_.lr_warmup_steps;
+  if ((f == 1.0 && warmup <= 0) || options_.steps <= 0) return;
+  const double t = std::min(1.0, static_cast<double>(step_) / options_.steps);
+  double lr = options_.lr * (f + (1 - f) * 0.5 * (1 + std::cos(M_PI * t)));
+  if (step_ < warmup) lr *= static_cast<double>(step_ + 1) / (warmup + 1);
+  for (torch::optim::Adam* opt : {opt_g_.get(), opt_d_.get()}) {
+    for (auto& group : opt->param_groups()) {
+      static_cast<torch::optim::AdamOptions&>(group.options()).lr(lr);
+    }
+  }
+}
+
 LossReport Trainer::Step() {
+  ScheduleLearningRate();
   const int64_t n = data_.positions.size(0), b = options_.batch;
   std::uniform_int_distribution<int64_t> pick(0, n - 1);
   std::vector<int64_t> ci(b), si(b);
@@ -195,9 +300,21 @@ LossReport Trainer::Step() {
       F::softplus(-Pick(ot, ls)).mean() + F::softplus(-Pick(orr, lx)).mean();
   const torch::Tensor l_feat = (fr - fx).abs().mean() + (ft - fs).abs().mean();
   const torch::Tensor l_lap = CsrApply(xt_mm, *data_.laplacian).norm(2, 2).mean();
-  const torch::Tensor g_loss = w.rec * l_rec + w.cyc * l_cyc + w.srec * l_srec +
-                               w.adv * l_adv + w.feat * l_feat +
-                               w.laplacian * l_lap;
+  torch::Tensor g_loss = w.rec * l_rec + w.cyc * l_cyc + w.srec * l_srec +
+                         w.adv * l_adv + w.feat * l_feat + w.laplacian * l_lap;
+  if (w.pair > 0) {
+    // The content subject's own mesh of the style sample's class.
+    const torch::Tensor target = data_.pair_index.index(
+        {data_.subjects.index_select(0, ct), ls});  // [B], -1 if absent
+    const torch::Tensor have = (target >= 0).nonzero().view({-1});
+    if (have.size(0) > 0) {
+      const torch::Tensor truth =
+          data_.positions.index_select(0, target.index_select(0, have));
+      const torch::Tensor l_pair = Avd(xt_mm.index_select(0, have), truth);
+      g_loss = g_loss + w.pair * l_pair;
+      r.pair = l_pair.item<double>();
+    }
+  }
   g_loss.backward();
   opt_g_->step();
   ++step_;
@@ -223,7 +340,7 @@ absl::Status Trainer::Run(const ProgressFn& progress, const EvalFn& evaluate) {
     if (!csv) return absl::PermissionDeniedError("cannot write " + options_.csv_path);
     if (fresh) {
       csv << "step,d_loss,r1,g_loss,rec_mm,cyc_mm,srec,adv,feat,lap_mm,"
-             "samples_per_s,eval_transfer_mm\n";
+             "samples_per_s,eval_transfer_mm,pair_mm\n";
     }
   }
   const auto t0 = std::chrono::steady_clock::now();
@@ -243,6 +360,7 @@ absl::Status Trainer::Run(const ProgressFn& progress, const EvalFn& evaluate) {
       sum.adv += r.adv;
       sum.feat += r.feat;
       sum.lap += r.lap;
+      sum.pair += r.pair;
       ++window;
       const bool last = step_ == options_.steps;
       double eval = -1;
@@ -266,6 +384,7 @@ absl::Status Trainer::Run(const ProgressFn& progress, const EvalFn& evaluate) {
         m.adv = sum.adv * k;
         m.feat = sum.feat * k;
         m.lap = sum.lap * k;
+        m.pair = sum.pair * k;
         m.samples_per_second = secs > 0 ? window * options_.batch / secs : 0;
         const double elapsed = std::chrono::duration<double>(
                                    std::chrono::steady_clock::now() - t0)
@@ -274,17 +393,18 @@ absl::Status Trainer::Run(const ProgressFn& progress, const EvalFn& evaluate) {
             elapsed / static_cast<double>(step_ - first) *
             static_cast<double>(options_.steps - step_);
         if (csv) {
-          csv << absl::StrFormat("%d,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.2f,%s\n",
+          csv << absl::StrFormat("%d,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.5f,%.2f,%s,%.5f\n",
                                  m.step, m.d_loss, m.r1, m.g_loss, m.rec, m.cyc,
                                  m.srec, m.adv, m.feat, m.lap, m.samples_per_second,
-                                 eval >= 0 ? absl::StrFormat("%.4f", eval) : "");
+                                 eval >= 0 ? absl::StrFormat("%.4f", eval) : "",
+                                 m.pair);
           csv.flush();
         }
         if (progress) {
           progress(m, absl::StrFormat(
-                          "step %d/%d  rec %.3f mm  cyc %.3f mm  D %.3f  "
+                          "step %d/%d  rec %.3f mm  cyc %.3f mm  pair %.3f mm  D %.3f  "
                           "%.1f samples/s  ETA %.0f s%s",
-                          m.step, options_.steps, m.rec, m.cyc, m.d_loss,
+                          m.step, options_.steps, m.rec, m.cyc, m.pair, m.d_loss,
                           m.samples_per_second, eta,
                           eval >= 0 ? absl::StrFormat("  E_transfer %.3f mm", eval)
                                     : ""));

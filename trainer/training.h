@@ -33,6 +33,11 @@ struct LossWeights {
   double feat = 1.0;       // feature matching, L1 on D features (Eq. 9)
   double r1 = 10.0;        // R1 gradient penalty on real samples (Eq. 10)
   double laplacian = 1.0;  // uniform Laplacian of translated meshes, mm
+  // Our extension, 0 = the paper's unpaired objective: AVD in mm between the
+  // translation G(x, s) and the content subject's own mesh of the style
+  // sample's class, when the training set has it (FaceScape and ict-coupled
+  // hold every subject in every expression; CoMA does not).
+  double pair = 0.0;
 };
 
 struct TrainOptions {
@@ -42,6 +47,11 @@ struct TrainOptions {
   int64_t batch = 8;
   int64_t steps = 1000;          // generator updates (one D update each)
   double lr = 1e-4;              // Adam
+  // Cosine decay of the learning rate from lr to lr * lr_final_fraction over
+  // the run; 1 keeps it constant (the paper).
+  double lr_final_fraction = 1.0;
+  // Linear warm-up of the learning rate over the first steps; 0: none.
+  int64_t lr_warmup_steps = 0;
   double weight_decay = 5e-5;
   double beta1 = 0.5;            // GAN-customary; the paper does not say
   double beta2 = 0.999;
@@ -59,6 +69,7 @@ struct LossReport {
   int64_t step = 0;
   double d_loss = 0, r1 = 0;
   double rec = 0, cyc = 0, srec = 0, adv = 0, feat = 0, lap = 0, g_loss = 0;
+  double pair = 0;  // mm; 0 when the pair weight is 0
   double samples_per_second = 0;
 };
 
@@ -72,14 +83,21 @@ struct TrainingData {
   Mesh template_mesh;
   torch::Tensor positions;  // [N, V, 3] float32 mm, the training samples
   torch::Tensor labels;     // [N] int64 class indices
+  torch::Tensor subjects;   // [N] int64, 0-based among the training subjects
+  // [training subjects, classes] int64: the sample of each (subject, class),
+  // -1 where the dataset has none.
+  torch::Tensor pair_index;
   torch::Tensor mean, std;  // [V, 3] float32 mm
   std::shared_ptr<const CsrOperator> laplacian;  // (V, V)
   int64_t num_classes = 0;
 };
 
+// The samples of `train_subjects`, without those of `excluded_classes`
+// (expressions held out of training to measure unseen-style transfer).
 absl::StatusOr<TrainingData> MakeTrainingData(
     const Dataset& dataset, const std::vector<int>& train_subjects,
-    std::shared_ptr<const NetTopology> topology);
+    std::shared_ptr<const NetTopology> topology,
+    const std::vector<int>& excluded_classes = {});
 
 class Trainer {
  public:
@@ -112,6 +130,11 @@ class Trainer {
  private:
   Trainer(TrainingData data, TrainOptions options);
   torch::Tensor Normalize(const torch::Tensor& mm) const;
+  // Principal modes (directions times their sd) in normalized coordinates,
+  // [k, V * 3] each: of the training identities (k <= content_dim), and of
+  // the expression offsets from each subject's neutral (k <= style_dim).
+  std::pair<torch::Tensor, torch::Tensor> LinearBases() const;
+  void ScheduleLearningRate();
   torch::Tensor Denormalize(const torch::Tensor& n) const;
 
   TrainingData data_;

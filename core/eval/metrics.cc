@@ -188,4 +188,23 @@ absl::StatusOr<MeshFn> ClassMeanOffsetNeutralizer(
   });
 }
 
+ErrorSummary Restrict(const ErrorSummary& summary, const std::vector<int>& classes) {
+  ErrorSummary out;
+  double sum = 0;
+  int n = 0;
+  for (int c : classes) {
+    const auto m = summary.per_expression.find(c);
+    const auto k = summary.count.find(c);
+    if (m == summary.per_expression.end() || k == summary.count.end() || k->second == 0) {
+      continue;
+    }
+    out.per_expression[c] = m->second;
+    out.count[c] = k->second;
+    sum += m->second * k->second;
+    n += k->second;
+  }
+  out.overall = n > 0 ? sum / n : 0;
+  return out;
+}
+
 }  // namespace facetune

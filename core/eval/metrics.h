@@ -62,6 +62,11 @@ struct ErrorSummary {
   std::map<int, int> count;                   // class index -> queries
 };
 
+// The summary restricted to `classes` (e.g. expressions held out of
+// training): overall is the query-weighted mean over them; classes without
+// queries are skipped. Empty (overall 0, no classes) when none has queries.
+ErrorSummary Restrict(const ErrorSummary& summary, const std::vector<int>& classes);
+
 // Eq. 14: E_transfer = mean over triplets of AVD(T(x_{c,n}, x_{c',s},
 // x_{c',n}), x_{c,s}).
 absl::StatusOr<ErrorSummary> EvaluateTransfer(const Dataset& dataset,

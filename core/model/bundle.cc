@@ -72,6 +72,7 @@ void ToProto(const BundleContents& c, pb::ModelBundle* b) {
   pa->set_spiral_dilation(a.spiral_dilation);
   pa->set_hierarchy_levels(a.hierarchy_levels);
   pa->set_hierarchy_factor(a.hierarchy_factor);
+  pa->set_linear_path(a.linear_path);
   ToProto(c.template_mesh.positions,
           b->mutable_template_mesh()->mutable_positions());
   const Triangles& t = c.template_mesh.triangles;
@@ -106,6 +107,7 @@ absl::Status FromProto(pb::ModelBundle* b, BundleContents* c) {
   a.spiral_dilation = pa.spiral_dilation();
   a.hierarchy_levels = pa.hierarchy_levels();
   a.hierarchy_factor = pa.hierarchy_factor();
+  a.linear_path = pa.linear_path();
   RETURN_IF_ERROR(FromProto(b->template_mesh().positions(),
                             "template positions", &c->template_mesh.positions));
   const auto& tri = b->template_mesh().triangles();

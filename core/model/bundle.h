@@ -35,6 +35,7 @@ struct BundleArchitecture {
   int32_t spiral_dilation = 1;
   int32_t hierarchy_levels = 4;
   int32_t hierarchy_factor = 4;
+  bool linear_path = false;  // GeneratorOptions::linear_path
 };
 
 struct BundleContents {

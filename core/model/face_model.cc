@@ -245,6 +245,7 @@ absl::StatusOr<Generator> LoadGenerator(
         o.style_dim = a.style_dim;
         o.hidden = a.hidden;
         o.mapping = a.mapping;
+        o.linear_path = a.linear_path;
         Generator g(std::move(topology), o);
         const auto expected = Shapes(*g);
         std::istringstream in(bundle.generator_weights);

@@ -109,19 +109,71 @@ GeneratorImpl::GeneratorImpl(std::shared_ptr<const NetTopology> topology,
   // (mu, sigma) for the 4 blocks of the two res blocks, then the first block.
   num_adain_ = 4 * 2 * c_last + 2 * first_out;
   map_ = register_module("map", Mlp(options_.style_dim, options_.mapping, num_adain_));
+  if (options_.linear_path) {
+    const int64_t flat = topo_->sizes[0] * 3;
+    const int64_t c = options_.content_dim, s = options_.style_dim;
+    lin_c_ = register_buffer("lin_c", torch::zeros({c, flat}));
+    lin_e_ = register_buffer("lin_e", torch::zeros({s, flat}));
+    lin_d_ = register_buffer("lin_d", torch::zeros({flat, c}));
+    lin_s_ = register_buffer("lin_s", torch::zeros({flat, s}));
+  }
+}
+
+absl::Status GeneratorImpl::InitLinearPath(const torch::Tensor& identity,
+                                           const torch::Tensor& expression) {
+  if (!options_.linear_path) {
+    return absl::FailedPreconditionError("the generator has no linear path");
+  }
+  const int64_t flat = topo_->sizes[0] * 3;
+  auto bad = [flat](const torch::Tensor& b, int64_t max) {
+    return b.dim() != 2 || b.size(1) != flat || b.size(0) > max;
+  };
+  if (bad(identity, options_.content_dim) || bad(expression, options_.style_dim)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "linear path bases must be [<= ", options_.content_dim, ", ", flat,
+        "] and [<= ", options_.style_dim, ", ", flat, "]"));
+  }
+  torch::NoGradGuard ng;
+  const int64_t k = identity.size(0), m = expression.size(0);
+  const torch::Tensor b = torch::cat({identity, expression}, 0).to(torch::kDouble);
+  // Encoders: (B Bᵀ)⁻¹ B, [k + m, V * 3], for linearly independent rows.
+  const torch::Tensor gram = b.matmul(b.t());
+  const torch::Tensor eig = torch::linalg_eigvalsh(gram);  // ascending
+  if (k + m > 0 && !(eig[0].item<double>() > 1e-10 * eig[-1].item<double>() &&
+                     eig[-1].item<double>() > 0)) {
+    return absl::InvalidArgumentError(
+        "linear path bases are degenerate (rows not linearly independent)");
+  }
+  const torch::Tensor enc = torch::linalg_solve(gram, b).to(torch::kFloat);
+  for (torch::Tensor* l : {&lin_c_, &lin_d_, &lin_e_, &lin_s_}) l->zero_();
+  lin_c_.narrow(0, 0, k).copy_(enc.narrow(0, 0, k));
+  lin_e_.narrow(0, 0, m).copy_(enc.narrow(0, k, m));
+  lin_d_.narrow(1, 0, k).copy_(identity.t());
+  lin_s_.narrow(1, 0, m).copy_(expression.t());
+  for (auto* mlp : {&fc_c_, &fc_s_}) {
+    auto* head = (*mlp)->ptr((*mlp)->size() - 1)->as<torch::nn::Linear>();
+    head->weight.zero_();
+    head->bias.zero_();
+  }
+  for (auto& p : out_->parameters()) p.zero_();
+  return absl::OkStatus();
 }
 
 torch::Tensor GeneratorImpl::content(const torch::Tensor& input) {
   torch::Tensor x = input;
   for (auto& b : enc_c_) x = b(x);
   for (auto& r : res_c_) x = r(x);
-  return fc_c_->forward(x.flatten(1));
+  torch::Tensor c = fc_c_->forward(x.flatten(1));
+  if (lin_c_.defined()) c = c + input.flatten(1).matmul(lin_c_.t());
+  return c;
 }
 
 torch::Tensor GeneratorImpl::style(const torch::Tensor& input) {
   torch::Tensor x = input;
   for (auto& b : enc_s_) x = b(x);
-  return fc_s_->forward(x.mean(1));
+  torch::Tensor s = fc_s_->forward(x.mean(1));
+  if (lin_e_.defined()) s = s + input.flatten(1).matmul(lin_e_.t());
+  return s;
 }
 
 torch::Tensor GeneratorImpl::decode(const torch::Tensor& content,
@@ -140,7 +192,11 @@ torch::Tensor GeneratorImpl::decode(const torch::Tensor& content,
   const int64_t c0 = dec_[0]->out_channels();
   x = dec_[0](x, slice(k, c0), slice(k + c0, c0));
   for (size_t i = 1; i < dec_.size(); ++i) x = dec_[i](x);
-  return out_(x);
+  x = out_(x);
+  if (lin_d_.defined()) {
+    x = x + (content.matmul(lin_d_.t()) + style.matmul(lin_s_.t())).view_as(x);
+  }
+  return x;
 }
 
 DiscriminatorImpl::DiscriminatorImpl(std::shared_ptr<const NetTopology> topo,

@@ -49,6 +49,15 @@ struct GeneratorOptions {
   int64_t style_dim = 4;
   int64_t hidden = 128;      // encoder MLP width
   std::vector<int64_t> mapping = {128, 128, 16};  // style -> AdaIN MLP widths
+  // Our extension (off = the paper's network): a fixed linear morphable
+  // model beside the spiral networks. Input -> content code, input -> style
+  // code, content code -> output and style code -> output are sums of the
+  // spiral paths and dense linear maps held as buffers (not trained), set by
+  // InitLinearPath() from PCA of the training identities and expression
+  // offsets. The spiral networks learn what the linear model cannot: codes
+  // invariant to the other factor and the morphology-dependent expression.
+  // docs/training.md measures it.
+  bool linear_path = false;
 };
 
 class GeneratorImpl : public torch::nn::Module {
@@ -62,6 +71,18 @@ class GeneratorImpl : public torch::nn::Module {
   const GeneratorOptions& options() const { return options_; }
   int64_t num_adain_params() const { return num_adain_; }
 
+  // Starts the linear paths as the least-squares linear model
+  // x ≈ Iᵀa + Eᵀb: `identity` [k, V * 3] and `expression` [m, V * 3] float32
+  // modes in normalized coordinates (scaled so that codes are ~ N(0, 1)) (k <= content_dim, m <= style_dim, together
+  // linearly independent) are the decoders' bases, and the rows of the
+  // pseudo-inverse of [I; E]ᵀ the encoders, so that a = content(x) and
+  // b = style(x); missing rows stay zero. Zeroes the spiral content and style
+  // heads and the output layer, so that before training the generator is
+  // exactly that linear model (transfer = offset copying within the bases).
+  // FailedPrecondition without linear_path; InvalidArgument on a bad shape.
+  absl::Status InitLinearPath(const torch::Tensor& identity,
+                              const torch::Tensor& expression);
+
  private:
   std::shared_ptr<const NetTopology> topo_;
   GeneratorOptions options_;
@@ -69,6 +90,11 @@ class GeneratorImpl : public torch::nn::Module {
   std::vector<SpiralResBlock> res_c_, res_d_;
   torch::nn::Sequential fc_c_{nullptr}, fc_s_{nullptr}, map_{nullptr};
   torch::nn::Linear fc_d_{nullptr};
+  // Linear paths (buffers, [out, in] float32); undefined without linear_path.
+  torch::Tensor lin_c_;  // [content, V * 3]
+  torch::Tensor lin_e_;  // [style, V * 3]
+  torch::Tensor lin_d_;  // [V * 3, content]
+  torch::Tensor lin_s_;  // [V * 3, style]
   SpiralConv out_{nullptr};
   int64_t num_adain_ = 0;
 };

@@ -54,6 +54,21 @@ eval_net=$(echo "$out" | sed -n 's/^E_transfer \([0-9.]*\) mm.*/\1/p')
 [ -n "$train_net" ] && [ "$train_net" = "$eval_net" ] \
   || fail "bundle E_transfer $eval_net != trainer's $train_net"
 [ -s "$tmp/eval/report.md" ] && [ -s "$tmp/eval/error_maps.png" ] || fail "eval outputs"
+# The default preset's extensions (linear path, paired loss) at smoke size:
+# their bundle loads and reproduces the trainer's E_transfer too.
+out=$("$bin" train --data "$tmp/set" --out "$tmp/ours" --preset smoke --steps 20 \
+      --linear-path 1 --pair-weight 1 --content-dim 8 --style-dim 4 --lr-final 0.1 \
+      --test-fraction 0.25 --eval-triplets 3 --threads 1)
+echo "$out"
+grep -q '"linear_path": true' "$tmp/ours/report.json" 2>/dev/null \
+  || grep -q "pair" "$tmp/ours/train.csv" || fail "ours: no pair column"
+ours_net=$(echo "$out" | sed -n 's/.*FaceTuneGAN \([0-9.]*\) mm.*/\1/p')
+out=$("$bin" eval --model "$tmp/ours/model.ftb" --data "$tmp/set" --report "$tmp/eval-ours" \
+      --test-fraction 0.25 --triplets 3 --threads 1)
+echo "$out"
+eval_ours=$(echo "$out" | sed -n 's/^E_transfer \([0-9.]*\) mm.*/\1/p')
+[ -n "$ours_net" ] && [ "$ours_net" = "$eval_ours" ] \
+  || fail "linear-path bundle E_transfer $eval_ours != trainer's $ours_net"
 # --resume continues from the checkpoint.
 out=$("$bin" train --data "$tmp/set" --out "$tmp/model" --preset smoke --steps 45 \
       --resume --test-fraction 0.25 --eval-triplets 1 --threads 1)

@@ -30,11 +30,19 @@ const Dataset& Data() {
   return *ds;
 }
 
-std::unique_ptr<Trainer> MakeTrainer(int64_t steps) {
+std::unique_ptr<Trainer> MakeTrainer(int64_t steps, bool ours = false) {
   auto opt = PresetOptions("smoke");
   EXPECT_TRUE(opt.ok());
   opt->steps = steps;
   opt->log_every = 5;
+  if (ours) {  // the default preset's extensions at smoke size
+    opt->generator.linear_path = true;
+    opt->generator.content_dim = 8;
+    opt->generator.style_dim = 4;
+    opt->weights.pair = 1.0;
+    opt->lr_warmup_steps = 5;
+    opt->lr_final_fraction = 0.1;
+  }
   HierarchyOptions h;
   auto hierarchy = BuildHierarchy(Data().topology, h);
   auto spirals = ComputeHierarchySpirals(*hierarchy);
@@ -96,9 +104,38 @@ TEST(TrainerTest, TransferFunctionScoresHeldOutTriplets) {
   EXPECT_EQ(styles[3].size(), 4u);
 }
 
+TEST(TrainerTest, PairedLossAndLinearPathTrain) {
+  std::unique_ptr<Trainer> t = MakeTrainer(30, /*ours=*/true);
+  std::vector<LossReport> logged;
+  ASSERT_TRUE(t->Run([&](const LossReport& r, const std::string&) { logged.push_back(r); },
+                     nullptr)
+                  .ok());
+  ASSERT_EQ(logged.size(), 6u);
+  for (const LossReport& r : logged) {
+    // Every subject has every class here, so every batch has pairs.
+    EXPECT_GT(r.pair, 0.0) << r.step;
+    EXPECT_TRUE(std::isfinite(r.pair) && std::isfinite(r.g_loss)) << r.step;
+  }
+  // The linear model is in the generator's state (saved with it), not
+  // among what the optimizer trains.
+  EXPECT_EQ(t->generator()->named_buffers().size(), 4u);
+  EXPECT_GT(t->generator()->named_buffers()["lin_d"].abs().sum().item<float>(), 0.0f);
+  // Before training (step 0) the linear path already reconstructs the
+  // training faces better than the paper's network does at its start.
+  std::unique_ptr<Trainer> linear = MakeTrainer(1, true), paper = MakeTrainer(1);
+  const LossReport a = linear->Step(), b = paper->Step();
+  EXPECT_LT(a.rec, 0.5 * b.rec) << a.rec << " vs " << b.rec;
+}
+
 TEST(TrainerTest, PresetsAndBadOptions) {
   EXPECT_TRUE(PresetOptions("quick").ok());
-  EXPECT_TRUE(PresetOptions("default").ok());
+  EXPECT_TRUE(PresetOptions("paper").ok());
+  const auto d = PresetOptions("default");
+  ASSERT_TRUE(d.ok());
+  EXPECT_TRUE(d->generator.linear_path);
+  EXPECT_GT(d->weights.pair, 0.0);
+  EXPECT_FALSE(PresetOptions("paper")->generator.linear_path);
+  EXPECT_EQ(PresetOptions("paper")->weights.pair, 0.0);
   EXPECT_EQ(PresetOptions("huge").status().code(), absl::StatusCode::kInvalidArgument);
 }
 

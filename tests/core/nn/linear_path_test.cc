@@ -1,0 +1,106 @@
+// The generator's linear paths (GeneratorOptions::linear_path): absent from
+// the paper's network, exact as a linear model after InitLinearPath, trained
+// with the rest.
+#include <torch/torch.h>
+
+#include "core/nn/facetune_gan.h"
+#include "core/topology/hierarchy.h"
+#include "core/topology/spiral.h"
+#include "gtest/gtest.h"
+#include "tests/testing/test_data.h"
+
+namespace facetune {
+namespace {
+
+class LinearPathTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    auto h = BuildHierarchy(testing::IctNeutral());
+    ASSERT_TRUE(h.ok()) << h.status();
+    auto sp = ComputeHierarchySpirals(*h);
+    ASSERT_TRUE(sp.ok()) << sp.status();
+    auto t = MakeNetTopology(*h, *sp);
+    ASSERT_TRUE(t.ok()) << t.status();
+    topo_ = new std::shared_ptr<const NetTopology>(*t);
+  }
+  static GeneratorOptions Options(bool linear) {
+    GeneratorOptions o;
+    o.channels = {8, 8, 8, 16};
+    o.hidden = 32;
+    o.mapping = {32, 16};
+    o.content_dim = 4;
+    o.style_dim = 4;
+    o.linear_path = linear;
+    return o;
+  }
+  static std::shared_ptr<const NetTopology>* topo_;
+};
+std::shared_ptr<const NetTopology>* LinearPathTest::topo_ = nullptr;
+
+constexpr int64_t kFlat = 6706 * 3;
+
+TEST_F(LinearPathTest, ThePapersNetworkHasNoLinearPath) {
+  Generator paper(*topo_, Options(false));
+  EXPECT_TRUE(paper->named_buffers().is_empty());
+  EXPECT_EQ(paper->InitLinearPath(torch::zeros({1, kFlat}), torch::zeros({1, kFlat}))
+                .code(),
+            absl::StatusCode::kFailedPrecondition);
+  Generator ours(*topo_, Options(true));
+  // The linear model is fixed: four buffers, no new parameters.
+  EXPECT_EQ(ours->parameters().size(), paper->parameters().size());
+  EXPECT_EQ(ours->named_buffers().size(), 4u);
+}
+
+TEST_F(LinearPathTest, StartsAsTheExactLinearModel) {
+  torch::manual_seed(5);
+  Generator g(*topo_, Options(true));
+  // Bases: 3 identity and 2 expression directions, not mutually orthogonal
+  // (the encoders are the pseudo-inverse, not the transpose).
+  const torch::Tensor identity = torch::randn({3, kFlat}) / std::sqrt(kFlat);
+  const torch::Tensor expression = torch::randn({2, kFlat}) / std::sqrt(kFlat);
+  ASSERT_TRUE(g->InitLinearPath(identity, expression).ok());
+  const torch::Tensor a = torch::randn({2, 3}), b = torch::randn({2, 2});
+  const torch::Tensor x =
+      (a.matmul(identity) + b.matmul(expression)).view({2, 6706, 3});
+  torch::NoGradGuard ng;
+  const torch::Tensor c = g->content(x), s = g->style(x);
+  EXPECT_TRUE(torch::allclose(c.narrow(1, 0, 3), a, 1e-4, 1e-4)) << c << a;
+  EXPECT_TRUE(torch::allclose(s.narrow(1, 0, 2), b, 1e-4, 1e-4)) << s << b;
+  EXPECT_LT(c.narrow(1, 3, 1).abs().max().item<float>(), 1e-6);  // missing row
+  EXPECT_TRUE(torch::allclose(g->decode(c, s), x, 1e-4, 1e-4));
+  // Transfer within the bases is offset copying: a's identity, b2's expression.
+  const torch::Tensor b2 = torch::randn({2, 2});
+  const torch::Tensor y =
+      (a.matmul(identity) + b2.matmul(expression)).view({2, 6706, 3});
+  const torch::Tensor z =
+      (torch::randn({2, 3}).matmul(identity) + b2.matmul(expression)).view({2, 6706, 3});
+  EXPECT_TRUE(torch::allclose(g->decode(c, g->style(z)), y, 1e-4, 1e-4));
+}
+
+TEST_F(LinearPathTest, RejectsBadBasesAndTrainsEveryParameter) {
+  torch::manual_seed(6);
+  Generator g(*topo_, Options(true));
+  EXPECT_EQ(g->InitLinearPath(torch::zeros({5, kFlat}), torch::zeros({1, kFlat})).code(),
+            absl::StatusCode::kInvalidArgument);  // more rows than content_dim
+  EXPECT_EQ(g->InitLinearPath(torch::zeros({1, 7}), torch::zeros({1, kFlat})).code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(g->InitLinearPath(torch::zeros({2, kFlat}), torch::zeros({1, kFlat})).code(),
+            absl::StatusCode::kInvalidArgument);  // degenerate: no inverse
+  ASSERT_TRUE(g->InitLinearPath(torch::randn({2, kFlat}) / 100, torch::randn({2, kFlat}) / 100)
+                  .ok());
+  const torch::Tensor x = torch::randn({2, 6706, 3});
+  // Two steps: the zeroed heads get gradients first, then what feeds them.
+  torch::optim::SGD opt(g->parameters(), 0.01);
+  for (int i = 0; i < 2; ++i) {
+    opt.zero_grad();
+    (g->decode(g->content(x), g->style(x)) - x).norm(2, 2).mean().backward();
+    opt.step();
+  }
+  for (const auto& p : g->named_parameters()) {
+    ASSERT_TRUE(p.value().grad().defined()) << p.key();
+    EXPECT_GT(p.value().grad().abs().sum().item<float>(), 0.0f) << p.key();
+  }
+}
+
+}  // namespace
+}  // namespace facetune
