@@ -99,7 +99,8 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
   if (options.device != "cpu") {
     return absl::InvalidArgumentError(absl::StrCat(
         "device \"", options.device,
-        "\" is not available: this libtorch build is CPU-only"));
+        "\" is not supported: this libtorch build is CPU-only, and the sparse "
+        "spiral kernels (core/nn/csr_op) have no CUDA implementation yet"));
   }
   ASSIGN_OR_RETURN(TrainOptions train, PresetOptions(options.preset));
   if (options.steps >= 0) train.steps = options.steps;
