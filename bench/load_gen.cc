@@ -349,6 +349,15 @@ absl::StatusOr<int> FreePort() {
   return ntohs(a.sin_port);
 }
 
+// The last `bytes` of a file.
+std::string Tail(const std::string& path, size_t bytes) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  const std::string all = s.str();
+  return all.size() <= bytes ? all : all.substr(all.size() - bytes);
+}
+
 struct ServerProcessOptions {
   std::string binary;
   std::string model_repository;
@@ -420,6 +429,34 @@ class ServerProcess {
   const std::vector<std::string>& args() const { return args_; }
   const std::string& log_path() const { return log_path_; }
 
+  // Waits until the port accepts TCP connections. gRPC's first connection
+  // attempts, made while nothing listened, each waited for their timeout.
+  absl::Status WaitListening(double timeout_s) {
+    const auto end =
+        Clock::now() + std::chrono::duration_cast<Clock::duration>(
+                           std::chrono::duration<double>(timeout_s));
+    while (Clock::now() < end) {
+      if (!Alive()) {
+        return absl::FailedPreconditionError(
+            absl::StrCat("the server exited; its log (", log_path_,
+                         ") ends with:\n", Tail(log_path_, 2000)));
+      }
+      const int fd = socket(AF_INET, SOCK_STREAM, 0);
+      sockaddr_in a{};
+      a.sin_family = AF_INET;
+      a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+      a.sin_port = htons(static_cast<uint16_t>(port_));
+      const bool ok = fd >= 0 && connect(fd, reinterpret_cast<sockaddr*>(&a),
+                                         sizeof(a)) == 0;
+      if (fd >= 0) close(fd);
+      if (ok) return absl::OkStatus();
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    return absl::DeadlineExceededError(
+        absl::StrCat("the server did not listen on ", address(), " within ",
+                     timeout_s, " s; log ", log_path_));
+  }
+
   // False once the process has exited (reaped).
   bool Alive() {
     if (exited_) return false;
@@ -465,14 +502,6 @@ class ServerProcess {
   bool exited_ = false;
   int exit_status_ = 0;
 };
-
-std::string Tail(const std::string& path, size_t bytes) {
-  std::ifstream in(path, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  const std::string all = s.str();
-  return all.size() <= bytes ? all : all.substr(all.size() - bytes);
-}
 
 // ---------------------------------------------------------------------------
 // The request
@@ -892,11 +921,11 @@ absl::Status Run(const LoadGenOptions& o) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(64 << 20);
   args.SetMaxSendMessageSize(64 << 20);
-  // A started server is not listening yet: retry the connection quickly
-  // (gRPC's default backoff, 1 s growing 1.6x, cost ~9 s here).
+  // Reconnect quickly if the server restarts (gRPC's default backoff starts
+  // at 1 s and grows 1.6x).
   args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
-  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 100);
-  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 500);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 1000);
+  if (server) RETURN_IF_ERROR(server->WaitListening(120));
   auto channel = grpc::CreateCustomChannel(
       address, grpc::InsecureChannelCredentials(), args);
   auto stub = v1::FaceTune::NewStub(channel);
@@ -1264,6 +1293,9 @@ absl::Status Run(const LoadGenOptions& o) {
       {"request_bytes", w.request.ByteSizeLong()}};
 
   if (server) {
+    // Close the connection first: the server's drain waits for it (~1 s).
+    stub.reset();
+    channel.reset();
     const int rc = server->Stop();
     json["server"]["exit_code"] = rc;
     if (rc != 0) {
