@@ -1,7 +1,8 @@
 // FaceTuneGAN network benchmarks on the ICT hierarchy (6,706 vertices) and its
 // subdivision (26,534): the spiral gather against PyTorch's index_select +
-// index_add (the peer's way), and Transfer (content + style + decode) at
-// batch 1 and 8 under InferenceMode.
+// index_add (the peer's way), and Transfer (content + style + decode),
+// Encode (content + style) and Decode at batch 1 and 8 under InferenceMode
+// (default architecture, latents 4 + 4 as the peer's).
 //
 //   build/release/bench/nn_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
 //
@@ -69,6 +70,43 @@ void BM_Transfer(benchmark::State& state) {
   state.counters["faces"] = static_cast<double>(b);
 }
 BENCHMARK(BM_Transfer)
+    ->Args({0, 1})->Args({0, 8})->Args({1, 1})->Args({1, 8})
+    ->Unit(benchmark::kMillisecond);
+
+// Encode (content + style codes of B faces) and Decode (B faces from codes)
+// alone. Args: mesh, batch.
+void BM_Encode(benchmark::State& state) {
+  const NetTopology& t = Topology(state.range(0));
+  torch::manual_seed(0);
+  Generator g(std::make_shared<NetTopology>(t), GeneratorOptions{});
+  g->eval();
+  torch::Tensor x = torch::randn({state.range(1), t.sizes[0], 3});
+  torch::InferenceMode guard;
+  for (auto _ : state) {
+    torch::Tensor c = g->content(x), s = g->style(x);
+    benchmark::DoNotOptimize(c.data_ptr());
+    benchmark::DoNotOptimize(s.data_ptr());
+  }
+}
+BENCHMARK(BM_Encode)
+    ->Args({0, 1})->Args({0, 8})->Args({1, 1})->Args({1, 8})
+    ->Unit(benchmark::kMillisecond);
+
+void BM_Decode(benchmark::State& state) {
+  const NetTopology& t = Topology(state.range(0));
+  torch::manual_seed(0);
+  Generator g(std::make_shared<NetTopology>(t), GeneratorOptions{});
+  g->eval();
+  const GeneratorOptions& o = g->options();
+  torch::Tensor c = torch::randn({state.range(1), o.content_dim});
+  torch::Tensor s = torch::randn({state.range(1), o.style_dim});
+  torch::InferenceMode guard;
+  for (auto _ : state) {
+    torch::Tensor y = g->decode(c, s);
+    benchmark::DoNotOptimize(y.data_ptr());
+  }
+}
+BENCHMARK(BM_Decode)
     ->Args({0, 1})->Args({0, 8})->Args({1, 1})->Args({1, 8})
     ->Unit(benchmark::kMillisecond);
 

@@ -1,5 +1,5 @@
 // Training throughput: one FaceTuneGAN step (D update with R1 + G update with
-// every loss) at the default architecture and batch 8 on the ICT topology
+// every loss) with the peer's network (BM_TrainStep/0/8), batch 8, ICT topology
 // (6,706 vertices), in samples/s, to compare with the PyTorch peer
 // (../shared/peer/ftgan_ref.py) run in the same session.
 //
@@ -19,7 +19,9 @@
 namespace facetune {
 namespace {
 
-// Args: preset (0 default, 1 quick), batch.
+// Args: network (0: the PyTorch peer's, i.e. the "paper" preset with
+// channels 32, 32, 32, 64 for G and D, no linear path, latents 20 + 5;
+// 1: the "default" preset as it stands), batch.
 void BM_TrainStep(benchmark::State& state) {
   static const Dataset* ds = [] {
     auto model = LoadIctModel(testing::IctDataDir());
@@ -28,7 +30,13 @@ void BM_TrainStep(benchmark::State& state) {
     auto synth = IctSynth::Create(*std::move(model), o);
     return new Dataset(*GenerateIctCoupled(*synth, testing::TempDir() + "/bench"));
   }();
-  auto opt = *PresetOptions(state.range(0) == 0 ? "default" : "quick");
+  auto opt = *PresetOptions(state.range(0) == 0 ? "paper" : "default");
+  if (state.range(0) == 0) {
+    // Pinned, whatever the preset becomes: the peer's widths.
+    opt.generator.channels = {32, 32, 32, 64};
+    opt.discriminator.channels = {32, 32, 32, 64};
+    opt.generator.linear_path = false;
+  }
   opt.batch = state.range(1);
   opt.steps = 1 << 30;
   auto hierarchy = BuildHierarchy(ds->topology);
@@ -39,7 +47,8 @@ void BM_TrainStep(benchmark::State& state) {
   for (auto _ : state) trainer->Step();
   state.counters["samples_per_s"] = benchmark::Counter(
       static_cast<double>(state.iterations() * opt.batch), benchmark::Counter::kIsRate);
-  state.SetLabel(state.range(0) == 0 ? "default" : "quick");
+  state.SetLabel(state.range(0) == 0 ? "peer's network (32,32,32,64)"
+                                     : "default preset");
 }
 BENCHMARK(BM_TrainStep)->Args({0, 8})->Args({1, 8})->Unit(benchmark::kMillisecond)
     ->UseRealTime()->MinTime(5);
