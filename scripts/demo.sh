@@ -95,6 +95,9 @@ die() {
   exit 1
 }
 
+# A failing command ends the demo (set -e); say which step it was.
+trap 'echo "demo: FAIL: step \"${current:-setup}\" failed (exit $?); log: $log" >&2' ERR
+
 server_pid=""
 cleanup() {
   if [[ -n "$server_pid" ]] && kill -0 "$server_pid" 2>/dev/null; then
