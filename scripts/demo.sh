@@ -231,7 +231,11 @@ rm -rf "$heldout"
   --threads "$threads" --test-fraction 0.5 --triplets 5
 
 step "facetune batch transfer: ${expressions//,/, } and a copied expression onto $heldout_n faces"
-mapfile -t faces < <(cd "$heldout" && ls -d subject_* | sort)
+faces=()
+for d in "$heldout"/subject_*/; do
+  d="${d%/}"
+  faces+=("${d##*/}")
+done
 ((${#faces[@]} >= 2)) || die "expected at least 2 held-out faces in $heldout"
 # Check the classes against the model before queueing jobs.
 "$py" - "$out/model.json" "$expressions" <<'EOF'
@@ -276,7 +280,9 @@ for f in "${faces[@]}"; do
     labels+=("$e")
   done
   for e in "${classes[@]}"; do
-    files+=("$(ls "$heldout/$f/models_reg/"*"_$e.obj" | head -n 1)")
+    truth=("$heldout/$f/models_reg/"[0-9]*"_$e.obj")
+    [[ -f "${truth[0]}" ]] || die "no ground truth for $e in $heldout/$f/models_reg"
+    files+=("${truth[0]}")
     labels+=("truth")
   done
   "$cli" render "${files[@]}" -o "$out/renders/transfer_$f.png" --columns "${#classes[@]}" \
