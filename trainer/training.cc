@@ -294,8 +294,12 @@ LossReport Trainer::Step() {
   const torch::Tensor l_srec = (g_->style(xt) - ss).abs().mean();
   auto [ot, ft] = d_(xt);
   auto [orr, fr] = d_(xr);
-  const torch::Tensor fx = d_(x).second.detach();
-  const torch::Tensor fs = d_(s).second.detach();
+  torch::Tensor fx, fs;  // feature-matching targets: constants, no graph
+  {
+    torch::NoGradGuard ng;
+    fx = d_(x).second;
+    fs = d_(s).second;
+  }
   const torch::Tensor l_adv =
       F::softplus(-Pick(ot, ls)).mean() + F::softplus(-Pick(orr, lx)).mean();
   const torch::Tensor l_feat = (fr - fx).abs().mean() + (ft - fs).abs().mean();
