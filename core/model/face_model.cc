@@ -14,11 +14,15 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/model/generator_loading.h"
 #include "core/nn/facetune_gan.h"
-#include "core/topology/serialize.h"
 #include "core/util/status_macros.h"
 
 namespace facetune {
+
+using internal::Guarded;
+using internal::LoadGenerator;
+using internal::LoadTopology;
 
 namespace {
 
@@ -45,21 +49,6 @@ struct ModelState {
 
 using State = ModelState;
 
-// Runs `f` with exceptions (libtorch's c10::Error and any std::exception)
-// turned into a status of `code`: the border between libtorch and facetune's
-// absl::Status code. Inference inputs are checked first, so an exception
-// there is an internal error; at load time it means bad bundle contents.
-template <typename F>
-auto Guarded(absl::StatusCode code, const char* what, F&& f) -> decltype(f()) {
-  try {
-    return f();
-  } catch (const c10::Error& e) {
-    return absl::Status(
-        code, absl::StrCat(what, ": libtorch: ", e.what_without_backtrace()));
-  } catch (const std::exception& e) {
-    return absl::Status(code, absl::StrCat(what, ": ", e.what()));
-  }
-}
 
 absl::Status CheckFace(const State& s, const Positions& face,
                        absl::string_view label) {
@@ -168,101 +157,6 @@ absl::StatusOr<int> ExpressionIndex(const State& s, const std::string& name) {
   return absl::NotFoundError(
       absl::StrCat("unknown expression \"", name, "\"; model ", s.name, " v",
                    s.version, " has: ", absl::StrJoin(s.expressions, ", ")));
-}
-
-absl::StatusOr<std::shared_ptr<const NetTopology>> LoadTopology(
-    const BundleContents& b) {
-  const BundleArchitecture& a = b.architecture;
-  absl::StatusOr<MeshHierarchy> h = DeserializeHierarchy(b.hierarchy);
-  if (!h.ok()) {
-    return absl::Status(h.status().code(), absl::StrCat("bundle hierarchy: ",
-                                                        h.status().message()));
-  }
-  if (h->input.num_vertices() != b.template_mesh.num_vertices() ||
-      h->input.triangles != b.template_mesh.triangles) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "bundle hierarchy is built on a mesh of ", h->input.num_vertices(),
-        " vertices and ", h->input.num_faces(),
-        " faces, not on the bundle's template (",
-        b.template_mesh.num_vertices(), " vertices, ",
-        b.template_mesh.num_faces(), " faces)"));
-  }
-  if (static_cast<int64_t>(h->levels.size()) != a.hierarchy_levels ||
-      h->factor != a.hierarchy_factor) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("bundle hierarchy has ", h->levels.size(),
-                     " levels (factor ", h->factor, "), the architecture says ",
-                     a.hierarchy_levels, " (factor ", a.hierarchy_factor, ")"));
-  }
-  std::vector<Spirals> spirals;
-  for (size_t l = 0; l < b.level_spirals.size(); ++l) {
-    absl::StatusOr<Spirals> s = DeserializeSpirals(b.level_spirals[l]);
-    if (!s.ok()) {
-      return absl::Status(s.status().code(),
-                          absl::StrCat("bundle spirals of level ", l, ": ",
-                                       s.status().message()));
-    }
-    if (s->length != a.spiral_length || s->dilation != a.spiral_dilation) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "bundle spirals of level ", l, " have length ", s->length,
-          " (dilation ", s->dilation, "), the architecture says ",
-          a.spiral_length, " (", a.spiral_dilation, ")"));
-    }
-    spirals.push_back(*std::move(s));
-  }
-  return MakeNetTopology(*h, spirals);
-}
-
-// Name -> shape of every parameter and buffer of `m`.
-std::vector<std::pair<std::string, std::vector<int64_t>>> Shapes(
-    const torch::nn::Module& m) {
-  std::vector<std::pair<std::string, std::vector<int64_t>>> out;
-  for (const auto& p : m.named_parameters()) {
-    out.emplace_back(p.key(), p.value().sizes().vec());
-  }
-  for (const auto& p : m.named_buffers()) {
-    out.emplace_back(p.key(), p.value().sizes().vec());
-  }
-  return out;
-}
-
-std::string ShapeString(const std::vector<int64_t>& shape) {
-  return absl::StrCat("[", absl::StrJoin(shape, ", "), "]");
-}
-
-// Builds the Generator of the bundle's architecture and loads its weights.
-// torch::load replaces each tensor by the archive's (Tensor::set_) without
-// comparing shapes, so the shapes are compared here.
-absl::StatusOr<Generator> LoadGenerator(
-    const BundleContents& bundle, std::shared_ptr<const NetTopology> topology) {
-  return Guarded(
-      absl::StatusCode::kInvalidArgument, "bundle generator weights",
-      [&]() -> absl::StatusOr<Generator> {
-        const BundleArchitecture& a = bundle.architecture;
-        GeneratorOptions o;
-        o.channels = a.channels;
-        o.content_dim = a.content_dim;
-        o.style_dim = a.style_dim;
-        o.hidden = a.hidden;
-        o.mapping = a.mapping;
-        o.linear_path = a.linear_path;
-        Generator g(std::move(topology), o);
-        const auto expected = Shapes(*g);
-        std::istringstream in(bundle.generator_weights);
-        torch::load(g, in);
-        const auto loaded = Shapes(*g);
-        for (size_t i = 0; i < expected.size(); ++i) {
-          if (loaded[i] != expected[i]) {
-            return absl::InvalidArgumentError(absl::StrCat(
-                "bundle generator weights do not match the architecture: ",
-                expected[i].first, " is ", ShapeString(loaded[i].second),
-                " in the weights, the architecture needs ",
-                ShapeString(expected[i].second)));
-          }
-        }
-        g->eval();
-        return g;
-      });
 }
 
 at::Tensor PositionsTensor(const Positions& p) {
