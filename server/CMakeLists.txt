@@ -5,6 +5,7 @@ add_library(facetune_server_lib
   auth.cc
   model_repository.cc
   facetune_service.cc
+  wire.cc
   metrics_endpoint.cc
   prometheus_metrics.cc
   server.cc
