@@ -77,6 +77,14 @@ int main(int argc, char** argv) {
   // Large tensors come from the heap, not fresh mmaps that are unmapped and
   // page-faulted again on every call.
   mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  // Setting the mmap threshold by hand turns glibc's dynamic thresholds off
+  // and leaves its trim threshold at the 128 KiB default, so freed tensor
+  // memory went back to the kernel after every call and was page-faulted in
+  // again: page faults were 10% of the server's profile.
+  // With the trim threshold (measured via MALLOC_TRIM_THRESHOLD_,
+  // docs/benchmarks.md "Service"): kernel time 29.9% -> 4.7%, server CPU per
+  // call 6.2 -> 4.2 ms (4.6 -> 3.9 ms in a second run), RSS unchanged.
+  mallopt(M_TRIM_THRESHOLD, 1 << 30);
 
   sigset_t signals;
   sigemptyset(&signals);
