@@ -28,6 +28,7 @@
 #include "server/model_repository.h"
 #include "server/prometheus_metrics.h"
 #include "server/server.h"
+#include "server/thread_defaults.h"
 
 namespace {
 
@@ -62,7 +63,7 @@ absl::StatusOr<std::string> ReadPem(const std::string& path, const char* flag) {
 }
 
 // CPUs this process may run on (the affinity mask; a cgroup CPU quota is not
-// visible here: deployments pass --threads from limits.cpu).
+// visible here: deployments pass --workers from limits.cpu and --threads 1).
 int AvailableCpus() {
   cpu_set_t set;
   CPU_ZERO(&set);
@@ -126,8 +127,9 @@ int main(int argc, char** argv) {
       ->envname("FACETUNE_MODEL_REPOSITORY")
       ->capture_default_str();
   app.add_option("--threads", f.threads,
-                 "libtorch intra-op threads; 0 = the CPUs in this process's "
-                 "affinity mask")
+                 "libtorch intra-op threads per call; 0 = max(1, CPUs / "
+                 "--workers), CPUs = this process's affinity mask (1 when "
+                 "--workers is the CPU count)")
       ->envname("FACETUNE_THREADS")
       ->check(CLI::Range(0, 1024))
       ->capture_default_str();
@@ -151,7 +153,8 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--workers", f.workers,
                  "threads that run admitted calls (gRPC's own threads only "
-                 "admit them); 0 = the --threads value")
+                 "admit them); 0 = the CPUs in this process's affinity mask "
+                 "(a cgroup CPU quota is not seen: pass the CPU limit)")
       ->envname("FACETUNE_WORKERS")
       ->check(CLI::Range(0, 1024))
       ->capture_default_str();
@@ -182,14 +185,19 @@ int main(int argc, char** argv) {
   FLAGS_logtostderr = true;
   google::InitGoogleLogging(argv[0]);
 
-  const int threads = f.threads > 0 ? f.threads : AvailableCpus();
-  at::set_num_threads(threads);
+  const int cpus = AvailableCpus();
+  const facetune::server::ThreadCounts counts =
+      facetune::server::ResolveThreadCounts(cpus, f.workers, f.threads);
+  at::set_num_threads(counts.threads);
   LOG(INFO) << "facetune-server starting: port " << f.port << ", health port "
             << f.health_port << ", model repository " << f.model_repository
-            << ", " << threads << " libtorch threads, max in-flight "
+            << ", " << counts.workers << " worker(s)"
+            << (f.workers > 0 ? "" : " (default: the CPUs)") << " x "
+            << counts.threads << " libtorch intra-op thread(s)"
+            << (f.threads > 0 ? "" : " (default: max(1, CPUs / workers))")
+            << ", " << cpus << " CPUs in the affinity mask, max in-flight "
             << f.max_inflight << ", drain " << f.drain_seconds
-            << " s, reload every " << f.reload_seconds << " s, "
-            << (f.workers > 0 ? f.workers : threads) << " workers";
+            << " s, reload every " << f.reload_seconds << " s";
 
   facetune::server::ServerOptions so;
   {
@@ -257,7 +265,7 @@ int main(int argc, char** argv) {
                     "probes cannot use TLS";
   }
   so.service.max_inflight = f.max_inflight;
-  so.service.workers = f.workers > 0 ? f.workers : threads;
+  so.service.workers = counts.workers;
   auto server = facetune::server::Server::Start(repo->get(), so, &metrics);
   if (!server.ok()) {
     LOG(ERROR) << server.status();

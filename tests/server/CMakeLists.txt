@@ -34,3 +34,8 @@ facetune_test(server_auth_tls_test
   LIBS facetune_server_lib facetune_model_testing facetune_bundle
     GTest::gmock)
 target_compile_options(server_auth_tls_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
+
+# --workers / --threads defaults (server/thread_defaults.h, header-only).
+facetune_test(server_thread_defaults_test SOURCES thread_defaults_test.cc)
+target_include_directories(server_thread_defaults_test PRIVATE
+  ${PROJECT_SOURCE_DIR})
