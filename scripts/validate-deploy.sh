@@ -6,13 +6,16 @@
 #      kustomize) and, when a `kubectl` with kustomize is on PATH, renders
 #      with it too and requires identical objects;
 #   3. checks cross-object invariants (deploy/validate/manifests.py check):
-#      selectors, ports, probes, the flag contract, drain timing, hardening;
+#      selectors, ports, probes, the flag contract (workers from limits.cpu,
+#      1 thread each), drain timing, hardening;
 #   4. type-checks every rendered object with the npm package
 #      kubernetes-types and `tsc --noEmit --strict` (excess-property checks
 #      catch misspelled fields, types catch mistyped ones);
 #   5. negative self-tests: copies with a misspelled field, a string port and
 #      a misspelled nested probe field must each fail tsc, and a too-short
-#      grace period must fail step 3; otherwise the checks prove nothing;
+#      grace period, FACETUNE_WORKERS not from the container's limits.cpu and
+#      FACETUNE_THREADS from limits.cpu must each fail step 3; otherwise the
+#      checks prove nothing;
 #   6. lints the root Dockerfile with the npm package dockerfile-utils (the
 #      VS Code Docker extension's linter; unknown instructions, bad ports,
 #      ...), and a copy with a misspelled instruction must fail.
@@ -101,10 +104,16 @@ for t in "${targets[@]}"; do
   "$py" "$validate/manifests.py" check "$tmp/$(basename "$t").yaml" ||
     fail "deploy/$t breaks the invariants above"
 done
-if "$py" "$validate/manifests.py" check "$tmp/production.yaml" --break 2>/dev/null; then
-  fail "self-test: the invariant check accepted a grace period shorter than the drain"
-fi
-say "invariants: ok (and a too-short grace period is rejected)"
+# Each deliberate error (manifests.py BREAKS) must fail: a grace period
+# shorter than the drain; FACETUNE_WORKERS from requests.cpu or from another
+# container's limit; FACETUNE_THREADS from limits.cpu (the old contract).
+breaks=$("$py" "$validate/manifests.py" breaks)
+for b in $breaks; do
+  if "$py" "$validate/manifests.py" check "$tmp/production.yaml" --break "$b" 2>/dev/null; then
+    fail "self-test: the invariant check accepted the deliberate error '$b'"
+  fi
+done
+say "invariants: ok (and each deliberate error is rejected: $breaks)"
 
 # --- 4 and 5. type check, with negative copies --------------------------------
 for t in "${targets[@]}"; do

@@ -1,6 +1,7 @@
 # Server flags as environment variables: every flag --some-name is also
-# FACETUNE_SOME_NAME (deploy/README.md lists the contract). FACETUNE_THREADS
-# is not here: the Deployment derives it from the CPU limit.
+# FACETUNE_SOME_NAME (deploy/README.md lists the contract). FACETUNE_WORKERS
+# and FACETUNE_THREADS are not here: the Deployment sets them next to the CPU
+# limit (workers from limits.cpu, 1 thread each).
 apiVersion: v1
 kind: ConfigMap
 metadata:

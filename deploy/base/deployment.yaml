@@ -60,22 +60,29 @@ spec:
             - configMapRef:
                 name: facetune-config
           env:
-            # libtorch intra-op threads = the CPU limit in whole cores
-            # (resourceFieldRef rounds a fractional limit up).
+            # One worker per core of the CPU limit (resourceFieldRef rounds a
+            # fractional limit up: 1500m -> 2). The server cannot see the
+            # cgroup quota itself: its default is the affinity mask, i.e. the
+            # node's cores.
+            - name: FACETUNE_WORKERS
+              valueFrom:
+                resourceFieldRef:
+                  containerName: facetune
+                  resource: limits.cpu
+                  divisor: "1"
+            # One libtorch thread per call: batch-1 Transfers gain nothing
+            # from intra-op threads, throughput comes from calls side by side
+            # (docs/benchmarks.md "Service", 2 cores, 1 -> 8 clients: 2
+            # workers x 2 threads 0.32x / 2.07x in two runs, 2 x 1 thread
+            # 1.36-2.19x in three). Set here because the server's default,
+            # max(1, CPUs / workers), would count the node's cores.
             - name: FACETUNE_THREADS
-              valueFrom:
-                resourceFieldRef:
-                  containerName: facetune
-                  resource: limits.cpu
-                  divisor: "1"
-            # OpenBLAS (OpenMP build) and any other OpenMP code: same count,
-            # so that the pod does not oversubscribe its quota.
+              value: "1"
+            # OpenBLAS (OpenMP build) and any other OpenMP code inside a call:
+            # 1 thread as well, for the same reason (a per-call BLAS pool of
+            # limits.cpu threads in every worker would oversubscribe again).
             - name: OMP_NUM_THREADS
-              valueFrom:
-                resourceFieldRef:
-                  containerName: facetune
-                  resource: limits.cpu
-                  divisor: "1"
+              value: "1"
           ports:
             - name: grpc
               containerPort: 8080

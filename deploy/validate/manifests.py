@@ -9,9 +9,13 @@ streams from kustomize_lite.py or kubectl kustomize).
       typed with kubernetes-types, for `tsc --noEmit --strict`. Also writes
       OUT_DIR/neg_*.ts: copies with one deliberate error each (a misspelled
       field, a mistyped field), which tsc must reject.
-  manifests.py check IN.yaml [--break]
+  manifests.py check IN.yaml [--break WHAT]
       Cross-object invariants no schema can see (below). --break first
-      shortens the grace period, which the check must reject.
+      applies one deliberate error (BREAKS: a short grace period, workers
+      from the wrong resource or container, threads from limits.cpu as in
+      the old contract), which the check must reject.
+  manifests.py breaks
+      Prints the names --break takes.
 """
 import copy
 import json
@@ -24,7 +28,8 @@ import yaml
 # The server's flag contract (deploy/README.md): env vars a ConfigMap may set.
 FLAG_ENV = {"FACETUNE_PORT", "FACETUNE_HEALTH_PORT", "FACETUNE_METRICS_PORT",
             "FACETUNE_MODEL_REPOSITORY", "FACETUNE_THREADS",
-            "FACETUNE_MAX_INFLIGHT", "FACETUNE_DRAIN_SECONDS"}
+            "FACETUNE_WORKERS", "FACETUNE_MAX_INFLIGHT",
+            "FACETUNE_DRAIN_SECONDS"}
 HEALTH_SERVICE = "facetune.v1.FaceTune"
 
 
@@ -165,13 +170,22 @@ def check(objs):
         err.append(f"readinessProbe must check {HEALTH_SERVICE}")
     if probes["livenessProbe"] and probes["livenessProbe"].get("service"):
         err.append("livenessProbe must check the overall service \"\"")
-    threads = [e for e in c.get("env", []) if e["name"] == "FACETUNE_THREADS"]
-    ref = threads[0].get("valueFrom", {}).get("resourceFieldRef", {}) \
-        if threads else {}
-    if ref.get("resource") != "limits.cpu":
-        err.append("FACETUNE_THREADS must come from limits.cpu")
+    # Threads: one worker per core of the CPU limit (the server sees only
+    # the affinity mask, not the quota), one libtorch / OpenMP thread each.
+    env = {e["name"]: e for e in c.get("env", [])}
+    ref = env.get("FACETUNE_WORKERS", {}).get("valueFrom", {}) \
+        .get("resourceFieldRef", {})
+    if ref.get("resource") != "limits.cpu" or \
+            ref.get("containerName", c["name"]) != c["name"] or \
+            str(ref.get("divisor", "1")) != "1":
+        err.append(f"FACETUNE_WORKERS must come from limits.cpu of the "
+                   f"{c['name']} container (resourceFieldRef, divisor 1)")
+    for name in ("FACETUNE_THREADS", "OMP_NUM_THREADS"):
+        if env.get(name, {}).get("value") != "1" or \
+                "valueFrom" in env.get(name, {}):
+            err.append(f"{name} must be \"1\" (one thread per worker)")
     if "cpu" not in c["resources"].get("limits", {}):
-        err.append("the container needs a CPU limit (FACETUNE_THREADS)")
+        err.append("the container needs a CPU limit (FACETUNE_WORKERS)")
 
     # Drain: preStop sleep + drain must fit in the grace period.
     cmd = c["lifecycle"]["preStop"]["exec"]["command"]
@@ -210,17 +224,54 @@ def check(objs):
     return err
 
 
+def env_var(objs, name):
+    return next(e for e in container(first(objs, "Deployment"))["env"]
+                if e["name"] == name)
+
+
+def break_grace(objs):
+    first(objs, "Deployment")["spec"]["template"]["spec"][
+        "terminationGracePeriodSeconds"] = 10
+
+
+def break_workers_requests(objs):
+    env_var(objs, "FACETUNE_WORKERS")["valueFrom"]["resourceFieldRef"][
+        "resource"] = "requests.cpu"
+
+
+def break_workers_container(objs):
+    env_var(objs, "FACETUNE_WORKERS")["valueFrom"]["resourceFieldRef"][
+        "containerName"] = "sidecar"
+
+
+def break_threads_limit(objs):
+    # The old contract: intra-op threads = the CPU limit.
+    threads = env_var(objs, "FACETUNE_THREADS")
+    threads.pop("value", None)
+    threads["valueFrom"] = copy.deepcopy(
+        env_var(objs, "FACETUNE_WORKERS")["valueFrom"])
+
+
+# Deliberate errors for `check --break`; each must make the check fail.
+BREAKS = {"grace": break_grace,
+          "workers-requests": break_workers_requests,
+          "workers-container": break_workers_container,
+          "threads-limit": break_threads_limit}
+
+
 def main():
     args = sys.argv[1:]
     if args[:1] == ["compare"] and len(args) == 3:
         errors = compare(args[1], args[2])
     elif args[:1] == ["to-ts"] and len(args) == 3:
         return to_ts(args[1], args[2])
-    elif args[:1] == ["check"] and len(args) in (2, 3):
+    elif args[:1] == ["breaks"] and len(args) == 1:
+        return print(" ".join(BREAKS))
+    elif args[:1] == ["check"] and (len(args) == 2 or (
+            len(args) == 4 and args[2] == "--break" and args[3] in BREAKS)):
         objs = load(args[1])
-        if args[2:] == ["--break"]:
-            first(objs, "Deployment")["spec"]["template"]["spec"][
-                "terminationGracePeriodSeconds"] = 10
+        if len(args) == 4:
+            BREAKS[args[3]](objs)
         errors = check(objs)
     else:
         sys.exit(__doc__)
