@@ -100,7 +100,8 @@ struct LoadGenOptions {
   // libtorch intra-op threads of the started server (--threads) and of the
   // in-process model call. 0 = the CPUs in this process's affinity mask.
   int threads = 0;
-  // The started server's --workers; 0 = not passed (its default: --threads).
+  // The started server's --workers; 0 = not passed (the server's default:
+  // the CPUs in its affinity mask).
   int workers = 0;
   std::vector<std::string> server_args;  // appended to the server's argv
   // Model name and version (empty / 0: the first model ListModels returns,
