@@ -68,12 +68,12 @@ absl::StatusOr<TrainOptions> PresetOptions(const std::string& preset) {
     o.generator.channels = {16, 16, 16, 32};
     o.discriminator.channels = {16, 16, 16, 32};
     o.batch = 8;
-    o.steps = 1500;
+    o.steps = 2500;
     o.log_every = 25;
     o.eval_every = 500;
     SetDefaultObjective(o);
   } else if (preset == "default") {
-    // The quick network, 5x longer: on this 2-core machine more
+    // The quick network, 3.2x longer: on this 2-core machine more
     // steps of a narrow network beat fewer of a wide one (docs/training.md).
     o.generator.channels = {16, 16, 16, 32};
     o.discriminator.channels = {16, 16, 16, 32};
