@@ -120,7 +120,7 @@ int main(int argc, char** argv) {
   train_cmd->add_option("--data", train.data_dir, "Dataset directory")->required();
   train_cmd->add_option("--out", train.out_dir, "Output directory")->required();
   train_cmd->add_option("--preset", train.preset, "smoke (CI), quick, default (ours, docs/training.md), paper (the paper as is)")
-      ->check(CLI::IsMember({"smoke", "quick", "default"}))
+      ->check(CLI::IsMember({"smoke", "quick", "default", "paper"}))
       ->capture_default_str();
   train_cmd->add_option("--steps", train.steps, "Generator updates (overrides the preset)");
   train_cmd->add_option("--batch", train.batch, "Batch size (overrides the preset)");
@@ -132,6 +132,16 @@ int main(int argc, char** argv) {
   train_cmd->add_option("--linear-path", train.linear_path,
                         "1: PCA-initialized linear paths beside the spiral "
                         "networks, 0: the paper's network (overrides the preset)")
+      ->check(CLI::IsMember({0, 1}));
+  train_cmd->add_option("--identity-frames", train.identity_frames,
+                        "1: per-vertex 3x3 frames, linear in the content code, "
+                        "applied to the linear expression offsets (needs the "
+                        "linear path; overrides the preset)")
+      ->check(CLI::IsMember({0, 1}));
+  train_cmd->add_option("--residual", train.residual,
+                        "1: residual translation, x + G(c, s) - G(c, s_x), in "
+                        "the paired loss, evaluation and the served bundle; "
+                        "0: G(c, s) (overrides the preset)")
       ->check(CLI::IsMember({0, 1}));
   train_cmd->add_option("--pair-weight", train.pair_weight,
                         "Weight of the paired transfer loss, 0 = the paper's "

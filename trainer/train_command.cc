@@ -39,6 +39,9 @@ nlohmann::json ConfigJson(const TrainOptions& o, const TrainCommandOptions& c) {
   j["style_dim"] = o.generator.style_dim;
   j["mapping"] = o.generator.mapping;
   j["linear_path"] = o.generator.linear_path;
+  j["identity_frames"] = o.generator.identity_frames;
+  j["identity_frames_level"] = o.generator.identity_frames_level;
+  j["residual"] = o.generator.residual;
   j["lr_final_fraction"] = o.lr_final_fraction;
   j["batch"] = o.batch;
   j["steps"] = o.steps;
@@ -109,6 +112,14 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
   if (options.content_dim > 0) train.generator.content_dim = options.content_dim;
   if (options.style_dim > 0) train.generator.style_dim = options.style_dim;
   if (options.linear_path >= 0) train.generator.linear_path = options.linear_path != 0;
+  if (options.identity_frames >= 0) {
+    train.generator.identity_frames = options.identity_frames != 0;
+  }
+  if (options.residual >= 0) train.generator.residual = options.residual != 0;
+  if (train.generator.identity_frames && !train.generator.linear_path) {
+    return absl::InvalidArgumentError(
+        "--identity-frames 1 needs the linear path (--linear-path 1)");
+  }
   if (options.pair_weight >= 0) train.weights.pair = options.pair_weight;
   if (options.adv_weight >= 0) train.weights.adv = options.adv_weight;
   if (options.feat_weight >= 0) train.weights.feat = options.feat_weight;
@@ -205,6 +216,10 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
   b.architecture.hidden = train.generator.hidden;
   b.architecture.mapping = train.generator.mapping;
   b.architecture.linear_path = train.generator.linear_path;
+  b.architecture.identity_frames = train.generator.identity_frames;
+  b.architecture.identity_frames_level =
+      static_cast<int32_t>(train.generator.identity_frames_level);
+  b.architecture.residual = train.generator.residual;
   b.architecture.hierarchy_levels = hopt.levels;
   b.architecture.hierarchy_factor = hopt.factor;
   b.template_mesh = ds.topology;

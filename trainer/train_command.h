@@ -24,6 +24,8 @@ struct TrainCommandOptions {
   int64_t content_dim = -1;
   int64_t style_dim = -1;
   int linear_path = -1;          // 0 or 1
+  int identity_frames = -1;      // 0 or 1
+  int residual = -1;             // 0 or 1
   double pair_weight = -1;
   double adv_weight = -1;
   double feat_weight = -1;

@@ -43,8 +43,11 @@ torch::Tensor ToTensor(const Positions& p) {
 // transfer loss, and a decaying learning rate.
 void SetDefaultObjective(TrainOptions& o) {
   o.generator.content_dim = 96;
-  o.generator.style_dim = 16;
+  o.generator.style_dim = 32;
   o.generator.linear_path = true;
+  o.generator.identity_frames = true;
+  o.generator.identity_frames_level = 1;
+  o.generator.residual = true;
   o.weights.pair = 1.0;
   o.lr = 1e-3;
   o.lr_final_fraction = 0.05;
@@ -73,12 +76,12 @@ absl::StatusOr<TrainOptions> PresetOptions(const std::string& preset) {
     o.eval_every = 500;
     SetDefaultObjective(o);
   } else if (preset == "default") {
-    // The quick network, 3.2x longer: on this 2-core machine more
-    // steps of a narrow network beat fewer of a wide one (docs/training.md).
+    // The quick network, 5.6x longer: ~75 min at the ~25 samples/s of this
+    // 2-core machine (docs/training.md).
     o.generator.channels = {16, 16, 16, 32};
     o.discriminator.channels = {16, 16, 16, 32};
     o.batch = 8;
-    o.steps = 8000;
+    o.steps = 14000;
     o.log_every = 50;
     o.eval_every = 1000;
     SetDefaultObjective(o);
@@ -314,7 +317,11 @@ LossReport Trainer::Step() {
     if (have.size(0) > 0) {
       const torch::Tensor truth =
           data_.positions.index_select(0, target.index_select(0, have));
-      const torch::Tensor l_pair = Avd(xt_mm.index_select(0, have), truth);
+      // Residual translation: x + G(c, s) - G(c, s_x), the reconstruction
+      // being G(c, s_x).
+      const torch::Tensor out =
+          options_.generator.residual ? x_mm + xt_mm - xr_mm : xt_mm;
+      const torch::Tensor l_pair = Avd(out.index_select(0, have), truth);
       g_loss = g_loss + w.pair * l_pair;
       r.pair = l_pair.item<double>();
     }
@@ -480,10 +487,15 @@ TransferFn Trainer::TransferFunction() {
   return [this](const TransferInputs& in) -> absl::StatusOr<Positions> {
     torch::NoGradGuard ng;
     g_->eval();
-    const torch::Tensor c = Normalize(ToTensor(*in.content_neutral)).unsqueeze(0);
+    const torch::Tensor c_mm = ToTensor(*in.content_neutral).unsqueeze(0);
+    const torch::Tensor c = Normalize(c_mm);
     const torch::Tensor s = Normalize(ToTensor(*in.style_face)).unsqueeze(0);
-    const torch::Tensor y =
-        Denormalize(g_->decode(g_->content(c), g_->style(s))).squeeze(0).contiguous();
+    const torch::Tensor code = g_->content(c);
+    torch::Tensor y = Denormalize(g_->decode(code, g_->style(s)));
+    if (options_.generator.residual) {  // as FaceModel: x + G(c, s) - G(c, s_x)
+      y = c_mm + (y - Denormalize(g_->decode(code, g_->style(c))));
+    }
+    y = y.squeeze(0).contiguous();
     g_->train();
     Positions out(y.size(0), 3);
     std::memcpy(out.data(), y.data_ptr<float>(), sizeof(float) * out.size());

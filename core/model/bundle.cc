@@ -73,6 +73,9 @@ void ToProto(const BundleContents& c, pb::ModelBundle* b) {
   pa->set_hierarchy_levels(a.hierarchy_levels);
   pa->set_hierarchy_factor(a.hierarchy_factor);
   pa->set_linear_path(a.linear_path);
+  pa->set_identity_frames(a.identity_frames);
+  pa->set_identity_frames_level(a.identity_frames_level);
+  pa->set_residual(a.residual);
   ToProto(c.template_mesh.positions,
           b->mutable_template_mesh()->mutable_positions());
   const Triangles& t = c.template_mesh.triangles;
@@ -108,6 +111,9 @@ absl::Status FromProto(pb::ModelBundle* b, BundleContents* c) {
   a.hierarchy_levels = pa.hierarchy_levels();
   a.hierarchy_factor = pa.hierarchy_factor();
   a.linear_path = pa.linear_path();
+  a.identity_frames = pa.identity_frames();
+  a.identity_frames_level = pa.identity_frames_level();
+  a.residual = pa.residual();
   RETURN_IF_ERROR(FromProto(b->template_mesh().positions(),
                             "template positions", &c->template_mesh.positions));
   const auto& tri = b->template_mesh().triangles();
@@ -173,6 +179,13 @@ absl::Status ValidateArchitecture(const BundleArchitecture& a) {
     return Inconsistent(absl::StrCat(
         "hierarchy of ", a.hierarchy_levels, " levels (factor ",
         a.hierarchy_factor, ") for ", a.channels.size(), " channel levels"));
+  }
+  if (a.identity_frames &&
+      (!a.linear_path || a.identity_frames_level < 0 ||
+       a.identity_frames_level > a.hierarchy_levels)) {
+    return Inconsistent(absl::StrCat(
+        "identity frames on level ", a.identity_frames_level,
+        " need the linear path and a level in [0, ", a.hierarchy_levels, "]"));
   }
   return absl::OkStatus();
 }

@@ -37,6 +37,7 @@ struct ModelState {
   int neutral = 0;
   int64_t content_dim = 0;
   int64_t style_dim = 0;
+  bool residual = false;      // GeneratorOptions::residual
   std::string topology_name;  // "the template of model NAME vN"
   at::Tensor mean;            // [1, V, 3] float32 mm
   at::Tensor std;             // [1, V, 3] float32 mm
@@ -90,9 +91,9 @@ absl::Status CheckCode(const std::vector<float>& code, int64_t dim,
   return absl::OkStatus();
 }
 
-// Normalized batch [B, V, 3] of (checked) faces: (x - mean) / std.
-at::Tensor Normalize(const State& s,
-                     const std::vector<const Positions*>& faces) {
+// The (checked) faces as one batch [B, V, 3] float32 mm.
+at::Tensor FacesTensor(const State& s,
+                       const std::vector<const Positions*>& faces) {
   const int64_t v = s.template_mesh.num_vertices();
   at::Tensor x =
       at::empty({static_cast<int64_t>(faces.size()), v, 3}, at::kFloat);
@@ -100,7 +101,13 @@ at::Tensor Normalize(const State& s,
   for (size_t b = 0; b < faces.size(); ++b) {
     std::memcpy(out + b * v * 3, faces[b]->data(), sizeof(float) * v * 3);
   }
-  return x.sub_(s.mean).div_(s.std);
+  return x;
+}
+
+// Normalized batch [B, V, 3] of (checked) faces: (x - mean) / std.
+at::Tensor Normalize(const State& s,
+                     const std::vector<const Positions*>& faces) {
+  return FacesTensor(s, faces).sub_(s.mean).div_(s.std);
 }
 
 std::vector<const Positions*> Pointers(const std::vector<Positions>& faces) {
@@ -110,9 +117,9 @@ std::vector<const Positions*> Pointers(const std::vector<Positions>& faces) {
   return p;
 }
 
-// De-normalizes a decoder output [B, V, 3] into positions in mm.
-std::vector<Positions> Denormalize(const State& s, const at::Tensor& y) {
-  const at::Tensor mm = y.mul(s.std).add_(s.mean).contiguous();
+// [B, V, 3] float32 mm -> B faces.
+std::vector<Positions> ToPositions(const at::Tensor& t) {
+  const at::Tensor mm = t.contiguous();
   const int64_t b = mm.size(0), v = mm.size(1);
   std::vector<Positions> out(static_cast<size_t>(b), Positions(v, 3));
   const float* p = mm.data_ptr<float>();
@@ -120,6 +127,33 @@ std::vector<Positions> Denormalize(const State& s, const at::Tensor& y) {
     std::memcpy(out[i].data(), p + i * v * 3, sizeof(float) * v * 3);
   }
   return out;
+}
+
+// De-normalizes a decoder output [B, V, 3] into positions in mm.
+std::vector<Positions> Denormalize(const State& s, const at::Tensor& y) {
+  return ToPositions(y.mul(s.std).add_(s.mean));
+}
+
+// The translation of input faces to style codes, in mm: `content` [n, C]
+// and `code` [n, S] are decoded; `faces` (m == 1 or n of them, normalized
+// `x` [m, V, 3], content codes `face_content` [m, C]) are what is
+// translated. Without the residual option: decode(content, code). With it:
+// faces + decode(content, code) - decode(face_content, style(x)), the
+// difference broadcast over n when m == 1 (one face, many styles). Under
+// InferenceMode.
+std::vector<Positions> Translate(const State& s,
+                                 const std::vector<const Positions*>& faces,
+                                 const at::Tensor& x,
+                                 const at::Tensor& face_content,
+                                 const at::Tensor& content,
+                                 const at::Tensor& code) {
+  if (!s.residual) return Denormalize(s, s.generator->decode(content, code));
+  const int64_t n = content.size(0), m = face_content.size(0);
+  // One decoder pass for the target and the faces' own reconstruction.
+  const at::Tensor y = s.generator->decode(
+      at::cat({content, face_content}), at::cat({code, s.generator->style(x)}));
+  const at::Tensor delta = (y.narrow(0, 0, n) - y.narrow(0, n, m)).mul_(s.std);
+  return ToPositions(delta.add_(FacesTensor(s, faces)));
 }
 
 // [B][dim] <-> [B, dim] float32.
@@ -287,6 +321,7 @@ absl::StatusOr<std::shared_ptr<const FaceModel>> FaceModel::Create(
   s->neutral = bundle.neutral_expression;
   s->content_dim = bundle.architecture.content_dim;
   s->style_dim = bundle.architecture.style_dim;
+  s->residual = bundle.architecture.residual;
   s->topology_name =
       absl::StrCat("the template of model ", s->name, " v", s->version);
   ASSIGN_OR_RETURN(s->topology, LoadTopology(bundle));
@@ -306,6 +341,7 @@ const std::vector<std::string>& FaceModel::expressions() const {
 int FaceModel::neutral_expression() const { return state_->neutral; }
 int64_t FaceModel::content_dim() const { return state_->content_dim; }
 int64_t FaceModel::style_dim() const { return state_->style_dim; }
+bool FaceModel::residual() const { return state_->residual; }
 
 absl::StatusOr<Codes> FaceModel::Encode(
     const std::vector<Positions>& faces) const {
@@ -389,7 +425,8 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Transfer(
             Lerp(neutral, target, at::full({1, 1}, alpha, at::kFloat))
                 .expand({n, s.style_dim})
                 .contiguous();
-        return Denormalize(s, s.generator->decode(content, code));
+        return Translate(s, Pointers(content_faces), x.narrow(0, 0, n),
+                         content, content, code);
       });
 }
 
@@ -413,9 +450,9 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Neutralize(
         const at::Tensor neutral = neutral_face != nullptr
                                        ? s.generator->style(x.narrow(0, n, 1))
                                        : s.class_styles.narrow(0, s.neutral, 1);
-        return Denormalize(
-            s, s.generator->decode(
-                   content, neutral.expand({n, s.style_dim}).contiguous()));
+        return Translate(s, Pointers(faces), x.narrow(0, 0, n), content,
+                         content,
+                         neutral.expand({n, s.style_dim}).contiguous());
       });
 }
 
@@ -464,8 +501,8 @@ absl::StatusOr<FacesWithCodes> FaceModel::TransferWithCodes(
       absl::StatusCode::kInternal, "Transfer",
       [&]() -> absl::StatusOr<FacesWithCodes> {
         c10::InferenceMode guard;
-        const at::Tensor content =
-            s.generator->content(Normalize(s, Pointers(content_faces)));
+        const at::Tensor x = Normalize(s, Pointers(content_faces));
+        const at::Tensor content = s.generator->content(x);
         at::Tensor code = StyleTensor(s, style, target_class);
         if (use_neutral) {
           code = Lerp(NeutralTensor(s, neutral), code,
@@ -473,7 +510,8 @@ absl::StatusOr<FacesWithCodes> FaceModel::TransferWithCodes(
         }
         code = code.expand({n, s.style_dim}).contiguous();
         FacesWithCodes out;
-        out.faces = Denormalize(s, s.generator->decode(content, code));
+        out.faces =
+            Translate(s, Pointers(content_faces), x, content, content, code);
         out.codes.content = CodesVector(content);
         out.codes.style = CodesVector(code);
         return out;
@@ -491,11 +529,11 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Neutralize(
       absl::StatusCode::kInternal, "Neutralize",
       [&]() -> absl::StatusOr<std::vector<Positions>> {
         c10::InferenceMode guard;
-        const at::Tensor content =
-            s.generator->content(Normalize(s, Pointers(faces)));
+        const at::Tensor x = Normalize(s, Pointers(faces));
+        const at::Tensor content = s.generator->content(x);
         const at::Tensor code =
             NeutralTensor(s, neutral).expand({n, s.style_dim}).contiguous();
-        return Denormalize(s, s.generator->decode(content, code));
+        return Translate(s, Pointers(faces), x, content, content, code);
       });
 }
 
@@ -540,11 +578,11 @@ absl::StatusOr<std::vector<Positions>> FaceModel::GenerateRig(
       absl::StatusCode::kInternal, "GenerateRig",
       [&]() -> absl::StatusOr<std::vector<Positions>> {
         c10::InferenceMode guard;
+        const std::vector<const Positions*> faces{&face};
+        const at::Tensor x = Normalize(s, faces);
+        const at::Tensor face_content = s.generator->content(x);  // [1, C]
         const at::Tensor content =
-            s.generator
-                ->content(Normalize(s, std::vector<const Positions*>{&face}))
-                .expand({k, s.content_dim})
-                .contiguous();
+            face_content.expand({k, s.content_dim}).contiguous();
         const at::Tensor index =
             at::from_blob(classes.data(), {k}, at::kLong).clone();
         at::Tensor code = s.class_styles.index_select(0, index);
@@ -552,7 +590,8 @@ absl::StatusOr<std::vector<Positions>> FaceModel::GenerateRig(
           code = Lerp(NeutralTensor(s, neutral), code,
                       at::full({1, 1}, alpha, at::kFloat));
         }
-        return Denormalize(s, s.generator->decode(content, code.contiguous()));
+        return Translate(s, faces, x, face_content, content,
+                         code.contiguous());
       });
 }
 

@@ -84,6 +84,15 @@ class FaceModel {
   int64_t content_dim() const;
   int64_t style_dim() const;
 
+  // Translations (Transfer, Neutralize, GenerateRig) of a face x with
+  // content c and own style s_x to a style s return decode(c, s), or, for a
+  // bundle trained with the residual option (architecture.residual, the
+  // default preset's), x + decode(c, s) - decode(c, s_x): the input's detail
+  // that the codes do not hold is kept exactly, the network supplies the
+  // change of expression, and translating a face to its own style returns it
+  // unchanged. Decode and Interpolate always decode.
+  bool residual() const;
+
   absl::StatusOr<Codes> Encode(const std::vector<Positions>& faces) const;
   // content.size() == style.size() == batch.
   absl::StatusOr<std::vector<Positions>> Decode(const Codes& codes) const;

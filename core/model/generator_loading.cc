@@ -91,6 +91,9 @@ absl::StatusOr<Generator> LoadGenerator(
         o.hidden = a.hidden;
         o.mapping = a.mapping;
         o.linear_path = a.linear_path;
+        o.identity_frames = a.identity_frames;
+        o.identity_frames_level = a.identity_frames_level;
+        o.residual = a.residual;
         Generator g(std::move(topology), o);
         const auto expected = Shapes(*g);
         std::istringstream in(bundle.generator_weights);

@@ -117,6 +117,17 @@ GeneratorImpl::GeneratorImpl(std::shared_ptr<const NetTopology> topology,
     lin_d_ = register_buffer("lin_d", torch::zeros({flat, c}));
     lin_s_ = register_buffer("lin_s", torch::zeros({flat, s}));
   }
+  if (options_.identity_frames) {
+    const int64_t level = options_.identity_frames_level;
+    TORCH_CHECK(options_.linear_path, "Generator: identity frames need the linear path");
+    TORCH_CHECK(level >= 0 && level < static_cast<int64_t>(topo_->sizes.size()),
+                "Generator: identity frames level ", level, " is not in the hierarchy");
+    frames_ = register_module(
+        "frames", torch::nn::Linear(options_.content_dim, topo_->sizes[level] * 9));
+    torch::NoGradGuard ng;
+    frames_->weight.zero_();
+    frames_->bias.zero_();
+  }
 }
 
 absl::Status GeneratorImpl::InitLinearPath(const torch::Tensor& identity,
@@ -156,6 +167,10 @@ absl::Status GeneratorImpl::InitLinearPath(const torch::Tensor& identity,
     head->bias.zero_();
   }
   for (auto& p : out_->parameters()) p.zero_();
+  if (frames_) {
+    frames_->weight.zero_();
+    frames_->bias.zero_();
+  }
   return absl::OkStatus();
 }
 
@@ -194,7 +209,15 @@ torch::Tensor GeneratorImpl::decode(const torch::Tensor& content,
   for (size_t i = 1; i < dec_.size(); ++i) x = dec_[i](x);
   x = out_(x);
   if (lin_d_.defined()) {
-    x = x + (content.matmul(lin_d_.t()) + style.matmul(lin_s_.t())).view_as(x);
+    const torch::Tensor d = style.matmul(lin_s_.t()).view_as(x);  // [B, V, 3]
+    x = x + content.matmul(lin_d_.t()).view_as(x) + d;
+    if (frames_) {
+      const int64_t level = options_.identity_frames_level;
+      torch::Tensor a = frames_(content).view({-1, topo_->sizes[level], 9});
+      for (int64_t l = level - 1; l >= 0; --l) a = CsrApply(a, *topo_->up[l]);
+      // [B, V, 3, 3] x [B, V, 3] -> [B, V, 3]
+      x = x + (a.view({a.size(0), a.size(1), 3, 3}) * d.unsqueeze(2)).sum(3);
+    }
   }
   return x;
 }

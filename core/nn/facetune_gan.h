@@ -58,6 +58,23 @@ struct GeneratorOptions {
   // invariant to the other factor and the morphology-dependent expression.
   // docs/training.md measures it.
   bool linear_path = false;
+  // Our extension, needs linear_path (off = the plain linear path): identity
+  // frames. The linear expression offsets d = lin_s * style are mapped per
+  // vertex through (I + A_v(content)), A_v a 3x3 matrix linear in the content
+  // code, predicted on hierarchy level `identity_frames_level` (smooth) and
+  // barycentrically up-sampled to the template. This is the structure of
+  // deformation transfer (an expression's displacement lives in the face's
+  // local frame, scaled and rotated with its morphology), learned instead of
+  // derived from triangles. Starts at A = 0, i.e. the linear path.
+  bool identity_frames = false;
+  int64_t identity_frames_level = 1;  // 0 = template, <= hierarchy levels
+  // How the model is used, not its forward pass (FaceModel, the trainer's
+  // paired loss and evaluation): residual translation. The result of
+  // translating face x (content c, own style s_x) to style s is
+  // x + decode(c, s) - decode(c, s_x), so that whatever the codes cannot hold
+  // of the input face is kept exactly and the network only predicts the
+  // change of expression. False: decode(c, s) (the paper).
+  bool residual = false;
 };
 
 class GeneratorImpl : public torch::nn::Module {
@@ -95,6 +112,8 @@ class GeneratorImpl : public torch::nn::Module {
   torch::Tensor lin_e_;  // [style, V * 3]
   torch::Tensor lin_d_;  // [V * 3, content]
   torch::Tensor lin_s_;  // [V * 3, style]
+  // Identity frames: content -> A on the frames level, [V_l * 9] per code.
+  torch::nn::Linear frames_{nullptr};
   SpiralConv out_{nullptr};
   int64_t num_adain_ = 0;
 };

@@ -37,6 +37,9 @@ std::unique_ptr<Trainer> MakeTrainer(int64_t steps, bool ours = false) {
   opt->log_every = 5;
   if (ours) {  // the default preset's extensions at smoke size
     opt->generator.linear_path = true;
+    opt->generator.identity_frames = true;
+    opt->generator.identity_frames_level = 1;
+    opt->generator.residual = true;
     opt->generator.content_dim = 8;
     opt->generator.style_dim = 4;
     opt->weights.pair = 1.0;
@@ -125,6 +128,19 @@ TEST(TrainerTest, PairedLossAndLinearPathTrain) {
   std::unique_ptr<Trainer> linear = MakeTrainer(1, true), paper = MakeTrainer(1);
   const LossReport a = linear->Step(), b = paper->Step();
   EXPECT_LT(a.rec, 0.5 * b.rec) << a.rec << " vs " << b.rec;
+
+  // The evaluation's transfer is the residual translation: a face moved to
+  // its own style is itself; to another subject's expression it moves.
+  const Positions& face = Data().samples[0].positions;
+  const Positions& other = Data().samples[25].positions;
+  TransferInputs own{&face, &face, &face, 0};
+  auto same = t->TransferFunction()(own);
+  ASSERT_TRUE(same.ok()) << same.status();
+  EXPECT_LE((*same - face).cwiseAbs().maxCoeff(), 1e-3);
+  TransferInputs moved{&face, &other, &other, 0};
+  auto changed = t->TransferFunction()(moved);
+  ASSERT_TRUE(changed.ok()) << changed.status();
+  EXPECT_GT((*changed - face).cwiseAbs().maxCoeff(), 0.1);
 }
 
 TEST(TrainerTest, PresetsAndBadOptions) {

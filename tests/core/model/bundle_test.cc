@@ -32,6 +32,10 @@ void ExpectContentsEqual(const BundleContents& a, const BundleContents& b) {
   EXPECT_EQ(x.spiral_dilation, y.spiral_dilation);
   EXPECT_EQ(x.hierarchy_levels, y.hierarchy_levels);
   EXPECT_EQ(x.hierarchy_factor, y.hierarchy_factor);
+  EXPECT_EQ(x.linear_path, y.linear_path);
+  EXPECT_EQ(x.identity_frames, y.identity_frames);
+  EXPECT_EQ(x.identity_frames_level, y.identity_frames_level);
+  EXPECT_EQ(x.residual, y.residual);
   EXPECT_TRUE(MeshesEqual(a.template_mesh, b.template_mesh));
   EXPECT_TRUE(a.hierarchy == b.hierarchy);
   EXPECT_TRUE(a.level_spirals == b.level_spirals);
@@ -94,6 +98,18 @@ TEST(BundleTest, RoundTripKeepsEveryField) {
   auto read = ReadBundle(path);
   ASSERT_TRUE(read.ok()) << read.status();
   ExpectContentsEqual(c, *read);
+
+  // Our extensions' switches travel too.
+  BundleContents ours = c;
+  ours.architecture.linear_path = true;
+  ours.architecture.identity_frames = true;
+  ours.architecture.identity_frames_level = 2;
+  ours.architecture.residual = true;
+  auto bytes = SerializeBundle(ours);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  auto back = ParseBundle(*bytes);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ExpectContentsEqual(ours, *back);
 }
 
 TEST(BundleTest, WriteIsAtomicAndLeavesNoTemporary) {
@@ -246,6 +262,16 @@ TEST(BundleTest, InconsistentContentsUnderValidCrcAreInvalidArgument) {
       {"duplicate expression", [](auto* m) { m->set_expressions(2, "smile"); },
        "duplicate expression"},
       {"no name", [](auto* m) { m->clear_name(); }, "empty model name"},
+      {"frames without the linear path",
+       [](auto* m) { m->mutable_architecture()->set_identity_frames(true); },
+       "identity frames on level 1 need the linear path"},
+      {"frames level",
+       [](auto* m) {
+         m->mutable_architecture()->set_linear_path(true);
+         m->mutable_architecture()->set_identity_frames(true);
+         m->mutable_architecture()->set_identity_frames_level(5);
+       },
+       "level in [0, 4]"},
       {"version", [](auto* m) { m->set_version(0); }, "model version 0"},
   };
   for (const Mutation& mu : mutations) {

@@ -478,5 +478,59 @@ TEST_F(FaceModelTest, GenerateRigGivesEveryClassInOrder) {
             absl::StatusCode::kInvalidArgument);
 }
 
+// The same bundle served with the residual option: every translation is the
+// input face plus the decoder's change of expression.
+TEST_F(FaceModelTest, ResidualTranslationKeepsTheInputAndAddsTheChange) {
+  BundleContents contents = IctTestModel().contents;
+  contents.architecture.residual = true;
+  auto created = FaceModel::Create(contents);
+  ASSERT_TRUE(created.ok()) << created.status();
+  const FaceModel& residual = **created;
+  EXPECT_TRUE(residual.residual());
+  EXPECT_FALSE(model().residual());
+  const Positions& x = faces()[1];
+  const Positions& other = faces()[2];
+  // Its own style: the face itself, to float rounding (the decoder's
+  // output for these untrained weights is far from x).
+  auto own = residual.Transfer({x}, StyleFromMesh{x});
+  ASSERT_TRUE(own.ok()) << own.status();
+  EXPECT_LE(MaxDiff((*own)[0], x), 1e-4);
+  auto plain_own = model().Transfer({x}, StyleFromMesh{x});
+  ASSERT_TRUE(plain_own.ok());
+  EXPECT_GT(MaxDiff((*plain_own)[0], x), 1e-2);
+
+  // Another face's style: x + G(c, s) - G(c, s_x), from the plain model.
+  auto plain = model().Transfer({x}, StyleFromMesh{other});
+  ASSERT_TRUE(plain.ok());
+  const Positions expected = x + ((*plain)[0] - (*plain_own)[0]);
+  auto moved = residual.Transfer({x, x}, StyleFromMesh{other});
+  ASSERT_TRUE(moved.ok()) << moved.status();
+  ExpectNear(*moved, {expected, expected}, 1e-3);
+  auto with_codes = residual.TransferWithCodes({x}, StyleFromMesh{other}, 1.0f,
+                                               NeutralFromClass{});
+  ASSERT_TRUE(with_codes.ok());
+  ExpectNear(with_codes->faces, {expected}, 1e-3);
+
+  // Neutralize and GenerateRig translate the same way.
+  auto plain_neutral = model().Neutralize({x});
+  auto neutral = residual.Neutralize({x});
+  ASSERT_TRUE(plain_neutral.ok() && neutral.ok());
+  ExpectNear(*neutral, {x + ((*plain_neutral)[0] - (*plain_own)[0])}, 1e-3);
+  auto plain_rig = model().GenerateRig(x, {});
+  auto rig = residual.GenerateRig(x, {});
+  ASSERT_TRUE(plain_rig.ok() && rig.ok());
+  ASSERT_EQ(rig->size(), plain_rig->size());
+  for (size_t k = 0; k < rig->size(); ++k) {
+    ExpectNear({(*rig)[k]}, {x + ((*plain_rig)[k] - (*plain_own)[0])}, 1e-3);
+  }
+  // Decode has no input face: unchanged.
+  auto codes = model().Encode({x});
+  ASSERT_TRUE(codes.ok());
+  auto d1 = model().Decode(*codes);
+  auto d2 = residual.Decode(*codes);
+  ASSERT_TRUE(d1.ok() && d2.ok());
+  ExpectNear(*d2, *d1, 1e-5);
+}
+
 }  // namespace
 }  // namespace facetune

@@ -3,6 +3,7 @@
 // with the rest.
 #include <torch/torch.h>
 
+#include "core/nn/csr_op.h"
 #include "core/nn/facetune_gan.h"
 #include "core/topology/hierarchy.h"
 #include "core/topology/spiral.h"
@@ -100,6 +101,63 @@ TEST_F(LinearPathTest, RejectsBadBasesAndTrainsEveryParameter) {
     ASSERT_TRUE(p.value().grad().defined()) << p.key();
     EXPECT_GT(p.value().grad().abs().sum().item<float>(), 0.0f) << p.key();
   }
+}
+
+TEST_F(LinearPathTest, IdentityFramesStartAtTheLinearModelAndMapOffsets) {
+  GeneratorOptions o = Options(true);
+  o.identity_frames = true;
+  o.identity_frames_level = 2;
+  torch::manual_seed(8);
+  Generator framed(*topo_, o);
+  torch::manual_seed(8);
+  Generator plain(*topo_, Options(true));
+  // Two parameters more (the frames' weight and bias), nothing else.
+  EXPECT_EQ(framed->parameters().size(), plain->parameters().size() + 2);
+  const torch::Tensor identity = torch::randn({3, kFlat}) / std::sqrt(kFlat);
+  const torch::Tensor expression = torch::randn({2, kFlat}) / std::sqrt(kFlat);
+  ASSERT_TRUE(framed->InitLinearPath(identity, expression).ok());
+  ASSERT_TRUE(plain->InitLinearPath(identity, expression).ok());
+  torch::NoGradGuard ng;
+  const torch::Tensor c = torch::randn({2, 4}), s = torch::randn({2, 4});
+  // A = 0 at the start: exactly the linear path.
+  EXPECT_TRUE(torch::equal(framed->decode(c, s), plain->decode(c, s)));
+
+  // With frames, each vertex's linear expression offset d_v goes through
+  // (I + A_v), A up-sampled from level 2 (checked against the reference
+  // index_add kernel and an explicit 3x3 product).
+  torch::Tensor weight, bias;
+  for (const auto& p : framed->named_parameters()) {
+    if (p.key() == "frames.weight") weight = p.value();
+    if (p.key() == "frames.bias") bias = p.value();
+  }
+  ASSERT_TRUE(weight.defined() && bias.defined());
+  ASSERT_EQ(weight.size(0), (*topo_)->sizes[2] * 9);
+  weight.copy_(torch::randn_like(weight) * 0.1);
+  bias.copy_(torch::randn_like(bias) * 0.1);
+  torch::Tensor a = (c.matmul(weight.t()) + bias).view({2, -1, 9});
+  for (int l = 1; l >= 0; --l) a = CsrApplyReference(a, *(*topo_)->up[l]);
+  // s has 4 entries but only 2 expression modes (the linear style
+  // decoder's last two columns are zero).
+  const torch::Tensor d = s.narrow(1, 0, 2).matmul(expression).view({2, 6706, 3});
+  const torch::Tensor frames = a.view({2, 6706, 3, 3});
+  torch::Tensor moved = torch::zeros({2, 6706, 3});
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      moved.select(2, i) += frames.select(3, j).select(2, i) * d.select(2, j);
+    }
+  }
+  const torch::Tensor expected = plain->decode(c, s) + moved;
+  EXPECT_TRUE(torch::allclose(framed->decode(c, s), expected, 1e-4, 1e-5));
+  EXPECT_GT((framed->decode(c, s) - plain->decode(c, s)).abs().max().item<float>(),
+            1e-3);
+
+  // Misconfigurations are refused when the module is built.
+  GeneratorOptions no_linear = Options(false);
+  no_linear.identity_frames = true;
+  EXPECT_THROW(Generator(*topo_, no_linear), c10::Error);
+  GeneratorOptions deep = o;
+  deep.identity_frames_level = 9;
+  EXPECT_THROW(Generator(*topo_, deep), c10::Error);
 }
 
 }  // namespace
