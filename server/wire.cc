@@ -207,6 +207,9 @@ void FillInfo(const LoadedModel& m, v1::ModelInfo* info) {
   }
   if (!m.evaluation_json.empty()) md["evaluation"] = m.evaluation_json;
   md["load_seconds"] = absl::StrCat(m.load_seconds);
+  // How Transfer, Neutralize and GenerateRig treat the input face
+  // (FaceModel::residual): "residual" keeps it and adds the change.
+  md["translation"] = m.model->residual() ? "residual" : "decode";
 }
 
 }  // namespace facetune::server

@@ -213,6 +213,8 @@ TEST_F(ServiceTest, GetModel) {
   v1::GetModelResponse r;
   ASSERT_TRUE(stub().GetModel(Ctx().get(), req, &r).ok());
   EXPECT_EQ(r.info().model().version(), 3);
+  // The test bundle decodes plainly (no residual translation).
+  EXPECT_EQ(r.info().metadata().at("translation"), "decode");
   auto t = DecodeDraco(r.template_mesh().draco());
   ASSERT_TRUE(t.ok()) << t.status();
   EXPECT_EQ(t->num_vertices(), 6706);

@@ -54,10 +54,12 @@ eval_net=$(echo "$out" | sed -n 's/^E_transfer \([0-9.]*\) mm.*/\1/p')
 [ -n "$train_net" ] && [ "$train_net" = "$eval_net" ] \
   || fail "bundle E_transfer $eval_net != trainer's $train_net"
 [ -s "$tmp/eval/report.md" ] && [ -s "$tmp/eval/error_maps.png" ] || fail "eval outputs"
-# The default preset's extensions (linear path, paired loss) at smoke size:
-# their bundle loads and reproduces the trainer's E_transfer too.
+# The default preset's extensions (linear path, identity frames, residual
+# translation, paired loss) at smoke size: their bundle loads and, served by
+# FaceModel, reproduces the trainer's E_transfer too.
 out=$("$bin" train --data "$tmp/set" --out "$tmp/ours" --preset smoke --steps 20 \
-      --linear-path 1 --pair-weight 1 --content-dim 8 --style-dim 4 --lr-final 0.1 \
+      --linear-path 1 --identity-frames 1 --residual 1 \
+      --pair-weight 1 --content-dim 8 --style-dim 4 --lr-final 0.1 \
       --test-fraction 0.25 --eval-triplets 3 --threads 1)
 echo "$out"
 grep -q '"linear_path": true' "$tmp/ours/report.json" 2>/dev/null \

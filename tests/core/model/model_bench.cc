@@ -5,6 +5,12 @@
 //                        (content of B + style of 1 + decode of B, with
 //                        input checks, normalization and copies)
 //   BM_TransferClass/B   the same with a class's style (no style encoder)
+//   BM_BundleTransfer/B/R  FaceModel::Transfer of B copies of the template
+//                        with the style of a class, on the bundle named by
+//                        $FACETUNE_BENCH_BUNDLE (e.g. the default preset's;
+//                        the benchmark reports an error without it); R = 1
+//                        as trained (residual translation when the bundle
+//                        has it), R = 0 the same weights decoding plainly
 //   BM_GeneratorOnly/B   the network alone on prepared tensors, for the
 //                        FaceModel overhead
 //   BM_BundleWrite / BM_BundleRead   WriteBundle / ReadBundle of the bundle
@@ -24,6 +30,7 @@
 #include <malloc.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <string>
 #include <vector>
 
@@ -80,6 +87,61 @@ void BM_TransferClass(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_TransferClass)->Arg(1)->Arg(8)->Unit(benchmark::kMillisecond);
+
+// The bundle of $FACETUNE_BENCH_BUNDLE, as trained (residual = its own
+// setting) and with residual translation off, or why there is none.
+struct BenchModels {
+  std::shared_ptr<const FaceModel> trained, plain;
+  std::string error;
+};
+const BenchModels& BenchBundle() {
+  static const BenchModels* models = [] {
+    auto* m = new BenchModels;
+    const char* path = std::getenv("FACETUNE_BENCH_BUNDLE");
+    if (path == nullptr) {
+      m->error = "set FACETUNE_BENCH_BUNDLE to a model bundle (.ftb)";
+      return m;
+    }
+    auto contents = ReadBundle(path);
+    if (!contents.ok()) {
+      m->error = std::string(contents.status().message());
+      return m;
+    }
+    auto trained = FaceModel::Create(*contents);
+    contents->architecture.residual = false;
+    auto plain = FaceModel::Create(*contents);
+    if (!trained.ok() || !plain.ok()) {
+      m->error = std::string((trained.ok() ? plain : trained).status().message());
+      return m;
+    }
+    m->trained = *trained;
+    m->plain = *plain;
+    return m;
+  }();
+  return *models;
+}
+
+void BM_BundleTransfer(benchmark::State& state) {
+  const BenchModels& models = BenchBundle();
+  const FaceModel* m =
+      (state.range(1) != 0 ? models.trained : models.plain).get();
+  if (m == nullptr) {
+    state.SkipWithError(models.error.c_str());
+    return;
+  }
+  const std::vector<Positions> in(static_cast<size_t>(state.range(0)),
+                                  m->template_mesh().positions);
+  const StyleSource style = StyleFromClass{m->expressions().back()};
+  for (auto _ : state) {
+    auto out = m->Transfer(in, style);
+    if (!out.ok()) state.SkipWithError("Transfer failed");
+    benchmark::DoNotOptimize(out->data());
+  }
+  state.counters["residual"] = m->residual() ? 1 : 0;
+}
+BENCHMARK(BM_BundleTransfer)
+    ->ArgsProduct({{1, 8}, {1, 0}})
+    ->Unit(benchmark::kMillisecond);
 
 void BM_GeneratorOnly(benchmark::State& state) {
   Model();
