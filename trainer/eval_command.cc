@@ -69,7 +69,22 @@ absl::Status RunEval(const EvalCommandOptions& options) {
   ASSIGN_OR_RETURN(const MeshFn class_mean,
                    ClassMeanOffsetNeutralizer(ds, split.train_subjects));
   RETURN_IF_ERROR(ScoreNeutralizer(ds, split.test_subjects, class_mean, &offset));
-  std::vector<MethodReport> methods = {net, offset};
+  // The same model given the style subject's neutral too, as offset copy is
+  // (FaceModel::TransferRelative).
+  MethodReport relative;
+  relative.name = net.name + ", relative to the source's neutral";
+  const TransferFn relative_transfer =
+      [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
+    return One(model->TransferRelative({*in.content_neutral}, *in.style_face,
+                                       *in.style_neutral));
+  };
+  ASSIGN_OR_RETURN(relative.transfer,
+                   EvaluateTransfer(ds, triplets, relative_transfer));
+  std::cout << absl::StrFormat(
+      "relative to the source's neutral: E_transfer %.4f mm (ratio %.3f)\n",
+      relative.transfer.overall,
+      relative.transfer.overall / offset.transfer.overall);
+  std::vector<MethodReport> methods = {net, relative, offset};
   if (options.deformation_transfer) {
     MethodReport dt;
     dt.name = "deformation transfer";

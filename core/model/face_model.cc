@@ -387,73 +387,15 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Decode(
 absl::StatusOr<std::vector<Positions>> FaceModel::Transfer(
     const std::vector<Positions>& content_faces, const StyleSource& style,
     float alpha) const {
-  const State& s = *state_;
-  RETURN_IF_ERROR(CheckFaces(s, content_faces));
-  if (!std::isfinite(alpha)) {
-    return absl::InvalidArgumentError("alpha must be finite");
-  }
-  std::vector<const Positions*> batch = Pointers(content_faces);
-  int target_class = -1;
-  if (const auto* m = std::get_if<StyleFromMesh>(&style)) {
-    RETURN_IF_ERROR(CheckFace(s, m->face, "style face"));
-    batch.push_back(&m->face);  // encoded with the content faces
-  } else if (const auto* c = std::get_if<StyleFromCode>(&style)) {
-    RETURN_IF_ERROR(CheckCode(c->code, s.style_dim, "style code"));
-  } else {
-    ASSIGN_OR_RETURN(
-        target_class,
-        ExpressionIndex(s, std::get<StyleFromClass>(style).expression));
-  }
-  const int64_t n = static_cast<int64_t>(content_faces.size());
-  if (n == 0) return std::vector<Positions>{};
-  return Guarded(
-      absl::StatusCode::kInternal, "Transfer",
-      [&]() -> absl::StatusOr<std::vector<Positions>> {
-        c10::InferenceMode guard;
-        const at::Tensor x = Normalize(s, batch);
-        const at::Tensor content = s.generator->content(x.narrow(0, 0, n));
-        at::Tensor target;
-        if (std::holds_alternative<StyleFromMesh>(style)) {
-          target = s.generator->style(x.narrow(0, n, 1));
-        } else if (const auto* c = std::get_if<StyleFromCode>(&style)) {
-          target = CodesTensor({c->code}, s.style_dim);
-        } else {
-          target = s.class_styles.narrow(0, target_class, 1);
-        }
-        const at::Tensor neutral = s.class_styles.narrow(0, s.neutral, 1);
-        const at::Tensor code =
-            Lerp(neutral, target, at::full({1, 1}, alpha, at::kFloat))
-                .expand({n, s.style_dim})
-                .contiguous();
-        return Translate(s, Pointers(content_faces), x.narrow(0, 0, n),
-                         content, content, code);
-      });
+  ASSIGN_OR_RETURN(FacesWithCodes out,
+                   TransferWithCodes(content_faces, style, alpha, NeutralFromClass{}));
+  return std::move(out.faces);
 }
 
 absl::StatusOr<std::vector<Positions>> FaceModel::Neutralize(
     const std::vector<Positions>& faces, const Positions* neutral_face) const {
-  const State& s = *state_;
-  RETURN_IF_ERROR(CheckFaces(s, faces));
-  if (neutral_face != nullptr) {
-    RETURN_IF_ERROR(CheckFace(s, *neutral_face, "neutral face"));
-  }
-  const int64_t n = static_cast<int64_t>(faces.size());
-  if (n == 0) return std::vector<Positions>{};
-  std::vector<const Positions*> batch = Pointers(faces);
-  if (neutral_face != nullptr) batch.push_back(neutral_face);
-  return Guarded(
-      absl::StatusCode::kInternal, "Neutralize",
-      [&]() -> absl::StatusOr<std::vector<Positions>> {
-        c10::InferenceMode guard;
-        const at::Tensor x = Normalize(s, batch);
-        const at::Tensor content = s.generator->content(x.narrow(0, 0, n));
-        const at::Tensor neutral = neutral_face != nullptr
-                                       ? s.generator->style(x.narrow(0, n, 1))
-                                       : s.class_styles.narrow(0, s.neutral, 1);
-        return Translate(s, Pointers(faces), x.narrow(0, 0, n), content,
-                         content,
-                         neutral.expand({n, s.style_dim}).contiguous());
-      });
+  if (neutral_face == nullptr) return Neutralize(faces, NeutralFromClass{});
+  return Neutralize(faces, StyleFromMesh{*neutral_face});
 }
 
 absl::StatusOr<std::vector<Positions>> FaceModel::Interpolate(
@@ -515,6 +457,36 @@ absl::StatusOr<FacesWithCodes> FaceModel::TransferWithCodes(
         out.codes.content = CodesVector(content);
         out.codes.style = CodesVector(code);
         return out;
+      });
+}
+
+absl::StatusOr<std::vector<Positions>> FaceModel::TransferRelative(
+    const std::vector<Positions>& content_faces, const Positions& source_face,
+    const Positions& source_neutral, float alpha) const {
+  const State& s = *state_;
+  RETURN_IF_ERROR(CheckFaces(s, content_faces));
+  RETURN_IF_ERROR(CheckFace(s, source_face, "source face"));
+  RETURN_IF_ERROR(CheckFace(s, source_neutral, "source neutral face"));
+  if (!std::isfinite(alpha)) {
+    return absl::InvalidArgumentError("alpha must be finite");
+  }
+  const int64_t n = static_cast<int64_t>(content_faces.size());
+  if (n == 0) return std::vector<Positions>{};
+  return Guarded(
+      absl::StatusCode::kInternal, "TransferRelative",
+      [&]() -> absl::StatusOr<std::vector<Positions>> {
+        c10::InferenceMode guard;
+        std::vector<const Positions*> batch = Pointers(content_faces);
+        batch.push_back(&source_face);
+        batch.push_back(&source_neutral);
+        const at::Tensor x = Normalize(s, batch);
+        const at::Tensor xc = x.narrow(0, 0, n);
+        const at::Tensor content = s.generator->content(xc);
+        const at::Tensor styles = s.generator->style(x);  // [n + 2, S]
+        const at::Tensor change =
+            (styles.narrow(0, n, 1) - styles.narrow(0, n + 1, 1)).mul_(alpha);
+        const at::Tensor code = (styles.narrow(0, 0, n) + change).contiguous();
+        return Translate(s, Pointers(content_faces), xc, content, content, code);
       });
 }
 

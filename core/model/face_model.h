@@ -122,6 +122,17 @@ class FaceModel {
   absl::StatusOr<FacesWithCodes> TransferWithCodes(
       const std::vector<Positions>& content_faces, const StyleSource& style,
       float alpha, const NeutralSource& neutral) const;
+  // Relative transfer, for a source whose neutral face is known (the
+  // inputs offset copying takes): the source's change of style,
+  // style(source_face) - style(source_neutral), scaled by alpha and added to
+  // each content face's own style s_x, then translated as Transfer does
+  // (residual or decode). What the style encoder still carries of the
+  // source's identity cancels in the difference. For a neutral content face
+  // this puts the source's expression on it; on an expressive one it adds to
+  // its expression. docs/results.md measures it against Transfer.
+  absl::StatusOr<std::vector<Positions>> TransferRelative(
+      const std::vector<Positions>& content_faces, const Positions& source_face,
+      const Positions& source_neutral, float alpha = 1.0f) const;
   // decode(content(face), s_neutral) for each face, s_neutral from `neutral`.
   absl::StatusOr<std::vector<Positions>> Neutralize(
       const std::vector<Positions>& faces, const NeutralSource& neutral) const;

@@ -532,5 +532,48 @@ TEST_F(FaceModelTest, ResidualTranslationKeepsTheInputAndAddsTheChange) {
   ExpectNear(*d2, *d1, 1e-5);
 }
 
+TEST_F(FaceModelTest, TransferRelativeAddsTheSourcesChangeOfStyle) {
+  const Positions& x = faces()[1];
+  const Positions& src = faces()[4];
+  const Positions& src_neutral = faces()[6];
+  auto codes = model().Encode({x, src, src_neutral});
+  ASSERT_TRUE(codes.ok());
+  // s = s_x + alpha * (s_src - s_src_neutral), then decoded.
+  for (float alpha : {1.0f, 0.5f}) {
+    std::vector<float> s = codes->style[0];
+    for (size_t d = 0; d < s.size(); ++d) {
+      s[d] += alpha * (codes->style[1][d] - codes->style[2][d]);
+    }
+    Codes one{{codes->content[0]}, {s}};
+    auto expected = model().Decode(one);
+    auto got = model().TransferRelative({x, x}, src, src_neutral, alpha);
+    ASSERT_TRUE(expected.ok() && got.ok()) << got.status();
+    ExpectNear(*got, {(*expected)[0], (*expected)[0]}, 1e-3);
+  }
+  // No change of style: the face's own reconstruction (residual: itself).
+  auto same = model().TransferRelative({x}, src, src);
+  auto own = model().Transfer({x}, StyleFromMesh{x});
+  ASSERT_TRUE(same.ok() && own.ok());
+  ExpectNear(*same, *own, 1e-3);
+  BundleContents contents = IctTestModel().contents;
+  contents.architecture.residual = true;
+  auto residual = FaceModel::Create(contents);
+  ASSERT_TRUE(residual.ok());
+  auto kept = (*residual)->TransferRelative({x}, src, src);
+  ASSERT_TRUE(kept.ok());
+  EXPECT_LE(MaxDiff((*kept)[0], x), 1e-4);
+  // Bad inputs name what is wrong.
+  const Positions short_face = x.topRows(100);
+  auto bad = model().TransferRelative({x}, src, short_face);
+  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.status().message().find("source neutral face"), std::string::npos)
+      << bad.status();
+  EXPECT_EQ(model().TransferRelative({x}, src, src, std::nanf("")).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  auto none = model().TransferRelative({}, src, src_neutral);
+  ASSERT_TRUE(none.ok());
+  EXPECT_TRUE(none->empty());
+}
+
 }  // namespace
 }  // namespace facetune
