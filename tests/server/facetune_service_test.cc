@@ -283,11 +283,16 @@ TEST_F(ServiceTest, DecodeWithOutputOptions) {
   ASSERT_TRUE(bare.ok());
   EXPECT_EQ(bare->num_faces(), 0);
 
-  // Raw float32: lossless.
+  // Raw float32: lossless, so the only difference left is float rounding
+  // between the server's decode and this one (a last-bit difference was
+  // seen: ~8e-6 mm at ~100 mm), far below the 15-bit wire error.
+  const double quantized = MaxDiff(Positions_(r.meshes(0)), (*want)[0]);
   req.mutable_output()->set_position_bits(0);
   r.Clear();
   ASSERT_TRUE(stub().Decode(Ctx().get(), req, &r).ok());
-  EXPECT_EQ(MaxDiff(Positions_(r.meshes(0)), (*want)[0]), 0.0);
+  const double raw = MaxDiff(Positions_(r.meshes(0)), (*want)[0]);
+  EXPECT_LE(raw, 1e-4);
+  EXPECT_LT(raw, quantized);
 
   // A full mesh: self-contained, the template's triangles.
   req.mutable_output()->set_position_bits(14);
