@@ -139,19 +139,23 @@ std::vector<Positions> Denormalize(const State& s, const at::Tensor& y) {
 // `x` [m, V, 3], content codes `face_content` [m, C]) are what is
 // translated. Without the residual option: decode(content, code). With it:
 // faces + decode(content, code) - decode(face_content, style(x)), the
-// difference broadcast over n when m == 1 (one face, many styles). Under
-// InferenceMode.
+// difference broadcast over n when m == 1 (one face, many styles).
+// `face_style` [m, S] is style(x) when the caller has it already (undefined:
+// computed here). Under InferenceMode.
 std::vector<Positions> Translate(const State& s,
                                  const std::vector<const Positions*>& faces,
                                  const at::Tensor& x,
                                  const at::Tensor& face_content,
                                  const at::Tensor& content,
-                                 const at::Tensor& code) {
+                                 const at::Tensor& code,
+                                 const at::Tensor& face_style = {}) {
   if (!s.residual) return Denormalize(s, s.generator->decode(content, code));
   const int64_t n = content.size(0), m = face_content.size(0);
+  const at::Tensor own =
+      face_style.defined() ? face_style : s.generator->style(x);
   // One decoder pass for the target and the faces' own reconstruction.
-  const at::Tensor y = s.generator->decode(
-      at::cat({content, face_content}), at::cat({code, s.generator->style(x)}));
+  const at::Tensor y = s.generator->decode(at::cat({content, face_content}),
+                                           at::cat({code, own}));
   const at::Tensor delta = (y.narrow(0, 0, n) - y.narrow(0, n, m)).mul_(s.std);
   return ToPositions(delta.add_(FacesTensor(s, faces)));
 }
@@ -485,8 +489,10 @@ absl::StatusOr<std::vector<Positions>> FaceModel::TransferRelative(
         const at::Tensor styles = s.generator->style(x);  // [n + 2, S]
         const at::Tensor change =
             (styles.narrow(0, n, 1) - styles.narrow(0, n + 1, 1)).mul_(alpha);
-        const at::Tensor code = (styles.narrow(0, 0, n) + change).contiguous();
-        return Translate(s, Pointers(content_faces), xc, content, content, code);
+        const at::Tensor own = styles.narrow(0, 0, n);
+        const at::Tensor code = (own + change).contiguous();
+        return Translate(s, Pointers(content_faces), xc, content, content, code,
+                         own);
       });
 }
 
