@@ -24,8 +24,10 @@ const Mesh& Input(int64_t size) {
   return size == 0 ? testing::IctNeutral() : testing::IctSubdivided();
 }
 
-DracoEncodeOptions Options(int64_t method, int64_t bits, int64_t speed) {
+DracoEncodeOptions Options(int64_t method, int64_t bits, int64_t speed,
+                           int64_t entropy) {
   DracoEncodeOptions o;
+  o.entropy_coding = entropy != 0;
   o.method = static_cast<DracoMethod>(method);
   o.position_bits = static_cast<int>(bits);
   o.speed = static_cast<int>(speed);
@@ -42,13 +44,15 @@ void SetLabel(benchmark::State& state, const Mesh& mesh,
   state.counters["max_err_mm"] =
       back.ok() ? MaxVertexDistance(mesh.positions, back->positions) : -1;
   state.SetLabel(std::string(kMethods[static_cast<int>(opt.method)]) +
+                 (opt.entropy_coding ? "" : " fixed-width") +
                  " V=" + std::to_string(mesh.num_vertices()));
 }
 
-// Args: mesh (0 ICT, 1 subdivided), method, bits, speed.
+// Args: mesh (0 ICT, 1 subdivided), method, bits, speed, entropy coding.
 void BM_DracoEncode(benchmark::State& state) {
   const Mesh& mesh = Input(state.range(0));
-  const auto opt = Options(state.range(1), state.range(2), state.range(3));
+  const auto opt =
+      Options(state.range(1), state.range(2), state.range(3), state.range(4));
   std::string bytes;
   for (auto _ : state) {
     bytes = *EncodeDraco(mesh, opt);
@@ -59,7 +63,8 @@ void BM_DracoEncode(benchmark::State& state) {
 
 void BM_DracoDecode(benchmark::State& state) {
   const Mesh& mesh = Input(state.range(0));
-  const auto opt = Options(state.range(1), state.range(2), state.range(3));
+  const auto opt =
+      Options(state.range(1), state.range(2), state.range(3), state.range(4));
   const std::string bytes = *EncodeDraco(mesh, opt);
   for (auto _ : state) {
     auto m = DecodeDraco(bytes);
@@ -70,7 +75,8 @@ void BM_DracoDecode(benchmark::State& state) {
 
 void BM_DracoRoundTrip(benchmark::State& state) {
   const Mesh& mesh = Input(state.range(0));
-  const auto opt = Options(state.range(1), state.range(2), state.range(3));
+  const auto opt =
+      Options(state.range(1), state.range(2), state.range(3), state.range(4));
   std::string bytes;
   for (auto _ : state) {
     bytes = *EncodeDraco(mesh, opt);
@@ -83,10 +89,12 @@ void BM_DracoRoundTrip(benchmark::State& state) {
 void CodecArgs(benchmark::internal::Benchmark* b) {
   for (int mesh : {0, 1}) {
     for (int method : {0, 1, 2}) {
-      for (int bits : {14, 15, 16}) b->Args({mesh, method, bits, 7});
+      for (int bits : {14, 15, 16}) b->Args({mesh, method, bits, 7, 1});
     }
-    b->Args({mesh, 0, 16, 0});   // edgebreaker, slowest / smallest
-    b->Args({mesh, 0, 16, 10});  // edgebreaker, fastest
+    b->Args({mesh, 0, 16, 0, 1});   // edgebreaker, slowest / smallest
+    b->Args({mesh, 0, 16, 10, 1});  // edgebreaker, fastest
+    b->Args({mesh, 2, 15, 7, 0});   // the wire form, fixed-width
+    b->Args({mesh, 2, 0, 7, 1});    // the wire form, raw float32
   }
   b->Unit(benchmark::kMicrosecond);
 }

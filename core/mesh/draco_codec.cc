@@ -236,6 +236,12 @@ absl::StatusOr<std::string> EncodeDraco(const Mesh& mesh,
       e->SetAttributeQuantization(pos_id, options.position_bits);
     }
     e->SetSpeedOptions(options.speed, options.speed);
+    if (!options.entropy_coding) {
+      e->SetUseBuiltInAttributeCompression(false);
+      // Nothing to gain from predicting fixed-width values: 2 bytes per
+      // coordinate either way at 9-16 bits.
+      (void)e->SetAttributePredictionScheme(pos_id, draco::PREDICTION_NONE);
+    }
     if (index_id >= 0) {
       e->SetAttributePredictionScheme(index_id, draco::PREDICTION_DIFFERENCE);
     }

@@ -51,6 +51,13 @@ struct DracoEncodeOptions {
   // Draco speed, 0 (smallest output) to 10 (fastest). Applies to encoding and
   // decoding; 7 picks parallelogram prediction and the standard traversal.
   int speed = 7;
+  // Entropy-code the quantized values (Draco's built-in attribute
+  // compression). false stores them as fixed-width integers instead, still a
+  // standard Draco bitstream that any decoder reads: at 15 bits 2 bytes per
+  // coordinate (40 KB for the 6,706-vertex ICT face instead of 29 KB) for a
+  // fraction of the encode and decode time (docs/wire-format.md). Ignored
+  // without quantization (raw float32 is never entropy-coded).
+  bool entropy_coding = true;
   // Append the integrity trailer. Without it a decoder cannot tell a flipped
   // bit from a valid mesh.
   bool checksum = true;

@@ -172,6 +172,45 @@ TEST(DracoCodecTest, QuantizationBitsTradeSizeForError) {
   }
 }
 
+TEST(DracoCodecTest, FixedWidthKeepsTheQuantizedValuesOfEntropyCoding) {
+  // Without entropy coding the same quantized values travel as 2-byte
+  // integers: identical positions after decoding, a known size, and a
+  // standard Draco point cloud.
+  Mesh face = testing::IctNeutral();
+  face.positions.col(1).array() += 0.75f;
+  DracoEncodeOptions coded;
+  coded.method = DracoMethod::kPositionsOnly;
+  DracoEncodeOptions fixed = coded;
+  fixed.entropy_coding = false;
+  auto a = EncodeDraco(face, coded);
+  auto b = EncodeDraco(face, fixed);
+  ASSERT_TRUE(a.ok() && b.ok());
+  const int64_t values = face.num_vertices() * 3;
+  EXPECT_GE(static_cast<int64_t>(b->size()), 2 * values);
+  EXPECT_LE(static_cast<int64_t>(b->size()), 2 * values + 200);
+  EXPECT_LT(a->size(), b->size());
+  DracoDecodeOptions dopt;
+  dopt.expected_vertices = face.num_vertices();
+  dopt.require_checksum = true;
+  auto da = DecodeDraco(*a, dopt);
+  auto db = DecodeDraco(*b, dopt);
+  ASSERT_TRUE(da.ok() && db.ok()) << db.status();
+  EXPECT_EQ(da->positions, db->positions);
+  EXPECT_LE(MaxVertexDistance(face.positions, db->positions), 0.0051);
+  draco::DecoderBuffer buffer;
+  buffer.Init(b->data(), b->size());
+  draco::Decoder decoder;
+  auto pc = decoder.DecodePointCloudFromBuffer(&buffer);
+  ASSERT_TRUE(pc.ok()) << pc.status().error_msg();
+  EXPECT_EQ(pc.value()->num_points(),
+            static_cast<uint32_t>(face.num_vertices()));
+  // A flipped byte in the fixed-width payload is caught by the trailer.
+  std::string bad = *b;
+  bad[bad.size() / 2] ^= 0x10;
+  EXPECT_EQ(DecodeDraco(bad, dopt).status().code(),
+            absl::StatusCode::kDataLoss);
+}
+
 TEST(DracoCodecTest, StandardDracoDecoderReadsOurBytes) {
   const Mesh& ict = testing::IctNeutral();
   auto bytes = EncodeDraco(ict);
