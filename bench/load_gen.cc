@@ -121,6 +121,9 @@ struct LoadGenOptions {
   int input_bits = 15;  // request quantization, as the facetune CLI's default
   // OutputOptions.position_bits of the request; -1 = unset (server: 15).
   int output_bits = -1;
+  // Entropy-coded meshes both ways (OutputOptions.compact); false: the
+  // fixed-width default of the server and the facetune CLI.
+  bool compact = false;
   std::vector<int> concurrency = {1, 2, 8};
   double duration_s = 10;
   double warmup_s = 2;
@@ -552,12 +555,14 @@ absl::StatusOr<v1::ModelInfo> WaitForModel(v1::FaceTune::Stub& stub,
       CodeName(last.error_code()), " ", last.error_message(), ")"));
 }
 
-absl::StatusOr<std::string> EncodeFace(const Positions& p, int bits) {
+absl::StatusOr<std::string> EncodeFace(const Positions& p, int bits,
+                                       bool compact) {
   Mesh m;
   m.positions = p;
   DracoEncodeOptions o;
   o.method = DracoMethod::kPositionsOnly;
   o.position_bits = bits;
+  o.entropy_coding = compact;
   return EncodeDraco(m, o);
 }
 
@@ -581,15 +586,16 @@ absl::StatusOr<Workload> MakeWorkload(const LoadGenOptions& o,
   v1::TransferRequest& r = w.request;
   *r.mutable_model() = w.info.model();
   if (o.output_bits >= 0) r.mutable_output()->set_position_bits(o.output_bits);
+  r.mutable_output()->set_compact(o.compact);
   ASSIGN_OR_RETURN(*r.add_contents()->mutable_draco(),
-                   EncodeFace(content, o.input_bits));
+                   EncodeFace(content, o.input_bits, o.compact));
   // What the server computes on: the positions after quantization.
   ASSIGN_OR_RETURN(Mesh decoded, DecodeDraco(r.contents(0).draco()));
   w.content = std::move(decoded.positions);
   if (!o.style_mesh.empty()) {
     ASSIGN_OR_RETURN(const Positions face, ReadFace(o.style_mesh, v));
     ASSIGN_OR_RETURN(*r.mutable_style()->mutable_mesh()->mutable_draco(),
-                     EncodeFace(face, o.input_bits));
+                     EncodeFace(face, o.input_bits, o.compact));
     ASSIGN_OR_RETURN(Mesh d, DecodeDraco(r.style().mesh().draco()));
     w.style_face = std::move(d.positions);
     w.style_label = absl::StrCat("mesh ", o.style_mesh);
@@ -771,6 +777,7 @@ absl::StatusOr<BaselineResult> RunBaseline(const FaceModel& model,
               v1::OutputOptions::kPositionBits
           ? w.request.output().position_bits()
           : 15;
+  enc.entropy_coding = w.request.output().compact();
   BaselineResult r;
   const auto end = Clock::now() + std::chrono::duration_cast<Clock::duration>(
                                       std::chrono::duration<double>(seconds));
@@ -821,16 +828,18 @@ Json CodecSweep(const Positions& face, int reps) {
   Json out = Json::array();
   std::printf("\nPositions-only Draco on this face (median of %d calls, us)\n",
               reps);
-  std::printf("%5s %6s %8s %9s %9s %9s\n", "bits", "speed", "bytes", "encode",
-              "decode", "both");
+  std::printf("%5s %6s %8s %8s %9s %9s %9s\n", "bits", "speed", "coding",
+              "bytes", "encode", "decode", "both");
   Mesh m;
   m.positions = face;
   for (int bits : {15, 14, 0}) {
-    for (int speed : {0, 5, 7, 10}) {
+    for (int speed : {0, 5, 7, 10, -1}) {
+      if (speed < 0 && bits == 0) continue;  // raw float32 is never coded
       DracoEncodeOptions o;
       o.method = DracoMethod::kPositionsOnly;
       o.position_bits = bits;
-      o.speed = speed;
+      o.speed = speed < 0 ? 7 : speed;
+      o.entropy_coding = speed >= 0;  // -1: fixed-width
       std::vector<double> enc, dec;
       std::string bytes;
       for (int i = 0; i < reps; ++i) {
@@ -844,10 +853,12 @@ Json CodecSweep(const Positions& face, int reps) {
         dec.push_back(1000 * Ms(t2 - t1));
       }
       const double e = Median(enc), d = Median(dec);
-      std::printf("%5d %6d %8zu %9.0f %9.0f %9.0f\n", bits, speed, bytes.size(),
-                  e, d, e + d);
+      std::printf("%5d %6d %8s %8zu %9.0f %9.0f %9.0f\n", bits, o.speed,
+                  o.entropy_coding ? "rANS" : "fixed", bytes.size(), e, d,
+                  e + d);
       out.push_back(Json{{"bits", bits},
-                         {"speed", speed},
+                         {"speed", o.speed},
+                         {"entropy_coding", o.entropy_coding},
                          {"bytes", bytes.size()},
                          {"encode_us", e},
                          {"decode_us", d}});
@@ -961,7 +972,7 @@ absl::Status Run(const LoadGenOptions& o) {
 
   std::printf(
       "facetune-loadgen: %s, model '%s' v%ld (%d vertices, content %d + "
-      "style %d), Transfer of %s with %s, Draco %d bits in / %s out; %d "
+      "style %d), Transfer of %s with %s, Draco %d bits in / %s out, %s; %d "
       "threads (server and in-process)%s, %d round(s), %.1f s warm-up + %.1f "
       "s per level; load average %s\n",
       address.c_str(), info.model().name().c_str(), info.model().version(),
@@ -970,7 +981,7 @@ absl::Status Run(const LoadGenOptions& o) {
       w.style_label.c_str(), o.input_bits,
       o.output_bits >= 0 ? absl::StrCat(o.output_bits, " bits").c_str()
                          : "15 bits (server default)",
-      threads,
+      o.compact ? "entropy-coded" : "fixed-width", threads,
       o.workers > 0 ? absl::StrCat(", ", o.workers, " server workers").c_str()
                     : "",
       o.rounds, o.warmup_s, o.duration_s, LoadAverage().c_str());
@@ -1281,7 +1292,7 @@ absl::Status Run(const LoadGenOptions& o) {
            {"concurrency", o.concurrency}, {"duration_s", o.duration_s},
            {"warmup_s", o.warmup_s},       {"rounds", o.rounds},
            {"input_bits", o.input_bits},   {"output_bits", o.output_bits},
-           {"deadline_s", o.deadline_s}};
+           {"compact", o.compact},         {"deadline_s", o.deadline_s}};
   json["workload"] = Json{
       {"model", info.model().name()},
       {"version", info.model().version()},
@@ -1371,6 +1382,9 @@ int main(int argc, char** argv) {
                  "request position quantization (bits)")
       ->check(CLI::Range(0, 30))
       ->capture_default_str();
+  app.add_flag("--compact", o.compact,
+               "entropy-coded meshes both ways (OutputOptions.compact); "
+               "default: fixed-width");
   app.add_option("--output-bits", o.output_bits,
                  "request OutputOptions.position_bits (0 = raw float32); -1 "
                  "= unset, the server's 15")

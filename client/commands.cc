@@ -32,6 +32,7 @@ v1::ModelRef Ref(const ModelSelection& model) {
 
 void SetOutput(const OutputSelection& selection, v1::OutputOptions* output) {
   output->set_position_bits(selection.position_bits);
+  output->set_compact(selection.compact);
 }
 
 absl::Status CheckCount(const char* rpc, int got, int expected) {

@@ -37,6 +37,8 @@ struct ModelSelection {
 struct OutputSelection {
   // Position quantization, bits in [0, 30]; 0 = raw float32.
   int position_bits = 15;
+  // Entropy-coded (OutputOptions.compact): smaller, slower to code.
+  bool compact = false;
 };
 
 // ---------------------------------------------------------------------------

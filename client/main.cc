@@ -116,6 +116,14 @@ void AddModelFlags(CLI::App* cmd, ConnectionFlags* f, bool with_bits) {
                   "quantization of the meshes sent, bits (0 = raw float32)")
       ->check(CLI::Range(0, 30))
       ->capture_default_str();
+  cmd->add_flag_callback(
+      "--compact",
+      [f] {
+        f->client.compact_inputs = true;
+        f->output.compact = true;
+      },
+      "entropy-code the quantized meshes sent and returned (Draco rANS, ~28% "
+      "smaller, ~1.5 ms more CPU per mesh); default: fixed-width, faster");
   if (with_bits) {
     cmd->add_option("--bits", f->output.position_bits,
                     "quantization of the meshes returned, bits (0 = raw "

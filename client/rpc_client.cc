@@ -207,6 +207,7 @@ absl::StatusOr<std::string> FaceTuneClient::ReadWireMesh(
   DracoEncodeOptions encode;
   encode.method = DracoMethod::kPositionsOnly;
   encode.position_bits = options_.input_position_bits;
+  encode.entropy_coding = options_.compact_inputs;
   auto bytes = EncodeDraco(mesh, encode);
   if (!bytes.ok()) {
     return absl::Status(bytes.status().code(),

@@ -62,6 +62,10 @@ struct ClientOptions {
   // Position quantization of the meshes the client sends, bits in [0, 30]
   // (0 = raw float32, lossless; 15 = ~0.005 mm on a face).
   int input_position_bits = 15;
+  // Entropy-code the quantized meshes sent (smaller, ~1.5 ms more CPU per
+  // mesh between the two ends); false: fixed-width, as the server replies
+  // by default.
+  bool compact_inputs = false;
 };
 
 // The template of one concrete model version (GetModel).

@@ -122,6 +122,7 @@ absl::StatusOr<DracoEncodeOptions> OutputEncoding(const v1::OutputOptions& o) {
                      "got ",
                      e.position_bits));
   }
+  e.entropy_coding = o.compact();
   if (!o.full_mesh()) {
     e.method = DracoMethod::kPositionsOnly;
   } else {

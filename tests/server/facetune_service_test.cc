@@ -282,6 +282,16 @@ TEST_F(ServiceTest, DecodeWithOutputOptions) {
   auto bare = DecodeDraco(r.meshes(0).draco());
   ASSERT_TRUE(bare.ok());
   EXPECT_EQ(bare->num_faces(), 0);
+  // Fixed-width by default (2 bytes per coordinate at 15 bits); compact
+  // entropy-codes the same quantized values into fewer bytes.
+  const size_t fixed_bytes = r.meshes(0).draco().size();
+  EXPECT_GE(fixed_bytes, tmpl().num_vertices() * 6u);
+  req.mutable_output()->set_compact(true);
+  v1::DecodeResponse compact;
+  ASSERT_TRUE(stub().Decode(Ctx().get(), req, &compact).ok());
+  EXPECT_LT(compact.meshes(0).draco().size(), fixed_bytes * 4 / 5);
+  EXPECT_EQ(Positions_(compact.meshes(0)), Positions_(r.meshes(0)));
+  req.mutable_output()->set_compact(false);
 
   // Raw float32: lossless, so the only difference left is float rounding
   // between the server's decode and this one (a last-bit difference was
