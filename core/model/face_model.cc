@@ -134,29 +134,30 @@ std::vector<Positions> Denormalize(const State& s, const at::Tensor& y) {
   return ToPositions(y.mul(s.std).add_(s.mean));
 }
 
-// The translation of input faces to style codes, in mm: `content` [n, C]
-// and `code` [n, S] are decoded; `faces` (m == 1 or n of them, normalized
-// `x` [m, V, 3], content codes `face_content` [m, C]) are what is
-// translated. Without the residual option: decode(content, code). With it:
-// faces + decode(content, code) - decode(face_content, style(x)), the
-// difference broadcast over n when m == 1 (one face, many styles).
-// `face_style` [m, S] is style(x) when the caller has it already (undefined:
-// computed here). Under InferenceMode.
+// The translation of input faces to style codes, in mm: `faces` (m == 1 or
+// n of them, normalized `x` [m, V, 3], content codes `face_content` [m, C])
+// take the styles `code` [n, S], broadcast over n when m == 1 (one face, many
+// styles). Without the residual option: decode(face_content, code). With it:
+// faces + decode(c, code) - decode(c, style(x)), computed as
+// Generator::decode_change. `face_style` [m, S] is style(x) when the caller
+// has it already (undefined: computed here). Under InferenceMode.
 std::vector<Positions> Translate(const State& s,
                                  const std::vector<const Positions*>& faces,
                                  const at::Tensor& x,
                                  const at::Tensor& face_content,
-                                 const at::Tensor& content,
                                  const at::Tensor& code,
                                  const at::Tensor& face_style = {}) {
-  if (!s.residual) return Denormalize(s, s.generator->decode(content, code));
-  const int64_t n = content.size(0), m = face_content.size(0);
+  const int64_t n = code.size(0);
+  if (!s.residual) {
+    return Denormalize(
+        s,
+        s.generator->decode(
+            face_content.expand({n, face_content.size(1)}).contiguous(), code));
+  }
   const at::Tensor own =
       face_style.defined() ? face_style : s.generator->style(x);
-  // One decoder pass for the target and the faces' own reconstruction.
-  const at::Tensor y = s.generator->decode(at::cat({content, face_content}),
-                                           at::cat({code, own}));
-  const at::Tensor delta = (y.narrow(0, 0, n) - y.narrow(0, n, m)).mul_(s.std);
+  const at::Tensor delta =
+      s.generator->decode_change(face_content, code, own).mul_(s.std);
   return ToPositions(delta.add_(FacesTensor(s, faces)));
 }
 
@@ -456,8 +457,7 @@ absl::StatusOr<FacesWithCodes> FaceModel::TransferWithCodes(
         }
         code = code.expand({n, s.style_dim}).contiguous();
         FacesWithCodes out;
-        out.faces =
-            Translate(s, Pointers(content_faces), x, content, content, code);
+        out.faces = Translate(s, Pointers(content_faces), x, content, code);
         out.codes.content = CodesVector(content);
         out.codes.style = CodesVector(code);
         return out;
@@ -491,8 +491,7 @@ absl::StatusOr<std::vector<Positions>> FaceModel::TransferRelative(
             (styles.narrow(0, n, 1) - styles.narrow(0, n + 1, 1)).mul_(alpha);
         const at::Tensor own = styles.narrow(0, 0, n);
         const at::Tensor code = (own + change).contiguous();
-        return Translate(s, Pointers(content_faces), xc, content, content, code,
-                         own);
+        return Translate(s, Pointers(content_faces), xc, content, code, own);
       });
 }
 
@@ -511,7 +510,7 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Neutralize(
         const at::Tensor content = s.generator->content(x);
         const at::Tensor code =
             NeutralTensor(s, neutral).expand({n, s.style_dim}).contiguous();
-        return Translate(s, Pointers(faces), x, content, content, code);
+        return Translate(s, Pointers(faces), x, content, code);
       });
 }
 
@@ -559,8 +558,6 @@ absl::StatusOr<std::vector<Positions>> FaceModel::GenerateRig(
         const std::vector<const Positions*> faces{&face};
         const at::Tensor x = Normalize(s, faces);
         const at::Tensor face_content = s.generator->content(x);  // [1, C]
-        const at::Tensor content =
-            face_content.expand({k, s.content_dim}).contiguous();
         const at::Tensor index =
             at::from_blob(classes.data(), {k}, at::kLong).clone();
         at::Tensor code = s.class_styles.index_select(0, index);
@@ -568,8 +565,7 @@ absl::StatusOr<std::vector<Positions>> FaceModel::GenerateRig(
           code = Lerp(NeutralTensor(s, neutral), code,
                       at::full({1, 1}, alpha, at::kFloat));
         }
-        return Translate(s, faces, x, face_content, content,
-                         code.contiguous());
+        return Translate(s, faces, x, face_content, code.contiguous());
       });
 }
 

@@ -174,12 +174,23 @@ absl::Status GeneratorImpl::InitLinearPath(const torch::Tensor& identity,
   return absl::OkStatus();
 }
 
+namespace {
+// x [B, K] times w [N, K] transposed: [B, N] float32. A single row goes
+// through matrix-vector multiplication: OpenBLAS's sgemm copies (packs) the
+// whole weight on every call, which for the linear paths' [V * 3, k]
+// matrices at batch 1 costs more than the multiplication itself.
+torch::Tensor MatmulT(const torch::Tensor& x, const torch::Tensor& w) {
+  if (x.size(0) == 1) return torch::mv(w, x[0]).unsqueeze(0);
+  return x.matmul(w.t());
+}
+}  // namespace
+
 torch::Tensor GeneratorImpl::content(const torch::Tensor& input) {
   torch::Tensor x = input;
   for (auto& b : enc_c_) x = b(x);
   for (auto& r : res_c_) x = r(x);
   torch::Tensor c = fc_c_->forward(x.flatten(1));
-  if (lin_c_.defined()) c = c + input.flatten(1).matmul(lin_c_.t());
+  if (lin_c_.defined()) c = c + MatmulT(input.flatten(1), lin_c_);
   return c;
 }
 
@@ -187,12 +198,12 @@ torch::Tensor GeneratorImpl::style(const torch::Tensor& input) {
   torch::Tensor x = input;
   for (auto& b : enc_s_) x = b(x);
   torch::Tensor s = fc_s_->forward(x.mean(1));
-  if (lin_e_.defined()) s = s + input.flatten(1).matmul(lin_e_.t());
+  if (lin_e_.defined()) s = s + MatmulT(input.flatten(1), lin_e_);
   return s;
 }
 
-torch::Tensor GeneratorImpl::decode(const torch::Tensor& content,
-                                    const torch::Tensor& style) {
+torch::Tensor GeneratorImpl::DecodeSpiral(const torch::Tensor& content,
+                                          const torch::Tensor& style) {
   const int64_t levels = static_cast<int64_t>(options_.channels.size());
   const int64_t c = options_.channels.back();
   const torch::Tensor p = map_->forward(style);  // [B, num_adain]
@@ -207,17 +218,44 @@ torch::Tensor GeneratorImpl::decode(const torch::Tensor& content,
   const int64_t c0 = dec_[0]->out_channels();
   x = dec_[0](x, slice(k, c0), slice(k + c0, c0));
   for (size_t i = 1; i < dec_.size(); ++i) x = dec_[i](x);
-  x = out_(x);
+  return out_(x);
+}
+
+torch::Tensor GeneratorImpl::FrameTerm(const torch::Tensor& content,
+                                       const torch::Tensor& d) {
+  const int64_t level = options_.identity_frames_level;
+  torch::Tensor a = (MatmulT(content, frames_->weight) + frames_->bias)
+                        .view({-1, topo_->sizes[level], 9});
+  for (int64_t l = level - 1; l >= 0; --l) a = CsrApply(a, *topo_->up[l]);
+  // [B or 1, V, 3, 3] x [B, V, 3] -> [B, V, 3]
+  return (a.view({a.size(0), a.size(1), 3, 3}) * d.unsqueeze(2)).sum(3);
+}
+
+torch::Tensor GeneratorImpl::decode(const torch::Tensor& content,
+                                    const torch::Tensor& style) {
+  torch::Tensor x = DecodeSpiral(content, style);
   if (lin_d_.defined()) {
-    const torch::Tensor d = style.matmul(lin_s_.t()).view_as(x);  // [B, V, 3]
-    x = x + content.matmul(lin_d_.t()).view_as(x) + d;
-    if (frames_) {
-      const int64_t level = options_.identity_frames_level;
-      torch::Tensor a = frames_(content).view({-1, topo_->sizes[level], 9});
-      for (int64_t l = level - 1; l >= 0; --l) a = CsrApply(a, *topo_->up[l]);
-      // [B, V, 3, 3] x [B, V, 3] -> [B, V, 3]
-      x = x + (a.view({a.size(0), a.size(1), 3, 3}) * d.unsqueeze(2)).sum(3);
-    }
+    const torch::Tensor d = MatmulT(style, lin_s_).view_as(x);  // [B, V, 3]
+    x = x + MatmulT(content, lin_d_).view_as(x) + d;
+    if (frames_) x = x + FrameTerm(content, d);
+  }
+  return x;
+}
+
+torch::Tensor GeneratorImpl::decode_change(const torch::Tensor& content,
+                                           const torch::Tensor& to,
+                                           const torch::Tensor& from) {
+  const int64_t b = to.size(0), m = from.size(0);
+  TORCH_CHECK(content.size(0) == m && (m == b || m == 1),
+              "decode_change: content and from must have B or 1 rows");
+  const torch::Tensor y =
+      DecodeSpiral(torch::cat({content.expand({b, content.size(1)}), content}),
+                   torch::cat({to, from}));
+  torch::Tensor x = y.narrow(0, 0, b) - y.narrow(0, b, m);
+  if (lin_s_.defined()) {
+    const torch::Tensor d = MatmulT(to - from, lin_s_).view_as(x);
+    x = x + d;
+    if (frames_) x = x + FrameTerm(content, d);
   }
   return x;
 }

@@ -85,6 +85,16 @@ class GeneratorImpl : public torch::nn::Module {
   torch::Tensor style(const torch::Tensor& x);    // [B, V, 3] -> [B, style]
   // [B, content], [B, style] -> [B, V, 3]
   torch::Tensor decode(const torch::Tensor& content, const torch::Tensor& style);
+  // The change of the decoded mesh when one content's style goes from `from`
+  // to `to`: decode(c, to) - decode(c, from), [B, V, 3] normalized, with
+  // content [M, content], to [B, style] and from [M, style], M = B or 1
+  // (broadcast). What residual translation adds to the input face. The spiral
+  // decoder runs once at batch B + M; the linear path's content term cancels
+  // and is never computed, its style and frame terms are applied once to
+  // to - from. Equal to the difference of two decodes up to float rounding.
+  torch::Tensor decode_change(const torch::Tensor& content,
+                              const torch::Tensor& to,
+                              const torch::Tensor& from);
   const GeneratorOptions& options() const { return options_; }
   int64_t num_adain_params() const { return num_adain_; }
 
@@ -116,6 +126,13 @@ class GeneratorImpl : public torch::nn::Module {
   torch::nn::Linear frames_{nullptr};
   SpiralConv out_{nullptr};
   int64_t num_adain_ = 0;
+
+  // decode() without the linear path: the spiral decoder, [B, V, 3].
+  torch::Tensor DecodeSpiral(const torch::Tensor& content,
+                             const torch::Tensor& style);
+  // The identity frames' term A(c) d for linear offsets d [B, V, 3] and
+  // content [B or 1, content]: [B, V, 3].
+  torch::Tensor FrameTerm(const torch::Tensor& content, const torch::Tensor& d);
 };
 TORCH_MODULE(Generator);
 

@@ -160,5 +160,47 @@ TEST_F(LinearPathTest, IdentityFramesStartAtTheLinearModelAndMapOffsets) {
   EXPECT_THROW(Generator(*topo_, deep), c10::Error);
 }
 
+TEST_F(LinearPathTest, DecodeChangeIsTheDifferenceOfTwoDecodes) {
+  // decode_change skips the linear path's content term (it cancels) and
+  // applies the style and frame terms once to the difference of the codes:
+  // the same as two decodes, at batch 1, at batch B, and broadcast from one
+  // face to many styles; with and without the linear path and frames.
+  for (int config = 0; config < 3; ++config) {
+    GeneratorOptions o = Options(config > 0);
+    o.identity_frames = config == 2;
+    torch::manual_seed(11 + config);
+    Generator g(*topo_, o);
+    if (config > 0) {
+      ASSERT_TRUE(g->InitLinearPath(torch::randn({3, kFlat}) / std::sqrt(kFlat),
+                                    torch::randn({2, kFlat}) / std::sqrt(kFlat))
+                      .ok());
+    }
+    torch::NoGradGuard ng;
+    for (auto& p : g->parameters()) {
+      if (p.abs().max().item<float>() == 0) p.copy_(torch::randn_like(p) * 0.1);
+    }
+    for (int64_t b : {1, 3}) {
+      const torch::Tensor c = torch::randn({b, 4}), to = torch::randn({b, 4}),
+                          from = torch::randn({b, 4});
+      const torch::Tensor want = g->decode(c, to) - g->decode(c, from);
+      const torch::Tensor got = g->decode_change(c, to, from);
+      ASSERT_EQ(got.sizes(), want.sizes());
+      EXPECT_TRUE(torch::allclose(got, want, 1e-4, 1e-4))
+          << config << " " << b << " "
+          << (got - want).abs().max().item<float>();
+      EXPECT_GT(got.abs().max().item<float>(), 1e-3);
+    }
+    // One face (content and own style, 1 row) to three styles.
+    const torch::Tensor c = torch::randn({1, 4}), from = torch::randn({1, 4}),
+                        to = torch::randn({3, 4});
+    const torch::Tensor want =
+        g->decode(c.expand({3, 4}).contiguous(), to) - g->decode(c, from);
+    EXPECT_TRUE(
+        torch::allclose(g->decode_change(c, to, from), want, 1e-4, 1e-4))
+        << config;
+    EXPECT_THROW(g->decode_change(torch::randn({2, 4}), to, from), c10::Error);
+  }
+}
+
 }  // namespace
 }  // namespace facetune
