@@ -1,8 +1,8 @@
 #include "trainer/eval_command.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <iostream>
-
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_format.h"
@@ -57,7 +57,9 @@ absl::Status RunEval(const EvalCommandOptions& options) {
 
   MethodReport net;
   net.name = absl::StrFormat("%s v%d", model->name(), model->version());
-  ASSIGN_OR_RETURN(net.transfer, EvaluateTransfer(ds, triplets, net_transfer));
+  ASSIGN_OR_RETURN(net.transfer, EvaluateTransfer(ds, triplets, net_transfer,
+                                                  &net.transfer_still));
+  net.has_transfer_still = true;
   net.has_reconstruction = true;
   ASSIGN_OR_RETURN(net.reconstruction,
                    EvaluateReconstruction(ds, split.test_subjects, reconstruct));
@@ -65,7 +67,9 @@ absl::Status RunEval(const EvalCommandOptions& options) {
 
   MethodReport offset;
   offset.name = "offset copy / class-mean offset";
-  ASSIGN_OR_RETURN(offset.transfer, EvaluateTransfer(ds, triplets, OffsetCopy()));
+  ASSIGN_OR_RETURN(offset.transfer, EvaluateTransfer(ds, triplets, OffsetCopy(),
+                                                     &offset.transfer_still));
+  offset.has_transfer_still = true;
   ASSIGN_OR_RETURN(const MeshFn class_mean,
                    ClassMeanOffsetNeutralizer(ds, split.train_subjects));
   RETURN_IF_ERROR(ScoreNeutralizer(ds, split.test_subjects, class_mean, &offset));
@@ -79,12 +83,42 @@ absl::Status RunEval(const EvalCommandOptions& options) {
                                        *in.style_neutral));
   };
   ASSIGN_OR_RETURN(relative.transfer,
-                   EvaluateTransfer(ds, triplets, relative_transfer));
+                   EvaluateTransfer(ds, triplets, relative_transfer,
+                                    &relative.transfer_still));
+  relative.has_transfer_still = true;
+  // By class name: the class's mean style code, no source face at all (what
+  // the service's Transfer with style.expression and GenerateRig do).
+  // Only when the model knows every class of the dataset by name.
+  bool classes_known = true;
+  for (const Triplet& t : triplets) {
+    classes_known &=
+        std::count(model->expressions().begin(), model->expressions().end(),
+                   ds.expressions[t.expression]) > 0;
+  }
+  MethodReport by_class;
+  by_class.name = net.name + ", by class name";
+  const TransferFn class_transfer =
+      [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
+    return One(model->Transfer({*in.content_neutral},
+                               StyleFromClass{ds.expressions[in.expression]}));
+  };
+  if (classes_known) {
+    ASSIGN_OR_RETURN(by_class.transfer,
+                     EvaluateTransfer(ds, triplets, class_transfer,
+                                      &by_class.transfer_still));
+    by_class.has_transfer_still = true;
+    std::cout << absl::StrFormat(
+        "by class name: E_transfer %.4f mm (ratio %.3f)\n",
+        by_class.transfer.overall,
+        by_class.transfer.overall / offset.transfer.overall);
+  }
   std::cout << absl::StrFormat(
       "relative to the source's neutral: E_transfer %.4f mm (ratio %.3f)\n",
       relative.transfer.overall,
       relative.transfer.overall / offset.transfer.overall);
-  std::vector<MethodReport> methods = {net, relative, offset};
+  std::vector<MethodReport> methods = {net, relative};
+  if (classes_known) methods.push_back(by_class);
+  methods.push_back(offset);
   if (options.deformation_transfer) {
     MethodReport dt;
     dt.name = "deformation transfer";

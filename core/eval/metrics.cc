@@ -1,5 +1,6 @@
 #include "core/eval/metrics.h"
 
+#include <algorithm>
 #include <random>
 
 #include "absl/strings/str_cat.h"
@@ -66,10 +67,10 @@ std::vector<Triplet> SampleTriplets(const Dataset& dataset,
   return out;
 }
 
-absl::StatusOr<ErrorSummary> EvaluateTransfer(const Dataset& dataset,
-                                              const std::vector<Triplet>& triplets,
-                                              const TransferFn& transfer) {
-  ErrorSummary s;
+absl::StatusOr<ErrorSummary> EvaluateTransfer(
+    const Dataset& dataset, const std::vector<Triplet>& triplets,
+    const TransferFn& transfer, ErrorSummary* still_part) {
+  ErrorSummary s, still;
   for (const Triplet& t : triplets) {
     const int cn = dataset.Find(t.content_subject, 0);
     const int cs = dataset.Find(t.content_subject, t.expression);
@@ -80,14 +81,29 @@ absl::StatusOr<ErrorSummary> EvaluateTransfer(const Dataset& dataset,
           "triplet (", t.content_subject, ", ", t.style_subject, ", ",
           t.expression, ") refers to missing samples"));
     }
-    TransferInputs in{&dataset.samples[cn].positions,
-                      &dataset.samples[ss].positions,
-                      &dataset.samples[sn].positions, t.content_subject};
+    TransferInputs in{
+        &dataset.samples[cn].positions, &dataset.samples[ss].positions,
+        &dataset.samples[sn].positions, t.content_subject, t.expression};
     ASSIGN_OR_RETURN(const Positions out, transfer(in));
     RETURN_IF_ERROR(CheckShape(out, dataset.samples[cs].positions, "transfer"));
-    Add(&s, t.expression, Avd(out, dataset.samples[cs].positions));
+    const Positions& truth = dataset.samples[cs].positions;
+    Add(&s, t.expression, Avd(out, truth));
+    if (still_part != nullptr) {
+      const Positions& neutral = dataset.samples[cn].positions;
+      double sum = 0;
+      for (int64_t v = 0; v < truth.rows(); ++v) {
+        if ((truth.row(v) - neutral.row(v)).norm() < kStillMm) {
+          sum += (out.row(v) - truth.row(v)).norm();
+        }
+      }
+      Add(&still, t.expression, sum / std::max<int64_t>(truth.rows(), 1));
+    }
   }
   Finish(&s);
+  if (still_part != nullptr) {
+    Finish(&still);
+    *still_part = std::move(still);
+  }
   return s;
 }
 

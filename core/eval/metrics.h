@@ -39,6 +39,7 @@ struct TransferInputs {
   const Positions* style_face;       // x_{c', s}
   const Positions* style_neutral;    // x_{c', neutral}
   int content_subject;               // for methods that cache per target
+  int expression = -1;               // the class; for transfer by class name
 };
 using TransferFn =
     std::function<absl::StatusOr<Positions>(const TransferInputs& inputs)>;
@@ -68,10 +69,14 @@ struct ErrorSummary {
 ErrorSummary Restrict(const ErrorSummary& summary, const std::vector<int>& classes);
 
 // Eq. 14: E_transfer = mean over triplets of AVD(T(x_{c,n}, x_{c',s},
-// x_{c',n}), x_{c,s}).
-absl::StatusOr<ErrorSummary> EvaluateTransfer(const Dataset& dataset,
-                                              const std::vector<Triplet>& triplets,
-                                              const TransferFn& transfer);
+// x_{c',n}), x_{c,s}). With `still_part`, also where the error lies: the
+// same mean with only the vertices that the true expression leaves still
+// (moved less than kStillMm from the content's neutral) counted, each still
+// divided by V; so E_transfer - still part = the error on moving vertices.
+inline constexpr double kStillMm = 0.1;
+absl::StatusOr<ErrorSummary> EvaluateTransfer(
+    const Dataset& dataset, const std::vector<Triplet>& triplets,
+    const TransferFn& transfer, ErrorSummary* still_part = nullptr);
 
 // Eq. 11: E_rec = mean over samples of AVD(R(x), x), R a reconstruction.
 using MeshFn = std::function<absl::StatusOr<Positions>(const FaceSample& sample)>;

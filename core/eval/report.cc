@@ -110,6 +110,23 @@ std::string ReportMarkdown(const std::vector<std::string>& expressions,
   cols.clear();
   names.clear();
   for (const MethodReport& m : methods) {
+    if (m.has_transfer_still) {
+      cols.push_back(&m.transfer_still);
+      names.push_back(m.name);
+    }
+  }
+  if (!cols.empty()) {
+    absl::StrAppend(
+        &md, absl::StrFormat(
+                 "\n## Where the E_transfer error lies: its part on the "
+                 "vertices the true expression leaves still (moved < %.1f mm; "
+                 "mm, per vertex of the whole face)\n\n",
+                 kStillMm));
+    Table(&md, expressions, cols, names);
+  }
+  cols.clear();
+  names.clear();
+  for (const MethodReport& m : methods) {
     if (m.has_neutralization) {
       cols.push_back(&m.neutralization);
       names.push_back(m.name);
@@ -157,6 +174,9 @@ std::string ReportJson(const std::vector<std::string>& expressions,
     nlohmann::json mj;
     mj["name"] = m.name;
     mj["e_transfer"] = SummaryJson(m.transfer, expressions);
+    if (m.has_transfer_still) {
+      mj["e_transfer_still_part"] = SummaryJson(m.transfer_still, expressions);
+    }
     if (m.has_neutralization) mj["e_neu"] = SummaryJson(m.neutralization, expressions);
     if (m.has_id_decomp) mj["e_id_decomp_mm"] = m.id_decomp;
     if (m.has_reconstruction) mj["e_rec"] = SummaryJson(m.reconstruction, expressions);

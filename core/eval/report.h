@@ -15,6 +15,9 @@ namespace facetune {
 struct MethodReport {
   std::string name;
   ErrorSummary transfer;           // E_transfer (Eq. 14)
+  // Its part on the vertices the truth leaves still (EvaluateTransfer).
+  bool has_transfer_still = false;
+  ErrorSummary transfer_still;
   bool has_neutralization = false;
   ErrorSummary neutralization;     // E_neu (Eq. 13)
   bool has_id_decomp = false;
