@@ -146,8 +146,28 @@ int main(int argc, char** argv) {
   train_cmd->add_option("--pair-weight", train.pair_weight,
                         "Weight of the paired transfer loss, 0 = the paper's "
                         "unpaired objective (overrides the preset)");
- train_cmd->add_option("--adv-weight", train.adv_weight,
-                        "Weight of the adversarial loss (overrides the preset)");
+  train_cmd
+      ->add_option("--laplacian-weight", train.laplacian_weight,
+                   "Weight of the Laplacian smoothing term, mm "
+                   "(overrides the preset)")
+      ->check(CLI::NonNegativeNumber);
+  train_cmd
+      ->add_option("--laplacian-target", train.laplacian_target,
+                   "What the Laplacian term smooths: mesh (the "
+                   "translated mesh, the paper) or change (its "
+                   "displacement from the content face) (overrides the "
+                   "preset)")
+      ->check(CLI::IsMember({"mesh", "change"}));
+  train_cmd
+      ->add_option("--pair-class-balance", train.pair_class_balance,
+                   "Exponent p of the paired loss's class balance: a "
+                   "sample's term weighted by (m_k / m)^-p, m_k its "
+                   "class's mean offset from neutral; 0 = unweighted "
+                   "(overrides the preset)")
+      ->check(CLI::Range(0.0, 4.0));
+  train_cmd->add_option(
+      "--adv-weight", train.adv_weight,
+      "Weight of the adversarial loss (overrides the preset)");
   train_cmd->add_option("--feat-weight", train.feat_weight,
                         "Weight of the feature-matching loss (overrides the preset)");
   train_cmd->add_option("--lr-final", train.lr_final_fraction,

@@ -49,10 +49,16 @@ nlohmann::json ConfigJson(const TrainOptions& o, const TrainCommandOptions& c) {
   j["weight_decay"] = o.weight_decay;
   j["betas"] = {o.beta1, o.beta2};
   j["seed"] = o.seed;
-  j["weights"] = {{"rec", o.weights.rec},   {"cyc", o.weights.cyc},
-                  {"srec", o.weights.srec}, {"adv", o.weights.adv},
-                  {"feat", o.weights.feat}, {"r1", o.weights.r1},
-                  {"laplacian", o.weights.laplacian}, {"pair", o.weights.pair}};
+  j["weights"] = {{"rec", o.weights.rec},
+                  {"cyc", o.weights.cyc},
+                  {"srec", o.weights.srec},
+                  {"adv", o.weights.adv},
+                  {"feat", o.weights.feat},
+                  {"r1", o.weights.r1},
+                  {"laplacian", o.weights.laplacian},
+                  {"pair", o.weights.pair},
+                  {"pair_class_balance", o.weights.pair_class_balance},
+                  {"laplacian_of_change", o.weights.laplacian_of_change}};
   j["data"] = c.data_dir;
   j["split"] = {{"test_fraction", c.test_fraction}, {"seed", c.split_seed}};
   j["threads"] = c.threads;
@@ -121,6 +127,14 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
         "--identity-frames 1 needs the linear path (--linear-path 1)");
   }
   if (options.pair_weight >= 0) train.weights.pair = options.pair_weight;
+  if (options.laplacian_weight >= 0)
+    train.weights.laplacian = options.laplacian_weight;
+  if (!options.laplacian_target.empty()) {
+    train.weights.laplacian_of_change = options.laplacian_target == "change";
+  }
+  if (options.pair_class_balance >= 0) {
+    train.weights.pair_class_balance = options.pair_class_balance;
+  }
   if (options.adv_weight >= 0) train.weights.adv = options.adv_weight;
   if (options.feat_weight >= 0) train.weights.feat = options.feat_weight;
   if (options.lr_final_fraction > 0) train.lr_final_fraction = options.lr_final_fraction;

@@ -27,6 +27,9 @@ struct TrainCommandOptions {
   int identity_frames = -1;      // 0 or 1
   int residual = -1;             // 0 or 1
   double pair_weight = -1;
+  double pair_class_balance = -1;  // exponent p; < 0: the preset's
+  double laplacian_weight = -1;    // < 0: the preset's
+  std::string laplacian_target;    // "mesh" or "change"; empty: the preset's
   double adv_weight = -1;
   double feat_weight = -1;
   double lr_final_fraction = -1;

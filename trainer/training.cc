@@ -174,6 +174,8 @@ absl::StatusOr<std::unique_ptr<Trainer>> Trainer::Create(TrainingData data,
     };
     t->opt_g_ = adam(*t->g_);
     t->opt_d_ = adam(*t->d_);
+    t->pair_class_weight_ =
+        PairClassWeights(t->data_, t->options_.weights.pair_class_balance);
     if (t->options_.generator.linear_path) {
       const auto [identity, expression] = t->LinearBases();
       RETURN_IF_ERROR(t->g_->InitLinearPath(identity, expression));
@@ -183,6 +185,45 @@ absl::StatusOr<std::unique_ptr<Trainer>> Trainer::Create(TrainingData data,
         absl::StrCat("cannot build the networks: ", e.what()));
   }
   return t;
+}
+
+torch::Tensor PairClassWeights(const TrainingData& data, double p) {
+  const int64_t k = data.num_classes;
+  if (p == 0 || k < 2) return torch::ones({k});
+  torch::NoGradGuard ng;
+  auto pairs = data.pair_index.accessor<int64_t, 2>();
+  std::vector<double> m(k, 0.0);
+  std::vector<int64_t> n(k, 0);
+  for (int64_t s = 0; s < data.pair_index.size(0); ++s) {
+    if (pairs[s][0] < 0) continue;  // no neutral for this subject
+    const torch::Tensor neutral = data.positions[pairs[s][0]];
+    for (int64_t c = 1; c < k; ++c) {
+      if (pairs[s][c] < 0) continue;
+      m[c] +=
+          Avd(data.positions[pairs[s][c]].unsqueeze(0), neutral.unsqueeze(0))
+              .item<double>();
+      ++n[c];
+    }
+  }
+  double mean = 0;
+  int64_t classes = 0;
+  for (int64_t c = 1; c < k; ++c) {
+    if (n[c] == 0) continue;
+    m[c] /= n[c];
+    mean += m[c];
+    ++classes;
+  }
+  if (classes == 0) return torch::ones({k});
+  mean /= classes;
+  std::vector<float> w(k, 1.0f);
+  double total = 0;
+  for (int64_t c = 0; c < k; ++c) {
+    const double mc = (c == 0 || n[c] == 0 || m[c] <= 0) ? mean : m[c];
+    w[c] = static_cast<float>(std::pow(mc / mean, -p));
+    total += w[c];
+  }
+  for (float& x : w) x = static_cast<float>(x * k / total);
+  return torch::tensor(w);
 }
 
 namespace {
@@ -306,7 +347,11 @@ LossReport Trainer::Step() {
   const torch::Tensor l_adv =
       F::softplus(-Pick(ot, ls)).mean() + F::softplus(-Pick(orr, lx)).mean();
   const torch::Tensor l_feat = (fr - fx).abs().mean() + (ft - fs).abs().mean();
-  const torch::Tensor l_lap = CsrApply(xt_mm, *data_.laplacian).norm(2, 2).mean();
+  const torch::Tensor lap_in = !w.laplacian_of_change        ? xt_mm
+                               : options_.generator.residual ? xt_mm - xr_mm
+                                                             : xt_mm - x_mm;
+  const torch::Tensor l_lap =
+      CsrApply(lap_in, *data_.laplacian).norm(2, 2).mean();
   torch::Tensor g_loss = w.rec * l_rec + w.cyc * l_cyc + w.srec * l_srec +
                          w.adv * l_adv + w.feat * l_feat + w.laplacian * l_lap;
   if (w.pair > 0) {
@@ -321,9 +366,13 @@ LossReport Trainer::Step() {
       // being G(c, s_x).
       const torch::Tensor out =
           options_.generator.residual ? x_mm + xt_mm - xr_mm : xt_mm;
-      const torch::Tensor l_pair = Avd(out.index_select(0, have), truth);
+      const torch::Tensor avd =
+          (out.index_select(0, have) - truth).norm(2, 2).mean(1);  // [B']
+      const torch::Tensor l_pair =
+          (avd * pair_class_weight_.index_select(0, ls.index_select(0, have)))
+              .mean();
       g_loss = g_loss + w.pair * l_pair;
-      r.pair = l_pair.item<double>();
+      r.pair = avd.mean().item<double>();  // unweighted mm, for the log
     }
   }
   g_loss.backward();
@@ -491,9 +540,12 @@ TransferFn Trainer::TransferFunction() {
     const torch::Tensor c = Normalize(c_mm);
     const torch::Tensor s = Normalize(ToTensor(*in.style_face)).unsqueeze(0);
     const torch::Tensor code = g_->content(c);
-    torch::Tensor y = Denormalize(g_->decode(code, g_->style(s)));
+    torch::Tensor y;
     if (options_.generator.residual) {  // as FaceModel: x + G(c, s) - G(c, s_x)
-      y = c_mm + (y - Denormalize(g_->decode(code, g_->style(c))));
+      y = c_mm +
+          g_->decode_change(code, g_->style(s), g_->style(c)) * data_.std;
+    } else {
+      y = Denormalize(g_->decode(code, g_->style(s)));
     }
     y = y.squeeze(0).contiguous();
     g_->train();

@@ -33,11 +33,25 @@ struct LossWeights {
   double feat = 1.0;       // feature matching, L1 on D features (Eq. 9)
   double r1 = 10.0;        // R1 gradient penalty on real samples (Eq. 10)
   double laplacian = 1.0;  // uniform Laplacian of translated meshes, mm
+  // What the Laplacian term smooths. false (the paper): the translated mesh
+  // itself, which also pulls every translation towards a smoother face than
+  // the truth. true: the translation's displacement from the content face
+  // (G(c, s) - G(c, s_x) with residual translation, else G(c, s) - x), so
+  // that only the change of expression is asked to be smooth.
+  bool laplacian_of_change = false;
   // Our extension, 0 = the paper's unpaired objective: AVD in mm between the
   // translation G(x, s) and the content subject's own mesh of the style
   // sample's class, when the training set has it (FaceScape and ict-coupled
   // hold every subject in every expression; CoMA does not).
   double pair = 0.0;
+  // Exponent p of the paired loss's class balance: the term of a sample whose
+  // target class is k is weighted by (m_k / m)^-p, normalized to mean 1 over
+  // the classes, where m_k is class k's mean AVD from the subject's neutral
+  // over the training subjects (mm) and m the mean of m_k (the neutral class
+  // counts as m). 0 = every sample alike; 1 = every class's error counted
+  // relative to its size, so small expressions (eye closing) are not
+  // drowned by large ones.
+  double pair_class_balance = 0.0;
 };
 
 struct TrainOptions {
@@ -99,6 +113,11 @@ absl::StatusOr<TrainingData> MakeTrainingData(
     std::shared_ptr<const NetTopology> topology,
     const std::vector<int>& excluded_classes = {});
 
+// The paired loss's weight per target class for LossWeights::
+// pair_class_balance = p: [classes] float32, mean 1, (m_k / m)^-p up to that
+// normalization; all ones when p = 0 or no subject has a neutral.
+torch::Tensor PairClassWeights(const TrainingData& data, double p);
+
 class Trainer {
  public:
   static absl::StatusOr<std::unique_ptr<Trainer>> Create(TrainingData data,
@@ -142,6 +161,7 @@ class Trainer {
   Generator g_{nullptr};
   Discriminator d_{nullptr};
   std::unique_ptr<torch::optim::Adam> opt_g_, opt_d_;
+  torch::Tensor pair_class_weight_;  // [classes] float32, PairClassWeights()
   int64_t step_ = 0;
   std::mt19937_64 rng_;
 };

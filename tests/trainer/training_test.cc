@@ -2,15 +2,16 @@
 
 #include <torch/torch.h>
 
+#include <algorithm>
+#include <cmath>
 #include <filesystem>
 
 #include "core/data/ict_synth.h"
-#include "core/util/file.h"
 #include "core/topology/hierarchy.h"
 #include "core/topology/spiral.h"
+#include "core/util/file.h"
 #include "gtest/gtest.h"
 #include "tests/testing/test_data.h"
-
 
 namespace facetune {
 namespace {
@@ -71,6 +72,38 @@ TEST(TrainerTest, LossesFallAndStayFinite) {
   EXPECT_LT(logged.back().rec, 0.7 * logged.front().rec)
       << logged.front().rec << " -> " << logged.back().rec;
   EXPECT_EQ(t->step(), 60);
+}
+
+TEST(TrainerTest, PairClassWeightsFollowTheClassesOffsets) {
+  std::unique_ptr<Trainer> t = MakeTrainer(0);
+  const TrainingData& d = t->data();
+  const torch::Tensor ones = PairClassWeights(d, 0.0);
+  EXPECT_TRUE(torch::equal(ones, torch::ones({d.num_classes})));
+  const torch::Tensor w = PairClassWeights(d, 1.0);
+  ASSERT_EQ(w.size(0), d.num_classes);
+  EXPECT_NEAR(w.mean().item<double>(), 1.0, 1e-5);
+  // Each expression's mean offset from the subject's neutral (mm): the
+  // weights at p = 1 are inversely proportional to it.
+  auto pairs = d.pair_index.accessor<int64_t, 2>();
+  std::vector<double> m(d.num_classes, 0.0);
+  for (int64_t c = 1; c < d.num_classes; ++c) {
+    for (int64_t s = 0; s < d.pair_index.size(0); ++s) {
+      m[c] += (d.positions[pairs[s][c]] - d.positions[pairs[s][0]])
+                  .norm(2, 1)
+                  .mean()
+                  .item<double>() /
+              d.pair_index.size(0);
+    }
+  }
+  const auto largest = std::max_element(m.begin() + 1, m.end()) - m.begin();
+  const auto smallest = std::min_element(m.begin() + 1, m.end()) - m.begin();
+  ASSERT_GT(m[largest], 2 * m[smallest]);
+  EXPECT_NEAR(w[smallest].item<double>() / w[largest].item<double>(),
+              m[largest] / m[smallest], 1e-3 * m[largest] / m[smallest]);
+  // p = 0.5: the square root of that ratio.
+  const torch::Tensor half = PairClassWeights(d, 0.5);
+  EXPECT_NEAR(half[smallest].item<double>() / half[largest].item<double>(),
+              std::sqrt(m[largest] / m[smallest]), 1e-3);
 }
 
 TEST(TrainerTest, CheckpointResumesExactly) {
