@@ -179,7 +179,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Run(
   pool_.Submit([this, rpc, start, context, reactor,
                 admission = std::move(admission),
                 body = std::forward<Body>(body)]() mutable {
-    CallStats stats{metrics_};
+    CallStats stats{metrics_, rpc};
     absl::Status status = CheckAlive(context);
     if (status.ok()) status = body(stats);
     if (status.code() == absl::StatusCode::kInternal ||
@@ -211,7 +211,9 @@ grpc::ServerUnaryReactor* FaceTuneService::Encode(
                          DecodeMeshes(*m, request->meshes(), "meshes",
                                       options_.max_mesh_bytes, stats));
         RETURN_IF_ERROR(CheckAlive(context));
-        ASSIGN_OR_RETURN(const facetune::Codes codes, m->model->Encode(faces));
+        ASSIGN_OR_RETURN(
+            const facetune::Codes codes,
+            TimedModelCall(stats, [&] { return m->model->Encode(faces); }));
         for (size_t i = 0; i < codes.content.size(); ++i) {
           v1::Codes* c = response->add_codes();
           c->mutable_content()->Add(codes.content[i].begin(),
@@ -244,8 +246,9 @@ grpc::ServerUnaryReactor* FaceTuneService::Decode(
           codes.style.push_back(std::move(c.style));
         }
         RETURN_IF_ERROR(CheckAlive(context));
-        ASSIGN_OR_RETURN(const std::vector<Positions> faces,
-                         m->model->Decode(codes));
+        ASSIGN_OR_RETURN(
+            const std::vector<Positions> faces,
+            TimedModelCall(stats, [&] { return m->model->Decode(codes); }));
         return EncodeMeshes(*m, faces, enc, response->mutable_meshes(), stats);
       });
 }
@@ -296,9 +299,10 @@ grpc::ServerUnaryReactor* FaceTuneService::Transfer(
                          Neutral(*m, request->neutral(), alpha,
                                  options_.max_mesh_bytes, stats));
         RETURN_IF_ERROR(CheckAlive(context));
-        ASSIGN_OR_RETURN(
-            const FacesWithCodes out,
-            m->model->TransferWithCodes(contents, style, alpha, neutral));
+        ASSIGN_OR_RETURN(const FacesWithCodes out, TimedModelCall(stats, [&] {
+                           return m->model->TransferWithCodes(contents, style,
+                                                              alpha, neutral);
+                         }));
         if (request->return_codes()) {
           for (size_t i = 0; i < out.codes.content.size(); ++i) {
             v1::Codes* c = response->add_codes();
@@ -331,7 +335,9 @@ grpc::ServerUnaryReactor* FaceTuneService::Neutralize(
                                  options_.max_mesh_bytes, stats));
         RETURN_IF_ERROR(CheckAlive(context));
         ASSIGN_OR_RETURN(const std::vector<Positions> out,
-                         m->model->Neutralize(faces, neutral));
+                         TimedModelCall(stats, [&] {
+                           return m->model->Neutralize(faces, neutral);
+                         }));
         return EncodeMeshes(*m, out, enc, response->mutable_meshes(), stats);
       });
 }
@@ -401,8 +407,10 @@ grpc::ServerUnaryReactor* FaceTuneService::Interpolate(
         }
         const std::vector<float> t(request->t().begin(), request->t().end());
         RETURN_IF_ERROR(CheckAlive(context));
-        ASSIGN_OR_RETURN(const std::vector<Positions> out,
-                         m->model->Interpolate(ends[0], ends[1], t, space));
+        ASSIGN_OR_RETURN(
+            const std::vector<Positions> out, TimedModelCall(stats, [&] {
+              return m->model->Interpolate(ends[0], ends[1], t, space);
+            }));
         return EncodeMeshes(*m, out, enc, response->mutable_meshes(), stats);
       });
 }
@@ -433,8 +441,9 @@ grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
                                  options_.max_mesh_bytes, stats));
         RETURN_IF_ERROR(CheckAlive(context));
         ASSIGN_OR_RETURN(
-            const std::vector<Positions> out,
-            m->model->GenerateRig(face, expressions, alpha, neutral));
+            const std::vector<Positions> out, TimedModelCall(stats, [&] {
+              return m->model->GenerateRig(face, expressions, alpha, neutral);
+            }));
         if (expressions.empty()) expressions = m->model->expressions();
         google::protobuf::RepeatedPtrField<v1::Mesh> meshes;
         RETURN_IF_ERROR(EncodeMeshes(*m, out, enc, &meshes, stats));

@@ -33,6 +33,9 @@ class Metrics {
                             int64_t mesh_bytes_out) = 0;
   // One Draco mesh decoded or encoded in `seconds` (failures included).
   virtual void CodecTime(CodecOp op, double seconds) = 0;
+  // The model computation of one `rpc` call (the FaceModel method alone, no
+  // decoding or encoding) took `seconds` (failures included).
+  virtual void ModelTime(absl::string_view rpc, double seconds) = 0;
   // The models loaded now: called once when the server starts and after
   // every repository swap.
   virtual void ModelsLoaded(const ModelRepository::Snapshot& snapshot) = 0;
@@ -45,6 +48,7 @@ class NoMetrics final : public Metrics {
   void CallFinished(absl::string_view, absl::StatusCode, double, int64_t,
                     int64_t) override {}
   void CodecTime(CodecOp, double) override {}
+  void ModelTime(absl::string_view, double) override {}
   void ModelsLoaded(const ModelRepository::Snapshot&) override {}
 };
 

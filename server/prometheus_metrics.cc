@@ -66,6 +66,11 @@ PrometheusMetrics::PrometheusMetrics()
                  .Register(*registry_)),
       decode_(codec_.Add({{"op", "decode"}}, CodecBuckets())),
       encode_(codec_.Add({{"op", "encode"}}, CodecBuckets())),
+      model_time_(prometheus::BuildHistogram()
+                      .Name("facetune_model_duration_seconds")
+                      .Help("time of the model computation of one call (no "
+                            "decoding or encoding), by method")
+                      .Register(*registry_)),
       models_loaded_(prometheus::BuildGauge()
                          .Name("facetune_models_loaded")
                          .Help("model versions loaded")
@@ -94,6 +99,7 @@ PrometheusMetrics::RpcSeries PrometheusMetrics::MakeRpcSeries(
   s.latency = &latency_.Add({{"rpc", rpc}}, LatencyBuckets());
   s.bytes_in = &bytes_in_.Add({{"rpc", rpc}});
   s.bytes_out = &bytes_out_.Add({{"rpc", rpc}});
+  s.model_time = &model_time_.Add({{"rpc", rpc}}, LatencyBuckets());
   return s;
 }
 
@@ -116,6 +122,13 @@ void PrometheusMetrics::CallFinished(absl::string_view rpc,
 
 void PrometheusMetrics::CodecTime(CodecOp op, double seconds) {
   (op == CodecOp::kDecode ? decode_ : encode_).Observe(seconds);
+}
+
+void PrometheusMetrics::ModelTime(absl::string_view rpc, double seconds) {
+  const auto it = rpcs_.find(rpc);
+  const RpcSeries s =
+      it != rpcs_.end() ? it->second : MakeRpcSeries(std::string(rpc));
+  s.model_time->Observe(seconds);
 }
 
 void PrometheusMetrics::ModelsLoaded(

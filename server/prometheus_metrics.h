@@ -11,6 +11,7 @@
 //   facetune_mesh_received_bytes_total{rpc}         counter
 //   facetune_mesh_sent_bytes_total{rpc}             counter
 //   facetune_codec_duration_seconds{op}             histogram (decode|encode)
+//   facetune_model_duration_seconds{rpc}            histogram (the model alone)
 //   facetune_models_loaded                          gauge
 //   facetune_model_info{name,version}               gauge, always 1
 //   facetune_model_load_seconds{name,version}       gauge
@@ -51,6 +52,7 @@ class PrometheusMetrics final : public Metrics {
                     double seconds, int64_t mesh_bytes_in,
                     int64_t mesh_bytes_out) override;
   void CodecTime(CodecOp op, double seconds) override;
+  void ModelTime(absl::string_view rpc, double seconds) override;
   void ModelsLoaded(const ModelRepository::Snapshot& snapshot) override;
 
   // Every series, in the Prometheus text exposition format.
@@ -66,6 +68,7 @@ class PrometheusMetrics final : public Metrics {
   prometheus::Family<prometheus::Histogram>& codec_;
   prometheus::Histogram& decode_;
   prometheus::Histogram& encode_;
+  prometheus::Family<prometheus::Histogram>& model_time_;
   prometheus::Gauge& models_loaded_;
   prometheus::Family<prometheus::Gauge>& model_info_;
   prometheus::Family<prometheus::Gauge>& model_load_;
@@ -76,6 +79,7 @@ class PrometheusMetrics final : public Metrics {
     prometheus::Histogram* latency = nullptr;
     prometheus::Counter* bytes_in = nullptr;
     prometheus::Counter* bytes_out = nullptr;
+    prometheus::Histogram* model_time = nullptr;
   };
   RpcSeries MakeRpcSeries(const std::string& rpc);
   // Every method of facetune.v1.FaceTune; immutable after construction.

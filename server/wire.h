@@ -26,9 +26,23 @@ double SecondsSince(std::chrono::steady_clock::time_point start);
 // What one call decoded and encoded, for Metrics (not owned).
 struct CallStats {
   Metrics* metrics;
+  const char* rpc;  // method name, e.g. "Transfer"
   int64_t bytes_in = 0;
   int64_t bytes_out = 0;
 };
+
+// Runs `model_call` (one FaceModel method) and records its duration as the
+// call's model time.
+template <typename F>
+auto TimedModelCall(CallStats& stats, F&& model_call) -> decltype(model_call()) {
+  const auto start = std::chrono::steady_clock::now();
+  auto result = model_call();
+  stats.metrics->ModelTime(
+      stats.rpc, std::chrono::duration<double>(
+                     std::chrono::steady_clock::now() - start)
+                     .count());
+  return result;
+}
 
 // "the template of model 'ict' version 3: 6706 vertices, 13380 triangles"
 std::string TopologyName(const LoadedModel& m);

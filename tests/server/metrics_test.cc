@@ -226,6 +226,19 @@ TEST(ServerPrometheusMetricsTest, ServiceCallsModelsAndCodecAreReported) {
   EXPECT_EQ(
       PromSample(text, "facetune_codec_duration_seconds_count{op=\"encode\"}"),
       1);
+  // The model ran once (the bad request failed before it), for part of the
+  // call's time.
+  EXPECT_EQ(
+      PromSample(text,
+                 "facetune_model_duration_seconds_count{rpc=\"Transfer\"}"),
+      1);
+  EXPECT_GT(
+      PromSample(text, "facetune_model_duration_seconds_sum{rpc=\"Transfer\"}"),
+      0);
+  EXPECT_LT(
+      PromSample(text, "facetune_model_duration_seconds_sum{rpc=\"Transfer\"}"),
+      PromSample(text,
+                 "facetune_request_duration_seconds_sum{rpc=\"Transfer\"}"));
   EXPECT_EQ(PromSample(text, "facetune_inflight_requests"), 0);
 
   // A reload that removes version 1 drops its series.
