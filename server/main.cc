@@ -86,6 +86,13 @@ int main(int argc, char** argv) {
   // docs/benchmarks.md "Service"): kernel time 29.9% -> 4.7%, server CPU per
   // call 6.2 -> 4.2 ms (4.6 -> 3.9 ms in a second run), RSS unchanged.
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  // One malloc arena for every thread. The model runs on worker threads, and
+  // a per-thread arena made the same FaceModel::Transfer ~45% slower than on
+  // the main thread (4.54 -> 6.66 ms p50 at 1 thread, back to 4.87 ms with
+  // one arena; docs/benchmarks.md "Service"): its tensors' memory went back
+  // to the kernel and was faulted in again. The arena lock costs nothing
+  // next to a model call.
+  mallopt(M_ARENA_MAX, 1);
 
   sigset_t signals;
   sigemptyset(&signals);
