@@ -147,6 +147,12 @@ int main(int argc, char** argv) {
                         "Weight of the paired transfer loss, 0 = the paper's "
                         "unpaired objective (overrides the preset)");
   train_cmd
+      ->add_option("--expression-basis", train.expression_basis,
+                   "The linear path's expression basis: pca (global modes "
+                   "of the offsets) or classes (the classes' mean offsets "
+                   "first, then PCA of the rest) (overrides the preset)")
+      ->check(CLI::IsMember({"pca", "classes"}));
+  train_cmd
       ->add_option("--laplacian-weight", train.laplacian_weight,
                    "Weight of the Laplacian smoothing term, mm "
                    "(overrides the preset)")

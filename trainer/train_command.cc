@@ -42,6 +42,7 @@ nlohmann::json ConfigJson(const TrainOptions& o, const TrainCommandOptions& c) {
   j["identity_frames"] = o.generator.identity_frames;
   j["identity_frames_level"] = o.generator.identity_frames_level;
   j["residual"] = o.generator.residual;
+  j["expression_basis"] = o.class_expression_basis ? "classes" : "pca";
   j["lr_final_fraction"] = o.lr_final_fraction;
   j["batch"] = o.batch;
   j["steps"] = o.steps;
@@ -129,6 +130,9 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
   if (options.pair_weight >= 0) train.weights.pair = options.pair_weight;
   if (options.laplacian_weight >= 0)
     train.weights.laplacian = options.laplacian_weight;
+  if (!options.expression_basis.empty()) {
+    train.class_expression_basis = options.expression_basis == "classes";
+  }
   if (!options.laplacian_target.empty()) {
     train.weights.laplacian_of_change = options.laplacian_target == "change";
   }

@@ -30,6 +30,7 @@ struct TrainCommandOptions {
   double pair_class_balance = -1;  // exponent p; < 0: the preset's
   double laplacian_weight = -1;    // < 0: the preset's
   std::string laplacian_target;    // "mesh" or "change"; empty: the preset's
+  std::string expression_basis;    // "pca" or "classes"; empty: the preset's
   double adv_weight = -1;
   double feat_weight = -1;
   double lr_final_fraction = -1;

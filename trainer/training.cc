@@ -263,8 +263,31 @@ std::pair<torch::Tensor, torch::Tensor> Trainer::LinearBases() const {
     offsets = offsets.index_select(
         0, (data_.labels.index_select(0, rows) != 0).nonzero().view({-1}));
   }
+  const int64_t style_dim = options_.generator.style_dim;
+  if (options_.class_expression_basis && has_neutral) {
+    std::vector<torch::Tensor> means;  // [3V] each
+    for (int64_t k = 1; k < data_.num_classes &&
+                        static_cast<int64_t>(means.size()) < style_dim;
+         ++k) {
+      const torch::Tensor idx = (data_.labels == k).nonzero().view({-1});
+      if (idx.size(0) == 0) continue;
+      const torch::Tensor own = neutral.index_select(
+          0, data_.subjects.index_select(0, idx));
+      means.push_back(
+          (all.index_select(0, idx) - all.index_select(0, own)).mean(0));
+    }
+    const torch::Tensor cm = torch::stack(means);  // [k, 3V]
+    // What the class means leave of the offsets (least squares), for the
+    // remaining dimensions.
+    const torch::Tensor coef = torch::linalg_solve(
+        cm.matmul(cm.t()), cm.matmul(offsets.t()));  // [k, n]
+    const torch::Tensor rest = offsets - coef.t().matmul(cm);
+    const int64_t left = style_dim - cm.size(0);
+    if (left <= 0) return {identity, cm.contiguous()};
+    return {identity, torch::cat({cm, Modes(rest, left, /*centre=*/false)})};
+  }
   // Offsets are not centred: their mean is part of every expression.
-  return {identity, Modes(offsets, options_.generator.style_dim, /*centre=*/false)};
+  return {identity, Modes(offsets, style_dim, /*centre=*/false)};
 }
 
 torch::Tensor Trainer::Normalize(const torch::Tensor& mm) const {

@@ -76,6 +76,11 @@ struct TrainOptions {
   std::string checkpoint_path;   // empty: none
   std::string csv_path;          // empty: none
   int eval_triplets = 5;         // per expression for periodic evaluation
+  // The linear path's expression basis (GeneratorOptions::linear_path).
+  // false: PCA of the offsets from each subject's neutral (global modes).
+  // true: first the classes' mean offsets, each local to its expression,
+  // then PCA of what they leave; needs each subject's neutral (else PCA).
+  bool class_expression_basis = false;
 };
 
 // Mean losses of the last logged window.

@@ -31,10 +31,12 @@ const Dataset& Data() {
   return *ds;
 }
 
-std::unique_ptr<Trainer> MakeTrainer(int64_t steps, bool ours = false) {
+std::unique_ptr<Trainer> MakeTrainer(int64_t steps, bool ours = false,
+                                     bool class_basis = false) {
   auto opt = PresetOptions("smoke");
   EXPECT_TRUE(opt.ok());
   opt->steps = steps;
+  opt->class_expression_basis = class_basis;
   opt->log_every = 5;
   if (ours) {  // the default preset's extensions at smoke size
     opt->generator.linear_path = true;
@@ -104,6 +106,35 @@ TEST(TrainerTest, PairClassWeightsFollowTheClassesOffsets) {
   const torch::Tensor half = PairClassWeights(d, 0.5);
   EXPECT_NEAR(half[smallest].item<double>() / half[largest].item<double>(),
               std::sqrt(m[largest] / m[smallest]), 1e-3);
+}
+
+TEST(TrainerTest, ClassExpressionBasisStartsWithTheClassMeanOffsets) {
+  // style_dim 4 at this size: the linear expression basis is the mean
+  // offsets of classes 1..4 (normalized), in order.
+  std::unique_ptr<Trainer> t = MakeTrainer(0, /*ours=*/true, /*class_basis=*/true);
+  const TrainingData& d = t->data();
+  torch::Tensor lin_s;
+  for (const auto& b : t->generator()->named_buffers()) {
+    if (b.key() == "lin_s") lin_s = b.value();
+  }
+  ASSERT_TRUE(lin_s.defined());
+  ASSERT_EQ(lin_s.size(1), 4);
+  auto pairs = d.pair_index.accessor<int64_t, 2>();
+  for (int64_t k = 1; k <= 4; ++k) {
+    torch::Tensor mean = torch::zeros_like(d.positions[0]);
+    for (int64_t s = 0; s < d.pair_index.size(0); ++s) {
+      mean += (d.positions[pairs[s][k]] - d.positions[pairs[s][0]]) / d.std;
+    }
+    mean /= d.pair_index.size(0);
+    const torch::Tensor column = lin_s.select(1, k - 1).view({-1, 3});
+    EXPECT_TRUE(torch::allclose(column, mean, 1e-4, 1e-4))
+        << k << ": " << (column - mean).abs().max().item<float>();
+  }
+  // The PCA basis is another one.
+  std::unique_ptr<Trainer> pca = MakeTrainer(0, /*ours=*/true);
+  for (const auto& b : pca->generator()->named_buffers()) {
+    if (b.key() == "lin_s") EXPECT_FALSE(torch::allclose(b.value(), lin_s));
+  }
 }
 
 TEST(TrainerTest, CheckpointResumesExactly) {
