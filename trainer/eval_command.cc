@@ -86,6 +86,23 @@ absl::Status RunEval(const EvalCommandOptions& options) {
                    EvaluateTransfer(ds, triplets, relative_transfer,
                                     &relative.transfer_still));
   relative.has_transfer_still = true;
+  // And keeping the source's support (TransferRelative's support_mm).
+  MethodReport support;
+  support.name =
+      absl::StrFormat("%s, relative with the source's support (%g mm)",
+                      net.name, options.support_mm);
+  if (options.support_mm > 0) {
+    const TransferFn support_transfer =
+        [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
+      return One(model->TransferRelative({*in.content_neutral}, *in.style_face,
+                                         *in.style_neutral, 1.0f,
+                                         options.support_mm));
+    };
+    ASSIGN_OR_RETURN(support.transfer,
+                     EvaluateTransfer(ds, triplets, support_transfer,
+                                      &support.transfer_still));
+    support.has_transfer_still = true;
+  }
   // By class name: the class's mean style code, no source face at all (what
   // the service's Transfer with style.expression and GenerateRig do).
   // Only when the model knows every class of the dataset by name.
@@ -116,7 +133,15 @@ absl::Status RunEval(const EvalCommandOptions& options) {
       "relative to the source's neutral: E_transfer %.4f mm (ratio %.3f)\n",
       relative.transfer.overall,
       relative.transfer.overall / offset.transfer.overall);
+  if (options.support_mm > 0) {
+    std::cout << absl::StrFormat(
+        "relative with the source's support (%g mm): E_transfer %.4f mm "
+        "(ratio %.3f)\n",
+        options.support_mm, support.transfer.overall,
+        support.transfer.overall / offset.transfer.overall);
+  }
   std::vector<MethodReport> methods = {net, relative};
+  if (options.support_mm > 0) methods.push_back(support);
   if (classes_known) methods.push_back(by_class);
   methods.push_back(offset);
   if (options.deformation_transfer) {

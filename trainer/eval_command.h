@@ -24,6 +24,9 @@ struct EvalCommandOptions {
   int threads = 2;
   int error_map_rows = 4;
   bool deformation_transfer = true;  // also score deformation transfer (slower)
+  // TransferRelative's support threshold (mm) for the "relative, with the
+  // source's support" column; 0 leaves the column out.
+  float support_mm = 0.2f;
   std::string command_line;
 };
 

@@ -220,6 +220,12 @@ int main(int argc, char** argv) {
                         "Transfer triplets per expression")
       ->capture_default_str();
   evalm_cmd->add_option("--threads", evalm.threads, "Threads")->capture_default_str();
+  evalm_cmd
+      ->add_option("--support-mm", evalm.support_mm,
+                   "Also score TransferRelative keeping the source's "
+                   "support with this threshold (mm; 0: skip)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   bool evalm_no_dt = false;
   evalm_cmd->add_flag("--no-deformation-transfer", evalm_no_dt,
                       "Skip the deformation-transfer baseline (slower)");

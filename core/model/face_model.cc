@@ -464,18 +464,14 @@ absl::StatusOr<FacesWithCodes> FaceModel::TransferWithCodes(
       });
 }
 
-absl::StatusOr<std::vector<Positions>> FaceModel::TransferRelative(
-    const std::vector<Positions>& content_faces, const Positions& source_face,
-    const Positions& source_neutral, float alpha) const {
-  const State& s = *state_;
-  RETURN_IF_ERROR(CheckFaces(s, content_faces));
-  RETURN_IF_ERROR(CheckFace(s, source_face, "source face"));
-  RETURN_IF_ERROR(CheckFace(s, source_neutral, "source neutral face"));
-  if (!std::isfinite(alpha)) {
-    return absl::InvalidArgumentError("alpha must be finite");
-  }
+namespace {
+
+// TransferRelative without the checks and the support.
+absl::StatusOr<std::vector<Positions>> TranslateRelative(
+    const State& s, const std::vector<Positions>& content_faces,
+    const Positions& source_face, const Positions& source_neutral,
+    float alpha) {
   const int64_t n = static_cast<int64_t>(content_faces.size());
-  if (n == 0) return std::vector<Positions>{};
   return Guarded(
       absl::StatusCode::kInternal, "TransferRelative",
       [&]() -> absl::StatusOr<std::vector<Positions>> {
@@ -493,6 +489,40 @@ absl::StatusOr<std::vector<Positions>> FaceModel::TransferRelative(
         const at::Tensor code = (own + change).contiguous();
         return Translate(s, Pointers(content_faces), xc, content, code, own);
       });
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<Positions>> FaceModel::TransferRelative(
+    const std::vector<Positions>& content_faces, const Positions& source_face,
+    const Positions& source_neutral, float alpha, float support_mm) const {
+  const State& s = *state_;
+  RETURN_IF_ERROR(CheckFaces(s, content_faces));
+  RETURN_IF_ERROR(CheckFace(s, source_face, "source face"));
+  RETURN_IF_ERROR(CheckFace(s, source_neutral, "source neutral face"));
+  if (!std::isfinite(alpha)) {
+    return absl::InvalidArgumentError("alpha must be finite");
+  }
+  if (!std::isfinite(support_mm) || support_mm < 0) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "support_mm must be finite and >= 0 (0 = off), got ", support_mm));
+  }
+  const int64_t n = static_cast<int64_t>(content_faces.size());
+  if (n == 0) return std::vector<Positions>{};
+  ASSIGN_OR_RETURN(
+      std::vector<Positions> out,
+      TranslateRelative(s, content_faces, source_face, source_neutral, alpha));
+  if (support_mm > 0) {
+    // [V] float32: how much of the translation's change each vertex keeps.
+    const Eigen::ArrayXf keep =
+        ((source_face - source_neutral).rowwise().norm().array() / support_mm)
+            .min(1.0f);
+    for (size_t i = 0; i < out.size(); ++i) {
+      const Positions& x = content_faces[i];
+      out[i] = x + ((out[i] - x).array().colwise() * keep).matrix();
+    }
+  }
+  return out;
 }
 
 absl::StatusOr<std::vector<Positions>> FaceModel::Neutralize(

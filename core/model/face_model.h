@@ -67,6 +67,9 @@ struct FacesWithCodes {
 
 class FaceModel {
  public:
+  // TransferRelative's support threshold measured on ict-coupled (mm).
+  static constexpr float kDefaultSupportMm = 0.2f;
+
   // Checks the bundle (ValidateBundle), decodes its hierarchy and spirals
   // and checks them against the template and the architecture, builds the
   // Generator and loads its weights, comparing every parameter's shape.
@@ -130,9 +133,19 @@ class FaceModel {
   // source's identity cancels in the difference. For a neutral content face
   // this puts the source's expression on it; on an expressive one it adds to
   // its expression. docs/results.md measures it against Transfer.
+  //
+  // support_mm > 0 (mm; 0 = off) keeps the source's support: each output
+  // vertex v moves from its content face by w_v times the translation's
+  // change, w_v = min(1, |source_face_v - source_neutral_v| / support_mm),
+  // so that what the source expression leaves still (a closed eye does not
+  // move the chin) stays still on every target. Same topology means the same
+  // vertex is the same anatomical point; choose support_mm above the
+  // source's registration noise. kDefaultSupportMm is the evaluated choice
+  // (docs/results.md). InvalidArgument when negative or not finite.
   absl::StatusOr<std::vector<Positions>> TransferRelative(
       const std::vector<Positions>& content_faces, const Positions& source_face,
-      const Positions& source_neutral, float alpha = 1.0f) const;
+      const Positions& source_neutral, float alpha = 1.0f,
+      float support_mm = 0.0f) const;
   // decode(content(face), s_neutral) for each face, s_neutral from `neutral`.
   absl::StatusOr<std::vector<Positions>> Neutralize(
       const std::vector<Positions>& faces, const NeutralSource& neutral) const;

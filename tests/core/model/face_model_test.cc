@@ -575,5 +575,40 @@ TEST_F(FaceModelTest, TransferRelativeAddsTheSourcesChangeOfStyle) {
   EXPECT_TRUE(none->empty());
 }
 
+TEST_F(FaceModelTest, TransferRelativeKeepsTheSourcesSupport) {
+  const Positions& x = faces()[1];
+  const Positions& src_neutral = faces()[6];
+  // A source that moves only its first 500 vertices: by 1 mm, and the next
+  // 100 by 0.05 mm.
+  Positions src = src_neutral;
+  src.topRows(500).col(2).array() += 1.0f;
+  src.middleRows(500, 100).col(2).array() += 0.05f;
+  const float tau = 0.2f;
+  auto plain = model().TransferRelative({x}, src, src_neutral);
+  auto kept = model().TransferRelative({x}, src, src_neutral, 1.0f, tau);
+  ASSERT_TRUE(plain.ok() && kept.ok()) << kept.status();
+  const Positions& p = (*plain)[0];
+  const Positions& k = (*kept)[0];
+  // Moved by >= tau: the plain translation.
+  EXPECT_LE(MaxDiff(k.topRows(500), p.topRows(500)), 1e-5);
+  // Moved by 0.05 mm = tau / 4: a quarter of the change.
+  const Positions quarter =
+      x.middleRows(500, 100) +
+      0.25f * (p.middleRows(500, 100) - x.middleRows(500, 100));
+  // (float rounding of the 0.05 mm offset on ~100 mm coordinates)
+  EXPECT_LE(MaxDiff(k.middleRows(500, 100), quarter), 2e-4);
+  // Left still by the source: exactly the content face.
+  const int64_t rest = x.rows() - 600;
+  EXPECT_EQ(MaxDiff(k.bottomRows(rest), x.bottomRows(rest)), 0.0);
+  // ... where the plain translation moves it.
+  EXPECT_GT(MaxDiff(p.bottomRows(rest), x.bottomRows(rest)), 1e-3);
+  for (float bad : {-0.1f, std::nanf(""), INFINITY}) {
+    auto status = model().TransferRelative({x}, src, src_neutral, 1.0f, bad);
+    EXPECT_EQ(status.status().code(), absl::StatusCode::kInvalidArgument);
+    EXPECT_NE(status.status().message().find("support_mm"), std::string::npos)
+        << status.status();
+  }
+}
+
 }  // namespace
 }  // namespace facetune
