@@ -322,6 +322,12 @@ absl::Status RunTransfer(FaceTuneClient& client,
         "transfer: give exactly one of --expression, --style-mesh and "
         "--style-code");
   }
+  if ((!command.style_neutral.empty() || command.support_mm.has_value()) &&
+      command.style_mesh.empty()) {
+    return absl::InvalidArgumentError(
+        "transfer: --style-neutral and --support-mm need --style-mesh (the "
+        "source's expression; --style-neutral is the same person at rest)");
+  }
   v1::TransferRequest request;
   *request.mutable_model() = Ref(command.model);
   Triangles triangles;
@@ -331,6 +337,16 @@ absl::Status RunTransfer(FaceTuneClient& client,
   v1::Style* style = request.mutable_style();
   if (!command.expression.empty()) {
     style->set_expression(command.expression);
+  } else if (!command.style_mesh.empty() && !command.style_neutral.empty()) {
+    v1::StyleChange* change = style->mutable_change();
+    ASSIGN_OR_RETURN(*change->mutable_face()->mutable_draco(),
+                     client.ReadWireMesh(command.style_mesh, request.model()));
+    ASSIGN_OR_RETURN(
+        *change->mutable_neutral()->mutable_draco(),
+        client.ReadWireMesh(command.style_neutral, request.model()));
+    if (command.support_mm.has_value()) {
+      change->set_support_mm(*command.support_mm);
+    }
   } else if (!command.style_mesh.empty()) {
     ASSIGN_OR_RETURN(*style->mutable_mesh()->mutable_draco(),
                      client.ReadWireMesh(command.style_mesh, request.model()));

@@ -113,6 +113,11 @@ struct TransferCommand {
   // Exactly one style source:
   std::string expression;  // a class of the model
   std::string style_mesh;  // a face making the expression
+  // With style_mesh: that person's neutral face; transfers the change from
+  // it to style_mesh (Style.change) with this support threshold (mm; unset:
+  // the server's default).
+  std::string style_neutral;
+  std::optional<float> support_mm;
   std::string style_code;  // a codes file (style of entry style_code_index)
   int style_code_index = 0;
   std::optional<float> alpha;  // unset: 1

@@ -319,6 +319,18 @@ int main(int argc, char** argv) {
                            "expression class (see models --model NAME)");
   transfer_cmd->add_option("--style-mesh", transfer.style_mesh,
                            "copy the expression of this face");
+  transfer_cmd->add_option(
+      "--style-neutral", transfer.style_neutral,
+      "with --style-mesh: the same person's neutral face; transfers the "
+      "change from it (most accurate; keeps the source's support)");
+  float transfer_support = 0.2f;
+  CLI::Option* transfer_support_opt =
+      transfer_cmd
+          ->add_option("--support-mm", transfer_support,
+                       "with --style-neutral: vertices the source moved less "
+                       "than this (mm) move proportionally less; 0: off "
+                       "(default: the server's, 0.2)")
+          ->check(CLI::NonNegativeNumber);
   transfer_cmd->add_option("--style-code", transfer.style_code,
                            "use the style of a codes file (see encode)");
   transfer_cmd
@@ -512,6 +524,8 @@ int main(int argc, char** argv) {
     transfer.model = conn.model;
     transfer.output_options = conn.output;
     if (transfer_alpha_opt->count() > 0) transfer.alpha = transfer_alpha;
+    if (transfer_support_opt->count() > 0)
+      transfer.support_mm = transfer_support;
     status = fc::RunTransfer(client, transfer);
   } else if (cmd == neutralize_cmd) {
     neutralize.model = conn.model;

@@ -145,7 +145,7 @@ FaceTuneService::FaceTuneService(const ModelRepository* repository,
     : repository_(repository),
       options_(std::move(options)),
       metrics_(metrics != nullptr ? metrics : &no_metrics_),
-      pool_(options_.workers) {}
+      pool_(options_.workers, options_.worker_init) {}
 
 void FaceTuneService::StartDraining() { draining_.store(true); }
 
@@ -290,10 +290,26 @@ grpc::ServerUnaryReactor* FaceTuneService::Transfer(
           case v1::Style::kExpression:
             style = StyleFromClass{s.expression()};
             break;
+          case v1::Style::kChange: {
+            StyleFromChange change;
+            ASSIGN_OR_RETURN(
+                change.face,
+                DecodeMesh(*m, s.change().face(), "style.change.face",
+                           options_.max_mesh_bytes, stats));
+            ASSIGN_OR_RETURN(
+                change.neutral,
+                DecodeMesh(*m, s.change().neutral(), "style.change.neutral",
+                           options_.max_mesh_bytes, stats));
+            if (s.change().support_set_case() == v1::StyleChange::kSupportMm) {
+              change.support_mm = s.change().support_mm();
+            }
+            style = std::move(change);
+            break;
+          }
           default:
             return absl::InvalidArgumentError(
-                "style is required: set style.mesh, style.code or "
-                "style.expression");
+                "style is required: set style.mesh, style.code, "
+                "style.expression or style.change");
         }
         ASSIGN_OR_RETURN(NeutralSource neutral,
                          Neutral(*m, request->neutral(), alpha,

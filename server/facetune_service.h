@@ -26,6 +26,7 @@
 
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <string>
 
 #include "absl/status/status.h"
@@ -46,6 +47,10 @@ struct FaceTuneServiceOptions {
   int64_t max_mesh_bytes = int64_t{64} << 20;
   // Threads that run admitted calls (decode, model, encode), >= 1.
   int workers = 2;
+  // Run once on each worker thread before its first call (may be empty):
+  // facetune-server sets libtorch's intra-op threads there, since OpenMP's
+  // thread count is per thread and workers would otherwise use the default.
+  std::function<void()> worker_init;
   // When not empty, every call must carry "authorization: Bearer <token>"
   // with this token, or it fails with UNAUTHENTICATED (server/auth.h).
   std::string bearer_token;

@@ -273,6 +273,11 @@ int main(int argc, char** argv) {
   }
   so.service.max_inflight = f.max_inflight;
   so.service.workers = counts.workers;
+  // OpenMP's thread count is per thread: at::set_num_threads above set the
+  // main thread's; the workers, which run the model, need it too.
+  so.service.worker_init = [threads = counts.threads] {
+    at::set_num_threads(threads);
+  };
   auto server = facetune::server::Server::Start(repo->get(), so, &metrics);
   if (!server.ok()) {
     LOG(ERROR) << server.status();

@@ -4,10 +4,13 @@
 
 namespace facetune::server {
 
-WorkerPool::WorkerPool(int threads) {
+WorkerPool::WorkerPool(int threads, std::function<void()> thread_init)
+    : thread_init_(std::move(thread_init)) {
   if (threads < 1) threads = 1;
   threads_.reserve(threads);
-  for (int i = 0; i < threads; ++i) threads_.emplace_back([this] { Loop(); });
+  for (int i = 0; i < threads; ++i) {
+    threads_.emplace_back([this] { Loop(thread_init_); });
+  }
 }
 
 WorkerPool::~WorkerPool() {
@@ -27,7 +30,8 @@ void WorkerPool::Submit(std::function<void()> task) {
   cv_.notify_one();
 }
 
-void WorkerPool::Loop() {
+void WorkerPool::Loop(const std::function<void()>& thread_init) {
+  if (thread_init) thread_init();
   for (;;) {
     std::function<void()> task;
     {

@@ -19,7 +19,11 @@ namespace facetune::server {
 
 class WorkerPool {
  public:
-  explicit WorkerPool(int threads);  // at least one thread
+  // At least one thread; each runs `thread_init` (may be empty) once before
+  // its first task, e.g. to set per-thread compute settings (OpenMP's thread
+  // count is one: libtorch's at::set_num_threads only sets the calling
+  // thread's).
+  explicit WorkerPool(int threads, std::function<void()> thread_init = {});
   // Runs the tasks already queued, then joins the threads.
   ~WorkerPool();
   WorkerPool(const WorkerPool&) = delete;
@@ -29,12 +33,13 @@ class WorkerPool {
   int size() const { return static_cast<int>(threads_.size()); }
 
  private:
-  void Loop();
+  void Loop(const std::function<void()>& thread_init);
 
   std::mutex mu_;
   std::condition_variable cv_;
   std::deque<std::function<void()>> tasks_;
   bool stop_ = false;
+  std::function<void()> thread_init_;
   std::vector<std::thread> threads_;
 };
 

@@ -217,6 +217,17 @@ absl::StatusOr<int> CheckStyle(const State& s, const StyleSource& style,
         CheckCode(c->code, s.style_dim, absl::StrCat(label, " code")));
     return -1;
   }
+  if (const auto* c = std::get_if<StyleFromChange>(&style)) {
+    RETURN_IF_ERROR(CheckFace(s, c->face, absl::StrCat(label, " change face")));
+    RETURN_IF_ERROR(
+        CheckFace(s, c->neutral, absl::StrCat(label, " change neutral face")));
+    if (!std::isfinite(c->support_mm) || c->support_mm < 0) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          label, " support_mm must be finite and >= 0 (0 = off), got ",
+          c->support_mm));
+    }
+    return -1;
+  }
   return ExpressionIndex(s, std::get<StyleFromClass>(style).expression);
 }
 
@@ -389,6 +400,54 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Decode(
                  });
 }
 
+namespace {
+
+// Transfer of a StyleFromChange (checked): s = s_x + alpha * (style(face) -
+// style(neutral)) for each content face x, then the source's support.
+absl::StatusOr<FacesWithCodes> TransferChange(
+    const State& s, const std::vector<Positions>& content_faces,
+    const StyleFromChange& change, float alpha) {
+  const int64_t n = static_cast<int64_t>(content_faces.size());
+  ASSIGN_OR_RETURN(
+      FacesWithCodes out,
+      Guarded(absl::StatusCode::kInternal, "Transfer",
+              [&]() -> absl::StatusOr<FacesWithCodes> {
+                c10::InferenceMode guard;
+                std::vector<const Positions*> batch = Pointers(content_faces);
+                batch.push_back(&change.face);
+                batch.push_back(&change.neutral);
+                const at::Tensor x = Normalize(s, batch);
+                const at::Tensor xc = x.narrow(0, 0, n);
+                const at::Tensor content = s.generator->content(xc);
+                const at::Tensor styles = s.generator->style(x);  // [n + 2, S]
+                const at::Tensor delta =
+                    (styles.narrow(0, n, 1) - styles.narrow(0, n + 1, 1))
+                        .mul_(alpha);
+                const at::Tensor own = styles.narrow(0, 0, n);
+                const at::Tensor code = (own + delta).contiguous();
+                FacesWithCodes r;
+                r.faces = Translate(s, Pointers(content_faces), xc, content,
+                                    code, own);
+                r.codes.content = CodesVector(content);
+                r.codes.style = CodesVector(code);
+                return r;
+              }));
+  if (change.support_mm > 0) {
+    // [V] float32: how much of the translation's change each vertex keeps.
+    const Eigen::ArrayXf keep =
+        ((change.face - change.neutral).rowwise().norm().array() /
+         change.support_mm)
+            .min(1.0f);
+    for (size_t i = 0; i < out.faces.size(); ++i) {
+      const Positions& x = content_faces[i];
+      out.faces[i] = x + ((out.faces[i] - x).array().colwise() * keep).matrix();
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 absl::StatusOr<std::vector<Positions>> FaceModel::Transfer(
     const std::vector<Positions>& content_faces, const StyleSource& style,
     float alpha) const {
@@ -440,10 +499,13 @@ absl::StatusOr<FacesWithCodes> FaceModel::TransferWithCodes(
     return absl::InvalidArgumentError("alpha must be finite");
   }
   ASSIGN_OR_RETURN(const int target_class, CheckStyle(s, style, "style"));
-  const bool use_neutral = alpha != 1.0f;
+  const auto* change = std::get_if<StyleFromChange>(&style);
+  const bool use_neutral = alpha != 1.0f && change == nullptr;
   if (use_neutral) RETURN_IF_ERROR(CheckNeutral(s, neutral));
   const int64_t n = static_cast<int64_t>(content_faces.size());
   if (n == 0) return FacesWithCodes{};
+  if (change != nullptr)
+    return TransferChange(s, content_faces, *change, alpha);
   return Guarded(
       absl::StatusCode::kInternal, "Transfer",
       [&]() -> absl::StatusOr<FacesWithCodes> {
@@ -464,65 +526,15 @@ absl::StatusOr<FacesWithCodes> FaceModel::TransferWithCodes(
       });
 }
 
-namespace {
-
-// TransferRelative without the checks and the support.
-absl::StatusOr<std::vector<Positions>> TranslateRelative(
-    const State& s, const std::vector<Positions>& content_faces,
-    const Positions& source_face, const Positions& source_neutral,
-    float alpha) {
-  const int64_t n = static_cast<int64_t>(content_faces.size());
-  return Guarded(
-      absl::StatusCode::kInternal, "TransferRelative",
-      [&]() -> absl::StatusOr<std::vector<Positions>> {
-        c10::InferenceMode guard;
-        std::vector<const Positions*> batch = Pointers(content_faces);
-        batch.push_back(&source_face);
-        batch.push_back(&source_neutral);
-        const at::Tensor x = Normalize(s, batch);
-        const at::Tensor xc = x.narrow(0, 0, n);
-        const at::Tensor content = s.generator->content(xc);
-        const at::Tensor styles = s.generator->style(x);  // [n + 2, S]
-        const at::Tensor change =
-            (styles.narrow(0, n, 1) - styles.narrow(0, n + 1, 1)).mul_(alpha);
-        const at::Tensor own = styles.narrow(0, 0, n);
-        const at::Tensor code = (own + change).contiguous();
-        return Translate(s, Pointers(content_faces), xc, content, code, own);
-      });
-}
-
-}  // namespace
-
 absl::StatusOr<std::vector<Positions>> FaceModel::TransferRelative(
     const std::vector<Positions>& content_faces, const Positions& source_face,
     const Positions& source_neutral, float alpha, float support_mm) const {
-  const State& s = *state_;
-  RETURN_IF_ERROR(CheckFaces(s, content_faces));
-  RETURN_IF_ERROR(CheckFace(s, source_face, "source face"));
-  RETURN_IF_ERROR(CheckFace(s, source_neutral, "source neutral face"));
-  if (!std::isfinite(alpha)) {
-    return absl::InvalidArgumentError("alpha must be finite");
-  }
-  if (!std::isfinite(support_mm) || support_mm < 0) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "support_mm must be finite and >= 0 (0 = off), got ", support_mm));
-  }
-  const int64_t n = static_cast<int64_t>(content_faces.size());
-  if (n == 0) return std::vector<Positions>{};
-  ASSIGN_OR_RETURN(
-      std::vector<Positions> out,
-      TranslateRelative(s, content_faces, source_face, source_neutral, alpha));
-  if (support_mm > 0) {
-    // [V] float32: how much of the translation's change each vertex keeps.
-    const Eigen::ArrayXf keep =
-        ((source_face - source_neutral).rowwise().norm().array() / support_mm)
-            .min(1.0f);
-    for (size_t i = 0; i < out.size(); ++i) {
-      const Positions& x = content_faces[i];
-      out[i] = x + ((out[i] - x).array().colwise() * keep).matrix();
-    }
-  }
-  return out;
+  ASSIGN_OR_RETURN(FacesWithCodes out,
+                   TransferWithCodes(
+                       content_faces,
+                       StyleFromChange{source_face, source_neutral, support_mm},
+                       alpha, NeutralFromClass{}));
+  return std::move(out.faces);
 }
 
 absl::StatusOr<std::vector<Positions>> FaceModel::Neutralize(

@@ -39,7 +39,21 @@ struct StyleFromCode {
 struct StyleFromClass {
   std::string expression;  // one of expressions(): its mean style code
 };
-using StyleSource = std::variant<StyleFromMesh, StyleFromCode, StyleFromClass>;
+// TransferRelative's (and StyleFromChange's) support threshold, measured on
+// ict-coupled (mm; docs/results.md).
+inline constexpr float kDefaultSupportMm = 0.2f;
+// Another person's change of expression: `face` making it, `neutral` the
+// same person at rest (the inputs offset copying takes). Transfer adds
+// alpha * (style(face) - style(neutral)) to each content face's own style
+// (its `neutral` argument is not used) and keeps the source's support; see
+// TransferRelative.
+struct StyleFromChange {
+  Positions face;                        // [V, 3] mm
+  Positions neutral;                     // [V, 3] mm
+  float support_mm = kDefaultSupportMm;  // 0: off
+};
+using StyleSource =
+    std::variant<StyleFromMesh, StyleFromCode, StyleFromClass, StyleFromChange>;
 
 enum class InterpolationSpace { kContent, kStyle, kBoth };
 
@@ -67,9 +81,6 @@ struct FacesWithCodes {
 
 class FaceModel {
  public:
-  // TransferRelative's support threshold measured on ict-coupled (mm).
-  static constexpr float kDefaultSupportMm = 0.2f;
-
   // Checks the bundle (ValidateBundle), decodes its hierarchy and spirals
   // and checks them against the template and the architecture, builds the
   // Generator and loads its weights, comparing every parameter's shape.
@@ -140,8 +151,9 @@ class FaceModel {
   // so that what the source expression leaves still (a closed eye does not
   // move the chin) stays still on every target. Same topology means the same
   // vertex is the same anatomical point; choose support_mm above the
-  // source's registration noise. kDefaultSupportMm is the evaluated choice
-  // (docs/results.md). InvalidArgument when negative or not finite.
+  // source's registration noise; kDefaultSupportMm is the evaluated choice
+  // (docs/results.md). InvalidArgument when negative or not finite. The same
+  // as Transfer with StyleFromChange.
   absl::StatusOr<std::vector<Positions>> TransferRelative(
       const std::vector<Positions>& content_faces, const Positions& source_face,
       const Positions& source_neutral, float alpha = 1.0f,

@@ -426,6 +426,32 @@ TEST_F(ClientTest, TransferStyleMeshAlphaNeutralAndCodes) {
             kRawMm);
 }
 
+TEST_F(ClientTest, TransferAChangeFromTheSourcesNeutral) {
+  FaceTuneClient client = MakeClient();
+  TransferCommand c;
+  c.input = WriteFace(1, "face.obj");
+  c.output = Path("out.obj");
+  c.style_mesh = WriteFace(4, "style.obj");
+  c.style_neutral = WriteFace(6, "style_rest.obj");
+  c.support_mm = 0.5f;
+  c.output_options.position_bits = 0;
+  ASSERT_TRUE(RunTransfer(client, c).ok());
+  auto expected = model().Transfer(
+      {Faces()[1]}, StyleFromChange{Faces()[4], Faces()[6], 0.5f});
+  ASSERT_TRUE(expected.ok()) << expected.status();
+  EXPECT_LT(MaxDiff(ReadBack(c.output).positions, (*expected)[0]), kRawMm);
+  // Not what the style mesh alone gives.
+  auto absolute = model().Transfer({Faces()[1]}, StyleFromMesh{Faces()[4]});
+  ASSERT_TRUE(absolute.ok());
+  EXPECT_GT(MaxDiff((*absolute)[0], (*expected)[0]), 1e-3);
+  // --style-neutral needs --style-mesh.
+  c.style_mesh.clear();
+  c.expression = "smile";
+  const absl::Status s = RunTransfer(client, c);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << s;
+  EXPECT_THAT(s.message(), HasSubstr("--style-neutral"));
+}
+
 TEST_F(ClientTest, TransferErrorsNameTheProblem) {
   FaceTuneClient client = MakeClient();
   TransferCommand c;

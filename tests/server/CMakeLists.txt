@@ -39,3 +39,7 @@ target_compile_options(server_auth_tls_test PRIVATE -Wno-unused-parameter -Wno-p
 facetune_test(server_thread_defaults_test SOURCES thread_defaults_test.cc)
 target_include_directories(server_thread_defaults_test PRIVATE
   ${PROJECT_SOURCE_DIR})
+
+# WorkerPool: per-thread init before the first task, draining on destruction.
+facetune_test(server_worker_pool_test SOURCES worker_pool_test.cc
+  LIBS facetune_server_lib)

@@ -396,6 +396,57 @@ TEST_F(ServiceTest, TransferEveryStyleSource) {
   EXPECT_LE(MaxDiff(Positions_(r.meshes(0)), want->faces[0]), kWireMm);
 }
 
+TEST_F(ServiceTest, TransferAChangeKeepsTheSourcesSupport) {
+  const std::vector<Positions> in = {Received(Faces()[1])};
+  const Positions neutral = Received(Faces()[6]);
+  // A source whose expression moves only its first 500 vertices.
+  Positions face = neutral;
+  face.topRows(500).col(2).array() += 2.0f;
+  face = Received(face);
+  v1::TransferRequest req;
+  SetModel(req.mutable_model());
+  *req.add_contents() = WireMesh(Faces()[1]);
+  v1::StyleChange* change = req.mutable_style()->mutable_change();
+  *change->mutable_face() = WireMesh(face);
+  *change->mutable_neutral() = WireMesh(neutral);
+  req.set_alpha(0.5f);
+  req.set_return_codes(true);
+  v1::TransferResponse r;
+  ASSERT_TRUE(stub().Transfer(Ctx().get(), req, &r).ok());
+  // Unset support_mm: the default.
+  auto want = model().TransferWithCodes(
+      in, StyleFromChange{face, neutral, kDefaultSupportMm}, 0.5f,
+      NeutralFromClass{});
+  ASSERT_TRUE(want.ok()) << want.status();
+  ASSERT_EQ(r.meshes_size(), 1);
+  const Positions got = Positions_(r.meshes(0));
+  EXPECT_LE(MaxDiff(got, want->faces[0]), kWireMm);
+  ASSERT_EQ(r.codes_size(), 1);
+  EXPECT_FLOAT_EQ(r.codes(0).style(0), want->codes.style[0][0]);
+  // What the source left still stays where the content face has it.
+  const int64_t rest = in[0].rows() - 500;
+  EXPECT_LE(MaxDiff(got.bottomRows(rest), in[0].bottomRows(rest)), kWireMm);
+  EXPECT_GT(MaxDiff(got.topRows(500), in[0].topRows(500)), 10 * kWireMm);
+  // support_mm 0 turns it off: the far vertices move too.
+  change->set_support_mm(0.0f);
+  r.Clear();
+  ASSERT_TRUE(stub().Transfer(Ctx().get(), req, &r).ok());
+  EXPECT_GT(
+      MaxDiff(Positions_(r.meshes(0)).bottomRows(rest), in[0].bottomRows(rest)),
+      10 * kWireMm);
+  // Errors name the field.
+  change->set_support_mm(-1.0f);
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "support_mm must be finite and >= 0");
+  change->set_support_mm(0.2f);
+  change->mutable_neutral()->set_draco("not draco");
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "style.change.neutral");
+  change->clear_neutral();
+  EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
+              "style.change.neutral");
+}
+
 TEST_F(ServiceTest, TransferErrors) {
   v1::TransferRequest req;
   SetModel(req.mutable_model());

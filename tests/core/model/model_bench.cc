@@ -11,6 +11,12 @@
 //                        the benchmark reports an error without it); R = 1
 //                        as trained (residual translation when the bundle
 //                        has it), R = 0 the same weights decoding plainly
+//   BM_BundleTransferOnWorker/I  BM_BundleTransfer/1/1 (on the test bundle
+//                        without $FACETUNE_BENCH_BUNDLE) run on one persistent
+//                        std::thread, as the server's worker pool runs it
+//                        (manual time, measured on that thread); I = 1 the
+//                        thread first calls at::set_num_threads (OpenMP's
+//                        thread count is a per-thread setting)
 //   BM_GeneratorOnly/B   the network alone on prepared tensors, for the
 //                        FaceModel overhead
 //   BM_BundleWrite / BM_BundleRead   WriteBundle / ReadBundle of the bundle
@@ -21,17 +27,22 @@
 //   build/model/tests/core/model/model_bench --benchmark_repetitions=3
 //     --benchmark_report_aggregates_only=true        (one command line)
 //
-// One intra-op thread (at::set_num_threads(1)) and glibc's mmap threshold
-// raised to 1 GiB, as the server and trainer binaries do.
+// One intra-op thread (at::set_num_threads(1)), glibc's mmap and trim
+// thresholds raised to 1 GiB and one malloc arena, as facetune-server does.
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
 #include <benchmark/benchmark.h>
 #include <c10/core/InferenceMode.h>
 #include <malloc.h>
 
+#include <chrono>
+#include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <functional>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "core/model/bundle.h"
@@ -143,6 +154,78 @@ BENCHMARK(BM_BundleTransfer)
     ->ArgsProduct({{1, 8}, {1, 0}})
     ->Unit(benchmark::kMillisecond);
 
+// Runs one function at a time on a persistent std::thread and returns the
+// seconds it took there.
+class Worker {
+ public:
+  explicit Worker(bool init_threads)
+      : thread_([this, init_threads] { Loop(init_threads); }) {}
+  ~Worker() {
+    {
+      std::lock_guard<std::mutex> lock(mu_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  double Run(std::function<void()> fn) {
+    std::unique_lock<std::mutex> lock(mu_);
+    job_ = std::move(fn);
+    done_ = false;
+    cv_.notify_all();
+    cv_.wait(lock, [this] { return done_; });
+    return seconds_;
+  }
+
+ private:
+  void Loop(bool init_threads) {
+    if (init_threads) at::set_num_threads(at::get_num_threads());
+    std::unique_lock<std::mutex> lock(mu_);
+    while (true) {
+      cv_.wait(lock, [this] { return stop_ || job_ != nullptr; });
+      if (stop_) return;
+      std::function<void()> fn = std::move(job_);
+      job_ = nullptr;
+      lock.unlock();
+      const auto start = std::chrono::steady_clock::now();
+      fn();
+      const std::chrono::duration<double> d =
+          std::chrono::steady_clock::now() - start;
+      lock.lock();
+      seconds_ = d.count();
+      done_ = true;
+      cv_.notify_all();
+    }
+  }
+
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::function<void()> job_;
+  bool done_ = false, stop_ = false;
+  double seconds_ = 0;
+  std::thread thread_;
+};
+
+void BM_BundleTransferOnWorker(benchmark::State& state) {
+  // $FACETUNE_BENCH_BUNDLE's model, else the test bundle's.
+  const FaceModel* m = BenchBundle().trained.get();
+  if (m == nullptr) m = &Model();
+  const std::vector<Positions> in = {m->template_mesh().positions};
+  const StyleSource style = StyleFromClass{m->expressions().back()};
+  Worker worker(state.range(0) != 0);
+  bool ok = true;
+  for (auto _ : state) {
+    state.SetIterationTime(
+        worker.Run([&] { ok &= m->Transfer(in, style).ok(); }));
+  }
+  if (!ok) state.SkipWithError("Transfer failed");
+}
+BENCHMARK(BM_BundleTransferOnWorker)
+    ->Arg(0)
+    ->Arg(1)
+    ->UseManualTime()
+    ->Unit(benchmark::kMillisecond);
+
 void BM_GeneratorOnly(benchmark::State& state) {
   Model();
   const BundleContents& c = testing::IctTestModel().contents;
@@ -217,6 +300,14 @@ BENCHMARK(BM_Create)->Unit(benchmark::kMillisecond);
 int main(int argc, char** argv) {
   // Keep large tensors in the heap instead of fresh mmaps.
   mallopt(M_MMAP_THRESHOLD, 1 << 30);
+  // As facetune-server (server/main.cc): without these a model call on
+  // another thread than main ran 4x slower here (glibc's per-thread arenas
+  // return freed tensor memory to the kernel; BM_BundleTransferOnWorker).
+  // FACETUNE_BENCH_DEFAULT_MALLOC=1 leaves them out, to see it.
+  if (std::getenv("FACETUNE_BENCH_DEFAULT_MALLOC") == nullptr) {
+    mallopt(M_TRIM_THRESHOLD, 1 << 30);
+    mallopt(M_ARENA_MAX, 1);
+  }
   at::set_num_threads(1);
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
