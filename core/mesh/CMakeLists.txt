@@ -3,6 +3,7 @@ add_library(facetune_mesh
   validate.cc
   draco_header.cc
   draco_codec.cc
+  draco_positions.cc
   obj_reader.cc
   openmesh_io.cc
   text_precheck.cc

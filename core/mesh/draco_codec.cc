@@ -5,10 +5,12 @@
 #include <memory>
 #include <new>
 #include <numeric>
+#include <optional>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "core/mesh/draco_header.h"
+#include "core/mesh/draco_positions.h"
 #include "core/util/crc32.h"
 #include "core/util/status_macros.h"
 #include "draco/compression/decode.h"
@@ -225,6 +227,15 @@ absl::StatusOr<std::string> EncodeDraco(const Mesh& mesh,
   if (method == DracoMethod::kEdgebreaker && !EdgebreakerIsExact(mesh)) {
     method = DracoMethod::kSequential;
   }
+  if (method == DracoMethod::kPositionsOnly &&
+      (options.position_bits == 0 || !options.entropy_coding)) {
+    // Draco's bytes without Draco's PointCloud (draco_positions.h): the
+    // service's wire form, ~5x faster.
+    std::string out =
+        EncodeDracoPositions(mesh.positions, options.position_bits);
+    if (options.checksum) AppendTrailer(kTrailerFlagPositionsOnly, &out);
+    return out;
+  }
   draco::EncoderBuffer buffer;
   draco::Status status;
   uint32_t flags = 0;
@@ -325,13 +336,23 @@ absl::StatusOr<Mesh> DecodeDraco(absl::string_view bytes,
                      " vertices, expected ", options.expected_vertices));
   }
   absl::StatusOr<Mesh> mesh;
-  try {
-    mesh = DecodeUnchecked(bytes.substr(0, info.payload_bytes), info);
-  } catch (const std::bad_alloc&) {
-    return absl::ResourceExhaustedError("out of memory while decoding Draco");
-  } catch (const std::exception& e) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("Draco decoding failed: ", e.what()));
+  const absl::string_view payload = bytes.substr(0, info.payload_bytes);
+  std::optional<Positions> fast;
+  if (!info.is_mesh && info.method == 0 && !info.has_metadata) {
+    fast = DecodeDracoPositions(payload, options.max_vertices);
+  }
+  if (fast.has_value()) {
+    mesh = Mesh{};
+    mesh->positions = std::move(*fast);
+  } else {
+    try {
+      mesh = DecodeUnchecked(payload, info);
+    } catch (const std::bad_alloc&) {
+      return absl::ResourceExhaustedError("out of memory while decoding Draco");
+    } catch (const std::exception& e) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("Draco decoding failed: ", e.what()));
+    }
   }
   if (!mesh.ok()) {
     if (!info.has_trailer) {

@@ -1,4 +1,5 @@
 facetune_test(mesh_test SOURCES mesh_test.cc validate_test.cc LIBS facetune_mesh)
 facetune_test(mesh_io_test SOURCES mesh_io_test.cc LIBS facetune_mesh)
 facetune_test(draco_codec_test SOURCES draco_codec_test.cc draco_hostile_test.cc
+  draco_positions_test.cc
   LIBS facetune_mesh draco::draco)
