@@ -103,6 +103,35 @@ absl::Status RunEval(const EvalCommandOptions& options) {
                                       &support.transfer_still));
     support.has_transfer_still = true;
   }
+  // Experiment: from a mesh alone, with the support estimated from the
+  // model's own neutralization of the source (no source neutral given).
+  MethodReport estimated;
+  estimated.name =
+      absl::StrFormat("%s, from a mesh, support of its neutralization (%g mm)",
+                      net.name, options.support_mm);
+  if (options.support_mm > 0) {
+    const TransferFn estimated_transfer =
+        [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
+      ASSIGN_OR_RETURN(const Positions rest,
+                       One(model->Neutralize({*in.style_face})));
+      ASSIGN_OR_RETURN(const Positions y,
+                       One(model->Transfer({*in.content_neutral},
+                                           StyleFromMesh{*in.style_face})));
+      const Eigen::ArrayXf keep =
+          ((*in.style_face - rest).rowwise().norm().array() /
+           options.support_mm)
+              .min(1.0f);
+      const Positions& x = *in.content_neutral;
+      return Positions(x + ((y - x).array().colwise() * keep).matrix());
+    };
+    ASSIGN_OR_RETURN(estimated.transfer,
+                     EvaluateTransfer(ds, triplets, estimated_transfer,
+                                      &estimated.transfer_still));
+    estimated.has_transfer_still = true;
+    std::cout << absl::StrFormat(
+        "from a mesh, support of its neutralization: E_transfer %.4f mm\n",
+        estimated.transfer.overall);
+  }
   // By class name: the class's mean style code, no source face at all (what
   // the service's Transfer with style.expression and GenerateRig do).
   // Only when the model knows every class of the dataset by name.
@@ -141,7 +170,10 @@ absl::Status RunEval(const EvalCommandOptions& options) {
         support.transfer.overall / offset.transfer.overall);
   }
   std::vector<MethodReport> methods = {net, relative};
-  if (options.support_mm > 0) methods.push_back(support);
+  if (options.support_mm > 0) {
+    methods.push_back(support);
+    methods.push_back(estimated);
+  }
   if (classes_known) methods.push_back(by_class);
   methods.push_back(offset);
   if (options.deformation_transfer) {
