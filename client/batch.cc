@@ -32,9 +32,9 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using Clock = std::chrono::steady_clock;
 
-const char* const kColumns[] = {"input",      "output", "expression",
-                                "style_mesh", "alpha",  "neutral_face",
-                                "expressions"};
+const char* const kColumns[] = {"input",       "output",       "expression",
+                                "style_mesh",  "alpha",        "neutral_face",
+                                "expressions", "style_neutral"};
 
 bool IsKnownColumn(const std::string& name) {
   return std::find(std::begin(kColumns), std::end(kColumns), name) !=
@@ -103,6 +103,8 @@ absl::Status SetField(BatchJob* job, const std::string& key,
     job->expression = value;
   } else if (key == "style_mesh") {
     job->style_mesh = value;
+  } else if (key == "style_neutral") {
+    job->style_neutral = value;
   } else if (key == "neutral_face") {
     job->neutral_face = value;
   } else if (key == "expressions") {
@@ -314,6 +316,7 @@ absl::Status RunJob(FaceTuneClient& client, const BatchOptions& options,
       if (!job.expression.empty() || !job.style_mesh.empty()) {
         c.expression = job.expression;
         c.style_mesh = job.style_mesh;
+        c.style_neutral = job.style_neutral;
       } else {
         c.expression = d.expression;
         c.style_mesh = d.style_mesh;
@@ -416,8 +419,9 @@ absl::StatusOr<std::vector<BatchJob>> ReadJobsFile(const std::string& path) {
           if (!IsKnownColumn(f)) {
             return error(absl::InvalidArgumentError(
                 absl::StrCat("unknown column '", f,
-                             "' (input, output, expression, style_mesh, alpha, "
-                             "neutral_face, expressions)")));
+                             "' (input, output, expression, style_mesh, "
+                             "style_neutral, alpha, neutral_face, "
+                             "expressions)")));
           }
         }
         header = *std::move(fields);
@@ -452,6 +456,7 @@ absl::StatusOr<std::vector<BatchJob>> ReadJobsFile(const std::string& path) {
     job.input = Resolve(base, job.input);
     job.output = Resolve(base, job.output);
     job.style_mesh = Resolve(base, job.style_mesh);
+    job.style_neutral = Resolve(base, job.style_neutral);
     job.neutral_face = Resolve(base, job.neutral_face);
     jobs.push_back(std::move(job));
   }
@@ -548,6 +553,12 @@ absl::StatusOr<BatchSummary> RunBatchJobs(FaceTuneClient& client,
             job.origin,
             ": a transfer job needs exactly one of expression and style_mesh "
             "(in the job, or --expression / --style-mesh)"));
+      }
+      if (!job.style_neutral.empty() && job.style_mesh.empty()) {
+        return absl::InvalidArgumentError(absl::StrCat(
+            job.origin,
+            ": style_neutral (the style face's own neutral) needs the job's "
+            "style_mesh"));
       }
     }
   }

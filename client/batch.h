@@ -6,7 +6,9 @@
 // Jobs come from a jobs file or from inputs:
 //  * CSV (.csv): a header row naming the columns, then one job per line.
 //    Columns: input (required), output (required), expression, style_mesh,
-//    alpha, neutral_face, expressions (rig; separated by ';' or, quoted, by
+//    style_neutral (with style_mesh: the same person's neutral, to transfer
+//    the change between them), alpha, neutral_face, expressions (rig;
+//    separated by ';' or, quoted, by
 //    ','). Fields may be double-quoted ("" is a quote); one job per line.
 //  * JSONL (.jsonl, .ndjson): one JSON object per line with the same keys;
 //    "alpha" a number, "expressions" an array of strings.
@@ -58,6 +60,9 @@ struct BatchJob {
   std::string output;
   std::string expression;
   std::string style_mesh;
+  // With style_mesh: that person's neutral face (Style.change; transfer
+  // --style-neutral).
+  std::string style_neutral;
   std::optional<float> alpha;
   std::string neutral_face;
   std::vector<std::string> expressions;

@@ -248,16 +248,18 @@ EOF
 jobs_csv="$out/transfer/jobs.csv"
 mkdir -p "$out/transfer"
 {
-  echo "input,output,expression,style_mesh"
+  echo "input,output,expression,style_mesh,style_neutral"
   for i in "${!faces[@]}"; do
     f="${faces[$i]}"
     IFS=, read -ra classes <<<"$expressions"
     for e in "${classes[@]}"; do
-      echo "../heldout/$f/models_reg/1_neutral.obj,$f/$e.obj,$e,"
+      echo "../heldout/$f/models_reg/1_neutral.obj,$f/$e.obj,$e,,"
     done
     # The next face's grin, copied by example (Transfer with a style mesh).
     g="${faces[$(((i + 1) % ${#faces[@]}))]}"
-    echo "../heldout/$f/models_reg/1_neutral.obj,$f/grin_from_$g.obj,,../heldout/$g/models_reg/16_grin.obj"
+    echo "../heldout/$f/models_reg/1_neutral.obj,$f/grin_from_$g.obj,,../heldout/$g/models_reg/16_grin.obj,"
+    # ... and as the change from that face's own neutral (Style.change).
+    echo "../heldout/$f/models_reg/1_neutral.obj,$f/grin_change_from_$g.obj,,../heldout/$g/models_reg/16_grin.obj,../heldout/$g/models_reg/1_neutral.obj"
   done
 } >"$jobs_csv"
 "$cli" batch transfer "${conn[@]}" --jobs "$jobs_csv" -c 2 --progress lines |
@@ -327,7 +329,8 @@ for job in csv.DictReader(open(sys.argv[1])):
     neutral, pred, gt = read_obj(inp), read_obj(out), read_obj(truth)
     rows.append({"face": os.path.basename(os.path.dirname(face_dir)),
                  "output": job["output"], "expression": expr,
-                 "by": "class" if job["expression"] else "style mesh",
+                 "by": "class" if job["expression"] else
+                       "change from its neutral" if job.get("style_neutral") else "style mesh",
                  "avd_mm": avd(pred, gt), "motion_mm": avd(gt, neutral)})
 json.dump(rows, open(sys.argv[2], "w"), indent=1)
 mean = sum(r["avd_mm"] for r in rows) / len(rows)

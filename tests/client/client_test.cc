@@ -1072,6 +1072,28 @@ TEST_F(ClientTest, BatchRetriesAndCountsThem) {
   EXPECT_THAT(bar.str(), HasSubstr("ETA 0:00"));
 }
 
+TEST_F(ClientTest, BatchTransfersAChangeWithTheStylesNeutral) {
+  WriteFace(1, "a.obj");
+  WriteFace(4, "s.obj");
+  WriteFace(6, "s_rest.obj");
+  std::ofstream(Path("change.jsonl"))
+      << R"({"input": "a.obj", "output": "out.obj", "style_mesh": "s.obj", )"
+      << R"("style_neutral": "s_rest.obj"})"
+      << "\n";
+  FaceTuneClient client = MakeClient();
+  BatchOptions o;
+  o.jobs_file = Path("change.jsonl");
+  o.progress = ProgressStyle::kNone;
+  o.output_options.position_bits = 0;
+  auto summary = RunBatch(client, o, std::cerr);
+  ASSERT_TRUE(summary.ok()) << summary.status();
+  EXPECT_EQ(summary->ok, 1);
+  auto want =
+      model().Transfer({Faces()[1]}, StyleFromChange{Faces()[4], Faces()[6]});
+  ASSERT_TRUE(want.ok());
+  EXPECT_LT(MaxDiff(ReadBack(Path("out.obj")).positions, (*want)[0]), kRawMm);
+}
+
 TEST_F(ClientTest, BatchRejectsBadJobsBeforeCallingAnything) {
   WriteFace(1, "a.obj");
   Proxy proxy(backend_->target, 0);
@@ -1087,6 +1109,13 @@ TEST_F(ClientTest, BatchRejectsBadJobsBeforeCallingAnything) {
   auto r = RunBatch(client, o, std::cerr);
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(r.status().message(), HasSubstr("also the output of"));
+
+  std::ofstream(Path("lonely.csv")) << "input,output,expression,style_neutral\n"
+                                    << "a.obj,w.obj,smile,a.obj\n";
+  o.jobs_file = Path("lonely.csv");
+  r = RunBatch(client, o, std::cerr);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(r.status().message(), HasSubstr("style_neutral"));
 
   std::ofstream(Path("nostyle.csv")) << "input,output\na.obj,y.obj\n";
   o.jobs_file = Path("nostyle.csv");
