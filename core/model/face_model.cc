@@ -218,9 +218,8 @@ absl::StatusOr<int> CheckStyle(const State& s, const StyleSource& style,
     return -1;
   }
   if (const auto* c = std::get_if<StyleFromChange>(&style)) {
-    RETURN_IF_ERROR(CheckFace(s, c->face, absl::StrCat(label, " change face")));
-    RETURN_IF_ERROR(
-        CheckFace(s, c->neutral, absl::StrCat(label, " change neutral face")));
+    RETURN_IF_ERROR(CheckFace(s, c->face, "source face"));
+    RETURN_IF_ERROR(CheckFace(s, c->neutral, "source neutral face"));
     if (!std::isfinite(c->support_mm) || c->support_mm < 0) {
       return absl::InvalidArgumentError(absl::StrCat(
           label, " support_mm must be finite and >= 0 (0 = off), got ",
