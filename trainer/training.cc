@@ -39,11 +39,14 @@ torch::Tensor ToTensor(const Positions& p) {
 }
 
 // What quick and default add to the paper (docs/training.md): codes sized for
-// the data's identity space, the PCA-initialized linear paths, the paired
-// transfer loss, and a decaying learning rate.
+// the data's identity space, linear paths initialized from PCA of the
+// identities and from the classes' mean offsets (the local expression
+// basis; PCA before session 5), the paired transfer loss, and a decaying
+// learning rate.
 void SetDefaultObjective(TrainOptions& o) {
   o.generator.content_dim = 96;
   o.generator.style_dim = 32;
+  o.class_expression_basis = true;
   o.generator.linear_path = true;
   o.generator.identity_frames = true;
   o.generator.identity_frames_level = 1;
