@@ -117,12 +117,8 @@ absl::Status RunEval(const EvalCommandOptions& options) {
       ASSIGN_OR_RETURN(const Positions y,
                        One(model->Transfer({*in.content_neutral},
                                            StyleFromMesh{*in.style_face})));
-      const Eigen::ArrayXf keep =
-          ((*in.style_face - rest).rowwise().norm().array() /
-           options.support_mm)
-              .min(1.0f);
-      const Positions& x = *in.content_neutral;
-      return Positions(x + ((y - x).array().colwise() * keep).matrix());
+      return KeepSourceSupport(*in.content_neutral, y, *in.style_face, rest,
+                               options.support_mm);
     };
     ASSIGN_OR_RETURN(estimated.transfer,
                      EvaluateTransfer(ds, triplets, estimated_transfer,

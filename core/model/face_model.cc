@@ -432,20 +432,25 @@ absl::StatusOr<FacesWithCodes> TransferChange(
                 return r;
               }));
   if (change.support_mm > 0) {
-    // [V] float32: how much of the translation's change each vertex keeps.
-    const Eigen::ArrayXf keep =
-        ((change.face - change.neutral).rowwise().norm().array() /
-         change.support_mm)
-            .min(1.0f);
     for (size_t i = 0; i < out.faces.size(); ++i) {
-      const Positions& x = content_faces[i];
-      out.faces[i] = x + ((out.faces[i] - x).array().colwise() * keep).matrix();
+      out.faces[i] =
+          KeepSourceSupport(content_faces[i], out.faces[i], change.face,
+                            change.neutral, change.support_mm);
     }
   }
   return out;
 }
 
 }  // namespace
+
+Positions KeepSourceSupport(const Positions& x, const Positions& y,
+                            const Positions& source, const Positions& neutral,
+                            float support_mm) {
+  // [V] float32: how much of the translation's change each vertex keeps.
+  const Eigen::ArrayXf keep =
+      ((source - neutral).rowwise().norm().array() / support_mm).min(1.0f);
+  return x + ((y - x).array().colwise() * keep).matrix();
+}
 
 absl::StatusOr<std::vector<Positions>> FaceModel::Transfer(
     const std::vector<Positions>& content_faces, const StyleSource& style,

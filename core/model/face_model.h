@@ -55,6 +55,14 @@ struct StyleFromChange {
 using StyleSource =
     std::variant<StyleFromMesh, StyleFromCode, StyleFromClass, StyleFromChange>;
 
+// The support rule of StyleFromChange: x + w_v (y_v - x_v) for each vertex
+// v, w_v = min(1, |source_v - neutral_v| / support_mm), i.e. the
+// translation y of face x moving each vertex only as much as the source's
+// change moved it. All [V, 3] mm; support_mm > 0.
+Positions KeepSourceSupport(const Positions& x, const Positions& y,
+                            const Positions& source, const Positions& neutral,
+                            float support_mm);
+
 enum class InterpolationSpace { kContent, kStyle, kBoth };
 
 // The reference neutral style s_neutral of Transfer's alpha, Neutralize and

@@ -133,7 +133,9 @@ TEST(TrainerTest, ClassExpressionBasisStartsWithTheClassMeanOffsets) {
   // The PCA basis is another one.
   std::unique_ptr<Trainer> pca = MakeTrainer(0, /*ours=*/true);
   for (const auto& b : pca->generator()->named_buffers()) {
-    if (b.key() == "lin_s") EXPECT_FALSE(torch::allclose(b.value(), lin_s));
+    if (b.key() == "lin_s") {
+      EXPECT_FALSE(torch::allclose(b.value(), lin_s));
+    }
   }
 }
 
