@@ -73,60 +73,54 @@ absl::Status RunEval(const EvalCommandOptions& options) {
   ASSIGN_OR_RETURN(const MeshFn class_mean,
                    ClassMeanOffsetNeutralizer(ds, split.train_subjects));
   RETURN_IF_ERROR(ScoreNeutralizer(ds, split.test_subjects, class_mean, &offset));
+  // Transfer-only columns, each with its still-vertex part, printed as
+  // they are scored.
+  std::vector<MethodReport> methods = {net};
+  auto score = [&](const std::string& mode,
+                   const TransferFn& fn) -> absl::Status {
+    MethodReport r;
+    r.name = absl::StrCat(net.name, ", ", mode);
+    ASSIGN_OR_RETURN(r.transfer,
+                     EvaluateTransfer(ds, triplets, fn, &r.transfer_still));
+    r.has_transfer_still = true;
+    std::cout << absl::StrFormat("%s: E_transfer %.4f mm (ratio %.3f)\n", mode,
+                                 r.transfer.overall,
+                                 r.transfer.overall / offset.transfer.overall);
+    methods.push_back(std::move(r));
+    return absl::OkStatus();
+  };
   // The same model given the style subject's neutral too, as offset copy is
   // (FaceModel::TransferRelative).
-  MethodReport relative;
-  relative.name = net.name + ", relative to the source's neutral";
-  const TransferFn relative_transfer =
-      [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
-    return One(model->TransferRelative({*in.content_neutral}, *in.style_face,
-                                       *in.style_neutral));
-  };
-  ASSIGN_OR_RETURN(relative.transfer,
-                   EvaluateTransfer(ds, triplets, relative_transfer,
-                                    &relative.transfer_still));
-  relative.has_transfer_still = true;
-  // And keeping the source's support (TransferRelative's support_mm).
-  MethodReport support;
-  support.name =
-      absl::StrFormat("%s, relative with the source's support (%g mm)",
-                      net.name, options.support_mm);
+  RETURN_IF_ERROR(
+      score("relative to the source's neutral",
+            [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
+              return One(model->TransferRelative(
+                  {*in.content_neutral}, *in.style_face, *in.style_neutral));
+            }));
   if (options.support_mm > 0) {
-    const TransferFn support_transfer =
+    // And keeping the source's support (StyleFromChange, Style.change).
+    RETURN_IF_ERROR(score(
+        absl::StrFormat("relative with the source's support (%g mm)",
+                        options.support_mm),
         [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
-      return One(model->TransferRelative({*in.content_neutral}, *in.style_face,
-                                         *in.style_neutral, 1.0f,
-                                         options.support_mm));
-    };
-    ASSIGN_OR_RETURN(support.transfer,
-                     EvaluateTransfer(ds, triplets, support_transfer,
-                                      &support.transfer_still));
-    support.has_transfer_still = true;
-  }
-  // Experiment: from a mesh alone, with the support estimated from the
-  // model's own neutralization of the source (no source neutral given).
-  MethodReport estimated;
-  estimated.name =
-      absl::StrFormat("%s, from a mesh, support of its neutralization (%g mm)",
-                      net.name, options.support_mm);
-  if (options.support_mm > 0) {
-    const TransferFn estimated_transfer =
+          return One(model->TransferRelative({*in.content_neutral},
+                                             *in.style_face, *in.style_neutral,
+                                             1.0f, options.support_mm));
+        }));
+    // Experiment: from a mesh alone, with the support estimated from the
+    // model's own neutralization of the source (no source neutral given).
+    RETURN_IF_ERROR(score(
+        absl::StrFormat("from a mesh, support of its neutralization (%g mm)",
+                        options.support_mm),
         [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
-      ASSIGN_OR_RETURN(const Positions rest,
-                       One(model->Neutralize({*in.style_face})));
-      ASSIGN_OR_RETURN(const Positions y,
-                       One(model->Transfer({*in.content_neutral},
-                                           StyleFromMesh{*in.style_face})));
-      return KeepSourceSupport(*in.content_neutral, y, *in.style_face, rest,
-                               options.support_mm);
-    };
-    ASSIGN_OR_RETURN(estimated.transfer,
-                     EvaluateTransfer(ds, triplets, estimated_transfer,
-                                      &estimated.transfer_still));
-    estimated.has_transfer_still = true;
-    std::cout << absl::StrFormat(
-        "from a mesh, support of its neutralization: E_transfer %.4f mm\n",
-        estimated.transfer.overall);
+          ASSIGN_OR_RETURN(const Positions rest,
+                           One(model->Neutralize({*in.style_face})));
+          ASSIGN_OR_RETURN(const Positions y,
+                           One(model->Transfer({*in.content_neutral},
+                                               StyleFromMesh{*in.style_face})));
+          return KeepSourceSupport(*in.content_neutral, y, *in.style_face, rest,
+                                   options.support_mm);
+        }));
   }
   // By class name: the class's mean style code, no source face at all (what
   // the service's Transfer with style.expression and GenerateRig do).
@@ -137,40 +131,15 @@ absl::Status RunEval(const EvalCommandOptions& options) {
         std::count(model->expressions().begin(), model->expressions().end(),
                    ds.expressions[t.expression]) > 0;
   }
-  MethodReport by_class;
-  by_class.name = net.name + ", by class name";
-  const TransferFn class_transfer =
-      [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
-    return One(model->Transfer({*in.content_neutral},
-                               StyleFromClass{ds.expressions[in.expression]}));
-  };
   if (classes_known) {
-    ASSIGN_OR_RETURN(by_class.transfer,
-                     EvaluateTransfer(ds, triplets, class_transfer,
-                                      &by_class.transfer_still));
-    by_class.has_transfer_still = true;
-    std::cout << absl::StrFormat(
-        "by class name: E_transfer %.4f mm (ratio %.3f)\n",
-        by_class.transfer.overall,
-        by_class.transfer.overall / offset.transfer.overall);
+    RETURN_IF_ERROR(
+        score("by class name",
+              [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
+                return One(model->Transfer(
+                    {*in.content_neutral},
+                    StyleFromClass{ds.expressions[in.expression]}));
+              }));
   }
-  std::cout << absl::StrFormat(
-      "relative to the source's neutral: E_transfer %.4f mm (ratio %.3f)\n",
-      relative.transfer.overall,
-      relative.transfer.overall / offset.transfer.overall);
-  if (options.support_mm > 0) {
-    std::cout << absl::StrFormat(
-        "relative with the source's support (%g mm): E_transfer %.4f mm "
-        "(ratio %.3f)\n",
-        options.support_mm, support.transfer.overall,
-        support.transfer.overall / offset.transfer.overall);
-  }
-  std::vector<MethodReport> methods = {net, relative};
-  if (options.support_mm > 0) {
-    methods.push_back(support);
-    methods.push_back(estimated);
-  }
-  if (classes_known) methods.push_back(by_class);
   methods.push_back(offset);
   if (options.deformation_transfer) {
     MethodReport dt;
