@@ -1,5 +1,6 @@
 #include "server/worker_pool.h"
 
+#include <algorithm>
 #include <utility>
 
 namespace facetune::server {
@@ -7,9 +8,11 @@ namespace facetune::server {
 WorkerPool::WorkerPool(int threads, std::function<void()> thread_init)
     : thread_init_(std::move(thread_init)) {
   if (threads < 1) threads = 1;
+  workers_.reserve(threads);
   threads_.reserve(threads);
   for (int i = 0; i < threads; ++i) {
-    threads_.emplace_back([this] { Loop(thread_init_); });
+    workers_.push_back(std::make_unique<Worker>());
+    threads_.emplace_back([this, w = workers_.back().get()] { Loop(w); });
   }
 }
 
@@ -18,30 +21,54 @@ WorkerPool::~WorkerPool() {
     std::lock_guard<std::mutex> lock(mu_);
     stop_ = true;
   }
-  cv_.notify_all();
+  for (auto& w : workers_) w->cv.notify_all();
   for (std::thread& t : threads_) t.join();
 }
 
 void WorkerPool::Submit(std::function<void()> task) {
+  Worker* w = nullptr;
   {
     std::lock_guard<std::mutex> lock(mu_);
-    tasks_.push_back(std::move(task));
+    if (idle_.empty()) {
+      tasks_.push_back(std::move(task));
+      return;  // a busy worker takes it when it finishes
+    }
+    w = idle_.back();
+    idle_.pop_back();
+    w->task = std::move(task);
   }
-  cv_.notify_one();
+  w->cv.notify_one();
 }
 
-void WorkerPool::Loop(const std::function<void()>& thread_init) {
-  if (thread_init) thread_init();
+int WorkerPool::idle() const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return static_cast<int>(idle_.size());
+}
+
+void WorkerPool::Loop(Worker* self) {
+  if (thread_init_) thread_init_();
+  std::unique_lock<std::mutex> lock(mu_);
   for (;;) {
     std::function<void()> task;
-    {
-      std::unique_lock<std::mutex> lock(mu_);
-      cv_.wait(lock, [this] { return stop_ || !tasks_.empty(); });
-      if (tasks_.empty()) return;  // stopping and drained
+    if (self->task) {
+      task = std::move(self->task);
+      self->task = nullptr;
+    } else if (!tasks_.empty()) {
       task = std::move(tasks_.front());
       tasks_.pop_front();
+    } else if (stop_) {
+      return;  // stopping and drained
+    } else {
+      idle_.push_back(self);
+      self->cv.wait(lock, [&] { return self->task != nullptr || stop_; });
+      if (!self->task) {  // stopping: leave the idle list
+        idle_.erase(std::find(idle_.begin(), idle_.end(), self));
+      }
+      continue;
     }
+    lock.unlock();
     task();
+    lock.lock();
   }
 }
 

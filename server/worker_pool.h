@@ -4,6 +4,13 @@
 // threads, so that those stay free for admission, health checks and
 // cancellation while every worker computes.
 //
+// A task goes to the worker that became idle last (its caches still hold
+// the model), so that sequential calls stay on one thread instead of
+// alternating between workers; tasks wait in FIFO order while every worker
+// is busy. (With one condition variable for all, glibc wakes the longest
+// waiter: at concurrency 1 two workers took turns, and the model ran
+// 0.5 ms slower per call, docs/benchmarks.md.)
+//
 // Thread-safety: Submit() may be called from any thread.
 #ifndef FACETUNE_SERVER_WORKER_POOL_H_
 #define FACETUNE_SERVER_WORKER_POOL_H_
@@ -11,6 +18,7 @@
 #include <condition_variable>
 #include <deque>
 #include <functional>
+#include <memory>
 #include <mutex>
 #include <thread>
 #include <vector>
@@ -31,15 +39,22 @@ class WorkerPool {
 
   void Submit(std::function<void()> task);
   int size() const { return static_cast<int>(threads_.size()); }
+  // Workers waiting for a task now.
+  int idle() const;
 
  private:
-  void Loop(const std::function<void()>& thread_init);
+  struct Worker {
+    std::condition_variable cv;
+    std::function<void()> task;  // handed over by Submit; empty: none
+  };
+  void Loop(Worker* self);
 
-  std::mutex mu_;
-  std::condition_variable cv_;
-  std::deque<std::function<void()>> tasks_;
+  mutable std::mutex mu_;
+  std::deque<std::function<void()>> tasks_;  // only while no worker is idle
+  std::vector<Worker*> idle_;                // back: the most recently idle
   bool stop_ = false;
   std::function<void()> thread_init_;
+  std::vector<std::unique_ptr<Worker>> workers_;
   std::vector<std::thread> threads_;
 };
 

@@ -3,9 +3,11 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <condition_variable>
 #include <mutex>
 #include <set>
 #include <thread>
+#include <vector>
 
 namespace facetune::server {
 namespace {
@@ -34,6 +36,49 @@ TEST(WorkerPoolTest, EveryWorkerRunsItsInitBeforeItsFirstTask) {
   EXPECT_EQ(uninitialized.load(), 0);
   EXPECT_FALSE(ran_on.empty());
   EXPECT_EQ(ran_on.count(std::this_thread::get_id()), 0u);
+}
+
+TEST(WorkerPoolTest, SequentialTasksStayOnOneWorker) {
+  // Each task submitted once the previous one finished and its worker is
+  // idle again: the worker that became idle last takes it, so all run on
+  // one thread.
+  WorkerPool pool(3);
+  std::set<std::thread::id> ran_on;
+  for (int i = 0; i < 20; ++i) {
+    while (pool.idle() < 3) std::this_thread::yield();
+    std::mutex mu;
+    std::condition_variable cv;
+    bool done = false;
+    pool.Submit([&] {
+      std::lock_guard<std::mutex> lock(mu);
+      ran_on.insert(std::this_thread::get_id());
+      done = true;
+      cv.notify_all();
+    });
+    std::unique_lock<std::mutex> lock(mu);
+    cv.wait(lock, [&] { return done; });
+  }
+  EXPECT_EQ(ran_on.size(), 1u);
+}
+
+TEST(WorkerPoolTest, BusyWorkersQueueTasksInOrderAndAllRun) {
+  std::mutex mu;
+  std::vector<int> order;
+  std::atomic<bool> release{false};
+  {
+    WorkerPool pool(1);
+    pool.Submit([&] {
+      while (!release.load()) std::this_thread::yield();
+    });
+    for (int i = 0; i < 5; ++i) {
+      pool.Submit([&, i] {
+        std::lock_guard<std::mutex> lock(mu);
+        order.push_back(i);
+      });
+    }
+    release = true;
+  }  // drains, then joins
+  EXPECT_EQ(order, (std::vector<int>{0, 1, 2, 3, 4}));
 }
 
 TEST(WorkerPoolTest, RunsEveryTaskWithoutAnInit) {
