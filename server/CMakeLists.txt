@@ -3,6 +3,7 @@
 # tests/server can run the real service in-process.
 add_library(facetune_server_lib
   auth.cc
+  cpu_affinity.cc
   model_repository.cc
   facetune_service.cc
   wire.cc

@@ -47,10 +47,12 @@ struct FaceTuneServiceOptions {
   int64_t max_mesh_bytes = int64_t{64} << 20;
   // Threads that run admitted calls (decode, model, encode), >= 1.
   int workers = 2;
-  // Run once on each worker thread before its first call (may be empty):
-  // facetune-server sets libtorch's intra-op threads there, since OpenMP's
-  // thread count is per thread and workers would otherwise use the default.
-  std::function<void()> worker_init;
+  // Run once on each worker thread, with its index (0 .. workers - 1), before
+  // its first call (may be empty): facetune-server sets libtorch's intra-op
+  // threads there, since OpenMP's thread count is per thread and workers
+  // would otherwise use the default, and pins the worker to its CPUs
+  // (--pin-workers, server/cpu_affinity.h).
+  std::function<void(int worker)> worker_init;
   // When not empty, every call must carry "authorization: Bearer <token>"
   // with this token, or it fails with UNAUTHENTICATED (server/auth.h).
   std::string bearer_token;

@@ -19,11 +19,14 @@
 #include <memory>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "CLI/CLI.hpp"
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "server/auth.h"
+#include "server/cpu_affinity.h"
 #include "server/metrics_endpoint.h"
 #include "server/model_repository.h"
 #include "server/prometheus_metrics.h"
@@ -42,6 +45,7 @@ struct Flags {
   int drain_seconds = 25;
   int reload_seconds = 10;
   int workers = 0;
+  std::string pin_workers = "auto";
   std::string host = "0.0.0.0";
   std::string tls_cert;
   std::string tls_key;
@@ -65,10 +69,7 @@ absl::StatusOr<std::string> ReadPem(const std::string& path, const char* flag) {
 // CPUs this process may run on (the affinity mask; a cgroup CPU quota is not
 // visible here: deployments pass --workers from limits.cpu and --threads 1).
 int AvailableCpus() {
-  cpu_set_t set;
-  CPU_ZERO(&set);
-  if (sched_getaffinity(0, sizeof(set), &set) != 0) return 1;
-  const int n = CPU_COUNT(&set);
+  const int n = static_cast<int>(facetune::server::AffinityCpus().size());
   return n > 0 ? n : 1;
 }
 
@@ -165,6 +166,15 @@ int main(int argc, char** argv) {
       ->envname("FACETUNE_WORKERS")
       ->check(CLI::Range(0, 1024))
       ->capture_default_str();
+  app.add_option("--pin-workers", f.pin_workers,
+                 "pin each worker (and its intra-op threads) to its own "
+                 "CPUs of the affinity mask: auto = only when workers x "
+                 "threads equals the CPUs in the mask (the process owns "
+                 "them: taskset, cpuset, Kubernetes' static CPU manager), "
+                 "on = always, off = never")
+      ->envname("FACETUNE_PIN_WORKERS")
+      ->check(CLI::IsMember({"auto", "on", "off"}))
+      ->capture_default_str();
   app.add_option("--host", f.host, "address to listen on (every port)")
       ->envname("FACETUNE_HOST")
       ->capture_default_str();
@@ -202,9 +212,10 @@ int main(int argc, char** argv) {
             << (f.workers > 0 ? "" : " (default: the CPUs)") << " x "
             << counts.threads << " libtorch intra-op thread(s)"
             << (f.threads > 0 ? "" : " (default: max(1, CPUs / workers))")
-            << ", " << cpus << " CPUs in the affinity mask, max in-flight "
-            << f.max_inflight << ", drain " << f.drain_seconds
-            << " s, reload every " << f.reload_seconds << " s";
+            << ", " << cpus << " CPUs in the affinity mask, --pin-workers "
+            << f.pin_workers << ", max in-flight " << f.max_inflight
+            << ", drain " << f.drain_seconds << " s, reload every "
+            << f.reload_seconds << " s";
 
   facetune::server::ServerOptions so;
   {
@@ -275,7 +286,25 @@ int main(int argc, char** argv) {
   so.service.workers = counts.workers;
   // OpenMP's thread count is per thread: at::set_num_threads above set the
   // main thread's; the workers, which run the model, need it too.
-  so.service.worker_init = [threads = counts.threads] {
+  // Pinned, a worker keeps its CPU's caches and is not moved between calls
+  // (server/cpu_affinity.h); its OpenMP threads, started after, inherit the
+  // mask.
+  const facetune::server::PinWorkers pin =
+      *facetune::server::ParsePinWorkers(f.pin_workers);  // checked by CLI11
+  const std::vector<int> mask = facetune::server::AffinityCpus();
+  so.service.worker_init = [threads = counts.threads, workers = counts.workers,
+                            pin, mask](int worker) {
+    const std::vector<int> cpus =
+        facetune::server::WorkerCpus(pin, worker, workers, threads, mask);
+    if (!cpus.empty()) {
+      const absl::Status pinned = facetune::server::PinCurrentThread(cpus);
+      if (pinned.ok()) {
+        LOG(INFO) << "worker " << worker << " pinned to CPU(s) "
+                  << absl::StrJoin(cpus, ",");
+      } else {
+        LOG(WARNING) << "worker " << worker << " left unpinned: " << pinned;
+      }
+    }
     at::set_num_threads(threads);
   };
   auto server = facetune::server::Server::Start(repo->get(), so, &metrics);

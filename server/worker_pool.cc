@@ -1,18 +1,21 @@
 #include "server/worker_pool.h"
 
+#include <pthread.h>
+
 #include <algorithm>
+#include <string>
 #include <utility>
 
 namespace facetune::server {
 
-WorkerPool::WorkerPool(int threads, std::function<void()> thread_init)
+WorkerPool::WorkerPool(int threads, std::function<void(int)> thread_init)
     : thread_init_(std::move(thread_init)) {
   if (threads < 1) threads = 1;
   workers_.reserve(threads);
   threads_.reserve(threads);
   for (int i = 0; i < threads; ++i) {
     workers_.push_back(std::make_unique<Worker>());
-    threads_.emplace_back([this, w = workers_.back().get()] { Loop(w); });
+    threads_.emplace_back([this, w = workers_.back().get(), i] { Loop(w, i); });
   }
 }
 
@@ -45,8 +48,10 @@ int WorkerPool::idle() const {
   return static_cast<int>(idle_.size());
 }
 
-void WorkerPool::Loop(Worker* self) {
-  if (thread_init_) thread_init_();
+void WorkerPool::Loop(Worker* self, int index) {
+  const std::string name = "ft-worker-" + std::to_string(index);
+  pthread_setname_np(pthread_self(), name.substr(0, 15).c_str());
+  if (thread_init_) thread_init_(index);
   std::unique_lock<std::mutex> lock(mu_);
   for (;;) {
     std::function<void()> task;

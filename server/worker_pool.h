@@ -27,11 +27,13 @@ namespace facetune::server {
 
 class WorkerPool {
  public:
-  // At least one thread; each runs `thread_init` (may be empty) once before
-  // its first task, e.g. to set per-thread compute settings (OpenMP's thread
-  // count is one: libtorch's at::set_num_threads only sets the calling
-  // thread's).
-  explicit WorkerPool(int threads, std::function<void()> thread_init = {});
+  // At least one thread, named "ft-worker-<i>" (i from 0, as `top -H` and
+  // `perf` show it); thread i runs `thread_init(i)` (may be empty) once
+  // before its first task, e.g. to set per-thread compute settings
+  // (OpenMP's thread count is one: libtorch's at::set_num_threads only sets
+  // the calling thread's) or to pin it to CPUs (server/cpu_affinity.h).
+  explicit WorkerPool(int threads,
+                      std::function<void(int worker)> thread_init = {});
   // Runs the tasks already queued, then joins the threads.
   ~WorkerPool();
   WorkerPool(const WorkerPool&) = delete;
@@ -47,13 +49,13 @@ class WorkerPool {
     std::condition_variable cv;
     std::function<void()> task;  // handed over by Submit; empty: none
   };
-  void Loop(Worker* self);
+  void Loop(Worker* self, int index);
 
   mutable std::mutex mu_;
   std::deque<std::function<void()>> tasks_;  // only while no worker is idle
   std::vector<Worker*> idle_;                // back: the most recently idle
   bool stop_ = false;
-  std::function<void()> thread_init_;
+  std::function<void(int)> thread_init_;
   std::vector<std::unique_ptr<Worker>> workers_;
   std::vector<std::thread> threads_;
 };

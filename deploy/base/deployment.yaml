@@ -63,7 +63,11 @@ spec:
             # One worker per core of the CPU limit (resourceFieldRef rounds a
             # fractional limit up: 1500m -> 2). The server cannot see the
             # cgroup quota itself: its default is the affinity mask, i.e. the
-            # node's cores.
+            # node's cores. With the kubelet's static CPU manager policy a
+            # Guaranteed pod with an integer CPU limit gets that many
+            # exclusive CPUs as its cpuset, and the server's default
+            # --pin-workers=auto then pins one worker to each; on the shared
+            # pool (more CPUs in the mask than workers) nothing is pinned.
             - name: FACETUNE_WORKERS
               valueFrom:
                 resourceFieldRef:

@@ -43,3 +43,7 @@ target_include_directories(server_thread_defaults_test PRIVATE
 # WorkerPool: per-thread init before the first task, draining on destruction.
 facetune_test(server_worker_pool_test SOURCES worker_pool_test.cc
   LIBS facetune_server_lib)
+
+# --pin-workers: which CPUs each worker gets, and pinning a thread.
+facetune_test(server_cpu_affinity_test SOURCES cpu_affinity_test.cc
+  LIBS facetune_server_lib GTest::gmock)

@@ -1,11 +1,13 @@
 #include "server/worker_pool.h"
 
 #include <gtest/gtest.h>
+#include <pthread.h>
 
 #include <atomic>
 #include <condition_variable>
 #include <mutex>
 #include <set>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -18,11 +20,18 @@ TEST(WorkerPoolTest, EveryWorkerRunsItsInitBeforeItsFirstTask) {
   std::atomic<int> inits{0};
   std::mutex mu;
   std::set<std::thread::id> ran_on;
+  std::set<int> indices;
+  std::set<std::string> names;
   std::atomic<int> uninitialized{0};
   {
-    WorkerPool pool(3, [&] {
+    WorkerPool pool(3, [&](int worker) {
       initialized = true;
       ++inits;
+      char name[16] = {};
+      pthread_getname_np(pthread_self(), name, sizeof(name));
+      std::lock_guard<std::mutex> lock(mu);
+      indices.insert(worker);
+      names.insert(name);
     });
     for (int i = 0; i < 64; ++i) {
       pool.Submit([&] {
@@ -33,6 +42,9 @@ TEST(WorkerPoolTest, EveryWorkerRunsItsInitBeforeItsFirstTask) {
     }
   }  // joins after draining
   EXPECT_EQ(inits.load(), 3);
+  EXPECT_EQ(indices, (std::set<int>{0, 1, 2}));  // each index once
+  EXPECT_EQ(names, (std::set<std::string>{"ft-worker-0", "ft-worker-1",
+                                          "ft-worker-2"}));
   EXPECT_EQ(uninitialized.load(), 0);
   EXPECT_FALSE(ran_on.empty());
   EXPECT_EQ(ran_on.count(std::this_thread::get_id()), 0u);
