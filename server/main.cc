@@ -87,13 +87,12 @@ int main(int argc, char** argv) {
   // docs/benchmarks.md "Service"): kernel time 29.9% -> 4.7%, server CPU per
   // call 6.2 -> 4.2 ms (4.6 -> 3.9 ms in a second run), RSS unchanged.
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  // One malloc arena for every thread. The model runs on worker threads, and
-  // a per-thread arena made the same FaceModel::Transfer ~45% slower than on
-  // the main thread (4.54 -> 6.66 ms p50 at 1 thread, back to 4.87 ms with
-  // one arena; docs/benchmarks.md "Service"): its tensors' memory went back
-  // to the kernel and was faulted in again. The arena lock costs nothing
-  // next to a model call.
-  mallopt(M_ARENA_MAX, 1);
+  // glibc's per-thread arenas are kept (no M_ARENA_MAX): with the trim
+  // threshold above, a worker's own arena runs the model as fast as the main
+  // thread (BM_BundleTransferOnWorker), while one arena for every thread
+  // serialized concurrent calls on its lock: at concurrency 8, 299 / 326 /
+  // 337 calls/s with one arena against 342 / 395 / 410 without the limit,
+  // VmHWM 302 -> 318 MiB (docs/benchmarks.md, session 6).
 
   sigset_t signals;
   sigemptyset(&signals);

@@ -300,13 +300,12 @@ BENCHMARK(BM_Create)->Unit(benchmark::kMillisecond);
 int main(int argc, char** argv) {
   // Keep large tensors in the heap instead of fresh mmaps.
   mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  // As facetune-server (server/main.cc): without these a model call on
-  // another thread than main ran 4x slower here (glibc's per-thread arenas
-  // return freed tensor memory to the kernel; BM_BundleTransferOnWorker).
-  // FACETUNE_BENCH_DEFAULT_MALLOC=1 leaves them out, to see it.
+  // As facetune-server (server/main.cc): without it a model call on
+  // another thread than main ran 4x slower here (freed tensor memory went
+  // back to the kernel after each call; BM_BundleTransferOnWorker).
+  // FACETUNE_BENCH_DEFAULT_MALLOC=1 leaves it out, to see it.
   if (std::getenv("FACETUNE_BENCH_DEFAULT_MALLOC") == nullptr) {
     mallopt(M_TRIM_THRESHOLD, 1 << 30);
-    mallopt(M_ARENA_MAX, 1);
   }
   at::set_num_threads(1);
   benchmark::Initialize(&argc, argv);
