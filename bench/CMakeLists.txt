@@ -17,8 +17,8 @@ target_compile_options(train_bench PRIVATE -Wno-unused-parameter -Wno-pedantic)
 add_executable(facetune-loadgen load_gen.cc)
 target_link_libraries(facetune-loadgen PRIVATE facetune_model facetune_bundle
   facetune_mesh facetune_proto facetune_testing_data gRPC::grpc++
-  CLI11::CLI11 nlohmann_json::nlohmann_json absl::str_format torch
-  facetune_warnings)
+  CLI11::CLI11 nlohmann_json::nlohmann_json absl::str_format
+  absl::synchronization torch facetune_warnings)
 # ATen/Parallel.h (at::set_num_threads) trips -Wpedantic and -Wextra.
 target_compile_options(facetune-loadgen PRIVATE -Wno-unused-parameter -Wno-pedantic)
 

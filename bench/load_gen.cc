@@ -73,6 +73,7 @@
 #include "core/mesh/mesh_io.h"
 #include "core/model/bundle.h"
 #include "core/model/face_model.h"
+#include "core/util/mutex_mode.h"
 #include "core/util/status_macros.h"
 #include "facetune/v1/facetune.grpc.pb.h"
 #include "nlohmann/json.hpp"
@@ -1336,6 +1337,7 @@ absl::Status Run(const LoadGenOptions& o) {
 }  // namespace facetune::bench
 
 int main(int argc, char** argv) {
+  facetune::DisableMutexDeadlockDetection();  // core/util/mutex_mode.h
   // As facetune-server does: tensors from the heap, not fresh mmaps.
   mallopt(M_MMAP_THRESHOLD, 1 << 30);
   facetune::bench::LoadGenOptions o;

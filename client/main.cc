@@ -31,6 +31,7 @@
 #include "client/rpc_client.h"
 #include "core/mesh/mesh_io.h"
 #include "core/util/file.h"
+#include "core/util/mutex_mode.h"
 #include "facetune/v1/facetune.grpc.pb.h"
 
 namespace {
@@ -170,6 +171,7 @@ int Fail(const std::string& command, const absl::Status& status) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  facetune::DisableMutexDeadlockDetection();  // core/util/mutex_mode.h
   CLI::App app{
       "facetune: expression transfer between 3D face meshes (FaceTuneGAN).\n"
       "Mesh formats, by extension: .obj .ply .off .stl .drc (Draco).\n"

@@ -25,6 +25,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/util/mutex_mode.h"
 #include "server/auth.h"
 #include "server/cpu_affinity.h"
 #include "server/metrics_endpoint.h"
@@ -76,6 +77,7 @@ int AvailableCpus() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  facetune::DisableMutexDeadlockDetection();  // core/util/mutex_mode.h
   // Large tensors come from the heap, not fresh mmaps that are unmapped and
   // page-faulted again on every call.
   mallopt(M_MMAP_THRESHOLD, 1 << 30);
