@@ -42,15 +42,15 @@ absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
   o.expected_vertices = m.model->template_mesh().num_vertices();
   stats.bytes_in += static_cast<int64_t>(mesh.draco().size());
   const auto start = std::chrono::steady_clock::now();
-  absl::StatusOr<Mesh> decoded =
-      DecodeDracoWithTopology(mesh.draco(), m.model->template_mesh(), o);
+  absl::StatusOr<Positions> decoded =
+      DecodeDracoPositions(mesh.draco(), m.model->template_mesh(), o);
   stats.metrics->CodecTime(CodecOp::kDecode, SecondsSince(start));
   if (!decoded.ok()) {
     return absl::InvalidArgumentError(
         absl::StrCat(field, ": ", decoded.status().message(), " (expected ",
                      TopologyName(m), ")"));
   }
-  const Positions& p = decoded->positions;
+  const Positions& p = *decoded;
   for (int64_t i = 0; i < p.size(); ++i) {
     if (!std::isfinite(p.data()[i])) {
       return absl::InvalidArgumentError(absl::StrCat(
@@ -58,7 +58,7 @@ absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
           TopologyName(m), ", finite positions in mm)"));
     }
   }
-  return std::move(decoded->positions);
+  return *std::move(decoded);
 }
 
 absl::StatusOr<std::vector<Positions>> DecodeMeshes(

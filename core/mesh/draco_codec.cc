@@ -6,6 +6,7 @@
 #include <new>
 #include <numeric>
 #include <optional>
+#include <utility>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -380,9 +381,13 @@ absl::StatusOr<Mesh> DecodeDraco(absl::string_view bytes,
   return mesh;
 }
 
-absl::StatusOr<Mesh> DecodeDracoWithTopology(
-    absl::string_view bytes, const Mesh& topology,
-    const DracoDecodeOptions& options) {
+namespace {
+
+// DecodeDraco, checked against `topology`: the decoded mesh keeps its own
+// triangles (none for positions only).
+absl::StatusOr<Mesh> DecodeAgainstTopology(absl::string_view bytes,
+                                           const Mesh& topology,
+                                           const DracoDecodeOptions& options) {
   DracoDecodeOptions opt = options;
   opt.expected_vertices = topology.num_vertices();
   opt.validate.require_faces = false;
@@ -406,8 +411,25 @@ absl::StatusOr<Mesh> DecodeDracoWithTopology(
           " vertices, ", topology.num_faces(), " triangles)"));
     }
   }
-  mesh->triangles = topology.triangles;
   return mesh;
+}
+
+}  // namespace
+
+absl::StatusOr<Mesh> DecodeDracoWithTopology(
+    absl::string_view bytes, const Mesh& topology,
+    const DracoDecodeOptions& options) {
+  absl::StatusOr<Mesh> mesh = DecodeAgainstTopology(bytes, topology, options);
+  if (mesh.ok()) mesh->triangles = topology.triangles;
+  return mesh;
+}
+
+absl::StatusOr<Positions> DecodeDracoPositions(
+    absl::string_view bytes, const Mesh& topology,
+    const DracoDecodeOptions& options) {
+  absl::StatusOr<Mesh> mesh = DecodeAgainstTopology(bytes, topology, options);
+  if (!mesh.ok()) return mesh.status();
+  return std::move(mesh->positions);
 }
 
 }  // namespace facetune

@@ -111,6 +111,13 @@ absl::StatusOr<Mesh> DecodeDracoWithTopology(
     absl::string_view bytes, const Mesh& topology,
     const DracoDecodeOptions& options = {});
 
+// The same checks and errors, returning only the positions ([V, 3] float32,
+// template order): what facetune-server decodes requests with, without
+// copying the template's triangles into every mesh (160 KB for ICT).
+absl::StatusOr<Positions> DecodeDracoPositions(
+    absl::string_view bytes, const Mesh& topology,
+    const DracoDecodeOptions& options = {});
+
 // Parses the Draco header (and skips metadata with strict bounds) and the
 // facetune trailer. InvalidArgument if malformed, DataLoss on a bad checksum.
 absl::StatusOr<DracoHeaderInfo> InspectDraco(absl::string_view bytes);

@@ -135,6 +135,38 @@ TEST(DracoCodecTest, WireFormWithTemplateMeetsTheTargets) {
               HasSubstr("wrong topology"));
 }
 
+TEST(DracoCodecTest, PositionsAgainstTheTemplateMatchTheFullDecode) {
+  const Mesh& ict = testing::IctNeutral();
+  DracoEncodeOptions opt;
+  opt.method = DracoMethod::kPositionsOnly;
+  Mesh face = ict;
+  face.positions.col(0).array() -= 2.0f;
+  for (const absl::StatusOr<std::string>& bytes :
+       {EncodeDraco(face, opt), EncodeDraco(face)}) {
+    ASSERT_TRUE(bytes.ok()) << bytes.status();
+    auto full = DecodeDracoWithTopology(*bytes, ict);
+    auto positions = DecodeDracoPositions(*bytes, ict);
+    ASSERT_TRUE(full.ok()) << full.status();
+    ASSERT_TRUE(positions.ok()) << positions.status();
+    EXPECT_EQ(*positions, full->positions);  // bit for bit, template order
+  }
+  // The same refusals and messages.
+  auto wrong =
+      DecodeDracoPositions(*EncodeDraco(testing::IctSubdivided(), opt), ict);
+  EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(wrong.status().message()),
+              HasSubstr("template has 6706 vertices and 13120 triangles"));
+  Mesh flipped = ict;
+  std::swap(flipped.triangles(7, 0), flipped.triangles(7, 1));
+  wrong = DecodeDracoPositions(*EncodeDraco(flipped), ict);
+  EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(wrong.status().message()),
+              HasSubstr("wrong topology"));
+  std::string corrupt = *EncodeDraco(face, opt);
+  corrupt[corrupt.size() / 2] ^= 0x5a;
+  EXPECT_FALSE(DecodeDracoPositions(corrupt, ict).ok());
+}
+
 TEST(DracoCodecTest, ExactFallbackForUnreferencedAndDegenerate) {
   Mesh m;
   m.positions.resize(6, 3);
