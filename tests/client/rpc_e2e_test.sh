@@ -52,6 +52,7 @@ port=$(free_port)
   --health-port 0 --metrics-port 0 --threads 1 --reload-seconds 0 \
   > "$tmp/server.log" 2>&1 &
 pids+=($!)
+server_pid=$!
 srv=(--server "127.0.0.1:$port" --deadline 60)
 
 # The first call retries until the server listens and has loaded the model.
@@ -61,6 +62,25 @@ grep -q "^ict  *1  *6706 " "$tmp/models.txt" || fail "models output: $(cat "$tmp
 "$cli" models "${srv[@]}" --model ict --template "$tmp/template.obj" \
   | grep -q "expressions: neutral, smile, jaw_open" || fail "models --model"
 [ -s "$tmp/template.obj" ] || fail "no template written"
+
+# --pin-workers auto: the default workers (one per CPU of the mask) x 1
+# thread fill the mask, so each ft-worker-<i> is pinned to its own CPU, the
+# i-th of the mask, as the log says.
+mask=($(python3 -c 'import os; print(*sorted(os.sched_getaffinity(0)))'))
+workers=0
+for t in /proc/"$server_pid"/task/*; do
+  name=$(cat "$t/comm")
+  case "$name" in ft-worker-*) ;; *) continue ;; esac
+  i=${name#ft-worker-}
+  allowed=$(awk '/^Cpus_allowed_list:/ {print $2}' "$t/status")
+  [ "$allowed" = "${mask[$i]}" ] \
+    || fail "$name may run on CPUs $allowed, not only CPU ${mask[$i]}"
+  grep -q "worker $i pinned to CPU(s) ${mask[$i]}\$" "$tmp/server.log" \
+    || fail "the log does not say where $name was pinned"
+  workers=$((workers + 1))
+done
+[ "$workers" -eq "${#mask[@]}" ] \
+  || fail "$workers ft-worker threads for ${#mask[@]} CPUs"
 
 # transfer: a real ICT identity gets the smile class, written as PLY.
 "$cli" transfer "${srv[@]}" "$data/identity/identity003.obj" "$tmp/smile.ply" -e smile \
