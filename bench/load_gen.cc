@@ -746,7 +746,8 @@ LevelResult RunLoad(v1::FaceTune::Stub& stub,
 struct BaselineResult {
   int round = 0;
   std::vector<double> model_ms;      // FaceModel::Transfer
-  std::vector<double> decode_ms;     // DecodeDracoPositions of the request
+  std::vector<double>
+      decode_ms;  // DecodeDracoPositionsWithTopology of the request
   std::vector<double> encode_ms;     // EncodeDraco of the output
   std::vector<double> model_cpu_ms;  // process CPU time of each model call
   // With --paired: the Transfer over gRPC right after each in-process call
@@ -790,9 +791,9 @@ absl::StatusOr<BaselineResult> RunBaseline(const FaceModel& model,
           std::chrono::microseconds(static_cast<int64_t>(gap_ms * 1000)));
     }
     const auto t0 = Clock::now();
-    ASSIGN_OR_RETURN(Positions in,
-                     DecodeDracoPositions(w.request.contents(0).draco(),
-                                          model.template_mesh(), dec));
+    ASSIGN_OR_RETURN(Positions in, DecodeDracoPositionsWithTopology(
+                                       w.request.contents(0).draco(),
+                                       model.template_mesh(), dec));
     const std::vector<Positions> contents = {std::move(in)};
     const auto t1 = Clock::now();
     const double cpu1 = SelfCpuSeconds();

@@ -42,8 +42,8 @@ absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
   o.expected_vertices = m.model->template_mesh().num_vertices();
   stats.bytes_in += static_cast<int64_t>(mesh.draco().size());
   const auto start = std::chrono::steady_clock::now();
-  absl::StatusOr<Positions> decoded =
-      DecodeDracoPositions(mesh.draco(), m.model->template_mesh(), o);
+  absl::StatusOr<Positions> decoded = DecodeDracoPositionsWithTopology(
+      mesh.draco(), m.model->template_mesh(), o);
   stats.metrics->CodecTime(CodecOp::kDecode, SecondsSince(start));
   if (!decoded.ok()) {
     return absl::InvalidArgumentError(

@@ -424,7 +424,7 @@ absl::StatusOr<Mesh> DecodeDracoWithTopology(
   return mesh;
 }
 
-absl::StatusOr<Positions> DecodeDracoPositions(
+absl::StatusOr<Positions> DecodeDracoPositionsWithTopology(
     absl::string_view bytes, const Mesh& topology,
     const DracoDecodeOptions& options) {
   absl::StatusOr<Mesh> mesh = DecodeAgainstTopology(bytes, topology, options);

@@ -114,7 +114,7 @@ absl::StatusOr<Mesh> DecodeDracoWithTopology(
 // The same checks and errors, returning only the positions ([V, 3] float32,
 // template order): what facetune-server decodes requests with, without
 // copying the template's triangles into every mesh (160 KB for ICT).
-absl::StatusOr<Positions> DecodeDracoPositions(
+absl::StatusOr<Positions> DecodeDracoPositionsWithTopology(
     absl::string_view bytes, const Mesh& topology,
     const DracoDecodeOptions& options = {});
 

@@ -145,26 +145,26 @@ TEST(DracoCodecTest, PositionsAgainstTheTemplateMatchTheFullDecode) {
        {EncodeDraco(face, opt), EncodeDraco(face)}) {
     ASSERT_TRUE(bytes.ok()) << bytes.status();
     auto full = DecodeDracoWithTopology(*bytes, ict);
-    auto positions = DecodeDracoPositions(*bytes, ict);
+    auto positions = DecodeDracoPositionsWithTopology(*bytes, ict);
     ASSERT_TRUE(full.ok()) << full.status();
     ASSERT_TRUE(positions.ok()) << positions.status();
     EXPECT_EQ(*positions, full->positions);  // bit for bit, template order
   }
   // The same refusals and messages.
-  auto wrong =
-      DecodeDracoPositions(*EncodeDraco(testing::IctSubdivided(), opt), ict);
+  auto wrong = DecodeDracoPositionsWithTopology(
+      *EncodeDraco(testing::IctSubdivided(), opt), ict);
   EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(wrong.status().message()),
               HasSubstr("template has 6706 vertices and 13120 triangles"));
   Mesh flipped = ict;
   std::swap(flipped.triangles(7, 0), flipped.triangles(7, 1));
-  wrong = DecodeDracoPositions(*EncodeDraco(flipped), ict);
+  wrong = DecodeDracoPositionsWithTopology(*EncodeDraco(flipped), ict);
   EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(wrong.status().message()),
               HasSubstr("wrong topology"));
   std::string corrupt = *EncodeDraco(face, opt);
   corrupt[corrupt.size() / 2] ^= 0x5a;
-  EXPECT_FALSE(DecodeDracoPositions(corrupt, ict).ok());
+  EXPECT_FALSE(DecodeDracoPositionsWithTopology(corrupt, ict).ok());
 }
 
 TEST(DracoCodecTest, ExactFallbackForUnreferencedAndDegenerate) {
