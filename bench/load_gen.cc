@@ -746,8 +746,7 @@ LevelResult RunLoad(v1::FaceTune::Stub& stub,
 struct BaselineResult {
   int round = 0;
   std::vector<double> model_ms;      // FaceModel::Transfer
-  std::vector<double>
-      decode_ms;  // DecodeDracoPositionsWithTopology of the request
+  std::vector<double> decode_ms;     // the request, as the server decodes it
   std::vector<double> encode_ms;     // EncodeDraco of the output
   std::vector<double> model_cpu_ms;  // process CPU time of each model call
   // With --paired: the Transfer over gRPC right after each in-process call

@@ -9,9 +9,9 @@
 #include <ATen/Parallel.h>
 #include <glog/logging.h>
 #include <malloc.h>
-#include <sched.h>
 #include <signal.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -65,13 +65,6 @@ absl::StatusOr<std::string> ReadPem(const std::string& path, const char* flag) {
         absl::StrCat(flag, ": cannot read ", path));
   }
   return bytes.str();
-}
-
-// CPUs this process may run on (the affinity mask; a cgroup CPU quota is not
-// visible here: deployments pass --workers from limits.cpu and --threads 1).
-int AvailableCpus() {
-  const int n = static_cast<int>(facetune::server::AffinityCpus().size());
-  return n > 0 ? n : 1;
 }
 
 }  // namespace
@@ -203,7 +196,11 @@ int main(int argc, char** argv) {
   FLAGS_logtostderr = true;
   google::InitGoogleLogging(argv[0]);
 
-  const int cpus = AvailableCpus();
+  // CPUs this process may run on (the affinity mask; a cgroup CPU quota is
+  // not visible here: deployments pass --workers from limits.cpu and
+  // --threads 1). The workers are pinned to these too (--pin-workers).
+  const std::vector<int> mask = facetune::server::AffinityCpus();
+  const int cpus = std::max(1, static_cast<int>(mask.size()));
   const facetune::server::ThreadCounts counts =
       facetune::server::ResolveThreadCounts(cpus, f.workers, f.threads);
   at::set_num_threads(counts.threads);
@@ -292,7 +289,6 @@ int main(int argc, char** argv) {
   // mask.
   const facetune::server::PinWorkers pin =
       *facetune::server::ParsePinWorkers(f.pin_workers);  // checked by CLI11
-  const std::vector<int> mask = facetune::server::AffinityCpus();
   so.service.worker_init = [threads = counts.threads, workers = counts.workers,
                             pin, mask](int worker) {
     const std::vector<int> cpus =

@@ -27,8 +27,8 @@
 //   build/model/tests/core/model/model_bench --benchmark_repetitions=3
 //     --benchmark_report_aggregates_only=true        (one command line)
 //
-// One intra-op thread (at::set_num_threads(1)), glibc's mmap and trim
-// thresholds raised to 1 GiB and one malloc arena, as facetune-server does.
+// One intra-op thread (at::set_num_threads(1)) and glibc's mmap and trim
+// thresholds raised to 1 GiB, as facetune-server does.
 #include <ATen/ATen.h>
 #include <ATen/Parallel.h>
 #include <benchmark/benchmark.h>
