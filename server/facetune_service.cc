@@ -45,66 +45,23 @@ absl::Status CheckAlive(grpc::CallbackServerContext* context) {
 
 }  // namespace
 
+// absl's canonical codes are gRPC's, value for value.
+static_assert(static_cast<int>(absl::StatusCode::kInvalidArgument) ==
+              grpc::StatusCode::INVALID_ARGUMENT);
+static_assert(static_cast<int>(absl::StatusCode::kUnauthenticated) ==
+              grpc::StatusCode::UNAUTHENTICATED);
+static_assert(static_cast<int>(absl::StatusCode::kDataLoss) ==
+              grpc::StatusCode::DATA_LOSS);
+
 grpc::Status ToGrpcStatus(const absl::Status& status) {
   if (status.ok()) return grpc::Status::OK;
-  grpc::StatusCode code = grpc::StatusCode::UNKNOWN;
-  switch (status.code()) {
-    case absl::StatusCode::kOk:
-      code = grpc::StatusCode::OK;
-      break;
-    case absl::StatusCode::kCancelled:
-      code = grpc::StatusCode::CANCELLED;
-      break;
-    case absl::StatusCode::kUnknown:
-      code = grpc::StatusCode::UNKNOWN;
-      break;
-    case absl::StatusCode::kInvalidArgument:
-      code = grpc::StatusCode::INVALID_ARGUMENT;
-      break;
-    case absl::StatusCode::kDeadlineExceeded:
-      code = grpc::StatusCode::DEADLINE_EXCEEDED;
-      break;
-    case absl::StatusCode::kNotFound:
-      code = grpc::StatusCode::NOT_FOUND;
-      break;
-    case absl::StatusCode::kAlreadyExists:
-      code = grpc::StatusCode::ALREADY_EXISTS;
-      break;
-    case absl::StatusCode::kPermissionDenied:
-      code = grpc::StatusCode::PERMISSION_DENIED;
-      break;
-    case absl::StatusCode::kResourceExhausted:
-      code = grpc::StatusCode::RESOURCE_EXHAUSTED;
-      break;
-    case absl::StatusCode::kFailedPrecondition:
-      code = grpc::StatusCode::FAILED_PRECONDITION;
-      break;
-    case absl::StatusCode::kAborted:
-      code = grpc::StatusCode::ABORTED;
-      break;
-    case absl::StatusCode::kOutOfRange:
-      code = grpc::StatusCode::OUT_OF_RANGE;
-      break;
-    case absl::StatusCode::kUnimplemented:
-      code = grpc::StatusCode::UNIMPLEMENTED;
-      break;
-    case absl::StatusCode::kInternal:
-      code = grpc::StatusCode::INTERNAL;
-      break;
-    case absl::StatusCode::kUnavailable:
-      code = grpc::StatusCode::UNAVAILABLE;
-      break;
-    case absl::StatusCode::kDataLoss:
-      code = grpc::StatusCode::DATA_LOSS;
-      break;
-    case absl::StatusCode::kUnauthenticated:
-      code = grpc::StatusCode::UNAUTHENTICATED;
-      break;
-    default:
-      code = grpc::StatusCode::UNKNOWN;
-      break;
-  }
-  return grpc::Status(code, std::string(status.message()));
+  const int code = static_cast<int>(status.code());
+  const grpc::StatusCode grpc_code =
+      code >= grpc::StatusCode::CANCELLED &&
+              code <= grpc::StatusCode::UNAUTHENTICATED
+          ? static_cast<grpc::StatusCode>(code)
+          : grpc::StatusCode::UNKNOWN;
+  return grpc::Status(grpc_code, std::string(status.message()));
 }
 
 // Holds one in-flight slot for the lifetime of a call.
@@ -179,47 +136,37 @@ grpc::ServerUnaryReactor* FaceTuneService::Run(
   pool_.Submit([this, rpc, start, context, reactor,
                 admission = std::move(admission),
                 body = std::forward<Body>(body)]() mutable {
-    CallStats stats{metrics_, rpc};
+    CallContext call{metrics_, rpc, options_.max_mesh_bytes};
     absl::Status status = CheckAlive(context);
-    if (status.ok()) status = body(stats);
+    if (status.ok()) status = body(call);
     if (status.code() == absl::StatusCode::kInternal ||
         status.code() == absl::StatusCode::kUnknown) {
       LOG(ERROR) << "internal error in a call: " << status;
     }
     admission.reset();  // the slot is free before the client hears back
     metrics_->CallFinished(rpc, status.code(), SecondsSince(start),
-                           stats.bytes_in, stats.bytes_out);
+                           call.bytes_in, call.bytes_out);
     reactor->Finish(ToGrpcStatus(status));
   });
   return reactor;
 }
-
-// Shorthands inside handlers.
-#define FACETUNE_MODEL_OR_RETURN(var, ref)                       \
-  ASSIGN_OR_RETURN(const std::shared_ptr<const LoadedModel> var, \
-                   FindModel(*repository_, (ref)));              \
-  SetRef(*var, response->mutable_model())
 
 grpc::ServerUnaryReactor* FaceTuneService::Encode(
     grpc::CallbackServerContext* context, const v1::EncodeRequest* request,
     v1::EncodeResponse* response) {
   return Run(
       "Encode", context,
-      [this, context, request, response](CallStats& stats) -> absl::Status {
-        FACETUNE_MODEL_OR_RETURN(m, request->model());
-        ASSIGN_OR_RETURN(std::vector<Positions> faces,
-                         DecodeMeshes(*m, request->meshes(), "meshes",
-                                      options_.max_mesh_bytes, stats));
+      [this, context, request, response](CallContext& call) -> absl::Status {
+        ASSIGN_OR_RETURN(const auto m,
+                         FindModel(*repository_, request->model()));
+        ASSIGN_OR_RETURN(const EncodeRequest req,
+                         ParseEncode(*m, *request, call));
         RETURN_IF_ERROR(CheckAlive(context));
         ASSIGN_OR_RETURN(
-            const facetune::Codes codes,
-            TimedModelCall(stats, [&] { return m->model->Encode(faces); }));
-        for (size_t i = 0; i < codes.content.size(); ++i) {
-          v1::Codes* c = response->add_codes();
-          c->mutable_content()->Add(codes.content[i].begin(),
-                                    codes.content[i].end());
-          c->mutable_style()->Add(codes.style[i].begin(), codes.style[i].end());
-        }
+            const std::vector<FaceCodes> codes,
+            TimedModelCall(call, [&] { return m->model->Encode(req); }));
+        SetRef(*m, response->mutable_model());
+        AppendCodes(codes, response->mutable_codes());
         return absl::OkStatus();
       });
 }
@@ -229,27 +176,19 @@ grpc::ServerUnaryReactor* FaceTuneService::Decode(
     v1::DecodeResponse* response) {
   return Run(
       "Decode", context,
-      [this, context, request, response](CallStats& stats) -> absl::Status {
-        FACETUNE_MODEL_OR_RETURN(m, request->model());
-        ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
-                         OutputEncoding(request->output()));
-        if (request->codes().empty()) {
-          return absl::InvalidArgumentError(
-              "codes: at least one code is required");
-        }
-        facetune::Codes codes;
-        for (int i = 0; i < request->codes_size(); ++i) {
-          ASSIGN_OR_RETURN(FaceCodes c,
-                           CheckedCodes(request->codes(i),
-                                        absl::StrCat("codes[", i, "]"), *m));
-          codes.content.push_back(std::move(c.content));
-          codes.style.push_back(std::move(c.style));
-        }
+      [this, context, request, response](CallContext& call) -> absl::Status {
+        ASSIGN_OR_RETURN(const auto m,
+                         FindModel(*repository_, request->model()));
+        ASSIGN_OR_RETURN(const DracoEncodeOptions output,
+                         ParseOutputOptions(request->output()));
+        const DecodeRequest req = ParseDecode(*request);
         RETURN_IF_ERROR(CheckAlive(context));
         ASSIGN_OR_RETURN(
             const std::vector<Positions> faces,
-            TimedModelCall(stats, [&] { return m->model->Decode(codes); }));
-        return EncodeMeshes(*m, faces, enc, response->mutable_meshes(), stats);
+            TimedModelCall(call, [&] { return m->model->Decode(req); }));
+        SetRef(*m, response->mutable_model());
+        return EncodeMeshes(*m, faces, output, response->mutable_meshes(),
+                            call);
       });
 }
 
@@ -258,78 +197,22 @@ grpc::ServerUnaryReactor* FaceTuneService::Transfer(
     v1::TransferResponse* response) {
   return Run(
       "Transfer", context,
-      [this, context, request, response](CallStats& stats) -> absl::Status {
-        FACETUNE_MODEL_OR_RETURN(m, request->model());
-        ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
-                         OutputEncoding(request->output()));
-        ASSIGN_OR_RETURN(
-            const float alpha,
-            Alpha(request->alpha_set_case() == v1::TransferRequest::kAlpha,
-                  request->alpha()));
-        ASSIGN_OR_RETURN(std::vector<Positions> contents,
-                         DecodeMeshes(*m, request->contents(), "contents",
-                                      options_.max_mesh_bytes, stats));
-        StyleSource style;
-        const v1::Style& s = request->style();
-        switch (s.source_case()) {
-          case v1::Style::kMesh: {
-            ASSIGN_OR_RETURN(Positions p,
-                             DecodeMesh(*m, s.mesh(), "style.mesh",
-                                        options_.max_mesh_bytes, stats));
-            style = StyleFromMesh{std::move(p)};
-            break;
-          }
-          case v1::Style::kCode: {
-            ASSIGN_OR_RETURN(
-                std::vector<float> c,
-                CheckedCode(s.code().values(), m->model->style_dim(),
-                            "style.code.values", *m));
-            style = StyleFromCode{std::move(c)};
-            break;
-          }
-          case v1::Style::kExpression:
-            style = StyleFromClass{s.expression()};
-            break;
-          case v1::Style::kChange: {
-            StyleFromChange change;
-            ASSIGN_OR_RETURN(
-                change.face,
-                DecodeMesh(*m, s.change().face(), "style.change.face",
-                           options_.max_mesh_bytes, stats));
-            ASSIGN_OR_RETURN(
-                change.neutral,
-                DecodeMesh(*m, s.change().neutral(), "style.change.neutral",
-                           options_.max_mesh_bytes, stats));
-            if (s.change().support_set_case() == v1::StyleChange::kSupportMm) {
-              change.support_mm = s.change().support_mm();
-            }
-            style = std::move(change);
-            break;
-          }
-          default:
-            return absl::InvalidArgumentError(
-                "style is required: set style.mesh, style.code, "
-                "style.expression or style.change");
-        }
-        ASSIGN_OR_RETURN(NeutralSource neutral,
-                         Neutral(*m, request->neutral(), alpha,
-                                 options_.max_mesh_bytes, stats));
+      [this, context, request, response](CallContext& call) -> absl::Status {
+        ASSIGN_OR_RETURN(const auto m,
+                         FindModel(*repository_, request->model()));
+        ASSIGN_OR_RETURN(const DracoEncodeOptions output,
+                         ParseOutputOptions(request->output()));
+        ASSIGN_OR_RETURN(const TransferRequest req,
+                         ParseTransfer(*m, *request, call));
         RETURN_IF_ERROR(CheckAlive(context));
-        ASSIGN_OR_RETURN(const FacesWithCodes out, TimedModelCall(stats, [&] {
-                           return m->model->TransferWithCodes(contents, style,
-                                                              alpha, neutral);
+        ASSIGN_OR_RETURN(const TransferResult out, TimedModelCall(call, [&] {
+                           return m->model->Transfer(req);
                          }));
-        if (request->return_codes()) {
-          for (size_t i = 0; i < out.codes.content.size(); ++i) {
-            v1::Codes* c = response->add_codes();
-            c->mutable_content()->Add(out.codes.content[i].begin(),
-                                      out.codes.content[i].end());
-            c->mutable_style()->Add(out.codes.style[i].begin(),
-                                    out.codes.style[i].end());
-          }
-        }
-        return EncodeMeshes(*m, out.faces, enc, response->mutable_meshes(),
-                            stats);
+        SetRef(*m, response->mutable_model());
+        if (request->return_codes())
+          AppendCodes(out.codes, response->mutable_codes());
+        return EncodeMeshes(*m, out.faces, output, response->mutable_meshes(),
+                            call);
       });
 }
 
@@ -338,23 +221,19 @@ grpc::ServerUnaryReactor* FaceTuneService::Neutralize(
     v1::NeutralizeResponse* response) {
   return Run(
       "Neutralize", context,
-      [this, context, request, response](CallStats& stats) -> absl::Status {
-        FACETUNE_MODEL_OR_RETURN(m, request->model());
-        ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
-                         OutputEncoding(request->output()));
-        ASSIGN_OR_RETURN(std::vector<Positions> faces,
-                         DecodeMeshes(*m, request->meshes(), "meshes",
-                                      options_.max_mesh_bytes, stats));
-        // alpha 0 is never 1: the neutral is always used here.
-        ASSIGN_OR_RETURN(NeutralSource neutral,
-                         Neutral(*m, request->neutral(), 0.0f,
-                                 options_.max_mesh_bytes, stats));
+      [this, context, request, response](CallContext& call) -> absl::Status {
+        ASSIGN_OR_RETURN(const auto m,
+                         FindModel(*repository_, request->model()));
+        ASSIGN_OR_RETURN(const DracoEncodeOptions output,
+                         ParseOutputOptions(request->output()));
+        ASSIGN_OR_RETURN(const NeutralizeRequest req,
+                         ParseNeutralize(*m, *request, call));
         RETURN_IF_ERROR(CheckAlive(context));
-        ASSIGN_OR_RETURN(const std::vector<Positions> out,
-                         TimedModelCall(stats, [&] {
-                           return m->model->Neutralize(faces, neutral);
-                         }));
-        return EncodeMeshes(*m, out, enc, response->mutable_meshes(), stats);
+        ASSIGN_OR_RETURN(
+            const std::vector<Positions> out,
+            TimedModelCall(call, [&] { return m->model->Neutralize(req); }));
+        SetRef(*m, response->mutable_model());
+        return EncodeMeshes(*m, out, output, response->mutable_meshes(), call);
       });
 }
 
@@ -363,71 +242,19 @@ grpc::ServerUnaryReactor* FaceTuneService::Interpolate(
     v1::InterpolateResponse* response) {
   return Run(
       "Interpolate", context,
-      [this, context, request, response](CallStats& stats) -> absl::Status {
-        FACETUNE_MODEL_OR_RETURN(m, request->model());
-        ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
-                         OutputEncoding(request->output()));
-        InterpolationSpace space;
-        switch (request->space()) {
-          case v1::INTERPOLATION_SPACE_CONTENT:
-            space = InterpolationSpace::kContent;
-            break;
-          case v1::INTERPOLATION_SPACE_STYLE:
-            space = InterpolationSpace::kStyle;
-            break;
-          case v1::INTERPOLATION_SPACE_BOTH:
-            space = InterpolationSpace::kBoth;
-            break;
-          default:
-            return absl::InvalidArgumentError(
-                absl::StrCat("space must be INTERPOLATION_SPACE_CONTENT, "
-                             "_STYLE or _BOTH, got ",
-                             static_cast<int>(request->space())));
-        }
-        if (request->t().empty()) {
-          return absl::InvalidArgumentError(
-              "t: at least one value is required");
-        }
-        for (int i = 0; i < request->t_size(); ++i) {
-          if (!std::isfinite(request->t(i))) {
-            return absl::InvalidArgumentError(
-                absl::StrCat("t[", i, "] is not finite"));
-          }
-        }
-        FaceSource ends[2];
-        const v1::Endpoint* endpoints[2] = {&request->start(), &request->end()};
-        const char* names[2] = {"start", "end"};
-        for (int k = 0; k < 2; ++k) {
-          switch (endpoints[k]->source_case()) {
-            case v1::Endpoint::kMesh: {
-              ASSIGN_OR_RETURN(Positions p,
-                               DecodeMesh(*m, endpoints[k]->mesh(),
-                                          absl::StrCat(names[k], ".mesh"),
-                                          options_.max_mesh_bytes, stats));
-              ends[k] = std::move(p);
-              break;
-            }
-            case v1::Endpoint::kCodes: {
-              ASSIGN_OR_RETURN(
-                  FaceCodes c,
-                  CheckedCodes(endpoints[k]->codes(),
-                               absl::StrCat(names[k], ".codes"), *m));
-              ends[k] = std::move(c);
-              break;
-            }
-            default:
-              return absl::InvalidArgumentError(
-                  absl::StrCat(names[k], " is required: set ", names[k],
-                               ".mesh or ", names[k], ".codes"));
-          }
-        }
-        const std::vector<float> t(request->t().begin(), request->t().end());
+      [this, context, request, response](CallContext& call) -> absl::Status {
+        ASSIGN_OR_RETURN(const auto m,
+                         FindModel(*repository_, request->model()));
+        ASSIGN_OR_RETURN(const DracoEncodeOptions output,
+                         ParseOutputOptions(request->output()));
+        ASSIGN_OR_RETURN(const InterpolateRequest req,
+                         ParseInterpolate(*m, *request, call));
         RETURN_IF_ERROR(CheckAlive(context));
         ASSIGN_OR_RETURN(
-            const std::vector<Positions> out, TimedModelCall(stats, [&] {
-              return m->model->Interpolate(ends[0], ends[1], t, space);
-            }));
-        return EncodeMeshes(*m, out, enc, response->mutable_meshes(), stats);
+            const std::vector<Positions> out,
+            TimedModelCall(call, [&] { return m->model->Interpolate(req); }));
+        SetRef(*m, response->mutable_model());
+        return EncodeMeshes(*m, out, output, response->mutable_meshes(), call);
       });
 }
 
@@ -436,36 +263,25 @@ grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
     v1::GenerateRigResponse* response) {
   return Run(
       "GenerateRig", context,
-      [this, context, request, response](CallStats& stats) -> absl::Status {
-        FACETUNE_MODEL_OR_RETURN(m, request->model());
-        ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
-                         OutputEncoding(request->output()));
-        ASSIGN_OR_RETURN(
-            const float alpha,
-            Alpha(request->alpha_set_case() == v1::GenerateRigRequest::kAlpha,
-                  request->alpha()));
-        if (!request->has_face()) {
-          return absl::InvalidArgumentError("face is required");
-        }
-        ASSIGN_OR_RETURN(const Positions face,
-                         DecodeMesh(*m, request->face(), "face",
-                                    options_.max_mesh_bytes, stats));
-        std::vector<std::string> expressions(request->expressions().begin(),
-                                             request->expressions().end());
-        ASSIGN_OR_RETURN(NeutralSource neutral,
-                         Neutral(*m, request->neutral(), alpha,
-                                 options_.max_mesh_bytes, stats));
+      [this, context, request, response](CallContext& call) -> absl::Status {
+        ASSIGN_OR_RETURN(const auto m,
+                         FindModel(*repository_, request->model()));
+        ASSIGN_OR_RETURN(const DracoEncodeOptions output,
+                         ParseOutputOptions(request->output()));
+        ASSIGN_OR_RETURN(const GenerateRigRequest req,
+                         ParseGenerateRig(*m, *request, call));
         RETURN_IF_ERROR(CheckAlive(context));
         ASSIGN_OR_RETURN(
-            const std::vector<Positions> out, TimedModelCall(stats, [&] {
-              return m->model->GenerateRig(face, expressions, alpha, neutral);
-            }));
-        if (expressions.empty()) expressions = m->model->expressions();
+            const std::vector<Positions> out,
+            TimedModelCall(call, [&] { return m->model->GenerateRig(req); }));
+        SetRef(*m, response->mutable_model());
         google::protobuf::RepeatedPtrField<v1::Mesh> meshes;
-        RETURN_IF_ERROR(EncodeMeshes(*m, out, enc, &meshes, stats));
+        RETURN_IF_ERROR(EncodeMeshes(*m, out, output, &meshes, call));
+        const std::vector<std::string>& names =
+            req.expressions.empty() ? m->model->expressions() : req.expressions;
         for (int i = 0; i < meshes.size(); ++i) {
           v1::RigShape* shape = response->add_shapes();
-          shape->set_expression(expressions[i]);
+          shape->set_expression(names[i]);
           *shape->mutable_mesh() = std::move(meshes[i]);
         }
         return absl::OkStatus();
@@ -475,18 +291,17 @@ grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
 grpc::ServerUnaryReactor* FaceTuneService::ListModels(
     grpc::CallbackServerContext* context, const v1::ListModelsRequest* request,
     v1::ListModelsResponse* response) {
-  return Run(
-      "ListModels", context,
-      [this, context, request, response](CallStats& /*stats*/) -> absl::Status {
-        const std::shared_ptr<const ModelRepository::Snapshot> snap =
-            repository_->snapshot();
-        for (const auto& [name, versions] : *snap) {
-          for (auto v = versions.rbegin(); v != versions.rend(); ++v) {
-            FillInfo(*v->second, response->add_models());
-          }
-        }
-        return absl::OkStatus();
-      });
+  return Run("ListModels", context,
+             [this, response](CallContext& /*call*/) -> absl::Status {
+               const std::shared_ptr<const ModelRepository::Snapshot> snap =
+                   repository_->snapshot();
+               for (const auto& [name, versions] : *snap) {
+                 for (auto v = versions.rbegin(); v != versions.rend(); ++v) {
+                   FillInfo(*v->second, response->add_models());
+                 }
+               }
+               return absl::OkStatus();
+             });
 }
 
 grpc::ServerUnaryReactor* FaceTuneService::GetModel(
@@ -494,18 +309,16 @@ grpc::ServerUnaryReactor* FaceTuneService::GetModel(
     v1::GetModelResponse* response) {
   return Run(
       "GetModel", context,
-      [this, context, request, response](CallStats& stats) -> absl::Status {
+      [this, request, response](CallContext& call) -> absl::Status {
         ASSIGN_OR_RETURN(const std::shared_ptr<const LoadedModel> m,
                          FindModel(*repository_, request->model()));
         FillInfo(*m, response->mutable_info());
         if (!request->omit_template()) {
           response->mutable_template_mesh()->set_draco(m->template_draco);
-          stats.bytes_out += static_cast<int64_t>(m->template_draco.size());
+          call.bytes_out += static_cast<int64_t>(m->template_draco.size());
         }
         return absl::OkStatus();
       });
 }
-
-#undef FACETUNE_MODEL_OR_RETURN
 
 }  // namespace facetune::server

@@ -105,7 +105,7 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
 
  private:
   class Admission;
-  // Admits the call, runs `body` (absl::Status(CallStats&)) on the pool,
+  // Admits the call, runs `body` (absl::Status(CallContext&)) on the pool,
   // finishes the reactor with its status and reports the call as `rpc`.
   template <typename Body>
   grpc::ServerUnaryReactor* Run(const char* rpc,

@@ -1,6 +1,5 @@
 #include "server/wire.h"
 
-#include <cmath>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -12,6 +11,142 @@ namespace {
 constexpr int kDefaultPositionBits = 15;
 constexpr char kUnits[] = "mm";
 
+// One Draco mesh of `m`'s topology. Any failure to decode is the client's:
+// INVALID_ARGUMENT (a checksum mismatch, DataLoss in the codec, included),
+// naming the field and the topology. FaceModel checks the coordinates.
+absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
+                                     absl::string_view field,
+                                     CallContext& call) {
+  if (mesh.draco().empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": empty Draco bytes; expected a mesh of ",
+                     m.model->topology_name()));
+  }
+  DracoDecodeOptions o;
+  o.max_input_bytes = call.max_mesh_bytes;
+  o.validate.require_finite = false;
+  o.topology_name = m.model->topology_name();
+  call.bytes_in += static_cast<int64_t>(mesh.draco().size());
+  const auto start = std::chrono::steady_clock::now();
+  absl::StatusOr<Positions> decoded = DecodeDracoPositionsWithTopology(
+      mesh.draco(), m.model->template_mesh(), o);
+  call.metrics->CodecTime(CodecOp::kDecode, SecondsSince(start));
+  if (!decoded.ok()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": ", decoded.status().message()));
+  }
+  return decoded;
+}
+
+// Every mesh, named field[i] (an empty list is FaceModel's to reject).
+absl::StatusOr<std::vector<Positions>> DecodeMeshes(
+    const LoadedModel& m,
+    const google::protobuf::RepeatedPtrField<v1::Mesh>& meshes,
+    absl::string_view field, CallContext& call) {
+  std::vector<Positions> out;
+  out.reserve(meshes.size());
+  for (int i = 0; i < meshes.size(); ++i) {
+    ASSIGN_OR_RETURN(
+        Positions p,
+        DecodeMesh(m, meshes[i], absl::StrCat(field, "[", i, "]"), call));
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+std::vector<float> CopyCode(const google::protobuf::RepeatedField<float>& v) {
+  return std::vector<float>(v.begin(), v.end());
+}
+
+FaceCodes CopyCodes(const v1::Codes& codes) {
+  return FaceCodes{CopyCode(codes.content()), CopyCode(codes.style())};
+}
+
+absl::StatusOr<StyleSource> ParseStyle(const LoadedModel& m, const v1::Style& s,
+                                       CallContext& call) {
+  switch (s.source_case()) {
+    case v1::Style::kMesh: {
+      ASSIGN_OR_RETURN(Positions p,
+                       DecodeMesh(m, s.mesh(), "style.mesh", call));
+      return StyleFromMesh{std::move(p)};
+    }
+    case v1::Style::kCode:
+      return StyleFromCode{CopyCode(s.code().values())};
+    case v1::Style::kExpression:
+      return StyleFromClass{s.expression()};
+    case v1::Style::kChange: {
+      StyleFromChange change;
+      ASSIGN_OR_RETURN(change.face, DecodeMesh(m, s.change().face(),
+                                               "style.change.face", call));
+      ASSIGN_OR_RETURN(
+          change.neutral,
+          DecodeMesh(m, s.change().neutral(), "style.change.neutral", call));
+      if (s.change().support_set_case() == v1::StyleChange::kSupportMm) {
+        change.support_mm = s.change().support_mm();
+      }
+      return change;
+    }
+    default:
+      return absl::InvalidArgumentError(
+          "style is required: set style.mesh, style.code, style.expression "
+          "or style.change");
+  }
+}
+
+// The neutral reference; not decoded when `used` is false (a Transfer or
+// GenerateRig at alpha 1 ignores it).
+absl::StatusOr<NeutralSource> ParseNeutral(const LoadedModel& m,
+                                           const v1::NeutralStyle& n, bool used,
+                                           CallContext& call) {
+  if (!used) return NeutralSource{NeutralFromClass{}};
+  switch (n.source_case()) {
+    case v1::NeutralStyle::kFace: {
+      ASSIGN_OR_RETURN(Positions p,
+                       DecodeMesh(m, n.face(), "neutral.face", call));
+      return NeutralSource{StyleFromMesh{std::move(p)}};
+    }
+    case v1::NeutralStyle::kCode:
+      return NeutralSource{StyleFromCode{CopyCode(n.code().values())}};
+    default:
+      return NeutralSource{NeutralFromClass{}};
+  }
+}
+
+absl::StatusOr<FaceSource> ParseEndpoint(const LoadedModel& m,
+                                         const v1::Endpoint& e,
+                                         absl::string_view field,
+                                         CallContext& call) {
+  switch (e.source_case()) {
+    case v1::Endpoint::kMesh: {
+      ASSIGN_OR_RETURN(
+          Positions p,
+          DecodeMesh(m, e.mesh(), absl::StrCat(field, ".mesh"), call));
+      return FaceSource{std::move(p)};
+    }
+    case v1::Endpoint::kCodes:
+      return FaceSource{CopyCodes(e.codes())};
+    default:
+      return absl::InvalidArgumentError(absl::StrCat(
+          field, " is required: set ", field, ".mesh or ", field, ".codes"));
+  }
+}
+
+absl::StatusOr<InterpolationSpace> ParseSpace(v1::InterpolationSpace space) {
+  switch (space) {
+    case v1::INTERPOLATION_SPACE_CONTENT:
+      return InterpolationSpace::kContent;
+    case v1::INTERPOLATION_SPACE_STYLE:
+      return InterpolationSpace::kStyle;
+    case v1::INTERPOLATION_SPACE_BOTH:
+      return InterpolationSpace::kBoth;
+    default:
+      return absl::InvalidArgumentError(
+          absl::StrCat("space must be INTERPOLATION_SPACE_CONTENT, _STYLE or "
+                       "_BOTH, got ",
+                       static_cast<int>(space)));
+  }
+}
+
 }  // namespace
 
 double SecondsSince(std::chrono::steady_clock::time_point start) {
@@ -19,98 +154,78 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
       .count();
 }
 
-
-// "the template of model 'ict' version 3: 6706 vertices, 13380 triangles"
-std::string TopologyName(const LoadedModel& m) {
-  const Mesh& t = m.model->template_mesh();
-  return absl::StrCat("the template of model '", m.name, "' version ",
-                      m.version, ": ", t.num_vertices(), " vertices, ",
-                      t.num_faces(), " triangles");
+absl::StatusOr<EncodeRequest> ParseEncode(const LoadedModel& m,
+                                          const v1::EncodeRequest& request,
+                                          CallContext& call) {
+  EncodeRequest r;
+  ASSIGN_OR_RETURN(r.meshes, DecodeMeshes(m, request.meshes(), "meshes", call));
+  return r;
 }
 
-// Any failure to decode is the client's: INVALID_ARGUMENT (a checksum
-// mismatch, DataLoss in the codec, included), naming the field and topology.
-absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
-                                     absl::string_view field, int64_t max_bytes,
-                                     CallStats& stats) {
-  if (mesh.draco().empty()) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        field, ": empty Draco bytes; expected a mesh of ", TopologyName(m)));
-  }
-  DracoDecodeOptions o;
-  o.max_input_bytes = max_bytes;
-  o.expected_vertices = m.model->template_mesh().num_vertices();
-  stats.bytes_in += static_cast<int64_t>(mesh.draco().size());
-  const auto start = std::chrono::steady_clock::now();
-  absl::StatusOr<Positions> decoded = DecodeDracoPositionsWithTopology(
-      mesh.draco(), m.model->template_mesh(), o);
-  stats.metrics->CodecTime(CodecOp::kDecode, SecondsSince(start));
-  if (!decoded.ok()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(field, ": ", decoded.status().message(), " (expected ",
-                     TopologyName(m), ")"));
-  }
-  const Positions& p = *decoded;
-  for (int64_t i = 0; i < p.size(); ++i) {
-    if (!std::isfinite(p.data()[i])) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          field, ": vertex ", i / 3, " has a non-finite coordinate (",
-          TopologyName(m), ", finite positions in mm)"));
-    }
-  }
-  return *std::move(decoded);
+DecodeRequest ParseDecode(const v1::DecodeRequest& request) {
+  DecodeRequest r;
+  r.codes.reserve(request.codes_size());
+  for (const v1::Codes& c : request.codes()) r.codes.push_back(CopyCodes(c));
+  return r;
 }
 
-absl::StatusOr<std::vector<Positions>> DecodeMeshes(
-    const LoadedModel& m,
-    const google::protobuf::RepeatedPtrField<v1::Mesh>& meshes,
-    absl::string_view field, int64_t max_bytes, CallStats& stats) {
-  if (meshes.empty()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(field, ": at least one mesh is required"));
+absl::StatusOr<TransferRequest> ParseTransfer(
+    const LoadedModel& m, const v1::TransferRequest& request,
+    CallContext& call) {
+  TransferRequest r;
+  if (request.alpha_set_case() == v1::TransferRequest::kAlpha) {
+    r.alpha = request.alpha();
   }
-  std::vector<Positions> out;
-  out.reserve(meshes.size());
-  for (int i = 0; i < meshes.size(); ++i) {
-    ASSIGN_OR_RETURN(Positions p,
-                     DecodeMesh(m, meshes[i], absl::StrCat(field, "[", i, "]"),
-                                max_bytes, stats));
-    out.push_back(std::move(p));
-  }
-  return out;
+  ASSIGN_OR_RETURN(r.contents,
+                   DecodeMeshes(m, request.contents(), "contents", call));
+  ASSIGN_OR_RETURN(r.style, ParseStyle(m, request.style(), call));
+  ASSIGN_OR_RETURN(r.neutral,
+                   ParseNeutral(m, request.neutral(), r.alpha != 1.0f, call));
+  return r;
 }
 
-absl::StatusOr<std::vector<float>> CheckedCode(
-    const google::protobuf::RepeatedField<float>& values, int64_t dim,
-    absl::string_view field, const LoadedModel& m) {
-  if (values.size() != dim) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(field, ": expected ", dim, " floats (model '", m.name,
-                     "' version ", m.version, "), got ", values.size()));
-  }
-  for (int i = 0; i < values.size(); ++i) {
-    if (!std::isfinite(values[i])) {
-      return absl::InvalidArgumentError(
-          absl::StrCat(field, "[", i, "] is not finite"));
-    }
-  }
-  return std::vector<float>(values.begin(), values.end());
+absl::StatusOr<NeutralizeRequest> ParseNeutralize(
+    const LoadedModel& m, const v1::NeutralizeRequest& request,
+    CallContext& call) {
+  NeutralizeRequest r;
+  ASSIGN_OR_RETURN(r.meshes, DecodeMeshes(m, request.meshes(), "meshes", call));
+  ASSIGN_OR_RETURN(r.neutral,
+                   ParseNeutral(m, request.neutral(), /*used=*/true, call));
+  return r;
 }
 
-absl::StatusOr<FaceCodes> CheckedCodes(const v1::Codes& codes,
-                                       absl::string_view field,
-                                       const LoadedModel& m) {
-  FaceCodes out;
-  ASSIGN_OR_RETURN(out.content,
-                   CheckedCode(codes.content(), m.model->content_dim(),
-                               absl::StrCat(field, ".content"), m));
-  ASSIGN_OR_RETURN(out.style, CheckedCode(codes.style(), m.model->style_dim(),
-                                          absl::StrCat(field, ".style"), m));
-  return out;
+absl::StatusOr<InterpolateRequest> ParseInterpolate(
+    const LoadedModel& m, const v1::InterpolateRequest& request,
+    CallContext& call) {
+  InterpolateRequest r;
+  ASSIGN_OR_RETURN(r.space, ParseSpace(request.space()));
+  r.t.assign(request.t().begin(), request.t().end());
+  ASSIGN_OR_RETURN(r.start, ParseEndpoint(m, request.start(), "start", call));
+  ASSIGN_OR_RETURN(r.end, ParseEndpoint(m, request.end(), "end", call));
+  return r;
+}
+
+absl::StatusOr<GenerateRigRequest> ParseGenerateRig(
+    const LoadedModel& m, const v1::GenerateRigRequest& request,
+    CallContext& call) {
+  GenerateRigRequest r;
+  if (request.alpha_set_case() == v1::GenerateRigRequest::kAlpha) {
+    r.alpha = request.alpha();
+  }
+  if (!request.has_face()) {
+    return absl::InvalidArgumentError("face is required");
+  }
+  ASSIGN_OR_RETURN(r.face, DecodeMesh(m, request.face(), "face", call));
+  r.expressions.assign(request.expressions().begin(),
+                       request.expressions().end());
+  ASSIGN_OR_RETURN(r.neutral,
+                   ParseNeutral(m, request.neutral(), r.alpha != 1.0f, call));
+  return r;
 }
 
 // Validated output options, before any heavy work.
-absl::StatusOr<DracoEncodeOptions> OutputEncoding(const v1::OutputOptions& o) {
+absl::StatusOr<DracoEncodeOptions> ParseOutputOptions(
+    const v1::OutputOptions& o) {
   DracoEncodeOptions e;
   e.position_bits =
       o.position_bits_set_case() == v1::OutputOptions::kPositionBits
@@ -137,7 +252,7 @@ absl::Status EncodeMeshes(const LoadedModel& m,
                           const std::vector<Positions>& faces,
                           const DracoEncodeOptions& e,
                           google::protobuf::RepeatedPtrField<v1::Mesh>* out,
-                          CallStats& stats) {
+                          CallContext& call) {
   Mesh mesh;
   if (e.method != DracoMethod::kPositionsOnly) {
     mesh.triangles = m.model->template_mesh().triangles;
@@ -146,44 +261,23 @@ absl::Status EncodeMeshes(const LoadedModel& m,
     mesh.positions = p;
     const auto start = std::chrono::steady_clock::now();
     absl::StatusOr<std::string> bytes = EncodeDraco(mesh, e);
-    stats.metrics->CodecTime(CodecOp::kEncode, SecondsSince(start));
+    call.metrics->CodecTime(CodecOp::kEncode, SecondsSince(start));
     if (!bytes.ok()) {
       return absl::InternalError(
           absl::StrCat("encoding an output mesh: ", bytes.status().message()));
     }
-    stats.bytes_out += static_cast<int64_t>(bytes->size());
+    call.bytes_out += static_cast<int64_t>(bytes->size());
     *out->Add()->mutable_draco() = *std::move(bytes);
   }
   return absl::OkStatus();
 }
 
-absl::StatusOr<float> Alpha(bool set, float alpha) {
-  if (!set) return 1.0f;
-  if (!std::isfinite(alpha)) {
-    return absl::InvalidArgumentError("alpha must be finite");
-  }
-  return alpha;
-}
-
-// The neutral reference; not decoded (ignored) when alpha == 1.
-absl::StatusOr<NeutralSource> Neutral(const LoadedModel& m,
-                                      const v1::NeutralStyle& n, float alpha,
-                                      int64_t max_bytes, CallStats& stats) {
-  if (alpha == 1.0f) return NeutralSource{NeutralFromClass{}};
-  switch (n.source_case()) {
-    case v1::NeutralStyle::kFace: {
-      ASSIGN_OR_RETURN(Positions p, DecodeMesh(m, n.face(), "neutral.face",
-                                               max_bytes, stats));
-      return NeutralSource{StyleFromMesh{std::move(p)}};
-    }
-    case v1::NeutralStyle::kCode: {
-      ASSIGN_OR_RETURN(std::vector<float> c,
-                       CheckedCode(n.code().values(), m.model->style_dim(),
-                                   "neutral.code.values", m));
-      return NeutralSource{StyleFromCode{std::move(c)}};
-    }
-    default:
-      return NeutralSource{NeutralFromClass{}};
+void AppendCodes(const std::vector<FaceCodes>& codes,
+                 google::protobuf::RepeatedPtrField<v1::Codes>* out) {
+  for (const FaceCodes& f : codes) {
+    v1::Codes* c = out->Add();
+    c->mutable_content()->Add(f.content.begin(), f.content.end());
+    c->mutable_style()->Add(f.style.begin(), f.style.end());
   }
 }
 

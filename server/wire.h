@@ -1,8 +1,14 @@
-// The FaceTune messages <-> core types, for the service's handlers: Draco
-// meshes checked against a served model's template, codes checked against
-// its sizes, output options, and model descriptions. Every error is the
-// client's (INVALID_ARGUMENT) and names the field and the expected topology,
-// except failures to encode an output (INTERNAL). Stateless; thread-safe.
+// The FaceTune messages <-> core types, for the service's handlers.
+//
+// Parse*() maps a whole request, oneofs included, to FaceModel's request
+// struct (core/model/model_requests.h): it decodes the Draco meshes against
+// the served model's template and copies codes and scalars. It checks only
+// what the wire itself defines (a oneof that must be set, an enum value, a
+// mesh's bytes and topology); FaceModel checks the values (vertex counts,
+// finite positions, code sizes, alpha, t), naming the same fields. A Draco
+// error is the client's (INVALID_ARGUMENT) and names the field and the
+// expected topology; failing to encode an output is INTERNAL. Stateless;
+// thread-safe.
 #ifndef FACETUNE_SERVER_WIRE_H_
 #define FACETUNE_SERVER_WIRE_H_
 
@@ -23,64 +29,55 @@ namespace facetune::server {
 
 double SecondsSince(std::chrono::steady_clock::time_point start);
 
-// What one call decoded and encoded, for Metrics (not owned).
-struct CallStats {
-  Metrics* metrics;
-  const char* rpc;  // method name, e.g. "Transfer"
+// One call's limits and what it decoded and encoded, for Metrics.
+struct CallContext {
+  Metrics* metrics;        // not owned, never null
+  const char* rpc;         // method name, e.g. "Transfer"
+  int64_t max_mesh_bytes;  // largest Draco mesh accepted
   int64_t bytes_in = 0;
   int64_t bytes_out = 0;
 };
 
-// Runs `model_call` (one FaceModel method) and records its duration as the
-// call's model time.
+// Runs `model_call` (one FaceModel operation) and records its duration as
+// the call's model time.
 template <typename F>
-auto TimedModelCall(CallStats& stats, F&& model_call) -> decltype(model_call()) {
+auto TimedModelCall(CallContext& call, F&& model_call)
+    -> decltype(model_call()) {
   const auto start = std::chrono::steady_clock::now();
   auto result = model_call();
-  stats.metrics->ModelTime(
-      stats.rpc, std::chrono::duration<double>(
-                     std::chrono::steady_clock::now() - start)
-                     .count());
+  call.metrics->ModelTime(call.rpc, SecondsSince(start));
   return result;
 }
 
-// "the template of model 'ict' version 3: 6706 vertices, 13380 triangles"
-std::string TopologyName(const LoadedModel& m);
-
-// One Draco mesh of `m`'s topology, at most `max_bytes`; counts bytes and
-// decode time into `stats`. `field` names it in errors.
-absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
-                                     absl::string_view field, int64_t max_bytes,
-                                     CallStats& stats);
-// At least one mesh; each as DecodeMesh, named field[i].
-absl::StatusOr<std::vector<Positions>> DecodeMeshes(
-    const LoadedModel& m,
-    const google::protobuf::RepeatedPtrField<v1::Mesh>& meshes,
-    absl::string_view field, int64_t max_bytes, CallStats& stats);
-
-// A code of exactly `dim` finite values.
-absl::StatusOr<std::vector<float>> CheckedCode(
-    const google::protobuf::RepeatedField<float>& values, int64_t dim,
-    absl::string_view field, const LoadedModel& m);
-absl::StatusOr<FaceCodes> CheckedCodes(const v1::Codes& codes,
-                                       absl::string_view field,
-                                       const LoadedModel& m);
+absl::StatusOr<EncodeRequest> ParseEncode(const LoadedModel& m,
+                                          const v1::EncodeRequest& request,
+                                          CallContext& call);
+DecodeRequest ParseDecode(const v1::DecodeRequest& request);
+absl::StatusOr<TransferRequest> ParseTransfer(
+    const LoadedModel& m, const v1::TransferRequest& request,
+    CallContext& call);
+absl::StatusOr<NeutralizeRequest> ParseNeutralize(
+    const LoadedModel& m, const v1::NeutralizeRequest& request,
+    CallContext& call);
+absl::StatusOr<InterpolateRequest> ParseInterpolate(
+    const LoadedModel& m, const v1::InterpolateRequest& request,
+    CallContext& call);
+absl::StatusOr<GenerateRigRequest> ParseGenerateRig(
+    const LoadedModel& m, const v1::GenerateRigRequest& request,
+    CallContext& call);
 
 // Validated output options, before any heavy work.
-absl::StatusOr<DracoEncodeOptions> OutputEncoding(const v1::OutputOptions& o);
+absl::StatusOr<DracoEncodeOptions> ParseOutputOptions(
+    const v1::OutputOptions& o);
+
 // Appends one Draco mesh per face (INTERNAL if encoding fails).
 absl::Status EncodeMeshes(const LoadedModel& m,
                           const std::vector<Positions>& faces,
                           const DracoEncodeOptions& e,
                           google::protobuf::RepeatedPtrField<v1::Mesh>* out,
-                          CallStats& stats);
-
-// Intensity: 1 when unset; must be finite.
-absl::StatusOr<float> Alpha(bool set, float alpha);
-// The neutral reference; not decoded (ignored) when alpha == 1.
-absl::StatusOr<NeutralSource> Neutral(const LoadedModel& m,
-                                      const v1::NeutralStyle& n, float alpha,
-                                      int64_t max_bytes, CallStats& stats);
+                          CallContext& call);
+void AppendCodes(const std::vector<FaceCodes>& codes,
+                 google::protobuf::RepeatedPtrField<v1::Codes>* out);
 
 void SetRef(const LoadedModel& m, v1::ModelRef* ref);
 void FillInfo(const LoadedModel& m, v1::ModelInfo* info);

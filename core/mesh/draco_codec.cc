@@ -391,13 +391,16 @@ absl::StatusOr<Mesh> DecodeAgainstTopology(absl::string_view bytes,
   DracoDecodeOptions opt = options;
   opt.expected_vertices = topology.num_vertices();
   opt.validate.require_faces = false;
+  const std::string name =
+      !options.topology_name.empty()
+          ? options.topology_name
+          : absl::StrCat("the template: ", topology.num_vertices(),
+                         " vertices, ", topology.num_faces(), " triangles");
   absl::StatusOr<Mesh> mesh = DecodeDraco(bytes, opt);
   if (!mesh.ok()) {
     return absl::Status(
         mesh.status().code(),
-        absl::StrCat(mesh.status().message(), " (the model's template has ",
-                     topology.num_vertices(), " vertices and ",
-                     topology.num_faces(), " triangles)"));
+        absl::StrCat(mesh.status().message(), " (expected ", name, ")"));
   }
   if (mesh->num_faces() > 0) {
     Triangles got = mesh->triangles;
@@ -405,10 +408,9 @@ absl::StatusOr<Mesh> DecodeAgainstTopology(absl::string_view bytes,
     CanonicalizeFaces(&got);
     CanonicalizeFaces(&want);
     if (got.rows() != want.rows() || got != want) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "wrong topology: the mesh has ", mesh->num_faces(),
-          " triangles that are not the template's (", topology.num_vertices(),
-          " vertices, ", topology.num_faces(), " triangles)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("wrong topology: the mesh has ", mesh->num_faces(),
+                       " triangles that are not those of ", name));
     }
   }
   return mesh;

@@ -76,6 +76,9 @@ struct DracoDecodeOptions {
   bool require_checksum = false;
   // Applied to the decoded mesh (faces are not required for point clouds).
   ValidateOptions validate;
+  // How the *WithTopology decoders name their topology in errors (empty:
+  // "the template: V vertices, F triangles").
+  std::string topology_name;
 };
 
 // Encodes `mesh`. InvalidArgument for an invalid mesh or options.

@@ -12,7 +12,7 @@ absl::Status ValidateMesh(const Mesh& mesh, const ValidateOptions& options) {
     return absl::InvalidArgumentError(absl::StrCat(
         "mesh is empty: ", num_v, " vertices, ", mesh.num_faces(), " faces"));
   }
-  for (int64_t v = 0; v < num_v; ++v) {
+  for (int64_t v = 0; options.require_finite && v < num_v; ++v) {
     for (int k = 0; k < 3; ++k) {
       if (!std::isfinite(mesh.positions(v, k))) {
         return absl::InvalidArgumentError(

@@ -16,9 +16,12 @@ struct ValidateOptions {
   // Reject faces that repeat a vertex index (a,a,b). Zero-area faces with
   // distinct indices are geometry, not topology, and are allowed.
   bool reject_degenerate_faces = true;
+  // Reject NaN and Inf coordinates. Off only where the consumer checks every
+  // coordinate itself (FaceModel checks each face it is given).
+  bool require_finite = true;
 };
 
-// Finite coordinates (no NaN or Inf), every index in [0, V), and, by default,
+// Finite coordinates (no NaN or Inf; see require_finite), every index in [0, V), and, by default,
 // no face repeating a vertex.
 absl::Status ValidateMesh(const Mesh& mesh,
                           const ValidateOptions& options = {});

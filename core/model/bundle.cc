@@ -1,6 +1,5 @@
 #include "core/model/bundle.h"
 
-
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -12,8 +11,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/string_view.h"
 #include "core/model/bundle.pb.h"
-#include "core/util/file.h"
 #include "core/util/crc32.h"
+#include "core/util/file.h"
 #include "core/util/status_macros.h"
 
 namespace facetune {
@@ -180,9 +179,8 @@ absl::Status ValidateArchitecture(const BundleArchitecture& a) {
         "hierarchy of ", a.hierarchy_levels, " levels (factor ",
         a.hierarchy_factor, ") for ", a.channels.size(), " channel levels"));
   }
-  if (a.identity_frames &&
-      (!a.linear_path || a.identity_frames_level < 0 ||
-       a.identity_frames_level > a.hierarchy_levels)) {
+  if (a.identity_frames && (!a.linear_path || a.identity_frames_level < 0 ||
+                            a.identity_frames_level > a.hierarchy_levels)) {
     return Inconsistent(absl::StrCat(
         "identity frames on level ", a.identity_frames_level,
         " need the linear path and a level in [0, ", a.hierarchy_levels, "]"));

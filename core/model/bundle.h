@@ -35,10 +35,10 @@ struct BundleArchitecture {
   int32_t spiral_dilation = 1;
   int32_t hierarchy_levels = 4;
   int32_t hierarchy_factor = 4;
-  bool linear_path = false;  // GeneratorOptions::linear_path
-  bool identity_frames = false;  // GeneratorOptions::identity_frames
+  bool linear_path = false;           // GeneratorOptions::linear_path
+  bool identity_frames = false;       // GeneratorOptions::identity_frames
   int32_t identity_frames_level = 1;  // 0 .. hierarchy_levels
-  bool residual = false;  // GeneratorOptions::residual
+  bool residual = false;              // GeneratorOptions::residual
 };
 
 struct BundleContents {

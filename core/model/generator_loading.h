@@ -40,8 +40,8 @@ absl::StatusOr<std::shared_ptr<const NetTopology>> LoadTopology(
 
 // Builds the Generator of the bundle's architecture and loads its weights
 // (eval mode); InvalidArgument naming the first tensor whose shape differs.
-absl::StatusOr<Generator> LoadGenerator(const BundleContents& bundle,
-                                        std::shared_ptr<const NetTopology> topology);
+absl::StatusOr<Generator> LoadGenerator(
+    const BundleContents& bundle, std::shared_ptr<const NetTopology> topology);
 
 }  // namespace facetune::internal
 

@@ -47,3 +47,8 @@ facetune_test(server_worker_pool_test SOURCES worker_pool_test.cc
 # --pin-workers: which CPUs each worker gets, and pinning a thread.
 facetune_test(server_cpu_affinity_test SOURCES cpu_affinity_test.cc
   LIBS facetune_server_lib GTest::gmock)
+
+# server/wire.h: request messages -> FaceModel requests, errors, outputs.
+facetune_test(server_wire_test SOURCES wire_test.cc
+  LIBS facetune_server_lib facetune_model_testing facetune_bundle facetune_mesh
+    GTest::gmock)

@@ -251,29 +251,30 @@ TEST_F(ServiceTest, EncodeMatchesTheModel) {
   ASSERT_TRUE(stub().Encode(Ctx().get(), req, &r).ok());
   EXPECT_EQ(r.model().name(), "ict");
   EXPECT_EQ(r.model().version(), 3);
-  auto want = model().Encode({Received(Faces()[1]), Received(Faces()[2])});
+  auto want = model().Encode({{Received(Faces()[1]), Received(Faces()[2])}});
   ASSERT_TRUE(want.ok());
   ASSERT_EQ(r.codes_size(), 2);
   for (int i = 0; i < 2; ++i) {
     ASSERT_EQ(r.codes(i).content_size(), 4);
     ASSERT_EQ(r.codes(i).style_size(), 4);
     for (int d = 0; d < 4; ++d) {
-      EXPECT_FLOAT_EQ(r.codes(i).content(d), want->content[i][d]);
-      EXPECT_FLOAT_EQ(r.codes(i).style(d), want->style[i][d]);
+      EXPECT_FLOAT_EQ(r.codes(i).content(d), (*want)[i].content[d]);
+      EXPECT_FLOAT_EQ(r.codes(i).style(d), (*want)[i].style[d]);
     }
   }
 }
 
 TEST_F(ServiceTest, DecodeWithOutputOptions) {
-  auto codes = model().Encode({Faces()[3]});
+  auto codes = model().Encode({{Faces()[3]}});
   ASSERT_TRUE(codes.ok());
-  auto want = model().Decode(*codes);
+  auto want = model().Decode({*codes});
   ASSERT_TRUE(want.ok());
   v1::DecodeRequest req;
   SetModel(req.mutable_model(), 3);
   v1::Codes* c = req.add_codes();
-  c->mutable_content()->Add(codes->content[0].begin(), codes->content[0].end());
-  c->mutable_style()->Add(codes->style[0].begin(), codes->style[0].end());
+  c->mutable_content()->Add((*codes)[0].content.begin(),
+                            (*codes)[0].content.end());
+  c->mutable_style()->Add((*codes)[0].style.begin(), (*codes)[0].style.end());
   v1::DecodeResponse r;
   ASSERT_TRUE(stub().Decode(Ctx().get(), req, &r).ok());
   ASSERT_EQ(r.meshes_size(), 1);
@@ -355,16 +356,15 @@ TEST_F(ServiceTest, TransferEveryStyleSource) {
   v1::TransferResponse r;
   ASSERT_TRUE(stub().Transfer(Ctx().get(), req, &r).ok());
   EXPECT_EQ(r.model().version(), 3);
-  auto want = model().TransferWithCodes(in, StyleFromClass{"smile"}, 1.0f,
-                                        NeutralFromClass{});
+  auto want = model().Transfer({in, StyleFromClass{"smile"}});
   ASSERT_TRUE(want.ok());
   ASSERT_EQ(r.meshes_size(), 2);
   ASSERT_EQ(r.codes_size(), 2);
   for (int i = 0; i < 2; ++i) {
     EXPECT_LE(MaxDiff(Positions_(r.meshes(i)), want->faces[i]), kWireMm);
     for (int d = 0; d < 4; ++d) {
-      EXPECT_FLOAT_EQ(r.codes(i).style(d), want->codes.style[i][d]);
-      EXPECT_FLOAT_EQ(r.codes(i).content(d), want->codes.content[i][d]);
+      EXPECT_FLOAT_EQ(r.codes(i).style(d), want->codes[i].style[d]);
+      EXPECT_FLOAT_EQ(r.codes(i).content(d), want->codes[i].content[d]);
     }
   }
 
@@ -378,8 +378,8 @@ TEST_F(ServiceTest, TransferEveryStyleSource) {
   r.Clear();
   ASSERT_TRUE(stub().Transfer(Ctx().get(), req, &r).ok());
   EXPECT_EQ(r.codes_size(), 0);
-  want = model().TransferWithCodes(in, StyleFromMesh{Received(Faces()[5])},
-                                   0.5f, StyleFromCode{n});
+  want = model().Transfer(
+      {in, StyleFromMesh{Received(Faces()[5])}, 0.5f, StyleFromCode{n}});
   ASSERT_TRUE(want.ok());
   EXPECT_LE(MaxDiff(Positions_(r.meshes(1)), want->faces[1]), kWireMm);
 
@@ -390,8 +390,8 @@ TEST_F(ServiceTest, TransferEveryStyleSource) {
   *req.mutable_neutral()->mutable_face() = WireMesh(Faces()[0]);
   r.Clear();
   ASSERT_TRUE(stub().Transfer(Ctx().get(), req, &r).ok());
-  want = model().TransferWithCodes(in, StyleFromCode{s}, 0.5f,
-                                   StyleFromMesh{Received(Faces()[0])});
+  want = model().Transfer(
+      {in, StyleFromCode{s}, 0.5f, StyleFromMesh{Received(Faces()[0])}});
   ASSERT_TRUE(want.ok());
   EXPECT_LE(MaxDiff(Positions_(r.meshes(0)), want->faces[0]), kWireMm);
 }
@@ -414,15 +414,14 @@ TEST_F(ServiceTest, TransferAChangeKeepsTheSourcesSupport) {
   v1::TransferResponse r;
   ASSERT_TRUE(stub().Transfer(Ctx().get(), req, &r).ok());
   // Unset support_mm: the default.
-  auto want = model().TransferWithCodes(
-      in, StyleFromChange{face, neutral, kDefaultSupportMm}, 0.5f,
-      NeutralFromClass{});
+  auto want = model().Transfer(
+      {in, StyleFromChange{face, neutral, kDefaultSupportMm}, 0.5f});
   ASSERT_TRUE(want.ok()) << want.status();
   ASSERT_EQ(r.meshes_size(), 1);
   const Positions got = Positions_(r.meshes(0));
   EXPECT_LE(MaxDiff(got, want->faces[0]), kWireMm);
   ASSERT_EQ(r.codes_size(), 1);
-  EXPECT_FLOAT_EQ(r.codes(0).style(0), want->codes.style[0][0]);
+  EXPECT_FLOAT_EQ(r.codes(0).style(0), want->codes[0].style[0]);
   // What the source left still stays where the content face has it.
   const int64_t rest = in[0].rows() - 500;
   EXPECT_LE(MaxDiff(got.bottomRows(rest), in[0].bottomRows(rest)), kWireMm);
@@ -492,7 +491,7 @@ TEST_F(ServiceTest, TransferErrors) {
               "style is required");
   req.mutable_style()->mutable_code()->add_values(1.0f);
   EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
-              "style.code.values: expected 4 floats");
+              "style.code: expected 4 floats");
   req.mutable_style()->set_expression("smile");
   req.set_alpha(std::nanf(""));
   EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
@@ -500,7 +499,7 @@ TEST_F(ServiceTest, TransferErrors) {
   req.set_alpha(0.5f);
   req.mutable_neutral()->mutable_code()->add_values(1.0f);
   EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
-              "neutral.code.values: expected 4 floats");
+              "neutral.code: expected 4 floats");
   req.clear_neutral();
   req.mutable_model()->set_version(2);
   EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), NOT_FOUND,
@@ -547,7 +546,7 @@ TEST_F(ServiceTest, Neutralize) {
   *req.add_meshes() = WireMesh(Faces()[4]);
   v1::NeutralizeResponse r;
   ASSERT_TRUE(stub().Neutralize(Ctx().get(), req, &r).ok());
-  auto want = model().Neutralize(in, NeutralSource{NeutralFromClass{}});
+  auto want = model().Neutralize({in});
   ASSERT_TRUE(want.ok());
   ASSERT_EQ(r.meshes_size(), 1);
   EXPECT_LE(MaxDiff(Positions_(r.meshes(0)), (*want)[0]), kWireMm);
@@ -555,35 +554,37 @@ TEST_F(ServiceTest, Neutralize) {
   *req.mutable_neutral()->mutable_face() = WireMesh(Faces()[0]);
   r.Clear();
   ASSERT_TRUE(stub().Neutralize(Ctx().get(), req, &r).ok());
-  want = model().Neutralize(in, StyleFromMesh{Received(Faces()[0])});
+  want = model().Neutralize({in, StyleFromMesh{Received(Faces()[0])}});
   ASSERT_TRUE(want.ok());
   EXPECT_LE(MaxDiff(Positions_(r.meshes(0)), (*want)[0]), kWireMm);
 
   req.mutable_neutral()->mutable_face()->set_draco("bad");
   EXPECT_CODE(stub().Neutralize(Ctx().get(), req, &r), INVALID_ARGUMENT,
               "neutral.face: ");
+  req.clear_neutral();
   req.clear_meshes();
   EXPECT_CODE(stub().Neutralize(Ctx().get(), req, &r), INVALID_ARGUMENT,
               "meshes: at least one mesh is required");
 }
 
 TEST_F(ServiceTest, InterpolateFacesAndCodes) {
-  auto codes = model().Encode({Received(Faces()[6])});
+  auto codes = model().Encode({{Received(Faces()[6])}});
   ASSERT_TRUE(codes.ok());
   v1::InterpolateRequest req;
   SetModel(req.mutable_model());
   *req.mutable_start()->mutable_mesh() = WireMesh(Faces()[1]);
   v1::Codes* end = req.mutable_end()->mutable_codes();
-  end->mutable_content()->Add(codes->content[0].begin(),
-                              codes->content[0].end());
-  end->mutable_style()->Add(codes->style[0].begin(), codes->style[0].end());
+  end->mutable_content()->Add((*codes)[0].content.begin(),
+                              (*codes)[0].content.end());
+  end->mutable_style()->Add((*codes)[0].style.begin(), (*codes)[0].style.end());
   req.set_space(v1::INTERPOLATION_SPACE_BOTH);
   for (float t : {0.0f, 0.5f, 1.0f, 1.5f}) req.add_t(t);
   v1::InterpolateResponse r;
   ASSERT_TRUE(stub().Interpolate(Ctx().get(), req, &r).ok());
-  auto want =
-      model().Interpolate(Received(Faces()[1]), Received(Faces()[6]),
-                          {0.0f, 0.5f, 1.0f, 1.5f}, InterpolationSpace::kBoth);
+  auto want = model().Interpolate({Received(Faces()[1]),
+                                   Received(Faces()[6]),
+                                   {0.0f, 0.5f, 1.0f, 1.5f},
+                                   InterpolationSpace::kBoth});
   ASSERT_TRUE(want.ok());
   ASSERT_EQ(r.meshes_size(), 4);
   for (int i = 0; i < 4; ++i) {
@@ -618,7 +619,7 @@ TEST_F(ServiceTest, GenerateRig) {
   *req.mutable_face() = WireMesh(Faces()[2]);
   v1::GenerateRigResponse r;
   ASSERT_TRUE(stub().GenerateRig(Ctx().get(), req, &r).ok());
-  auto want = model().GenerateRig(Received(Faces()[2]), {});
+  auto want = model().GenerateRig({Received(Faces()[2])});
   ASSERT_TRUE(want.ok());
   ASSERT_EQ(r.shapes_size(), 3);
   const char* names[] = {"neutral", "smile", "jaw_open"};
@@ -633,7 +634,7 @@ TEST_F(ServiceTest, GenerateRig) {
   ASSERT_TRUE(stub().GenerateRig(Ctx().get(), req, &r).ok());
   ASSERT_EQ(r.shapes_size(), 1);
   EXPECT_EQ(r.shapes(0).expression(), "jaw_open");
-  want = model().GenerateRig(Received(Faces()[2]), {"jaw_open"}, 0.5f);
+  want = model().GenerateRig({Received(Faces()[2]), {"jaw_open"}, 0.5f});
   ASSERT_TRUE(want.ok());
   EXPECT_LE(MaxDiff(Positions_(r.shapes(0).mesh()), (*want)[0]), kWireMm);
 
@@ -868,7 +869,7 @@ TEST(ServerHotReloadTest, NewestVersionServesAndHeldModelsKeepWorking) {
   ASSERT_TRUE(h.stub->Transfer(&ctx, req, &r).ok());
   EXPECT_EQ(r.model().version(), 5);
   // The handle taken before the reload (version 3, now unloaded) still runs.
-  auto out = held->Transfer({Faces()[1]}, StyleFromClass{"smile"});
+  auto out = held->Transfer({{Faces()[1]}, StyleFromClass{"smile"}});
   EXPECT_TRUE(out.ok()) << out.status();
   req.mutable_model()->set_version(3);
   grpc::ClientContext ctx2;

@@ -124,7 +124,7 @@ TEST(ModelRepositoryTest, ReloadAddsChangesAndRemovesKeepingOldHandles) {
   EXPECT_EQ(report->removed, 1);
   EXPECT_EQ(repo->Get("ict", 1).status().code(), absl::StatusCode::kNotFound);
   auto codes =
-      (*held)->model->Encode({(*held)->model->template_mesh().positions});
+      (*held)->model->Encode({{(*held)->model->template_mesh().positions}});
   EXPECT_TRUE(codes.ok()) << codes.status();
 
   // A changed file that is now broken keeps the loaded version.

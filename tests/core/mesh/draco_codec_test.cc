@@ -127,7 +127,7 @@ TEST(DracoCodecTest, WireFormWithTemplateMeetsTheTargets) {
       DecodeDracoWithTopology(*EncodeDraco(testing::IctSubdivided(), opt), ict);
   EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(wrong.status().message()),
-              HasSubstr("template has 6706 vertices and 13120 triangles"));
+              HasSubstr("(expected the template: 6706 vertices, 13120 triangles)"));
   Mesh flipped = ict;
   std::swap(flipped.triangles(5, 1), flipped.triangles(5, 2));  // orientation
   wrong = DecodeDracoWithTopology(*EncodeDraco(flipped), ict);
@@ -155,7 +155,7 @@ TEST(DracoCodecTest, PositionsAgainstTheTemplateMatchTheFullDecode) {
       *EncodeDraco(testing::IctSubdivided(), opt), ict);
   EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_THAT(std::string(wrong.status().message()),
-              HasSubstr("template has 6706 vertices and 13120 triangles"));
+              HasSubstr("(expected the template: 6706 vertices, 13120 triangles)"));
   Mesh flipped = ict;
   std::swap(flipped.triangles(7, 0), flipped.triangles(7, 1));
   wrong = DecodeDracoPositionsWithTopology(*EncodeDraco(flipped), ict);

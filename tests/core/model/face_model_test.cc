@@ -5,9 +5,11 @@
 
 #include <cmath>
 #include <limits>
+#include <string>
 #include <thread>
 #include <vector>
 
+#include "absl/status/status.h"
 #include "gtest/gtest.h"
 #include "tests/core/model/test_generator.h"
 #include "tests/core/model/test_model.h"
@@ -44,18 +46,33 @@ void ExpectNear(const std::vector<Positions>& a,
   }
 }
 
+// `status` has `code` and a message containing `part`.
+void ExpectStatus(const absl::Status& status, absl::StatusCode code,
+                  const std::string& part) {
+  EXPECT_EQ(status.code(), code) << status;
+  EXPECT_NE(status.message().find(part), std::string::npos) << status;
+}
+
 std::vector<Positions> Slice(const std::vector<Positions>& f, size_t begin,
                              size_t end) {
   return std::vector<Positions>(f.begin() + begin, f.begin() + end);
 }
 
 // Decodes every content code of `codes` with the same style code.
-std::vector<Positions> DecodeWithStyle(const FaceModel& m, Codes codes,
+std::vector<Positions> DecodeWithStyle(const FaceModel& m,
+                                       std::vector<FaceCodes> codes,
                                        const std::vector<float>& style) {
-  for (auto& s : codes.style) s = style;
-  auto out = m.Decode(codes);
+  for (FaceCodes& c : codes) c.style = style;
+  auto out = m.Decode(DecodeRequest{codes});
   EXPECT_TRUE(out.ok()) << out.status();
   return out.ok() ? *out : std::vector<Positions>{};
+}
+
+// The change of expression from `neutral` to `face`, without the support
+// rule (support_mm = 0) unless one is given.
+StyleFromChange Change(const Positions& face, const Positions& neutral,
+                       float support_mm = 0.0f) {
+  return StyleFromChange{face, neutral, support_mm};
 }
 
 TEST_F(FaceModelTest, ExposesTheBundlesMetadata) {
@@ -67,6 +84,9 @@ TEST_F(FaceModelTest, ExposesTheBundlesMetadata) {
   EXPECT_EQ(model().neutral_expression(), 0);
   EXPECT_EQ(model().content_dim(), 4);
   EXPECT_EQ(model().style_dim(), 4);
+  EXPECT_EQ(model().topology_name(),
+            "the template of model 'test-ict' version 3: 6706 vertices, 13120 "
+            "triangles");
 }
 
 TEST_F(FaceModelTest, BundleRoundTripGivesTheGeneratorsOutputs) {
@@ -77,9 +97,10 @@ TEST_F(FaceModelTest, BundleRoundTripGivesTheGeneratorsOutputs) {
   auto m = FaceModel::Create(*parsed);
   ASSERT_TRUE(m.ok()) << m.status();
   const std::vector<Positions> in = Slice(faces(), 1, 4);
-  auto codes = (*m)->Encode(in);
+  auto codes = (*m)->Encode(EncodeRequest{in});
   ASSERT_TRUE(codes.ok()) << codes.status();
-  auto out = (*m)->Decode(*codes);
+  ASSERT_EQ(codes->size(), 3u);
+  auto out = (*m)->Decode(DecodeRequest{*codes});
   ASSERT_TRUE(out.ok()) << out.status();
 
   // The same computation on the in-memory module the weights came from.
@@ -99,8 +120,8 @@ TEST_F(FaceModelTest, BundleRoundTripGivesTheGeneratorsOutputs) {
   const at::Tensor y = (g->decode(content, style) * std + mean).contiguous();
   for (int i = 0; i < 3; ++i) {
     for (int k = 0; k < 4; ++k) {
-      EXPECT_EQ(codes->content[i][k], content[i][k].item<float>());
-      EXPECT_EQ(codes->style[i][k], style[i][k].item<float>());
+      EXPECT_EQ((*codes)[i].content[k], content[i][k].item<float>());
+      EXPECT_EQ((*codes)[i].style[k], style[i][k].item<float>());
     }
     const Positions expected =
         Eigen::Map<const Positions>(y[i].data_ptr<float>(), 6706, 3);
@@ -109,108 +130,121 @@ TEST_F(FaceModelTest, BundleRoundTripGivesTheGeneratorsOutputs) {
 }
 
 TEST_F(FaceModelTest, EncodeAndDecodeShapes) {
-  auto codes = model().Encode(Slice(faces(), 0, 3));
+  auto codes = model().Encode(EncodeRequest{Slice(faces(), 0, 3)});
   ASSERT_TRUE(codes.ok()) << codes.status();
-  ASSERT_EQ(codes->content.size(), 3u);
-  ASSERT_EQ(codes->style.size(), 3u);
+  ASSERT_EQ(codes->size(), 3u);
   for (int i = 0; i < 3; ++i) {
-    EXPECT_EQ(codes->content[i].size(), 4u);
-    EXPECT_EQ(codes->style[i].size(), 4u);
+    EXPECT_EQ((*codes)[i].content.size(), 4u);
+    EXPECT_EQ((*codes)[i].style.size(), 4u);
   }
-  EXPECT_NE(codes->style[1], codes->style[2]);
-  auto out = model().Decode(*codes);
+  EXPECT_NE((*codes)[1].style, (*codes)[2].style);
+  auto out = model().Decode(DecodeRequest{*codes});
   ASSERT_TRUE(out.ok()) << out.status();
   ASSERT_EQ(out->size(), 3u);
   for (const Positions& p : *out) {
     EXPECT_EQ(p.rows(), 6706);
     EXPECT_TRUE(p.allFinite());
   }
-  auto empty = model().Encode({});
-  ASSERT_TRUE(empty.ok());
-  EXPECT_TRUE(empty->content.empty());
-  auto none = model().Decode(Codes{});
-  ASSERT_TRUE(none.ok());
-  EXPECT_TRUE(none->empty());
+  // Empty batches are rejected.
+  auto empty = model().Encode(EncodeRequest{});
+  EXPECT_EQ(empty.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(empty.status().message(), "meshes: at least one mesh is required");
+  auto none = model().Decode(DecodeRequest{});
+  EXPECT_EQ(none.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(none.status().message(), "codes: at least one code is required");
 }
 
 TEST_F(FaceModelTest, TransferWithEveryStyleSource) {
   const std::vector<Positions> in = Slice(faces(), 1, 3);
-  auto codes = model().Encode(in);
+  auto codes = model().Encode(EncodeRequest{in});
   ASSERT_TRUE(codes.ok());
   const auto& classes = IctTestModel().contents.class_styles;
 
   // From a mesh: its style code.
-  auto target = model().Encode({faces()[5]});
+  auto target = model().Encode(EncodeRequest{{faces()[5]}});
   ASSERT_TRUE(target.ok());
-  auto mesh = model().Transfer(in, StyleFromMesh{faces()[5]});
+  auto mesh = model().Transfer(TransferRequest{in, StyleFromMesh{faces()[5]}});
   ASSERT_TRUE(mesh.ok()) << mesh.status();
-  ExpectNear(*mesh, DecodeWithStyle(model(), *codes, target->style[0]), 1e-3);
+  ExpectNear(mesh->faces, DecodeWithStyle(model(), *codes, (*target)[0].style),
+             1e-3);
 
   // From a code.
   const std::vector<float> code = {0.7f, -0.3f, 1.2f, 0.4f};
-  auto from_code = model().Transfer(in, StyleFromCode{code});
+  auto from_code = model().Transfer(TransferRequest{in, StyleFromCode{code}});
   ASSERT_TRUE(from_code.ok()) << from_code.status();
-  ExpectNear(*from_code, DecodeWithStyle(model(), *codes, code), 1e-3);
+  ExpectNear(from_code->faces, DecodeWithStyle(model(), *codes, code), 1e-3);
 
   // From a class: its mean code.
-  auto smile = model().Transfer(in, StyleFromClass{"smile"});
+  auto smile = model().Transfer(TransferRequest{in, StyleFromClass{"smile"}});
   ASSERT_TRUE(smile.ok()) << smile.status();
-  ExpectNear(*smile, DecodeWithStyle(model(), *codes, classes[1]), 1e-3);
-  EXPECT_GT(MaxDiff((*smile)[0], (*from_code)[0]), 1e-3);
+  ExpectNear(smile->faces, DecodeWithStyle(model(), *codes, classes[1]), 1e-3);
+  EXPECT_GT(MaxDiff(smile->faces[0], from_code->faces[0]), 1e-3);
 
   // alpha = 0: the neutral class's code whatever the target; 0.5: halfway.
-  auto zero = model().Transfer(in, StyleFromCode{code}, 0.0f);
+  auto zero = model().Transfer(TransferRequest{in, StyleFromCode{code}, 0.0f});
   ASSERT_TRUE(zero.ok());
   const std::vector<Positions> neutral =
       DecodeWithStyle(model(), *codes, classes[0]);
-  ExpectNear(*zero, neutral, 1e-3);
-  auto zero_mesh = model().Transfer(in, StyleFromMesh{faces()[5]}, 0.0f);
+  ExpectNear(zero->faces, neutral, 1e-3);
+  auto zero_mesh =
+      model().Transfer(TransferRequest{in, StyleFromMesh{faces()[5]}, 0.0f});
   ASSERT_TRUE(zero_mesh.ok());
-  ExpectNear(*zero_mesh, *zero, 0.0);
+  ExpectNear(zero_mesh->faces, zero->faces, 0.0);
   std::vector<float> half(4);
   for (int k = 0; k < 4; ++k) half[k] = 0.5f * classes[0][k] + 0.5f * code[k];
-  auto halfway = model().Transfer(in, StyleFromCode{code}, 0.5f);
+  auto halfway =
+      model().Transfer(TransferRequest{in, StyleFromCode{code}, 0.5f});
   ASSERT_TRUE(halfway.ok());
-  ExpectNear(*halfway, DecodeWithStyle(model(), *codes, half), 1e-3);
-  EXPECT_GT(MaxDiff((*halfway)[0], neutral[0]), 1e-3);
+  ExpectNear(halfway->faces, DecodeWithStyle(model(), *codes, half), 1e-3);
+  EXPECT_GT(MaxDiff(halfway->faces[0], neutral[0]), 1e-3);
 
   // Calls with the same inputs give the same outputs.
-  auto again = model().Transfer(in, StyleFromClass{"smile"});
+  auto again = model().Transfer(TransferRequest{in, StyleFromClass{"smile"}});
   ASSERT_TRUE(again.ok());
-  ExpectNear(*again, *smile, 0.0);
+  ExpectNear(again->faces, smile->faces, 0.0);
 }
 
 TEST_F(FaceModelTest, NeutralizeWithTheClassMeanOrAGivenFace) {
   const std::vector<Positions> in = Slice(faces(), 2, 5);
-  auto codes = model().Encode(in);
+  auto codes = model().Encode(EncodeRequest{in});
   ASSERT_TRUE(codes.ok());
-  auto mean = model().Neutralize(in);
+  auto mean = model().Neutralize(NeutralizeRequest{in});
   ASSERT_TRUE(mean.ok()) << mean.status();
   ExpectNear(
       *mean,
       DecodeWithStyle(model(), *codes, IctTestModel().contents.class_styles[0]),
       1e-3);
-  auto given = model().Neutralize(in, &faces()[0]);
+  auto by_class = model().Neutralize(NeutralizeRequest{in, NeutralFromClass{}});
+  ASSERT_TRUE(by_class.ok()) << by_class.status();
+  ExpectNear(*by_class, *mean, 1e-5);
+  auto given =
+      model().Neutralize(NeutralizeRequest{in, StyleFromMesh{faces()[0]}});
   ASSERT_TRUE(given.ok()) << given.status();
-  auto as_transfer = model().Transfer(in, StyleFromMesh{faces()[0]});
+  auto as_transfer =
+      model().Transfer(TransferRequest{in, StyleFromMesh{faces()[0]}});
   ASSERT_TRUE(as_transfer.ok());
-  ExpectNear(*given, *as_transfer, 1e-4);
+  ExpectNear(*given, as_transfer->faces, 1e-4);
   EXPECT_GT(MaxDiff((*given)[0], (*mean)[0]), 1e-3);
+  auto empty = model().Neutralize(NeutralizeRequest{});
+  EXPECT_EQ(empty.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(empty.status().message(), "meshes: at least one mesh is required");
 }
 
 TEST_F(FaceModelTest, InterpolateInEachSpace) {
   const Positions& a = faces()[1];
   const Positions& b = faces()[6];
-  auto codes = model().Encode({a, b});
+  auto codes = model().Encode(EncodeRequest{{a, b}});
   ASSERT_TRUE(codes.ok());
-  const Codes ca{{codes->content[0]}, {codes->style[0]}};
-  const Codes cb{{codes->content[1]}, {codes->style[1]}};
-  const Codes ca_sb{{codes->content[0]}, {codes->style[1]}};
-  const Codes cb_sa{{codes->content[1]}, {codes->style[0]}};
-  auto decode = [&](const Codes& c) { return (*model().Decode(c))[0]; };
+  const FaceCodes& ca = (*codes)[0];
+  const FaceCodes& cb = (*codes)[1];
+  const FaceCodes ca_sb{ca.content, cb.style};
+  const FaceCodes cb_sa{cb.content, ca.style};
+  auto decode = [&](const FaceCodes& c) {
+    return (*model().Decode(DecodeRequest{{c}}))[0];
+  };
 
-  auto both = model().Interpolate(a, b, {0.0f, 0.5f, 1.0f, 2.0f},
-                                  InterpolationSpace::kBoth);
+  auto both = model().Interpolate(InterpolateRequest{
+      a, b, {0.0f, 0.5f, 1.0f, 2.0f}, InterpolationSpace::kBoth});
   ASSERT_TRUE(both.ok()) << both.status();
   ASSERT_EQ(both->size(), 4u);
   EXPECT_LE(MaxDiff((*both)[0], decode(ca)), 1e-3);
@@ -219,82 +253,93 @@ TEST_F(FaceModelTest, InterpolateInEachSpace) {
   EXPECT_GT(MaxDiff((*both)[3], (*both)[2]), 1e-3);
   EXPECT_GT(MaxDiff((*both)[1], (*both)[0]), 1e-3);
 
-  auto content =
-      model().Interpolate(a, b, {0.0f, 1.0f}, InterpolationSpace::kContent);
+  auto content = model().Interpolate(
+      InterpolateRequest{a, b, {0.0f, 1.0f}, InterpolationSpace::kContent});
   ASSERT_TRUE(content.ok());
   EXPECT_LE(MaxDiff((*content)[0], decode(ca)), 1e-3);
   EXPECT_LE(MaxDiff((*content)[1], decode(cb_sa)), 1e-3);
-  auto style =
-      model().Interpolate(a, b, {0.0f, 1.0f}, InterpolationSpace::kStyle);
+  auto style = model().Interpolate(
+      InterpolateRequest{a, b, {0.0f, 1.0f}, InterpolationSpace::kStyle});
   ASSERT_TRUE(style.ok());
   EXPECT_LE(MaxDiff((*style)[0], decode(ca)), 1e-3);
   EXPECT_LE(MaxDiff((*style)[1], decode(ca_sb)), 1e-3);
 
-  auto none = model().Interpolate(a, b, {}, InterpolationSpace::kBoth);
-  ASSERT_TRUE(none.ok());
-  EXPECT_TRUE(none->empty());
+  auto none = model().Interpolate(
+      InterpolateRequest{a, b, {}, InterpolationSpace::kBoth});
+  EXPECT_EQ(none.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(none.status().message(), "t: at least one value is required");
 }
 
 TEST_F(FaceModelTest, RejectsBadInputsWithClearMessages) {
   const Positions small = faces()[0].topRows(100);
-  auto r = model().Encode({faces()[0], small});
-  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(r.status().message().find(
-                "face 1: expected 6706 vertices (the template of model "
-                "test-ict v3), got 100"),
-            std::string::npos)
-      << r.status();
+  auto r = model().Encode(EncodeRequest{{faces()[0], small}});
+  ExpectStatus(r.status(), absl::StatusCode::kInvalidArgument,
+               "meshes[1]: 100 vertices; expected a mesh of the template of "
+               "model 'test-ict' version 3: 6706 vertices, 13120 triangles");
   Positions nan = faces()[0];
   nan(17, 1) = std::numeric_limits<float>::quiet_NaN();
-  r = model().Encode({nan});
-  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(r.status().message().find("vertex 17"), std::string::npos)
-      << r.status();
+  r = model().Encode(EncodeRequest{{nan}});
+  ExpectStatus(r.status(), absl::StatusCode::kInvalidArgument,
+               "meshes[0]: vertex 17 has a non-finite coordinate");
   Positions inf = faces()[0];
   inf(3, 0) = std::numeric_limits<float>::infinity();
-  EXPECT_EQ(model().Transfer({faces()[0]}, StyleFromMesh{inf}).status().code(),
-            absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(model().Transfer({small}, StyleFromClass{"smile"}).status().code(),
-            absl::StatusCode::kInvalidArgument);
+  ExpectStatus(model()
+                   .Transfer(TransferRequest{{faces()[0]}, StyleFromMesh{inf}})
+                   .status(),
+               absl::StatusCode::kInvalidArgument,
+               "style.mesh: vertex 3 has a non-finite coordinate");
+  ExpectStatus(model()
+                   .Transfer(TransferRequest{{small}, StyleFromClass{"smile"}})
+                   .status(),
+               absl::StatusCode::kInvalidArgument, "contents[0]: 100 vertices");
 
-  auto unknown = model().Transfer({faces()[0]}, StyleFromClass{"frown"});
+  auto unknown =
+      model().Transfer(TransferRequest{{faces()[0]}, StyleFromClass{"frown"}});
   EXPECT_EQ(unknown.status().code(), absl::StatusCode::kNotFound);
   EXPECT_NE(unknown.status().message().find("frown"), std::string::npos);
   EXPECT_NE(unknown.status().message().find("neutral, smile, jaw_open"),
             std::string::npos)
       << unknown.status();
 
-  auto short_code = model().Transfer({faces()[0]}, StyleFromCode{{1.0f, 2.0f}});
-  EXPECT_EQ(short_code.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(short_code.status().message().find("2 values"), std::string::npos)
-      << short_code.status();
-  EXPECT_EQ(model()
-                .Transfer({faces()[0]}, StyleFromCode{{0, 0, 0, 0}},
-                          std::numeric_limits<float>::quiet_NaN())
-                .status()
-                .code(),
-            absl::StatusCode::kInvalidArgument);
+  auto short_code = model().Transfer(
+      TransferRequest{{faces()[0]}, StyleFromCode{{1.0f, 2.0f}}});
+  ExpectStatus(short_code.status(), absl::StatusCode::kInvalidArgument,
+               "style.code: expected 4 floats (model 'test-ict' version 3), "
+               "got 2");
+  ExpectStatus(
+      model()
+          .Transfer(TransferRequest{{faces()[0]},
+                                    StyleFromCode{{0, 0, 0, 0}},
+                                    std::numeric_limits<float>::quiet_NaN()})
+          .status(),
+      absl::StatusCode::kInvalidArgument, "alpha must be finite");
 
-  Codes mismatched{{{0, 0, 0, 0}}, {}};
-  EXPECT_EQ(model().Decode(mismatched).status().code(),
-            absl::StatusCode::kInvalidArgument);
-  Codes wrong{{{0, 0, 0}}, {{0, 0, 0, 0}}};
-  EXPECT_EQ(model().Decode(wrong).status().code(),
-            absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(model().Neutralize({faces()[0]}, &small).status().code(),
-            absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(
+  const FaceCodes mismatched{{0, 0, 0, 0}, {}};
+  ExpectStatus(model().Decode(DecodeRequest{{mismatched}}).status(),
+               absl::StatusCode::kInvalidArgument,
+               "codes[0].style: expected 4 floats (model 'test-ict' version "
+               "3), got 0");
+  const FaceCodes wrong{{0, 0, 0}, {0, 0, 0, 0}};
+  ExpectStatus(model().Decode(DecodeRequest{{wrong}}).status(),
+               absl::StatusCode::kInvalidArgument,
+               "codes[0].content: expected 4 floats (model 'test-ict' version "
+               "3), got 3");
+  ExpectStatus(
       model()
-          .Interpolate(faces()[0], small, {0.5f}, InterpolationSpace::kBoth)
-          .status()
-          .code(),
-      absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(
+          .Neutralize(NeutralizeRequest{{faces()[0]}, StyleFromMesh{small}})
+          .status(),
+      absl::StatusCode::kInvalidArgument, "neutral.face: 100 vertices");
+  ExpectStatus(model()
+                   .Interpolate(InterpolateRequest{
+                       faces()[0], small, {0.5f}, InterpolationSpace::kBoth})
+                   .status(),
+               absl::StatusCode::kInvalidArgument, "end.mesh: 100 vertices");
+  ExpectStatus(
       model()
-          .Interpolate(faces()[0], faces()[1], {NAN}, InterpolationSpace::kBoth)
-          .status()
-          .code(),
-      absl::StatusCode::kInvalidArgument);
+          .Interpolate(InterpolateRequest{
+              faces()[0], faces()[1], {NAN}, InterpolationSpace::kBoth})
+          .status(),
+      absl::StatusCode::kInvalidArgument, "t[0] is not finite");
 }
 
 TEST_F(FaceModelTest, CreateRejectsBundlesThatDoNotLoad) {
@@ -337,9 +382,9 @@ TEST_F(FaceModelTest, CreateRejectsBundlesThatDoNotLoad) {
 }
 
 TEST_F(FaceModelTest, ConcurrentTransfersMatchASerialCall) {
-  const std::vector<Positions> in = Slice(faces(), 0, 2);
-  const StyleSource style = StyleFromMesh{faces()[4]};
-  auto serial = model().Transfer(in, style, 0.8f);
+  const TransferRequest request{Slice(faces(), 0, 2), StyleFromMesh{faces()[4]},
+                                0.8f};
+  auto serial = model().Transfer(request);
   ASSERT_TRUE(serial.ok());
   constexpr int kThreads = 4, kCalls = 5;
   std::vector<std::vector<std::vector<Positions>>> results(kThreads);
@@ -347,8 +392,8 @@ TEST_F(FaceModelTest, ConcurrentTransfersMatchASerialCall) {
   for (int t = 0; t < kThreads; ++t) {
     threads.emplace_back([&, t] {
       for (int k = 0; k < kCalls; ++k) {
-        auto r = model().Transfer(in, style, 0.8f);
-        results[t].push_back(r.ok() ? *r : std::vector<Positions>{});
+        auto r = model().Transfer(request);
+        results[t].push_back(r.ok() ? r->faces : std::vector<Positions>{});
       }
     });
   }
@@ -357,7 +402,7 @@ TEST_F(FaceModelTest, ConcurrentTransfersMatchASerialCall) {
     for (int k = 0; k < kCalls; ++k) {
       ASSERT_EQ(results[t][k].size(), 2u) << t << " " << k;
       for (int i = 0; i < 2; ++i) {
-        EXPECT_TRUE(results[t][k][i] == (*serial)[i]) << t << " " << k;
+        EXPECT_TRUE(results[t][k][i] == serial->faces[i]) << t << " " << k;
       }
     }
   }
@@ -371,99 +416,95 @@ TEST_F(FaceModelTest, ClassStyleIsTheBundlesCode) {
             absl::StatusCode::kNotFound);
 }
 
-TEST_F(FaceModelTest, TransferWithCodesMatchesTransferAndUsesTheNeutral) {
+TEST_F(FaceModelTest, TransferReturnsTheCodesAndUsesTheNeutral) {
   const std::vector<Positions> in = Slice(faces(), 1, 3);
   const std::vector<float> code = {0.3f, -0.2f, 0.1f, 0.5f};
-  auto plain = model().Transfer(in, StyleFromCode{code}, 0.5f);
+  auto plain = model().Transfer(TransferRequest{in, StyleFromCode{code}, 0.5f});
   ASSERT_TRUE(plain.ok());
-  auto with = model().TransferWithCodes(in, StyleFromCode{code}, 0.5f,
-                                        NeutralFromClass{});
+  auto with = model().Transfer(
+      TransferRequest{in, StyleFromCode{code}, 0.5f, NeutralFromClass{}});
   ASSERT_TRUE(with.ok()) << with.status();
-  ExpectNear(with->faces, *plain, 1e-4);
-  auto codes = model().Encode(in);
+  ExpectNear(with->faces, plain->faces, 1e-4);
+  auto codes = model().Encode(EncodeRequest{in});
   ASSERT_TRUE(codes.ok());
-  ASSERT_EQ(with->codes.content.size(), 2u);
-  ASSERT_EQ(with->codes.style.size(), 2u);
+  ASSERT_EQ(with->codes.size(), 2u);
   const auto& neutral = IctTestModel().contents.class_styles[0];
   for (int i = 0; i < 2; ++i) {
+    ASSERT_EQ(with->codes[i].content.size(), 4u);
+    ASSERT_EQ(with->codes[i].style.size(), 4u);
     for (int d = 0; d < 4; ++d) {
-      EXPECT_NEAR(with->codes.content[i][d], codes->content[i][d], 1e-5);
-      EXPECT_NEAR(with->codes.style[i][d],
+      EXPECT_NEAR(with->codes[i].content[d], (*codes)[i].content[d], 1e-5);
+      EXPECT_NEAR(with->codes[i].style[d],
                   neutral[d] + 0.5f * (code[d] - neutral[d]), 1e-5);
     }
   }
   // A neutral code: s = n + alpha (target - n).
   const std::vector<float> n = {1.0f, 1.0f, -1.0f, 0.0f};
-  auto own = model().TransferWithCodes(in, StyleFromClass{"smile"}, 0.0f,
-                                       StyleFromCode{n});
+  auto own = model().Transfer(
+      TransferRequest{in, StyleFromClass{"smile"}, 0.0f, StyleFromCode{n}});
   ASSERT_TRUE(own.ok());
   ExpectNear(own->faces, DecodeWithStyle(model(), *codes, n), 1e-3);
   // alpha = 1 ignores the neutral, even an invalid one.
-  auto ignored = model().TransferWithCodes(in, StyleFromCode{code}, 1.0f,
-                                           StyleFromCode{{1.0f}});
+  auto ignored = model().Transfer(
+      TransferRequest{in, StyleFromCode{code}, 1.0f, StyleFromCode{{1.0f}}});
   ASSERT_TRUE(ignored.ok()) << ignored.status();
   ExpectNear(ignored->faces, DecodeWithStyle(model(), *codes, code), 1e-3);
+  ExpectStatus(model()
+                   .Transfer(TransferRequest{in, StyleFromCode{code}, 0.5f,
+                                             StyleFromCode{{1.0f}}})
+                   .status(),
+               absl::StatusCode::kInvalidArgument,
+               "neutral.code: expected 4 floats (model 'test-ict' version 3), "
+               "got 1");
   EXPECT_EQ(model()
-                .TransferWithCodes(in, StyleFromCode{code}, 0.5f,
-                                   StyleFromCode{{1.0f}})
-                .status()
-                .code(),
-            absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(model()
-                .TransferWithCodes(in, StyleFromClass{"nope"}, 1.0f,
-                                   NeutralFromClass{})
+                .Transfer(TransferRequest{in, StyleFromClass{"nope"}, 1.0f,
+                                          NeutralFromClass{}})
                 .status()
                 .code(),
             absl::StatusCode::kNotFound);
-}
-
-TEST_F(FaceModelTest, NeutralizeWithASourceMatchesThePointerForm) {
-  const std::vector<Positions> in = Slice(faces(), 2, 4);
-  auto by_face =
-      model().Neutralize(in, NeutralSource{StyleFromMesh{faces()[0]}});
-  auto by_pointer = model().Neutralize(in, &faces()[0]);
-  ASSERT_TRUE(by_face.ok() && by_pointer.ok());
-  ExpectNear(*by_face, *by_pointer, 1e-4);
-  auto by_class = model().Neutralize(in, NeutralSource{NeutralFromClass{}});
-  auto mean = model().Neutralize(in);
-  ASSERT_TRUE(by_class.ok() && mean.ok());
-  ExpectNear(*by_class, *mean, 1e-5);
+  auto empty = model().Transfer(TransferRequest{{}, StyleFromCode{code}});
+  EXPECT_EQ(empty.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(empty.status().message(),
+            "contents: at least one mesh is required");
 }
 
 TEST_F(FaceModelTest, InterpolateFromCodesMatchesFromFaces) {
-  auto codes = model().Encode({faces()[1], faces()[6]});
+  auto codes = model().Encode(EncodeRequest{{faces()[1], faces()[6]}});
   ASSERT_TRUE(codes.ok());
-  const FaceCodes a{codes->content[0], codes->style[0]};
+  const FaceCodes a = (*codes)[0];
   const std::vector<float> t = {0.0f, 0.25f, 1.0f};
   for (InterpolationSpace space :
        {InterpolationSpace::kContent, InterpolationSpace::kStyle,
         InterpolationSpace::kBoth}) {
-    auto faces_form = model().Interpolate(faces()[1], faces()[6], t, space);
+    auto faces_form = model().Interpolate(
+        InterpolateRequest{faces()[1], faces()[6], t, space});
     auto mixed =
-        model().Interpolate(FaceSource{a}, FaceSource{faces()[6]}, t, space);
+        model().Interpolate(InterpolateRequest{a, faces()[6], t, space});
     ASSERT_TRUE(faces_form.ok() && mixed.ok()) << mixed.status();
     ExpectNear(*mixed, *faces_form, 1e-3);
   }
-  EXPECT_EQ(
+  ExpectStatus(
       model()
-          .Interpolate(FaceSource{FaceCodes{{1.0f}, {1.0f}}},
-                       FaceSource{faces()[6]}, t, InterpolationSpace::kBoth)
-          .status()
-          .code(),
-      absl::StatusCode::kInvalidArgument);
+          .Interpolate(InterpolateRequest{FaceCodes{{1.0f}, {1.0f}}, faces()[6],
+                                          t, InterpolationSpace::kBoth})
+          .status(),
+      absl::StatusCode::kInvalidArgument,
+      "start.codes.content: expected 4 floats (model 'test-ict' "
+      "version 3), got 1");
 }
 
 TEST_F(FaceModelTest, GenerateRigGivesEveryClassInOrder) {
-  auto codes = model().Encode({faces()[3]});
+  auto codes = model().Encode(EncodeRequest{{faces()[3]}});
   ASSERT_TRUE(codes.ok());
   const auto& classes = IctTestModel().contents.class_styles;
-  auto all = model().GenerateRig(faces()[3], {});
+  auto all = model().GenerateRig(GenerateRigRequest{faces()[3], {}});
   ASSERT_TRUE(all.ok()) << all.status();
   ASSERT_EQ(all->size(), 3u);
   for (size_t k = 0; k < 3; ++k) {
     ExpectNear({(*all)[k]}, DecodeWithStyle(model(), *codes, classes[k]), 1e-3);
   }
-  auto some = model().GenerateRig(faces()[3], {"jaw_open", "neutral"}, 0.5f);
+  auto some = model().GenerateRig(
+      GenerateRigRequest{faces()[3], {"jaw_open", "neutral"}, 0.5f});
   ASSERT_TRUE(some.ok());
   ASSERT_EQ(some->size(), 2u);
   std::vector<float> half(4);
@@ -472,10 +513,16 @@ TEST_F(FaceModelTest, GenerateRigGivesEveryClassInOrder) {
   }
   ExpectNear({(*some)[0]}, DecodeWithStyle(model(), *codes, half), 1e-3);
   ExpectNear({(*some)[1]}, DecodeWithStyle(model(), *codes, classes[0]), 1e-3);
-  EXPECT_EQ(model().GenerateRig(faces()[3], {"smile", "frown"}).status().code(),
+  EXPECT_EQ(model()
+                .GenerateRig(GenerateRigRequest{faces()[3], {"smile", "frown"}})
+                .status()
+                .code(),
             absl::StatusCode::kNotFound);
-  EXPECT_EQ(model().GenerateRig(faces()[3], {}, std::nanf("")).status().code(),
-            absl::StatusCode::kInvalidArgument);
+  ExpectStatus(
+      model()
+          .GenerateRig(GenerateRigRequest{faces()[3], {}, std::nanf("")})
+          .status(),
+      absl::StatusCode::kInvalidArgument, "alpha must be finite");
 }
 
 // The same bundle served with the residual option: every translation is the
@@ -492,90 +539,116 @@ TEST_F(FaceModelTest, ResidualTranslationKeepsTheInputAndAddsTheChange) {
   const Positions& other = faces()[2];
   // Its own style: the face itself, to float rounding (the decoder's
   // output for these untrained weights is far from x).
-  auto own = residual.Transfer({x}, StyleFromMesh{x});
+  auto own = residual.Transfer(TransferRequest{{x}, StyleFromMesh{x}});
   ASSERT_TRUE(own.ok()) << own.status();
-  EXPECT_LE(MaxDiff((*own)[0], x), 1e-4);
-  auto plain_own = model().Transfer({x}, StyleFromMesh{x});
+  EXPECT_LE(MaxDiff(own->faces[0], x), 1e-4);
+  auto plain_own = model().Transfer(TransferRequest{{x}, StyleFromMesh{x}});
   ASSERT_TRUE(plain_own.ok());
-  EXPECT_GT(MaxDiff((*plain_own)[0], x), 1e-2);
+  EXPECT_GT(MaxDiff(plain_own->faces[0], x), 1e-2);
 
   // Another face's style: x + G(c, s) - G(c, s_x), from the plain model.
-  auto plain = model().Transfer({x}, StyleFromMesh{other});
+  auto plain = model().Transfer(TransferRequest{{x}, StyleFromMesh{other}});
   ASSERT_TRUE(plain.ok());
-  const Positions expected = x + ((*plain)[0] - (*plain_own)[0]);
-  auto moved = residual.Transfer({x, x}, StyleFromMesh{other});
+  const Positions expected = x + (plain->faces[0] - plain_own->faces[0]);
+  auto moved = residual.Transfer(TransferRequest{{x, x}, StyleFromMesh{other}});
   ASSERT_TRUE(moved.ok()) << moved.status();
-  ExpectNear(*moved, {expected, expected}, 1e-3);
-  auto with_codes = residual.TransferWithCodes({x}, StyleFromMesh{other}, 1.0f,
-                                               NeutralFromClass{});
-  ASSERT_TRUE(with_codes.ok());
-  ExpectNear(with_codes->faces, {expected}, 1e-3);
+  ExpectNear(moved->faces, {expected, expected}, 1e-3);
+  // The codes that made them are the plain model's (to the float rounding
+  // of another batch size).
+  ASSERT_EQ(moved->codes.size(), 2u);
+  ASSERT_EQ(plain->codes.size(), 1u);
+  for (const FaceCodes& c : moved->codes) {
+    ASSERT_EQ(c.content.size(), 4u);
+    ASSERT_EQ(c.style.size(), 4u);
+    for (int d = 0; d < 4; ++d) {
+      EXPECT_NEAR(c.content[d], plain->codes[0].content[d], 1e-5);
+      EXPECT_NEAR(c.style[d], plain->codes[0].style[d], 1e-5);
+    }
+  }
 
   // Neutralize and GenerateRig translate the same way.
-  auto plain_neutral = model().Neutralize({x});
-  auto neutral = residual.Neutralize({x});
+  auto plain_neutral = model().Neutralize(NeutralizeRequest{{x}});
+  auto neutral = residual.Neutralize(NeutralizeRequest{{x}});
   ASSERT_TRUE(plain_neutral.ok() && neutral.ok());
-  ExpectNear(*neutral, {x + ((*plain_neutral)[0] - (*plain_own)[0])}, 1e-3);
-  auto plain_rig = model().GenerateRig(x, {});
-  auto rig = residual.GenerateRig(x, {});
+  ExpectNear(*neutral, {x + ((*plain_neutral)[0] - plain_own->faces[0])}, 1e-3);
+  auto plain_rig = model().GenerateRig(GenerateRigRequest{x, {}});
+  auto rig = residual.GenerateRig(GenerateRigRequest{x, {}});
   ASSERT_TRUE(plain_rig.ok() && rig.ok());
   ASSERT_EQ(rig->size(), plain_rig->size());
   for (size_t k = 0; k < rig->size(); ++k) {
-    ExpectNear({(*rig)[k]}, {x + ((*plain_rig)[k] - (*plain_own)[0])}, 1e-3);
+    ExpectNear({(*rig)[k]}, {x + ((*plain_rig)[k] - plain_own->faces[0])},
+               1e-3);
   }
   // Decode has no input face: unchanged.
-  auto codes = model().Encode({x});
+  auto codes = model().Encode(EncodeRequest{{x}});
   ASSERT_TRUE(codes.ok());
-  auto d1 = model().Decode(*codes);
-  auto d2 = residual.Decode(*codes);
+  auto d1 = model().Decode(DecodeRequest{*codes});
+  auto d2 = residual.Decode(DecodeRequest{*codes});
   ASSERT_TRUE(d1.ok() && d2.ok());
   ExpectNear(*d2, *d1, 1e-5);
 }
 
-TEST_F(FaceModelTest, TransferRelativeAddsTheSourcesChangeOfStyle) {
+TEST_F(FaceModelTest, TransferOfAChangeAddsTheSourcesChangeOfStyle) {
   const Positions& x = faces()[1];
   const Positions& src = faces()[4];
   const Positions& src_neutral = faces()[6];
-  auto codes = model().Encode({x, src, src_neutral});
+  auto codes = model().Encode(EncodeRequest{{x, src, src_neutral}});
   ASSERT_TRUE(codes.ok());
   // s = s_x + alpha * (s_src - s_src_neutral), then decoded.
   for (float alpha : {1.0f, 0.5f}) {
-    std::vector<float> s = codes->style[0];
+    std::vector<float> s = (*codes)[0].style;
     for (size_t d = 0; d < s.size(); ++d) {
-      s[d] += alpha * (codes->style[1][d] - codes->style[2][d]);
+      s[d] += alpha * ((*codes)[1].style[d] - (*codes)[2].style[d]);
     }
-    Codes one{{codes->content[0]}, {s}};
-    auto expected = model().Decode(one);
-    auto got = model().TransferRelative({x, x}, src, src_neutral, alpha);
+    auto expected =
+        model().Decode(DecodeRequest{{FaceCodes{(*codes)[0].content, s}}});
+    auto got = model().Transfer(
+        TransferRequest{{x, x}, Change(src, src_neutral), alpha});
     ASSERT_TRUE(expected.ok() && got.ok()) << got.status();
-    ExpectNear(*got, {(*expected)[0], (*expected)[0]}, 1e-3);
+    ExpectNear(got->faces, {(*expected)[0], (*expected)[0]}, 1e-3);
+    // The codes that made them: x's content, the shifted style.
+    ASSERT_EQ(got->codes.size(), 2u);
+    for (const FaceCodes& c : got->codes) {
+      ASSERT_EQ(c.content.size(), 4u);
+      ASSERT_EQ(c.style.size(), 4u);
+      for (int d = 0; d < 4; ++d) {
+        EXPECT_NEAR(c.content[d], (*codes)[0].content[d], 1e-5);
+        EXPECT_NEAR(c.style[d], s[d], 1e-5);
+      }
+    }
   }
+  // Transfer's neutral is not used, even an invalid one with alpha != 1.
+  auto unused = model().Transfer(TransferRequest{
+      {x}, Change(src, src_neutral), 0.5f, StyleFromCode{{1.0f}}});
+  ASSERT_TRUE(unused.ok()) << unused.status();
   // No change of style: the face's own reconstruction (residual: itself).
-  auto same = model().TransferRelative({x}, src, src);
-  auto own = model().Transfer({x}, StyleFromMesh{x});
+  auto same = model().Transfer(TransferRequest{{x}, Change(src, src)});
+  auto own = model().Transfer(TransferRequest{{x}, StyleFromMesh{x}});
   ASSERT_TRUE(same.ok() && own.ok());
-  ExpectNear(*same, *own, 1e-3);
+  ExpectNear(same->faces, own->faces, 1e-3);
   BundleContents contents = IctTestModel().contents;
   contents.architecture.residual = true;
   auto residual = FaceModel::Create(contents);
   ASSERT_TRUE(residual.ok());
-  auto kept = (*residual)->TransferRelative({x}, src, src);
+  auto kept = (*residual)->Transfer(TransferRequest{{x}, Change(src, src)});
   ASSERT_TRUE(kept.ok());
-  EXPECT_LE(MaxDiff((*kept)[0], x), 1e-4);
+  EXPECT_LE(MaxDiff(kept->faces[0], x), 1e-4);
   // Bad inputs name what is wrong.
   const Positions short_face = x.topRows(100);
-  auto bad = model().TransferRelative({x}, src, short_face);
-  EXPECT_EQ(bad.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(bad.status().message().find("source neutral face"), std::string::npos)
-      << bad.status();
-  EXPECT_EQ(model().TransferRelative({x}, src, src, std::nanf("")).status().code(),
-            absl::StatusCode::kInvalidArgument);
-  auto none = model().TransferRelative({}, src, src_neutral);
-  ASSERT_TRUE(none.ok());
-  EXPECT_TRUE(none->empty());
+  auto bad = model().Transfer(TransferRequest{{x}, Change(src, short_face)});
+  ExpectStatus(bad.status(), absl::StatusCode::kInvalidArgument,
+               "style.change.neutral: 100 vertices");
+  ExpectStatus(
+      model()
+          .Transfer(TransferRequest{{x}, Change(src, src), std::nanf("")})
+          .status(),
+      absl::StatusCode::kInvalidArgument, "alpha must be finite");
+  auto none = model().Transfer(TransferRequest{{}, Change(src, src_neutral)});
+  EXPECT_EQ(none.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(none.status().message(), "contents: at least one mesh is required");
 }
 
-TEST_F(FaceModelTest, TransferRelativeKeepsTheSourcesSupport) {
+TEST_F(FaceModelTest, TransferOfAChangeKeepsTheSourcesSupport) {
   const Positions& x = faces()[1];
   const Positions& src_neutral = faces()[6];
   // A source that moves only its first 500 vertices: by 1 mm, and the next
@@ -584,11 +657,12 @@ TEST_F(FaceModelTest, TransferRelativeKeepsTheSourcesSupport) {
   src.topRows(500).col(2).array() += 1.0f;
   src.middleRows(500, 100).col(2).array() += 0.05f;
   const float tau = 0.2f;
-  auto plain = model().TransferRelative({x}, src, src_neutral);
-  auto kept = model().TransferRelative({x}, src, src_neutral, 1.0f, tau);
+  auto plain = model().Transfer(TransferRequest{{x}, Change(src, src_neutral)});
+  auto kept =
+      model().Transfer(TransferRequest{{x}, Change(src, src_neutral, tau)});
   ASSERT_TRUE(plain.ok() && kept.ok()) << kept.status();
-  const Positions& p = (*plain)[0];
-  const Positions& k = (*kept)[0];
+  const Positions& p = plain->faces[0];
+  const Positions& k = kept->faces[0];
   // Moved by >= tau: the plain translation.
   EXPECT_LE(MaxDiff(k.topRows(500), p.topRows(500)), 1e-5);
   // Moved by 0.05 mm = tau / 4: a quarter of the change.
@@ -602,11 +676,17 @@ TEST_F(FaceModelTest, TransferRelativeKeepsTheSourcesSupport) {
   EXPECT_EQ(MaxDiff(k.bottomRows(rest), x.bottomRows(rest)), 0.0);
   // ... where the plain translation moves it.
   EXPECT_GT(MaxDiff(p.bottomRows(rest), x.bottomRows(rest)), 1e-3);
+  // StyleFromChange's default support is kDefaultSupportMm (= tau).
+  ASSERT_EQ(kDefaultSupportMm, tau);
+  auto by_default =
+      model().Transfer(TransferRequest{{x}, StyleFromChange{src, src_neutral}});
+  ASSERT_TRUE(by_default.ok()) << by_default.status();
+  EXPECT_TRUE(by_default->faces[0] == k);
   for (float bad : {-0.1f, std::nanf(""), INFINITY}) {
-    auto status = model().TransferRelative({x}, src, src_neutral, 1.0f, bad);
-    EXPECT_EQ(status.status().code(), absl::StatusCode::kInvalidArgument);
-    EXPECT_NE(status.status().message().find("support_mm"), std::string::npos)
-        << status.status();
+    auto status =
+        model().Transfer(TransferRequest{{x}, Change(src, src_neutral, bad)});
+    ExpectStatus(status.status(), absl::StatusCode::kInvalidArgument,
+                 "style.change.support_mm must be finite and >= 0");
   }
 }
 
