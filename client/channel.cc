@@ -2,6 +2,7 @@
 
 #include <grpcpp/security/credentials.h>
 
+#include "absl/status/status.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "core/util/file.h"
@@ -63,6 +64,13 @@ absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(
   ASSIGN_OR_RETURN(const std::shared_ptr<grpc::ChannelCredentials> creds,
                    MakeCredentials(options));
   return grpc::CreateCustomChannel(options.target, creds, args);
+}
+
+std::string StatusCodeName(grpc::StatusCode code) {
+  // grpc::StatusCode and absl::StatusCode number the canonical codes alike.
+  const std::string name =
+      absl::StatusCodeToString(static_cast<absl::StatusCode>(code));
+  return name.empty() ? absl::StrCat("CODE_", static_cast<int>(code)) : name;
 }
 
 }  // namespace facetune::client

@@ -17,6 +17,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "core/util/limits.h"
 
 namespace facetune::client {
 
@@ -39,8 +40,9 @@ struct ChannelOptions {
   // Overrides the name the server certificate is checked against (tests,
   // IP targets); empty: the target's host.
   std::string tls_server_name;
-  // Largest message sent or received, bytes (the server's limit).
-  int max_message_bytes = (64 << 20) + (1 << 20);
+  // Largest message sent or received, bytes (the server's limit: the
+  // largest mesh plus room for the rest of the message).
+  int max_message_bytes = kMaxMeshBytes + (1 << 20);
 };
 
 // The LB policy `options` resolve to ("round_robin" or "pick_first");
@@ -60,6 +62,11 @@ absl::StatusOr<std::shared_ptr<grpc::ChannelCredentials>> MakeCredentials(
 // A channel to options.target (lazy: connecting happens on the first call).
 absl::StatusOr<std::shared_ptr<grpc::Channel>> MakeChannel(
     const ChannelOptions& options);
+
+// The canonical name of a gRPC status code ("OK", "DEADLINE_EXCEEDED", the
+// names absl::StatusCodeToString gives the same codes); "CODE_<n>" for a
+// number outside them.
+std::string StatusCodeName(grpc::StatusCode code);
 
 }  // namespace facetune::client
 

@@ -24,6 +24,7 @@
 #include <string>
 
 #include "absl/status/statusor.h"
+#include "core/util/limits.h"
 #include "server/facetune_service.h"
 #include "server/metrics.h"
 #include "server/model_repository.h"
@@ -55,9 +56,9 @@ struct ServerOptions {
   // Health port address (plaintext, health only); empty: none.
   std::string health_address;
   TlsOptions tls;
-  // Largest message received or sent, bytes: 64 MiB of mesh plus room for
+  // Largest message received or sent, bytes: the largest mesh plus room for
   // the rest of the request.
-  int max_message_bytes = (64 << 20) + (1 << 20);
+  int max_message_bytes = kMaxMeshBytes + (1 << 20);
   FaceTuneServiceOptions service;
 };
 
