@@ -64,6 +64,8 @@ target_include_directories(facetune_testing_data PUBLIC ${PROJECT_SOURCE_DIR})
 target_compile_definitions(facetune_testing_data PUBLIC
   FACETUNE_DEFAULT_DATA_DIR="${FACETUNE_DATA_DIR}")
 target_link_libraries(facetune_testing_data PUBLIC facetune_mesh)
+# Loopback helpers shared by tests and benchmarks (facetune_testing_net).
+add_subdirectory(tests/testing)
 
 if(FACETUNE_BUILD_TESTS)
   enable_testing()

@@ -7,8 +7,8 @@ add_test(NAME client.convert_e2e
 # against the real server library in-process, on loopback. Registered like
 # facetune_test() but with a "client." prefix, so `ctest -R client` runs
 # them with the end-to-end tests.
-add_executable(client_test client_test.cc ../server/server_test_util.cc)
-target_link_libraries(client_test PRIVATE facetune_client_lib
+add_executable(client_test client_test.cc)
+target_link_libraries(client_test PRIVATE facetune_server_testing facetune_client_lib
   facetune_server_lib facetune_model_testing facetune_bundle facetune_mesh
   facetune_util nlohmann_json::nlohmann_json GTest::gmock facetune_testing
   GTest::gtest_main facetune_warnings)

@@ -4,14 +4,8 @@
 // the process that has libtorch, OpenBLAS and glog loaded (where
 // prometheus-cpp's civetweb Exposer cannot start its threads), bearer-token
 // auth, TLS and mTLS from files, SIGTERM -> exit 0.
-#include <arpa/inet.h>
 #include <grpcpp/generic/generic_stub.h>
 #include <grpcpp/grpcpp.h>
-#include <netinet/in.h>
-#include <signal.h>
-#include <sys/socket.h>
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -20,6 +14,7 @@
 #include <fstream>
 #include <functional>
 #include <future>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -31,6 +26,8 @@
 #include "gtest/gtest.h"
 #include "tests/core/model/test_model.h"
 #include "tests/server/server_test_util.h"
+#include "tests/testing/free_port.h"
+#include "tests/testing/server_process.h"
 
 namespace facetune::server {
 namespace {
@@ -38,19 +35,29 @@ namespace {
 using ::facetune::server::testing::Http;
 using ::facetune::server::testing::PromSample;
 using ::facetune::server::testing::TempRepository;
+using ::facetune::testing::ServerProcess;
+using ::facetune::testing::ServerProcessOptions;
 
-// A port that was free a moment ago.
+// A loopback port that was free a moment ago.
 int FreePort() {
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  a.sin_port = 0;
-  EXPECT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
-  socklen_t len = sizeof(a);
-  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  close(fd);
-  return ntohs(a.sin_port);
+  const absl::StatusOr<int> port = facetune::testing::FreeLoopbackPort();
+  EXPECT_TRUE(port.ok()) << port.status();
+  return port.value_or(0);
+}
+
+// FACETUNE_SERVER_BINARY with `args`, configured through `env`; its output
+// goes to the test's.
+std::unique_ptr<ServerProcess> StartServer(
+    std::vector<std::string> args,
+    std::vector<std::pair<std::string, std::string>> env = {}) {
+  ServerProcessOptions o;
+  o.binary = FACETUNE_SERVER_BINARY;
+  o.args = std::move(args);
+  o.env = std::move(env);
+  absl::StatusOr<std::unique_ptr<ServerProcess>> server =
+      ServerProcess::Start(o);
+  EXPECT_TRUE(server.ok()) << server.status();
+  return server.ok() ? *std::move(server) : nullptr;
 }
 
 // 1 SERVING, 2 NOT_SERVING, -code for a failed call.
@@ -87,25 +94,6 @@ bool WaitFor(const std::function<bool()>& f, std::chrono::seconds limit) {
   return f();
 }
 
-// Sends SIGTERM and expects exit 0 within 20 s.
-void StopAndExpectZero(pid_t pid) {
-  ASSERT_EQ(kill(pid, SIGTERM), 0);
-  int status = 0;
-  pid_t done = 0;
-  EXPECT_TRUE(WaitFor(
-      [&] {
-        done = waitpid(pid, &status, WNOHANG);
-        return done == pid;
-      },
-      std::chrono::seconds(20)));
-  if (done != pid) {
-    kill(pid, SIGKILL);
-    waitpid(pid, &status, 0);
-  }
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 0);
-}
-
 v1::TransferRequest SmileRequest() {
   v1::TransferRequest req;
   req.mutable_model()->set_name("ict");
@@ -124,21 +112,17 @@ TEST(ServerBinaryTest, HealthTransferReloadMetricsAuthAndSigterm) {
   TempRepository dir;
   const int port = FreePort(), health_port = FreePort(),
             metrics_port = FreePort();
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    setenv("FACETUNE_PORT", std::to_string(port).c_str(), 1);
-    setenv("FACETUNE_HEALTH_PORT", std::to_string(health_port).c_str(), 1);
-    setenv("FACETUNE_MODEL_REPOSITORY", dir.root().c_str(), 1);
-    setenv("FACETUNE_THREADS", "1", 1);
-    setenv("FACETUNE_MAX_INFLIGHT", "4", 1);
-    setenv("FACETUNE_DRAIN_SECONDS", "5", 1);
-    setenv("FACETUNE_METRICS_PORT", std::to_string(metrics_port).c_str(), 1);
-    setenv("FACETUNE_AUTH_TOKEN", kToken, 1);
-    execl(FACETUNE_SERVER_BINARY, FACETUNE_SERVER_BINARY, "--host", "127.0.0.1",
-          "--reload-seconds", "1", static_cast<char*>(nullptr));
-    _exit(127);
-  }
+  const std::unique_ptr<ServerProcess> server =
+      StartServer({"--host", "127.0.0.1", "--reload-seconds", "1"},
+                  {{"FACETUNE_PORT", std::to_string(port)},
+                   {"FACETUNE_HEALTH_PORT", std::to_string(health_port)},
+                   {"FACETUNE_MODEL_REPOSITORY", dir.root()},
+                   {"FACETUNE_THREADS", "1"},
+                   {"FACETUNE_MAX_INFLIGHT", "4"},
+                   {"FACETUNE_DRAIN_SECONDS", "5"},
+                   {"FACETUNE_METRICS_PORT", std::to_string(metrics_port)},
+                   {"FACETUNE_AUTH_TOKEN", kToken}});
+  ASSERT_NE(server, nullptr);
   auto health = grpc::CreateChannel(absl::StrCat("127.0.0.1:", health_port),
                                     grpc::InsecureChannelCredentials());
   auto main_channel = grpc::CreateChannel(absl::StrCat("127.0.0.1:", port),
@@ -230,7 +214,8 @@ TEST(ServerBinaryTest, HealthTransferReloadMetricsAuthAndSigterm) {
             1);
   EXPECT_EQ(PromSample(m, "facetune_inflight_requests"), 0);
 
-  StopAndExpectZero(pid);
+  // SIGTERM -> exit 0 within 20 s.
+  EXPECT_EQ(server->Stop(), 0);
 }
 
 // TLS with a required client certificate, configured from the environment;
@@ -241,22 +226,18 @@ TEST(ServerBinaryTest, MutualTlsFromTheEnvironment) {
   ASSERT_TRUE(testing::MakeTestPki(dir.root(), &pki));
   dir.AddModel("ict", 1);
   const int port = FreePort(), health_port = FreePort();
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    setenv("FACETUNE_PORT", std::to_string(port).c_str(), 1);
-    setenv("FACETUNE_HEALTH_PORT", std::to_string(health_port).c_str(), 1);
-    setenv("FACETUNE_METRICS_PORT", "0", 1);
-    setenv("FACETUNE_MODEL_REPOSITORY", dir.root().c_str(), 1);
-    setenv("FACETUNE_THREADS", "1", 1);
-    setenv("FACETUNE_TLS_CERT", pki.server_cert.c_str(), 1);
-    setenv("FACETUNE_TLS_KEY", pki.server_key.c_str(), 1);
-    setenv("FACETUNE_TLS_CLIENT_CA", pki.ca_cert.c_str(), 1);
-    setenv("FACETUNE_TLS_REQUIRE_CLIENT_CERT", "true", 1);
-    execl(FACETUNE_SERVER_BINARY, FACETUNE_SERVER_BINARY, "--host", "127.0.0.1",
-          static_cast<char*>(nullptr));
-    _exit(127);
-  }
+  const std::unique_ptr<ServerProcess> server =
+      StartServer({"--host", "127.0.0.1"},
+                  {{"FACETUNE_PORT", std::to_string(port)},
+                   {"FACETUNE_HEALTH_PORT", std::to_string(health_port)},
+                   {"FACETUNE_METRICS_PORT", "0"},
+                   {"FACETUNE_MODEL_REPOSITORY", dir.root()},
+                   {"FACETUNE_THREADS", "1"},
+                   {"FACETUNE_TLS_CERT", pki.server_cert},
+                   {"FACETUNE_TLS_KEY", pki.server_key},
+                   {"FACETUNE_TLS_CLIENT_CA", pki.ca_cert},
+                   {"FACETUNE_TLS_REQUIRE_CLIENT_CERT", "true"}});
+  ASSERT_NE(server, nullptr);
   auto health = grpc::CreateChannel(absl::StrCat("127.0.0.1:", health_port),
                                     grpc::InsecureChannelCredentials());
   EXPECT_TRUE(
@@ -288,22 +269,15 @@ TEST(ServerBinaryTest, MutualTlsFromTheEnvironment) {
                                      grpc::InsecureChannelCredentials()))
                 .error_code(),
             grpc::StatusCode::OK);
-  StopAndExpectZero(pid);
+  EXPECT_EQ(server->Stop(), 0);  // SIGTERM -> exit 0 within 20 s
 }
 
 TEST(ServerBinaryTest, BadRepositoryExitsNonZero) {
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    execl(FACETUNE_SERVER_BINARY, FACETUNE_SERVER_BINARY, "--model-repository",
-          "/nonexistent/facetune", "--port", "0", "--health-port", "0",
-          static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 1);
+  const std::unique_ptr<ServerProcess> server =
+      StartServer({"--model-repository", "/nonexistent/facetune", "--port", "0",
+                   "--health-port", "0"});
+  ASSERT_NE(server, nullptr);
+  EXPECT_EQ(server->Wait(), 1);  // an exit code, not a signal
 }
 
 }  // namespace
