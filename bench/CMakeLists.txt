@@ -14,11 +14,20 @@ target_compile_options(train_bench PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 # facetune-loadgen: closed-loop Transfer load on facetune-server against the
 # in-process model call (docs/benchmarks.md, "Service").
-add_executable(facetune-loadgen load_gen.cc)
+add_executable(facetune-loadgen
+  load_gen.cc
+  load_gen_run.cc
+  load_gen_server.cc
+  load_gen_workload.cc
+  load_gen_loop.cc
+  load_gen_baseline.cc
+  load_gen_report.cc
+  latency_stats.cc
+  proc_stats.cc)
 target_link_libraries(facetune-loadgen PRIVATE facetune_model facetune_bundle
-  facetune_mesh facetune_proto facetune_testing_data gRPC::grpc++
-  CLI11::CLI11 nlohmann_json::nlohmann_json absl::str_format
-  absl::synchronization torch facetune_warnings)
+  facetune_mesh facetune_proto facetune_client_lib facetune_testing_data
+  facetune_testing_net gRPC::grpc++ CLI11::CLI11 nlohmann_json::nlohmann_json
+  absl::str_format absl::strings torch facetune_warnings)
 # ATen/Parallel.h (at::set_num_threads) trips -Wpedantic and -Wextra.
 target_compile_options(facetune-loadgen PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
