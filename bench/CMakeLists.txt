@@ -31,6 +31,15 @@ target_link_libraries(facetune-loadgen PRIVATE facetune_model facetune_bundle
 # ATen/Parallel.h (at::set_num_threads) trips -Wpedantic and -Wextra.
 target_compile_options(facetune-loadgen PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
+# FaceModel and bundle benchmark on tests/core/model's test bundle (its
+# facetune_model_testing library exists with FACETUNE_BUILD_TESTS).
+if(TARGET facetune_model_testing)
+  add_executable(model_bench model_bench.cc)
+  target_link_libraries(model_bench PRIVATE facetune_model
+    facetune_model_testing facetune_util benchmark::benchmark facetune_warnings)
+  target_compile_options(model_bench PRIVATE -Wno-unused-parameter -Wno-pedantic)
+endif()
+
 # A few seconds of load at concurrency 2 on the real server binary, so that
 # the load generator does not rot.
 if(FACETUNE_BUILD_TESTS AND TARGET write_test_bundle)

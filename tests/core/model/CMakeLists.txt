@@ -1,5 +1,5 @@
 # A small real model bundle over the ICT template, shared by the tests and the
-# benchmark (no GoogleTest in it).
+# benchmarks (bench/model_bench; no GoogleTest in it).
 add_library(facetune_model_testing STATIC test_model.cc)
 target_link_libraries(facetune_model_testing
   PUBLIC facetune_bundle facetune_nn facetune_testing_data
@@ -11,13 +11,3 @@ facetune_test(model_test
   LIBS facetune_model facetune_model_testing facetune_bundle_proto facetune_util
     ZLIB::ZLIB)
 target_compile_options(model_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
-
-# FaceModel and bundle benchmark (Google Benchmark; the top level finds the
-# package only after tests/, hence the find_package here).
-if(FACETUNE_BUILD_BENCH)
-  find_package(benchmark CONFIG REQUIRED)
-  add_executable(model_bench model_bench.cc)
-  target_link_libraries(model_bench PRIVATE facetune_model
-    facetune_model_testing facetune_util benchmark::benchmark facetune_warnings)
-  target_compile_options(model_bench PRIVATE -Wno-unused-parameter -Wno-pedantic)
-endif()

@@ -24,7 +24,7 @@
 //                        spirals, weights: the sizes of those fields)
 //   BM_Create            FaceModel::Create from parsed contents
 //
-//   build/model/tests/core/model/model_bench --benchmark_repetitions=3
+//   build/model/bench/model_bench --benchmark_repetitions=3
 //     --benchmark_report_aggregates_only=true        (one command line)
 //
 // One intra-op thread (at::set_num_threads(1)) and glibc's mmap and trim
@@ -122,7 +122,8 @@ const BenchModels& BenchBundle() {
     contents->architecture.residual = false;
     auto plain = FaceModel::Create(*contents);
     if (!trained.ok() || !plain.ok()) {
-      m->error = std::string((trained.ok() ? plain : trained).status().message());
+      m->error =
+          std::string((trained.ok() ? plain : trained).status().message());
       return m;
     }
     m->trained = *trained;
