@@ -14,13 +14,31 @@ target_compile_options(train_bench PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 # facetune-loadgen: closed-loop Transfer load on facetune-server against the
 # in-process model call (docs/benchmarks.md, "Service").
-add_executable(facetune-loadgen load_gen.cc)
+add_executable(facetune-loadgen
+  load_gen.cc
+  load_gen_run.cc
+  load_gen_server.cc
+  load_gen_workload.cc
+  load_gen_loop.cc
+  load_gen_baseline.cc
+  load_gen_report.cc
+  latency_stats.cc
+  proc_stats.cc)
 target_link_libraries(facetune-loadgen PRIVATE facetune_model facetune_bundle
-  facetune_mesh facetune_proto facetune_testing_data gRPC::grpc++
-  CLI11::CLI11 nlohmann_json::nlohmann_json absl::str_format
-  absl::synchronization torch facetune_warnings)
+  facetune_mesh facetune_proto facetune_client_lib facetune_testing_data
+  facetune_testing_net gRPC::grpc++ CLI11::CLI11 nlohmann_json::nlohmann_json
+  absl::str_format absl::strings torch facetune_warnings)
 # ATen/Parallel.h (at::set_num_threads) trips -Wpedantic and -Wextra.
 target_compile_options(facetune-loadgen PRIVATE -Wno-unused-parameter -Wno-pedantic)
+
+# FaceModel and bundle benchmark on tests/core/model's test bundle (its
+# facetune_model_testing library exists with FACETUNE_BUILD_TESTS).
+if(TARGET facetune_model_testing)
+  add_executable(model_bench model_bench.cc)
+  target_link_libraries(model_bench PRIVATE facetune_model
+    facetune_model_testing facetune_util benchmark::benchmark facetune_warnings)
+  target_compile_options(model_bench PRIVATE -Wno-unused-parameter -Wno-pedantic)
+endif()
 
 # A few seconds of load at concurrency 2 on the real server binary, so that
 # the load generator does not rot.
