@@ -31,6 +31,19 @@ target_link_libraries(facetune-loadgen PRIVATE facetune_model facetune_bundle
 # ATen/Parallel.h (at::set_num_threads) trips -Wpedantic and -Wextra.
 target_compile_options(facetune-loadgen PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
+add_executable(render_bench render_bench.cc)
+target_link_libraries(render_bench PRIVATE facetune_render facetune_mesh
+  facetune_testing_data benchmark::benchmark facetune_warnings)
+
+add_executable(topology_bench topology_bench.cc)
+target_link_libraries(topology_bench PRIVATE facetune_topology
+  facetune_testing_data benchmark::benchmark facetune_warnings)
+
+add_executable(deformation_transfer_bench deformation_transfer_bench.cc)
+target_link_libraries(deformation_transfer_bench PRIVATE
+  facetune_deformation_transfer facetune_mesh facetune_testing_data
+  benchmark::benchmark facetune_warnings)
+
 # FaceModel and bundle benchmark on tests/core/model's test bundle (its
 # facetune_model_testing library exists with FACETUNE_BUILD_TESTS).
 if(TARGET facetune_model_testing)

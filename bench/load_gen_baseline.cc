@@ -41,14 +41,14 @@ absl::StatusOr<Clock::time_point> TimeOneCall(const FaceModel& model,
   ASSIGN_OR_RETURN(Positions in, DecodeDracoPositionsWithTopology(
                                      w.request.contents(0).draco(),
                                      model.template_mesh(), dec));
-  const std::vector<Positions> contents = {std::move(in)};
+  TransferRequest request{{std::move(in)}, style};
   const auto t1 = Clock::now();
   const double cpu1 = SelfCpuSeconds();
-  ASSIGN_OR_RETURN(std::vector<Positions> out, model.Transfer(contents, style));
+  ASSIGN_OR_RETURN(TransferResult out, model.Transfer(request));
   const double cpu2 = SelfCpuSeconds();
   const auto t2 = Clock::now();
   Mesh m;
-  m.positions = std::move(out[0]);
+  m.positions = std::move(out.faces[0]);
   ASSIGN_OR_RETURN(std::string bytes, EncodeDraco(m, enc));
   const auto t3 = Clock::now();
   if (record) {

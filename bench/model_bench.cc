@@ -77,11 +77,12 @@ std::vector<Positions> Faces(int64_t n) {
 void BM_Transfer(benchmark::State& state) {
   const FaceModel& m = Model();
   const std::vector<Positions> in = Faces(state.range(0));
-  const StyleSource style = StyleFromMesh{testing::IctTestModel().faces[5]};
+  const TransferRequest request{
+      in, StyleFromMesh{testing::IctTestModel().faces[5]}};
   for (auto _ : state) {
-    auto out = m.Transfer(in, style);
+    auto out = m.Transfer(request);
     if (!out.ok()) state.SkipWithError("Transfer failed");
-    benchmark::DoNotOptimize(out->data());
+    benchmark::DoNotOptimize(out->faces.data());
   }
   state.counters["faces"] = static_cast<double>(state.range(0));
 }
@@ -90,11 +91,11 @@ BENCHMARK(BM_Transfer)->Arg(1)->Arg(8)->Unit(benchmark::kMillisecond);
 void BM_TransferClass(benchmark::State& state) {
   const FaceModel& m = Model();
   const std::vector<Positions> in = Faces(state.range(0));
-  const StyleSource style = StyleFromClass{"smile"};
+  const TransferRequest request{in, StyleFromClass{"smile"}};
   for (auto _ : state) {
-    auto out = m.Transfer(in, style);
+    auto out = m.Transfer(request);
     if (!out.ok()) state.SkipWithError("Transfer failed");
-    benchmark::DoNotOptimize(out->data());
+    benchmark::DoNotOptimize(out->faces.data());
   }
 }
 BENCHMARK(BM_TransferClass)->Arg(1)->Arg(8)->Unit(benchmark::kMillisecond);
@@ -143,11 +144,11 @@ void BM_BundleTransfer(benchmark::State& state) {
   }
   const std::vector<Positions> in(static_cast<size_t>(state.range(0)),
                                   m->template_mesh().positions);
-  const StyleSource style = StyleFromClass{m->expressions().back()};
+  const TransferRequest request{in, StyleFromClass{m->expressions().back()}};
   for (auto _ : state) {
-    auto out = m->Transfer(in, style);
+    auto out = m->Transfer(request);
     if (!out.ok()) state.SkipWithError("Transfer failed");
-    benchmark::DoNotOptimize(out->data());
+    benchmark::DoNotOptimize(out->faces.data());
   }
   state.counters["residual"] = m->residual() ? 1 : 0;
 }
@@ -211,13 +212,13 @@ void BM_BundleTransferOnWorker(benchmark::State& state) {
   // $FACETUNE_BENCH_BUNDLE's model, else the test bundle's.
   const FaceModel* m = BenchBundle().trained.get();
   if (m == nullptr) m = &Model();
-  const std::vector<Positions> in = {m->template_mesh().positions};
-  const StyleSource style = StyleFromClass{m->expressions().back()};
+  const TransferRequest request{{m->template_mesh().positions},
+                                StyleFromClass{m->expressions().back()}};
   Worker worker(state.range(0) != 0);
   bool ok = true;
   for (auto _ : state) {
     state.SetIterationTime(
-        worker.Run([&] { ok &= m->Transfer(in, style).ok(); }));
+        worker.Run([&] { ok &= m->Transfer(request).ok(); }));
   }
   if (!ok) state.SkipWithError("Transfer failed");
 }
