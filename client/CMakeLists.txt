@@ -15,7 +15,14 @@ target_link_libraries(facetune_client_lib
   PRIVATE facetune_util nlohmann_json::nlohmann_json absl::strings
     facetune_warnings)
 
-add_executable(facetune main.cc)
+# The command line: main() and one Add*Command per subcommand
+# (cli_commands.h); CLI11 stays out of facetune_client_lib.
+add_executable(facetune
+  main.cc
+  cli_connection.cc
+  cli_local_commands.cc
+  cli_rpc_commands.cc
+  cli_batch_command.cc)
 target_link_libraries(facetune PRIVATE facetune_client_lib CLI11::CLI11
-  absl::strings facetune_warnings)
+  facetune_util absl::strings facetune_warnings)
 install(TARGETS facetune RUNTIME DESTINATION bin)
