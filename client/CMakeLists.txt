@@ -1,11 +1,14 @@
-# client/: the `facetune` CLI. facetune_client_lib holds everything but
-# main() (the RPC client, the subcommands, batch jobs, channel setup, render)
-# so that tests/client can drive it against an in-process server.
+# client/: the `facetune` CLI. facetune_client_lib holds everything but the
+# command line (the RPC client, the subcommands, batch jobs, channel setup,
+# render) so that tests/client can drive it against an in-process server.
 add_library(facetune_client_lib
   convert.cc
   render.cc
   rpc_client.cc
   commands.cc
+  batch_spec.cc
+  glob.cc
+  progress.cc
   batch.cc
   channel.cc)
 target_include_directories(facetune_client_lib PUBLIC ${PROJECT_SOURCE_DIR})
