@@ -4,17 +4,34 @@ add_test(NAME client.convert_e2e
     bash ${CMAKE_CURRENT_SOURCE_DIR}/convert_e2e_test.sh $<TARGET_FILE:facetune>)
 
 # The client functions (every subcommand, batch, retries, token, balancing)
-# against the real server library in-process, on loopback. Registered like
-# facetune_test() but with a "client." prefix, so `ctest -R client` runs
-# them with the end-to-end tests.
-add_executable(client_test client_test.cc ../server/server_test_util.cc)
-target_link_libraries(client_test PRIVATE facetune_client_lib
+# against the real server library in-process, on loopback. The backend,
+# the proxies and the ClientTest fixture are shared (client_test_fixture.h);
+# one binary per concern, registered like facetune_test() but with a
+# "client." prefix, so `ctest -R client` runs them with the end-to-end tests.
+add_library(client_test_fixture STATIC client_test_fixture.cc
+  ../server/server_test_util.cc)
+target_link_libraries(client_test_fixture PUBLIC facetune_client_lib
   facetune_server_lib facetune_model_testing facetune_bundle facetune_mesh
-  facetune_util nlohmann_json::nlohmann_json GTest::gmock facetune_testing
-  GTest::gtest_main facetune_warnings)
-target_compile_options(client_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
-gtest_discover_tests(client_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "client."
-  PROPERTIES ENVIRONMENT "FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}")
+  facetune_util facetune_testing GTest::gtest
+  PRIVATE facetune_warnings)
+target_compile_options(client_test_fixture PRIVATE -Wno-unused-parameter -Wno-pedantic)
+
+function(client_server_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE client_test_fixture
+    nlohmann_json::nlohmann_json GTest::gmock GTest::gtest_main
+    facetune_warnings)
+  target_compile_options(${name} PRIVATE -Wno-unused-parameter -Wno-pedantic)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "client."
+    PROPERTIES ENVIRONMENT "FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}")
+endfunction()
+
+# models, encode, decode, transfer, neutralize, interpolate, rig.
+client_server_test(client_rpc_commands_test rpc_commands_test.cc)
+# Deadlines, retries, the bearer token; channels, TLS and balancing.
+client_server_test(client_connection_test retry_test.cc balancing_test.cc)
+# Jobs files and the batch runner.
+client_server_test(client_batch_test batch_spec_test.cc batch_runner_test.cc)
 
 # facetune render (client/render.h): sheets, framing, --reference, errors.
 add_executable(client_render_test render_test.cc)

@@ -1,0 +1,172 @@
+#include "tests/client/client_test_fixture.h"
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <limits>
+#include <thread>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "core/mesh/mesh_io.h"
+#include "tests/core/model/test_model.h"
+
+namespace facetune::client::testing {
+
+namespace fs = std::filesystem;
+using ::facetune::server::ModelRepository;
+using ::facetune::server::ModelRepositoryOptions;
+using ::facetune::server::Server;
+using ::facetune::server::ServerOptions;
+using ::facetune::testing::IctTestModel;
+
+const std::vector<Positions>& Faces() { return IctTestModel().faces; }
+
+double MaxDiff(const Positions& a, const Positions& b) {
+  if (a.rows() != b.rows()) return std::numeric_limits<double>::infinity();
+  return (a - b).cwiseAbs().maxCoeff();
+}
+
+Mesh ReadBack(const std::string& path) {
+  ReadMeshOptions o;
+  o.validate.reject_degenerate_faces = false;
+  auto m = ReadMesh(path, o);
+  EXPECT_TRUE(m.ok()) << path << ": " << m.status();
+  return m.ok() ? *m : Mesh();
+}
+
+int FreePort() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  EXPECT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
+  socklen_t len = sizeof(a);
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+Backend::Backend(const std::string& address,
+                 const ::facetune::server::TlsOptions& tls,
+                 const std::string& token) {
+  dir.AddModel("ict", 1);
+  dir.AddModel("ict", 3);
+  ModelRepositoryOptions ro;
+  ro.root = dir.root();
+  auto r = ModelRepository::Create(ro);
+  EXPECT_TRUE(r.ok()) << r.status();
+  repo = *std::move(r);
+  ServerOptions so;
+  so.address = address;
+  so.service.workers = 2;
+  so.service.bearer_token = token;
+  so.tls = tls;
+  auto s = Server::Start(repo.get(), so);
+  EXPECT_TRUE(s.ok()) << s.status();
+  server = *std::move(s);
+  target = absl::StrCat("127.0.0.1:", server->port());
+}
+
+std::shared_ptr<const FaceModel> Backend::Model(int64_t version) const {
+  auto m = repo->Get("ict", version);
+  EXPECT_TRUE(m.ok()) << m.status();
+  return (*m)->model;
+}
+
+std::shared_ptr<grpc::Channel> Connect(const std::string& target) {
+  grpc::ChannelArguments args;
+  args.SetInt(GRPC_ARG_INITIAL_RECONNECT_BACKOFF_MS, 100);
+  args.SetInt(GRPC_ARG_MIN_RECONNECT_BACKOFF_MS, 100);
+  args.SetInt(GRPC_ARG_MAX_RECONNECT_BACKOFF_MS, 200);
+  return grpc::CreateCustomChannel(target, grpc::InsecureChannelCredentials(),
+                                   args);
+}
+
+ProxyService::ProxyService(const std::string& backend, int failures,
+                           grpc::StatusCode code)
+    : backend_(v1::FaceTune::NewStub(Connect(backend))),
+      failures_(failures),
+      code_(code) {}
+
+std::vector<std::string> ProxyService::authorizations() const {
+  absl::MutexLock lock(&mu_);
+  return authorizations_;
+}
+
+grpc::Status ProxyService::Before(grpc::ServerContext* context) {
+  calls_.fetch_add(1);
+  std::this_thread::sleep_for(std::chrono::milliseconds(delay_ms_.load()));
+  {
+    absl::MutexLock lock(&mu_);
+    const auto& md = context->client_metadata();
+    auto it = md.find("authorization");
+    authorizations_.push_back(
+        it == md.end() ? std::string("<none>")
+                       : std::string(it->second.data(), it->second.size()));
+  }
+  if (failures_.fetch_sub(1) > 0) {
+    return grpc::Status(code_, "proxy: failing on purpose");
+  }
+  return grpc::Status::OK;
+}
+
+Proxy::Proxy(const std::string& backend, int failures, grpc::StatusCode code)
+    : service(backend, failures, code) {
+  grpc::ServerBuilder b;
+  b.AddListeningPort("127.0.0.1:0", grpc::InsecureServerCredentials(), &port);
+  b.RegisterService(&service);
+  server = b.BuildAndStart();
+  EXPECT_NE(server, nullptr);
+  target = absl::StrCat("127.0.0.1:", port);
+}
+
+Proxy::~Proxy() { server->Shutdown(); }
+
+Backend* ClientTest::backend_ = nullptr;
+std::shared_ptr<grpc::Channel>* ClientTest::channel_ = nullptr;
+v1::FaceTune::Stub* ClientTest::stub_ = nullptr;
+
+void ClientTest::SetUpTestSuite() {
+  backend_ = new Backend();
+  channel_ = new std::shared_ptr<grpc::Channel>(Connect(backend_->target));
+  stub_ = v1::FaceTune::NewStub(*channel_).release();
+}
+
+void ClientTest::TearDownTestSuite() {
+  delete stub_;
+  delete channel_;
+  delete backend_;
+}
+
+void ClientTest::SetUp() {
+  tmp_ = fs::path(::testing::TempDir()) /
+         absl::StrCat(
+             "facetune-client-test-", getpid(), "-",
+             ::testing::UnitTest::GetInstance()->current_test_info()->name());
+  fs::remove_all(tmp_);
+  fs::create_directories(tmp_);
+}
+
+void ClientTest::TearDown() { fs::remove_all(tmp_); }
+
+std::string ClientTest::WriteFace(int i, const std::string& name) const {
+  Mesh m;
+  m.positions = Faces()[i];
+  m.triangles = tmpl().triangles;
+  const std::string path = (tmp_ / name).string();
+  EXPECT_TRUE(WriteMesh(path, m).ok());
+  return path;
+}
+
+ClientOptions ClientTest::Raw() {
+  ClientOptions o;
+  o.input_position_bits = 0;
+  o.deadline_seconds = 120;
+  return o;
+}
+
+}  // namespace facetune::client::testing
