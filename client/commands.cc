@@ -1,5 +1,6 @@
 #include "client/commands.h"
 
+#include <google/protobuf/message.h>
 #include <google/protobuf/util/json_util.h>
 
 #include <cmath>
@@ -183,46 +184,56 @@ absl::Status WriteCodesFile(const CodesFile& codes, const std::string& path,
 
 // ---------------------------------------------------------------------------
 
-absl::Status RunModels(FaceTuneClient& client, const ModelsCommand& command,
-                       std::ostream& out) {
+namespace {
+
+// `message` as indented JSON with the proto's field names, ending in a
+// newline.
+absl::Status PrintJson(const google::protobuf::Message& message,
+                       const char* rpc, std::ostream& out) {
   google::protobuf::util::JsonPrintOptions json_options;
   json_options.add_whitespace = true;
   json_options.preserve_proto_field_names = true;
-  if (command.name.empty()) {
-    if (!command.template_output.empty()) {
-      return absl::InvalidArgumentError("--template needs --model");
-    }
-    ASSIGN_OR_RETURN(const v1::ListModelsResponse list, client.ListModels());
-    if (command.json) {
-      std::string text;
-      if (!google::protobuf::util::MessageToJsonString(list, &text,
-                                                       json_options)
-               .ok()) {
-        return absl::InternalError("ListModels: cannot print JSON");
-      }
-      out << text;
-      if (text.empty() || text.back() != '\n') out << "\n";
-      return absl::OkStatus();
-    }
-    if (list.models().empty()) {
-      out << "no models loaded\n";
-      return absl::OkStatus();
-    }
-    out << std::left << std::setw(20) << "NAME" << std::setw(9) << "VERSION"
-        << std::setw(10) << "VERTICES" << std::setw(11) << "TRIANGLES"
-        << std::setw(9) << "CONTENT" << std::setw(7) << "STYLE" << std::setw(7)
-        << "UNITS"
-        << "EXPRESSIONS\n";
-    for (const v1::ModelInfo& m : list.models()) {
-      out << std::left << std::setw(20) << m.model().name() << std::setw(9)
-          << m.model().version() << std::setw(10) << m.vertex_count()
-          << std::setw(11) << m.face_count() << std::setw(9) << m.content_size()
-          << std::setw(7) << m.style_size() << std::setw(7) << m.units()
-          << absl::StrJoin(m.expressions(), ",") << "\n";
-    }
+  std::string text;
+  if (!google::protobuf::util::MessageToJsonString(message, &text, json_options)
+           .ok()) {
+    return absl::InternalError(absl::StrCat(rpc, ": cannot print JSON"));
+  }
+  out << text;
+  if (text.empty() || text.back() != '\n') out << "\n";
+  return absl::OkStatus();
+}
+
+// models without a name: ListModels, a table or JSON.
+absl::Status RunListModels(FaceTuneClient& client, const ModelsCommand& command,
+                           std::ostream& out) {
+  if (!command.template_output.empty()) {
+    return absl::InvalidArgumentError("--template needs --model");
+  }
+  ASSIGN_OR_RETURN(const v1::ListModelsResponse list, client.ListModels());
+  if (command.json) return PrintJson(list, "ListModels", out);
+  if (list.models().empty()) {
+    out << "no models loaded\n";
     return absl::OkStatus();
   }
+  out << std::left << std::setw(20) << "NAME" << std::setw(9) << "VERSION"
+      << std::setw(10) << "VERTICES" << std::setw(11) << "TRIANGLES"
+      << std::setw(9) << "CONTENT" << std::setw(7) << "STYLE" << std::setw(7)
+      << "UNITS"
+      << "EXPRESSIONS\n";
+  for (const v1::ModelInfo& m : list.models()) {
+    out << std::left << std::setw(20) << m.model().name() << std::setw(9)
+        << m.model().version() << std::setw(10) << m.vertex_count()
+        << std::setw(11) << m.face_count() << std::setw(9) << m.content_size()
+        << std::setw(7) << m.style_size() << std::setw(7) << m.units()
+        << absl::StrJoin(m.expressions(), ",") << "\n";
+  }
+  return absl::OkStatus();
+}
 
+// models with a name: GetModel, described or JSON; the template written to
+// template_output when set.
+absl::Status RunGetModel(FaceTuneClient& client, const ModelsCommand& command,
+                         std::ostream& out) {
   v1::GetModelRequest request;
   request.mutable_model()->set_name(command.name);
   request.mutable_model()->set_version(command.version);
@@ -241,16 +252,7 @@ absl::Status RunModels(FaceTuneClient& client, const ModelsCommand& command,
     RETURN_IF_ERROR(WriteMesh(command.template_output, *mesh));
   }
   const v1::ModelInfo& m = response.info();
-  if (command.json) {
-    std::string text;
-    if (!google::protobuf::util::MessageToJsonString(m, &text, json_options)
-             .ok()) {
-      return absl::InternalError("GetModel: cannot print JSON");
-    }
-    out << text;
-    if (text.empty() || text.back() != '\n') out << "\n";
-    return absl::OkStatus();
-  }
+  if (command.json) return PrintJson(m, "GetModel", out);
   out << "model:       " << m.model().name() << " version "
       << m.model().version() << "\n"
       << "template:    " << m.vertex_count() << " vertices, " << m.face_count()
@@ -265,6 +267,14 @@ absl::Status RunModels(FaceTuneClient& client, const ModelsCommand& command,
     out << "template written to " << command.template_output << "\n";
   }
   return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::Status RunModels(FaceTuneClient& client, const ModelsCommand& command,
+                       std::ostream& out) {
+  if (command.name.empty()) return RunListModels(client, command, out);
+  return RunGetModel(client, command, out);
 }
 
 absl::Status RunEncode(FaceTuneClient& client, const EncodeCommand& command,
