@@ -34,7 +34,7 @@ target_link_libraries(facetune_bundle
   PRIVATE facetune_bundle_proto facetune_util absl::strings ZLIB::ZLIB
     facetune_warnings)
 
-add_library(facetune_model face_model.cc generator_loading.cc)
+add_library(facetune_model face_model.cc generator_loading.cc architecture.cc)
 target_include_directories(facetune_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_model
   PUBLIC facetune_bundle facetune_mesh absl::status absl::statusor

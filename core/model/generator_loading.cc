@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "absl/strings/str_join.h"
+#include "core/model/architecture.h"
 #include "core/topology/serialize.h"
 
 namespace facetune::internal {
@@ -83,18 +84,8 @@ absl::StatusOr<Generator> LoadGenerator(
   return Guarded(
       absl::StatusCode::kInvalidArgument, "bundle generator weights",
       [&]() -> absl::StatusOr<Generator> {
-        const BundleArchitecture& a = bundle.architecture;
-        GeneratorOptions o;
-        o.channels = a.channels;
-        o.content_dim = a.content_dim;
-        o.style_dim = a.style_dim;
-        o.hidden = a.hidden;
-        o.mapping = a.mapping;
-        o.linear_path = a.linear_path;
-        o.identity_frames = a.identity_frames;
-        o.identity_frames_level = a.identity_frames_level;
-        o.residual = a.residual;
-        Generator g(std::move(topology), o);
+        Generator g(std::move(topology),
+                    GeneratorOptionsFrom(bundle.architecture));
         const auto expected = Shapes(*g);
         std::istringstream in(bundle.generator_weights);
         torch::load(g, in);

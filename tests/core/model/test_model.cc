@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "core/model/architecture.h"
 #include "core/topology/hierarchy.h"
 #include "core/topology/serialize.h"
 #include "core/topology/spiral.h"
@@ -86,14 +87,8 @@ Built Build() {
   c.evaluation_json = R"({"mean_error_mm": null})";
 
   const auto topo = OrDie(MakeNetTopology(h, spirals), "topology");
-  GeneratorOptions go;
-  go.channels = c.architecture.channels;
-  go.content_dim = c.architecture.content_dim;
-  go.style_dim = c.architecture.style_dim;
-  go.hidden = c.architecture.hidden;
-  go.mapping = c.architecture.mapping;
   torch::manual_seed(7);
-  b.generator = Generator(topo, go);
+  b.generator = Generator(topo, GeneratorOptionsFrom(c.architecture));
   b.generator->eval();
   std::ostringstream out;
   torch::save(b.generator, out);
