@@ -2,7 +2,8 @@ add_library(facetune_trainer_commands
   baselines.cc
   figures.cc
   synth_command.cc
-  eval_baselines_command.cc)
+  eval_baselines_command.cc
+  split_options.cc)
 target_include_directories(facetune_trainer_commands PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_trainer_commands
   PUBLIC facetune_data facetune_eval facetune_deformation_transfer facetune_render
@@ -10,19 +11,26 @@ target_link_libraries(facetune_trainer_commands
 
 
 # Training (libtorch).
-add_library(facetune_training training.cc)
+add_library(facetune_training
+  training.cc
+  training_data.cc
+  linear_bases.cc
+  presets.cc)
 target_include_directories(facetune_training PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_training
   PUBLIC facetune_nn facetune_data facetune_eval
   PRIVATE facetune_util absl::strings facetune_warnings)
 target_compile_options(facetune_training PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
-add_library(facetune_train_command train_command.cc eval_command.cc)
+add_library(facetune_train_command
+  train_command.cc
+  eval_command.cc
+  model_bundle.cc)
 target_include_directories(facetune_train_command PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_train_command
-  PUBLIC facetune_training
-  PRIVATE facetune_model facetune_trainer_commands facetune_topology nlohmann_json::nlohmann_json
-          facetune_util facetune_warnings)
+  PUBLIC facetune_training facetune_model facetune_trainer_commands
+  PRIVATE facetune_topology nlohmann_json::nlohmann_json facetune_util
+          facetune_warnings)
 target_compile_options(facetune_train_command PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 add_executable(facetune-train main.cc)

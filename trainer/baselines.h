@@ -6,13 +6,13 @@
 #include "core/data/dataset.h"
 #include "core/eval/metrics.h"
 
-namespace facetune {
+namespace facetune::trainer {
 
 // Deformation transfer (Sumner & Popovic 2004) on the dataset's triangles,
 // with one prefactored solver per content subject, cached in the returned
 // function. `dataset` must outlive it. Not thread-safe.
 TransferFn DeformationTransferFn(const Dataset& dataset);
 
-}  // namespace facetune
+}  // namespace facetune::trainer
 
 #endif  // FACETUNE_TRAINER_BASELINES_H_

@@ -9,24 +9,22 @@
 #include <string>
 
 #include "absl/status/status.h"
-#include "core/eval/metrics.h"
+#include "trainer/split_options.h"
 
-namespace facetune {
+namespace facetune::trainer {
 
 struct EvalBaselinesOptions {
-  std::string data_dir;          // FaceScape layout
-  std::string report_dir;        // created if missing
-  double test_fraction = 0.1;    // same defaults as `synth`
-  uint64_t split_seed = 7;
-  TripletOptions triplets;
+  std::string data_dir;    // FaceScape layout
+  std::string report_dir;  // created if missing
+  SplitOptions split;      // same defaults as `synth`
   int threads = 2;
-  int error_map_rows = 4;        // triplets drawn in error_maps.png
+  int error_map_rows = 4;  // triplets drawn in error_maps.png
   bool deformation_transfer = true;
-  std::string command_line;      // recorded in the report
+  std::string command_line;  // recorded in the report
 };
 
 absl::Status RunEvalBaselines(const EvalBaselinesOptions& options);
 
-}  // namespace facetune
+}  // namespace facetune::trainer
 
 #endif  // FACETUNE_TRAINER_EVAL_BASELINES_COMMAND_H_

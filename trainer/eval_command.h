@@ -10,17 +10,15 @@
 #include <string>
 
 #include "absl/status/status.h"
-#include "core/eval/metrics.h"
+#include "trainer/split_options.h"
 
-namespace facetune {
+namespace facetune::trainer {
 
 struct EvalCommandOptions {
-  std::string model_path;       // model.ftb
-  std::string data_dir;         // FaceScape layout
+  std::string model_path;  // model.ftb
+  std::string data_dir;    // FaceScape layout
   std::string report_dir;
-  double test_fraction = 0.1;   // as train / eval-baselines
-  uint64_t split_seed = 7;
-  TripletOptions triplets;
+  SplitOptions split;  // as train / eval-baselines
   int threads = 2;
   int error_map_rows = 4;
   bool deformation_transfer = true;  // also score deformation transfer (slower)
@@ -32,6 +30,6 @@ struct EvalCommandOptions {
 
 absl::Status RunEval(const EvalCommandOptions& options);
 
-}  // namespace facetune
+}  // namespace facetune::trainer
 
 #endif  // FACETUNE_TRAINER_EVAL_COMMAND_H_

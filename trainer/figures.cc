@@ -1,5 +1,8 @@
 #include "trainer/figures.h"
 
+#include <algorithm>
+#include <utility>
+
 #include "absl/strings/str_format.h"
 #include "core/render/colormap.h"
 #include "core/render/contact_sheet.h"
@@ -8,7 +11,7 @@
 #include "core/render/rasterizer.h"
 #include "core/util/status_macros.h"
 
-namespace facetune {
+namespace facetune::trainer {
 namespace {
 
 constexpr int kTile = 256;
@@ -28,8 +31,8 @@ Image WithColorBar(const Image& sheet, float max_mm) {
   bar_opt.width = std::min(sheet.width, 512);
   bar_opt.max_value = max_mm;
   const Image bar = ColorBar(bar_opt);
-  Image out = MakeImage(sheet.width, sheet.height + bar.height,
-                        Rgb{255, 255, 255});
+  Image out =
+      MakeImage(sheet.width, sheet.height + bar.height, Rgb{255, 255, 255});
   Blit(sheet, 0, 0, &out);
   Blit(bar, (sheet.width - bar.width) / 2, sheet.height, &out);
   return out;
@@ -69,15 +72,18 @@ absl::Status WriteErrorMaps(
     const int gt = ds.Find(q.content_subject, q.expression);
     const int ss = ds.Find(q.style_subject, q.expression);
     if (cn < 0 || gt < 0 || ss < 0) {
-      return absl::InvalidArgumentError("error map triplet refers to missing samples");
+      return absl::InvalidArgumentError(
+          "error map triplet refers to missing samples");
     }
     const Positions& truth = ds.samples[gt].positions;
     tiles.push_back(Render(ds, ds.samples[ss].positions, nullptr));
     labels.push_back(absl::StrFormat("style %s", ds.subjects[q.style_subject]));
     tiles.push_back(Render(ds, ds.samples[cn].positions, nullptr));
-    labels.push_back(absl::StrFormat("content %s", ds.subjects[q.content_subject]));
+    labels.push_back(
+        absl::StrFormat("content %s", ds.subjects[q.content_subject]));
     tiles.push_back(Render(ds, truth, nullptr));
-    labels.push_back(absl::StrFormat("truth: %s", ds.expressions[q.expression]));
+    labels.push_back(
+        absl::StrFormat("truth: %s", ds.expressions[q.expression]));
     for (const NamedPrediction& p : predictions[t]) {
       const std::vector<float> err = VertexDistances(p.positions, truth);
       const std::vector<Eigen::Vector3f> colors = ErrorColors(err, max_mm);
@@ -88,7 +94,34 @@ absl::Status WriteErrorMaps(
     columns = 3 + static_cast<int>(predictions[t].size());
   }
   if (tiles.empty()) return absl::InvalidArgumentError("no triplets to draw");
-  return WritePng(path, WithColorBar(ContactSheet(tiles, labels, columns), max_mm));
+  return WritePng(path,
+                  WithColorBar(ContactSheet(tiles, labels, columns), max_mm));
 }
 
-}  // namespace facetune
+absl::Status WriteTransferErrorMaps(
+    const Dataset& ds, const std::vector<Triplet>& triplets, int per_expression,
+    int rows, const std::vector<LabelledTransfer>& methods,
+    const std::string& path) {
+  std::vector<Triplet> shown;
+  std::vector<std::vector<NamedPrediction>> preds;
+  const int stride = std::max(1, per_expression) * 4;
+  for (size_t i = 0;
+       i < triplets.size() && static_cast<int>(shown.size()) < rows;
+       i += stride) {
+    const Triplet& t = triplets[i];
+    TransferInputs in{
+        &ds.samples[ds.Find(t.content_subject, 0)].positions,
+        &ds.samples[ds.Find(t.style_subject, t.expression)].positions,
+        &ds.samples[ds.Find(t.style_subject, 0)].positions, t.content_subject};
+    std::vector<NamedPrediction> row;
+    for (const LabelledTransfer& m : methods) {
+      ASSIGN_OR_RETURN(Positions p, m.transfer(in));
+      row.push_back({m.label, std::move(p)});
+    }
+    shown.push_back(t);
+    preds.push_back(std::move(row));
+  }
+  return WriteErrorMaps(ds, shown, preds, path);
+}
+
+}  // namespace facetune::trainer

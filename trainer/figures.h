@@ -11,7 +11,7 @@
 #include "core/data/dataset.h"
 #include "core/eval/metrics.h"
 
-namespace facetune {
+namespace facetune::trainer {
 
 // One tile per expression of `subject`, coloured by each vertex's
 // displacement from the subject's neutral (0 to `max_mm`), with a colour bar.
@@ -33,6 +33,20 @@ absl::Status WriteErrorMaps(
     const std::vector<std::vector<NamedPrediction>>& predictions,
     const std::string& path, float max_mm = 4.0f);
 
-}  // namespace facetune
+// A transfer method drawn in error maps.
+struct LabelledTransfer {
+  std::string label;  // as NamedPrediction::label
+  TransferFn transfer;
+};
+
+// WriteErrorMaps of up to `rows` of `triplets`, one every
+// 4 * per_expression of them (the first triplets of a few distinct
+// expressions), with each method's prediction.
+absl::Status WriteTransferErrorMaps(
+    const Dataset& dataset, const std::vector<Triplet>& triplets,
+    int per_expression, int rows, const std::vector<LabelledTransfer>& methods,
+    const std::string& path);
+
+}  // namespace facetune::trainer
 
 #endif  // FACETUNE_TRAINER_FIGURES_H_

@@ -2,7 +2,6 @@
 
 #include <chrono>
 #include <iostream>
-
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_format.h"
@@ -10,7 +9,7 @@
 #include "core/util/status_macros.h"
 #include "trainer/figures.h"
 
-namespace facetune {
+namespace facetune::trainer {
 
 ErrorSummary MeasureStyleFloor(const IctSynth& synth, const Dataset& dataset,
                                const std::vector<Triplet>& triplets) {
@@ -36,18 +35,19 @@ absl::Status RunSynth(const SynthCommandOptions& options) {
                    LoadIctModel(options.ict_dir, options.synth.threads));
   ASSIGN_OR_RETURN(const IctSynth synth,
                    IctSynth::Create(std::move(model), options.synth));
-  ASSIGN_OR_RETURN(const Dataset ds, GenerateIctCoupled(synth, options.out_dir));
-  const double gen_s = std::chrono::duration<double>(
-                           std::chrono::steady_clock::now() - t0)
-                           .count();
+  ASSIGN_OR_RETURN(const Dataset ds,
+                   GenerateIctCoupled(synth, options.out_dir));
+  const double gen_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0)
+          .count();
   std::cout << absl::StrFormat(
       "generated %d subjects x %d expressions in %s (%.1f s, %d threads)\n",
       options.synth.subjects, static_cast<int>(ds.expressions.size()),
       options.out_dir, gen_s, options.synth.threads);
 
-  const Split split = SplitBySubject(ds, options.test_fraction, options.split_seed);
-  const std::vector<Triplet> triplets =
-      SampleTriplets(ds, split.test_subjects, options.triplets);
+  const HeldOut held_out = SampleHeldOut(ds, options.split);
+  const Split& split = held_out.split;
+  const std::vector<Triplet>& triplets = held_out.triplets;
   ASSIGN_OR_RETURN(const ErrorSummary offset,
                    EvaluateTransfer(ds, triplets, OffsetCopy()));
   const ErrorSummary floor = MeasureStyleFloor(synth, ds, triplets);
@@ -62,10 +62,10 @@ absl::Status RunSynth(const SynthCommandOptions& options) {
   j["generation_seconds"] = gen_s;
   j["threads"] = options.synth.threads;
   j["test_subjects"] = split.test_subjects.size();
-  j["split_seed"] = options.split_seed;
-  j["test_fraction"] = options.test_fraction;
+  j["split_seed"] = options.split.split_seed;
+  j["test_fraction"] = options.split.test_fraction;
   j["triplets"] = triplets.size();
-  j["triplet_seed"] = options.triplets.seed;
+  j["triplet_seed"] = options.split.triplets.seed;
   j["offset_copy_e_transfer_mm"] = offset.overall;
   j["style_floor_mm"] = floor.overall;
   j["ratio"] = ratio;
@@ -76,11 +76,13 @@ absl::Status RunSynth(const SynthCommandOptions& options) {
   RETURN_IF_ERROR(
       WriteFileAtomically(options.out_dir + "/benchmark.json", j.dump(1)));
   if (!options.contact_sheet.empty()) {
-    const int subject = split.test_subjects.empty() ? 0 : split.test_subjects[0];
-    RETURN_IF_ERROR(WriteExpressionContactSheet(ds, subject, options.contact_sheet));
+    const int subject =
+        split.test_subjects.empty() ? 0 : split.test_subjects[0];
+    RETURN_IF_ERROR(
+        WriteExpressionContactSheet(ds, subject, options.contact_sheet));
     std::cout << "contact sheet: " << options.contact_sheet << "\n";
   }
   return absl::OkStatus();
 }
 
-}  // namespace facetune
+}  // namespace facetune::trainer

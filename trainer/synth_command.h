@@ -10,17 +10,16 @@
 #include "absl/status/status.h"
 #include "core/data/ict_synth.h"
 #include "core/eval/metrics.h"
+#include "trainer/split_options.h"
 
-namespace facetune {
+namespace facetune::trainer {
 
 struct SynthCommandOptions {
-  std::string ict_dir;          // ../shared/data/ict-face
-  std::string out_dir;          // dataset root (FaceScape layout)
+  std::string ict_dir;  // ../shared/data/ict-face
+  std::string out_dir;  // dataset root (FaceScape layout)
   SynthOptions synth;
-  double test_fraction = 0.1;   // held-out subjects for the measurement
-  uint64_t split_seed = 7;
-  TripletOptions triplets;
-  std::string contact_sheet;    // PNG path; empty: none
+  SplitOptions split;         // held-out subjects for the measurement
+  std::string contact_sheet;  // PNG path; empty: none
 };
 
 // Generates, measures, writes <out>/benchmark.json, prints a summary.
@@ -32,6 +31,6 @@ absl::Status RunSynth(const SynthCommandOptions& options);
 ErrorSummary MeasureStyleFloor(const IctSynth& synth, const Dataset& dataset,
                                const std::vector<Triplet>& triplets);
 
-}  // namespace facetune
+}  // namespace facetune::trainer
 
 #endif  // FACETUNE_TRAINER_SYNTH_COMMAND_H_

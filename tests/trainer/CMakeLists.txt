@@ -3,5 +3,5 @@ add_test(NAME trainer.synth_eval_baselines_e2e
     bash ${CMAKE_CURRENT_SOURCE_DIR}/trainer_e2e_test.sh $<TARGET_FILE:facetune-train>)
 
 facetune_test(training_test SOURCES training_test.cc
-  LIBS facetune_training facetune_data)
+  LIBS facetune_training facetune_train_command facetune_model facetune_data)
 target_compile_options(training_test PRIVATE -Wno-unused-parameter -Wno-pedantic)

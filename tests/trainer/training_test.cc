@@ -7,13 +7,15 @@
 #include <filesystem>
 
 #include "core/data/ict_synth.h"
-#include "core/topology/hierarchy.h"
-#include "core/topology/spiral.h"
+#include "core/model/architecture.h"
 #include "core/util/file.h"
 #include "gtest/gtest.h"
 #include "tests/testing/test_data.h"
+#include "trainer/model_bundle.h"
+#include "trainer/presets.h"
+#include "trainer/training_data.h"
 
-namespace facetune {
+namespace facetune::trainer {
 namespace {
 
 // Six synthetic subjects, built once.
@@ -30,6 +32,9 @@ const Dataset& Data() {
   }();
   return *ds;
 }
+
+// The smoke preset's hierarchy levels.
+constexpr int kLevels = 4;
 
 std::unique_ptr<Trainer> MakeTrainer(int64_t steps, bool ours = false,
                                      bool class_basis = false) {
@@ -49,21 +54,28 @@ std::unique_ptr<Trainer> MakeTrainer(int64_t steps, bool ours = false,
     opt->lr_warmup_steps = 5;
     opt->lr_final_fraction = 0.1;
   }
-  HierarchyOptions h;
-  auto hierarchy = BuildHierarchy(Data().topology, h);
-  auto spirals = ComputeHierarchySpirals(*hierarchy);
-  auto topo = MakeNetTopology(*hierarchy, *spirals);
-  auto data = MakeTrainingData(Data(), {0, 1, 2, 3, 4}, *topo);
+  auto topology = BuildTrainingTopology(Data().topology, kLevels);
+  EXPECT_TRUE(topology.ok()) << topology.status();
+  auto data = MakeTrainingData(Data(), {0, 1, 2, 3, 4}, topology->net);
   EXPECT_TRUE(data.ok()) << data.status();
   auto t = Trainer::Create(*std::move(data), *opt);
   EXPECT_TRUE(t.ok()) << t.status();
   return *std::move(t);
 }
 
+// The trainer's current generator as the bundle `train` writes, served by
+// FaceModel (what the trainer's evaluation scores).
+absl::StatusOr<TransferFn> ServedTransfer(Trainer& t) {
+  auto topology = BuildTrainingTopology(Data().topology, kLevels);
+  if (!topology.ok()) return topology.status();
+  return TrainedTransfer(t, *topology, Data().expressions, "test");
+}
+
 TEST(TrainerTest, LossesFallAndStayFinite) {
   std::unique_ptr<Trainer> t = MakeTrainer(60);
   std::vector<LossReport> logged;
-  ASSERT_TRUE(t->Run([&](const LossReport& r, const std::string&) { logged.push_back(r); },
+  ASSERT_TRUE(t->Run([&](const LossReport& r,
+                         const std::string&) { logged.push_back(r); },
                      nullptr)
                   .ok());
   ASSERT_GE(logged.size(), 10u);
@@ -111,7 +123,8 @@ TEST(TrainerTest, PairClassWeightsFollowTheClassesOffsets) {
 TEST(TrainerTest, ClassExpressionBasisStartsWithTheClassMeanOffsets) {
   // style_dim 4 at this size: the linear expression basis is the mean
   // offsets of classes 1..4 (normalized), in order.
-  std::unique_ptr<Trainer> t = MakeTrainer(0, /*ours=*/true, /*class_basis=*/true);
+  std::unique_ptr<Trainer> t =
+      MakeTrainer(0, /*ours=*/true, /*class_basis=*/true);
   const TrainingData& d = t->data();
   torch::Tensor lin_s;
   for (const auto& b : t->generator()->named_buffers()) {
@@ -149,12 +162,14 @@ TEST(TrainerTest, CheckpointResumesExactly) {
   EXPECT_EQ(b->step(), 10);
   auto pa = a->generator()->parameters(), pb = b->generator()->parameters();
   ASSERT_EQ(pa.size(), pb.size());
-  for (size_t i = 0; i < pa.size(); ++i) EXPECT_TRUE(torch::equal(pa[i], pb[i]));
+  for (size_t i = 0; i < pa.size(); ++i)
+    EXPECT_TRUE(torch::equal(pa[i], pb[i]));
   // Corrupt checkpoints are refused with a message.
   ASSERT_TRUE(WriteFileAtomically(path, "not a checkpoint").ok());
   const absl::Status s = b->LoadCheckpoint(path);
   EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(std::string(s.message()).find("cannot load checkpoint"), std::string::npos);
+  EXPECT_NE(std::string(s.message()).find("cannot load checkpoint"),
+            std::string::npos);
 }
 
 TEST(TrainerTest, TransferFunctionScoresHeldOutTriplets) {
@@ -164,7 +179,9 @@ TEST(TrainerTest, TransferFunctionScoresHeldOutTriplets) {
   o.per_expression = 1;
   // Subject 5 is held out; pair it with a training subject for the query.
   const auto triplets = SampleTriplets(Data(), {4, 5}, o);
-  auto s = EvaluateTransfer(Data(), triplets, t->TransferFunction());
+  const absl::StatusOr<TransferFn> transfer = ServedTransfer(*t);
+  ASSERT_TRUE(transfer.ok()) << transfer.status();
+  auto s = EvaluateTransfer(Data(), triplets, *transfer);
   ASSERT_TRUE(s.ok()) << s.status();
   EXPECT_GT(s->overall, 0.0);
   EXPECT_TRUE(std::isfinite(s->overall));
@@ -176,7 +193,8 @@ TEST(TrainerTest, TransferFunctionScoresHeldOutTriplets) {
 TEST(TrainerTest, PairedLossAndLinearPathTrain) {
   std::unique_ptr<Trainer> t = MakeTrainer(30, /*ours=*/true);
   std::vector<LossReport> logged;
-  ASSERT_TRUE(t->Run([&](const LossReport& r, const std::string&) { logged.push_back(r); },
+  ASSERT_TRUE(t->Run([&](const LossReport& r,
+                         const std::string&) { logged.push_back(r); },
                      nullptr)
                   .ok());
   ASSERT_EQ(logged.size(), 6u);
@@ -188,10 +206,12 @@ TEST(TrainerTest, PairedLossAndLinearPathTrain) {
   // The linear model is in the generator's state (saved with it), not
   // among what the optimizer trains.
   EXPECT_EQ(t->generator()->named_buffers().size(), 4u);
-  EXPECT_GT(t->generator()->named_buffers()["lin_d"].abs().sum().item<float>(), 0.0f);
+  EXPECT_GT(t->generator()->named_buffers()["lin_d"].abs().sum().item<float>(),
+            0.0f);
   // Before training (step 0) the linear path already reconstructs the
   // training faces better than the paper's network does at its start.
-  std::unique_ptr<Trainer> linear = MakeTrainer(1, true), paper = MakeTrainer(1);
+  std::unique_ptr<Trainer> linear = MakeTrainer(1, true),
+                           paper = MakeTrainer(1);
   const LossReport a = linear->Step(), b = paper->Step();
   EXPECT_LT(a.rec, 0.5 * b.rec) << a.rec << " vs " << b.rec;
 
@@ -199,12 +219,14 @@ TEST(TrainerTest, PairedLossAndLinearPathTrain) {
   // its own style is itself; to another subject's expression it moves.
   const Positions& face = Data().samples[0].positions;
   const Positions& other = Data().samples[25].positions;
+  const absl::StatusOr<TransferFn> transfer = ServedTransfer(*t);
+  ASSERT_TRUE(transfer.ok()) << transfer.status();
   TransferInputs own{&face, &face, &face, 0};
-  auto same = t->TransferFunction()(own);
+  auto same = (*transfer)(own);
   ASSERT_TRUE(same.ok()) << same.status();
   EXPECT_LE((*same - face).cwiseAbs().maxCoeff(), 1e-3);
   TransferInputs moved{&face, &other, &other, 0};
-  auto changed = t->TransferFunction()(moved);
+  auto changed = (*transfer)(moved);
   ASSERT_TRUE(changed.ok()) << changed.status();
   EXPECT_GT((*changed - face).cwiseAbs().maxCoeff(), 0.1);
 }
@@ -218,8 +240,73 @@ TEST(TrainerTest, PresetsAndBadOptions) {
   EXPECT_GT(d->weights.pair, 0.0);
   EXPECT_FALSE(PresetOptions("paper")->generator.linear_path);
   EXPECT_EQ(PresetOptions("paper")->weights.pair, 0.0);
-  EXPECT_EQ(PresetOptions("huge").status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(PresetOptions("huge").status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(TrainerTest, OverridesReplaceOnlyTheFieldsTheySet) {
+  const TrainOptions preset = *PresetOptions("default");
+  TrainOptions o = preset;
+  ASSERT_TRUE(ApplyOverrides(TrainOverrides(), &o).ok());
+  EXPECT_EQ(o.steps, preset.steps);
+  EXPECT_EQ(o.lr, preset.lr);
+  EXPECT_EQ(o.weights.pair, preset.weights.pair);
+  TrainOverrides v;
+  v.steps = 0;
+  v.content_dim = 8;
+  v.residual = false;
+  v.laplacian_of_change = true;
+  v.class_expression_basis = false;
+  v.lr_final_fraction = 1.0;
+  ASSERT_TRUE(ApplyOverrides(v, &o).ok());
+  EXPECT_EQ(o.steps, 0);
+  EXPECT_EQ(o.generator.content_dim, 8);
+  EXPECT_FALSE(o.generator.residual);
+  EXPECT_TRUE(o.weights.laplacian_of_change);
+  EXPECT_FALSE(o.class_expression_basis);
+  EXPECT_EQ(o.lr_final_fraction, 1.0);
+  EXPECT_EQ(o.batch, preset.batch);
+  EXPECT_EQ(o.generator.style_dim, preset.generator.style_dim);
+  EXPECT_TRUE(o.generator.linear_path);
+  // Values out of a field's range, and identity frames without the linear
+  // path, are refused naming the flag; the options are left as they were.
+  TrainOverrides bad;
+  bad.batch = 0;
+  absl::Status s = ApplyOverrides(bad, &o);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.message()).find("--batch"), std::string::npos) << s;
+  EXPECT_EQ(o.batch, preset.batch);
+  TrainOverrides frames;
+  frames.linear_path = false;  // the default preset has identity frames
+  s = ApplyOverrides(frames, &o);
+  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.message()).find("--identity-frames"),
+            std::string::npos)
+      << s;
+  EXPECT_TRUE(o.generator.linear_path);
+}
+
+TEST(TrainerTest, BundleArchitectureKeepsTheGeneratorOptions) {
+  const GeneratorOptions g = PresetOptions("default")->generator;
+  HierarchyOptions h;
+  h.levels = 3;
+  h.factor = 5;
+  const BundleArchitecture a = ArchitectureFrom(g, h);
+  EXPECT_EQ(a.hierarchy_levels, 3);
+  EXPECT_EQ(a.hierarchy_factor, 5);
+  EXPECT_EQ(a.spiral_length, SpiralOptions().length);
+  EXPECT_EQ(a.spiral_dilation, SpiralOptions().dilation);
+  const GeneratorOptions back = GeneratorOptionsFrom(a);
+  EXPECT_EQ(back.channels, g.channels);
+  EXPECT_EQ(back.content_dim, g.content_dim);
+  EXPECT_EQ(back.style_dim, g.style_dim);
+  EXPECT_EQ(back.hidden, g.hidden);
+  EXPECT_EQ(back.mapping, g.mapping);
+  EXPECT_EQ(back.linear_path, g.linear_path);
+  EXPECT_EQ(back.identity_frames, g.identity_frames);
+  EXPECT_EQ(back.identity_frames_level, g.identity_frames_level);
+  EXPECT_EQ(back.residual, g.residual);
 }
 
 }  // namespace
-}  // namespace facetune
+}  // namespace facetune::trainer
