@@ -14,9 +14,11 @@
 #include "core/topology/hierarchy.h"
 #include "core/topology/spiral.h"
 #include "tests/testing/test_data.h"
+#include "trainer/presets.h"
 #include "trainer/training.h"
+#include "trainer/training_data.h"
 
-namespace facetune {
+namespace facetune::trainer {
 namespace {
 
 // Args: network (0: the PyTorch peer's, i.e. the "paper" preset with
@@ -54,7 +56,7 @@ BENCHMARK(BM_TrainStep)->Args({0, 8})->Args({1, 8})->Unit(benchmark::kMillisecon
     ->UseRealTime()->MinTime(5);
 
 }  // namespace
-}  // namespace facetune
+}  // namespace facetune::trainer
 
 int main(int argc, char** argv) {
   mallopt(M_MMAP_THRESHOLD, 1 << 30);
