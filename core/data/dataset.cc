@@ -9,8 +9,8 @@
 #include <numeric>
 #include <random>
 
-#include "absl/strings/str_cat.h"
 #include "absl/strings/numbers.h"
+#include "absl/strings/str_cat.h"
 #include "core/mesh/mesh_io.h"
 #include "core/mesh/validate.h"
 #include "core/util/parallel.h"
@@ -35,7 +35,8 @@ struct Job {
 // Reads every job's mesh (in parallel) and checks each against one topology.
 absl::StatusOr<std::vector<FaceSample>> ReadJobs(const std::vector<Job>& jobs,
                                                  const Mesh* topology,
-                                                 int threads, Mesh* out_topology) {
+                                                 int threads,
+                                                 Mesh* out_topology) {
   std::vector<absl::StatusOr<Mesh>> meshes(jobs.size());
   ParallelFor(static_cast<int64_t>(jobs.size()), threads,
               [&](int64_t i) { meshes[i] = ReadMesh(jobs[i].path); });
@@ -72,6 +73,97 @@ std::vector<std::string> SortedSubdirectories(const fs::path& dir) {
   return names;
 }
 
+// One CoMA sequence's frames, (frame number, path), sorted by frame number.
+using ComaFrames = std::vector<std::pair<int, std::string>>;
+// subject -> sequence -> frames.
+using ComaTree = std::map<std::string, std::map<std::string, ComaFrames>>;
+
+// The frames <seq>.NNNNNN.ply in `dir`, sorted by frame number; other files
+// are ignored, and names whose NNNNNN is not a number are skipped with a
+// warning.
+ComaFrames ListComaFrames(const fs::path& dir, const std::string& seq,
+                          const WarningCallback& warn) {
+  ComaFrames frames;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    // <seq>.NNNNNN.ply
+    const std::string prefix = seq + ".";
+    if (name.size() <= prefix.size() + 4 || name.rfind(prefix, 0) != 0 ||
+        e.path().extension() != ".ply") {
+      continue;
+    }
+    int frame = 0;
+    if (!absl::SimpleAtoi(
+            name.substr(prefix.size(), name.size() - prefix.size() - 4),
+            &frame)) {
+      warn(absl::StrCat("unexpected file name ", e.path().string(),
+                        ": skipped"));
+      continue;
+    }
+    frames.emplace_back(frame, e.path().string());
+  }
+  std::sort(frames.begin(), frames.end());
+  return frames;
+}
+
+// Every sequence of at least 2 frames under `root`
+// (<root>/<subject>/<seq>/<seq>.NNNNNN.ply); shorter ones are skipped with a
+// warning, subjects left without a sequence are dropped. Each kept sequence
+// name is added to `classes` (with id 0).
+ComaTree ScanComa(const std::string& root, const WarningCallback& warn,
+                  std::map<std::string, int>* classes) {
+  ComaTree tree;
+  for (const std::string& subject : SortedSubdirectories(root)) {
+    for (const std::string& seq :
+         SortedSubdirectories(fs::path(root) / subject)) {
+      auto& frames = tree[subject][seq];
+      frames = ListComaFrames(fs::path(root) / subject / seq, seq, warn);
+      if (frames.size() < 2) {
+        warn(absl::StrCat("sequence ", subject, "/", seq,
+                          " has fewer than 2 frames: skipped"));
+        tree[subject].erase(seq);
+        continue;
+      }
+      (*classes)[seq] = 0;
+    }
+    if (tree[subject].empty()) tree.erase(subject);
+  }
+  return tree;
+}
+
+// The index in [1, size) of the frame farthest from the first (mean vertex
+// distance): the sequence's apex.
+size_t ApexFrame(const std::vector<FaceSample>& all) {
+  const Positions& first = all.front().positions;
+  size_t apex = 1;
+  double best = -1;
+  for (size_t i = 1; i < all.size(); ++i) {
+    const double avd = (all[i].positions - first).rowwise().norm().mean();
+    if (avd > best) {
+      best = avd;
+      apex = i;
+    }
+  }
+  return apex;
+}
+
+// Appends a sequence's first frame as the neutral (expression 0) and the
+// frames within `frames_each_side` of its apex (never the first) as
+// `expression`.
+void AppendApexSamples(std::vector<FaceSample> all, int expression,
+                       int frames_each_side, std::vector<FaceSample>* out) {
+  const size_t apex = ApexFrame(all);
+  all.front().expression = 0;
+  out->push_back(std::move(all.front()));
+  const size_t lo =
+      std::max<size_t>(1, apex - std::min<size_t>(apex, frames_each_side));
+  const size_t hi = std::min(all.size() - 1, apex + frames_each_side);
+  for (size_t i = lo; i <= hi; ++i) {
+    all[i].expression = expression;
+    out->push_back(std::move(all[i]));
+  }
+}
+
 }  // namespace
 
 int Dataset::Find(int subject, int expression) const {
@@ -99,10 +191,12 @@ absl::StatusOr<Dataset> LoadFaceScape(const std::string& root,
                                       const FaceScapeOptions& options) {
   const WarningCallback warn = options.warn ? options.warn : DefaultWarn;
   if (!fs::is_directory(root)) {
-    return absl::NotFoundError(absl::StrCat("no such dataset directory: ", root));
+    return absl::NotFoundError(
+        absl::StrCat("no such dataset directory: ", root));
   }
   Dataset ds;
-  for (std::string_view e : kFaceScapeExpressions) ds.expressions.emplace_back(e);
+  for (std::string_view e : kFaceScapeExpressions)
+    ds.expressions.emplace_back(e);
   std::vector<Job> jobs;
   for (const std::string& subject : SortedSubdirectories(root)) {
     const fs::path reg = fs::path(root) / subject / "models_reg";
@@ -111,7 +205,8 @@ absl::StatusOr<Dataset> LoadFaceScape(const std::string& root,
     const int id = static_cast<int>(ds.subjects.size());
     for (size_t k = 0; k < kFaceScapeExpressions.size(); ++k) {
       const fs::path file =
-          reg / absl::StrCat(k + 1, "_", std::string(kFaceScapeExpressions[k]), ".obj");
+          reg / absl::StrCat(k + 1, "_", std::string(kFaceScapeExpressions[k]),
+                             ".obj");
       if (!fs::exists(file)) {
         warn(absl::StrCat("missing ", file.string(), ": skipped"));
         continue;
@@ -139,42 +234,11 @@ absl::StatusOr<Dataset> LoadComa(const std::string& root,
                                  const ComaOptions& options) {
   const WarningCallback warn = options.warn ? options.warn : DefaultWarn;
   if (!fs::is_directory(root)) {
-    return absl::NotFoundError(absl::StrCat("no such dataset directory: ", root));
+    return absl::NotFoundError(
+        absl::StrCat("no such dataset directory: ", root));
   }
-  // subject -> sequence -> frame paths sorted by frame number.
-  std::map<std::string, std::map<std::string, std::vector<std::pair<int, std::string>>>>
-      tree;
   std::map<std::string, int> classes;
-  for (const std::string& subject : SortedSubdirectories(root)) {
-    for (const std::string& seq : SortedSubdirectories(fs::path(root) / subject)) {
-      auto& frames = tree[subject][seq];
-      for (const auto& e : fs::directory_iterator(fs::path(root) / subject / seq)) {
-        const std::string name = e.path().filename().string();
-        // <seq>.NNNNNN.ply
-        const std::string prefix = seq + ".";
-        if (name.size() <= prefix.size() + 4 || name.rfind(prefix, 0) != 0 ||
-            e.path().extension() != ".ply") {
-          continue;
-        }
-        int frame = 0;
-        if (!absl::SimpleAtoi(name.substr(prefix.size(),
-                                          name.size() - prefix.size() - 4),
-                              &frame)) {
-          warn(absl::StrCat("unexpected file name ", e.path().string(), ": skipped"));
-          continue;
-        }
-        frames.emplace_back(frame, e.path().string());
-      }
-      std::sort(frames.begin(), frames.end());
-      if (frames.size() < 2) {
-        warn(absl::StrCat("sequence ", subject, "/", seq, " has fewer than 2 frames: skipped"));
-        tree[subject].erase(seq);
-        continue;
-      }
-      classes[seq] = 0;
-    }
-    if (tree[subject].empty()) tree.erase(subject);
-  }
+  const ComaTree tree = ScanComa(root, warn, &classes);
   if (tree.empty()) {
     return absl::NotFoundError(absl::StrCat(
         "no CoMA sequences under ", root,
@@ -194,32 +258,16 @@ absl::StatusOr<Dataset> LoadComa(const std::string& root,
     for (const auto& [seq, frames] : seqs) {
       // Read the whole sequence to find its apex.
       std::vector<Job> jobs;
-      for (const auto& [frame, path] : frames) jobs.push_back({path, sid, 0, frame});
+      for (const auto& [frame, path] : frames)
+        jobs.push_back({path, sid, 0, frame});
       ASSIGN_OR_RETURN(std::vector<FaceSample> all,
                        ReadJobs(jobs, topo, options.threads, &topology));
       if (topo == nullptr) {
         ds.topology = topology;
         topo = &ds.topology;
       }
-      const Positions& first = all.front().positions;
-      size_t apex = 1;
-      double best = -1;
-      for (size_t i = 1; i < all.size(); ++i) {
-        const double avd =
-            (all[i].positions - first).rowwise().norm().mean();
-        if (avd > best) {
-          best = avd;
-          apex = i;
-        }
-      }
-      all.front().expression = 0;
-      ds.samples.push_back(std::move(all.front()));
-      const size_t lo = std::max<size_t>(1, apex - std::min<size_t>(apex, options.frames_each_side));
-      const size_t hi = std::min(all.size() - 1, apex + options.frames_each_side);
-      for (size_t i = lo; i <= hi; ++i) {
-        all[i].expression = classes.at(seq);
-        ds.samples.push_back(std::move(all[i]));
-      }
+      AppendApexSamples(std::move(all), classes.at(seq),
+                        options.frames_each_side, &ds.samples);
     }
   }
   if (ds.topology.num_vertices() == 0 && topo != nullptr) ds.topology = *topo;
