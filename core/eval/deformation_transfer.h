@@ -100,9 +100,24 @@ class DeformationTransfer {
   int64_t num_unknowns() const { return num_unknowns_; }
 
  private:
-  struct Solver;  // wraps Eigen::SimplicialLDLT (not movable itself)
+  struct Solver;         // wraps Eigen::SimplicialLDLT (not movable itself)
+  struct ComponentSums;  // per connected component, for the translation
 
   DeformationTransfer() = default;
+
+  // The right-hand side for one source deformation, [3K, 3]: row 3r + c is
+  // column c of sqrt(w_r) Q_r. Adds each kept triangle's area-weighted Q_r
+  // and area to its component's sums.
+  Eigen::MatrixXd SourceGradients(const Positions& source_reference,
+                                  const Positions& source_deformed,
+                                  std::vector<ComponentSums>* sums) const;
+  // The target's positions from the solution x before the translation
+  // step: solved vertices from x, fixed ones at the target reference,
+  // unconstrained ones by offset copy. Adds the solved and fixed vertices
+  // to their component's sums.
+  Eigen::Matrix<double, Eigen::Dynamic, 3> Assemble(
+      const Eigen::MatrixXd& x, const Positions& source_reference,
+      const Positions& source_deformed, std::vector<ComponentSums>* sums) const;
 
   int64_t num_vertices_ = 0;
   int64_t num_skipped_ = 0;
