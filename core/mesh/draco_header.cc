@@ -2,12 +2,13 @@
 // untrusted bytes: Draco 1.5.5 trusts the counts it reads (a crafted metadata
 // count or point count makes it loop for seconds or allocate gigabytes).
 #include "core/mesh/draco_header.h"
-#include "core/util/crc32.h"
 
 #include <cstring>
 
 #include "absl/strings/str_cat.h"
 #include "core/mesh/draco_codec.h"
+#include "core/util/crc32.h"
+#include "core/util/status_macros.h"
 
 namespace facetune {
 namespace {
@@ -97,46 +98,49 @@ bool SkipGeometryMetadata(Reader* r) {
   return SkipMetadata(r, 0);
 }
 
-}  // namespace
-
-absl::StatusOr<DracoHeaderInfo> InspectDraco(absl::string_view bytes) {
-  DracoHeaderInfo info;
-  info.payload_bytes = static_cast<int64_t>(bytes.size());
-  // The trailer, if present, must be intact.
-  if (bytes.size() >= kTrailerBytes &&
+// Checks the facetune trailer when `bytes` ends with one and records it in
+// `info` (payload_bytes shrinks to the bytes before it).
+absl::Status CheckTrailer(absl::string_view bytes, DracoHeaderInfo* info) {
+  if (bytes.size() < kTrailerBytes ||
       std::memcmp(bytes.data() + bytes.size() - kTrailerBytes, kTrailerMagic,
-                  4) == 0) {
-    const char* t = bytes.data() + bytes.size() - kTrailerBytes;
-    uint32_t flags, payload, stored_crc;
-    std::memcpy(&flags, t + 4, 4);
-    std::memcpy(&payload, t + 8, 4);
-    std::memcpy(&stored_crc, t + 12, 4);
-    if (payload != bytes.size() - kTrailerBytes) {
-      return absl::DataLossError(absl::StrCat(
-          "Draco data is truncated or padded: the trailer records ", payload,
-          " payload bytes, found ", bytes.size() - kTrailerBytes));
-    }
-    if (Crc32(bytes.data(), bytes.size() - 4) != stored_crc) {
-      return absl::DataLossError(
-          "Draco data is corrupt: checksum mismatch (bytes were altered in "
-          "transit or storage)");
-    }
-    if (flags & ~kTrailerKnownFlags) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("Draco trailer has unknown flags 0x", absl::Hex(flags),
-                       " (written by a newer facetune?)"));
-    }
-    info.has_trailer = true;
-    info.trailer_flags = flags;
-    info.payload_bytes = payload;
+                  4) != 0) {
+    return absl::OkStatus();
   }
-  Reader r(bytes.substr(0, static_cast<size_t>(info.payload_bytes)));
+  const char* t = bytes.data() + bytes.size() - kTrailerBytes;
+  uint32_t flags, payload, stored_crc;
+  std::memcpy(&flags, t + 4, 4);
+  std::memcpy(&payload, t + 8, 4);
+  std::memcpy(&stored_crc, t + 12, 4);
+  if (payload != bytes.size() - kTrailerBytes) {
+    return absl::DataLossError(absl::StrCat(
+        "Draco data is truncated or padded: the trailer records ", payload,
+        " payload bytes, found ", bytes.size() - kTrailerBytes));
+  }
+  if (Crc32(bytes.data(), bytes.size() - 4) != stored_crc) {
+    return absl::DataLossError(
+        "Draco data is corrupt: checksum mismatch (bytes were altered in "
+        "transit or storage)");
+  }
+  if (flags & ~kTrailerKnownFlags) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Draco trailer has unknown flags 0x", absl::Hex(flags),
+                     " (written by a newer facetune?)"));
+  }
+  info->has_trailer = true;
+  info->trailer_flags = flags;
+  info->payload_bytes = payload;
+  return absl::OkStatus();
+}
+
+// Reads the "DRACO" magic, the version, geometry type, method and flags into
+// `info`; `bytes_empty` picks the error for a missing magic.
+absl::Status ReadHeader(Reader* r, bool bytes_empty, DracoHeaderInfo* info) {
   char magic[5];
   for (char& c : magic) {
     uint8_t b;
-    if (!r.U8(&b)) {
-      return bytes.empty() ? Malformed("empty buffer")
-                           : Malformed("shorter than the Draco header");
+    if (!r->U8(&b)) {
+      return bytes_empty ? Malformed("empty buffer")
+                         : Malformed("shorter than the Draco header");
     }
     c = static_cast<char>(b);
   }
@@ -145,16 +149,16 @@ absl::StatusOr<DracoHeaderInfo> InspectDraco(absl::string_view bytes) {
   }
   uint8_t major, minor, encoder_type, method;
   uint16_t flags;
-  if (!r.U8(&major) || !r.U8(&minor) || !r.U8(&encoder_type) ||
-      !r.U8(&method) || !r.U16(&flags)) {
+  if (!r->U8(&major) || !r->U8(&minor) || !r->U8(&encoder_type) ||
+      !r->U8(&method) || !r->U16(&flags)) {
     return Malformed("truncated header");
   }
-  info.version_major = major;
-  info.version_minor = minor;
-  info.method = method;
-  info.has_metadata = (flags & 0x8000) != 0;
+  info->version_major = major;
+  info->version_minor = minor;
+  info->method = method;
+  info->has_metadata = (flags & 0x8000) != 0;
   if (encoder_type == 1) {
-    info.is_mesh = true;
+    info->is_mesh = true;
   } else if (encoder_type != 0) {
     return Malformed(absl::StrCat("unknown geometry type ", encoder_type));
   }
@@ -168,35 +172,54 @@ absl::StatusOr<DracoHeaderInfo> InspectDraco(absl::string_view bytes) {
   if (method > 1) {
     return Malformed(absl::StrCat("unknown encoding method ", method));
   }
-  if (info.has_metadata && !SkipGeometryMetadata(&r)) {
-    return Malformed("metadata is truncated or declares impossible counts");
-  }
-  if (info.is_mesh && method == 0) {  // sequential mesh
+  return absl::OkStatus();
+}
+
+// Reads the declared face and vertex counts that follow the header (and the
+// metadata) into `info`.
+absl::Status ReadDeclaredCounts(Reader* r, DracoHeaderInfo* info) {
+  if (info->is_mesh && info->method == 0) {  // sequential mesh
     uint32_t num_faces, num_points;
-    if (!r.Varint(&num_faces) || !r.Varint(&num_points)) {
+    if (!r->Varint(&num_faces) || !r->Varint(&num_points)) {
       return Malformed("truncated connectivity header");
     }
-    info.declared_faces = num_faces;
-    info.declared_vertices = num_points;
-  } else if (info.is_mesh) {  // edgebreaker
+    info->declared_faces = num_faces;
+    info->declared_vertices = num_points;
+  } else if (info->is_mesh) {  // edgebreaker
     uint8_t traversal;
     uint32_t num_vertices, num_faces;
-    if (!r.U8(&traversal) || !r.Varint(&num_vertices) ||
-        !r.Varint(&num_faces)) {
+    if (!r->U8(&traversal) || !r->Varint(&num_vertices) ||
+        !r->Varint(&num_faces)) {
       return Malformed("truncated edgebreaker header");
     }
     if (traversal > 2) {
       return Malformed(
           absl::StrCat("unknown edgebreaker traversal ", traversal));
     }
-    info.declared_faces = num_faces;
-    info.declared_vertices = num_vertices;
+    info->declared_faces = num_faces;
+    info->declared_vertices = num_vertices;
   } else {  // point cloud, sequential or kd-tree: int32 point count
     uint32_t num_points;
-    if (!r.U32(&num_points)) return Malformed("truncated point count");
+    if (!r->U32(&num_points)) return Malformed("truncated point count");
     if (num_points > 0x7fffffffu) return Malformed("negative point count");
-    info.declared_vertices = num_points;
+    info->declared_vertices = num_points;
   }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<DracoHeaderInfo> InspectDraco(absl::string_view bytes) {
+  DracoHeaderInfo info;
+  info.payload_bytes = static_cast<int64_t>(bytes.size());
+  // The trailer, if present, must be intact.
+  RETURN_IF_ERROR(CheckTrailer(bytes, &info));
+  Reader r(bytes.substr(0, static_cast<size_t>(info.payload_bytes)));
+  RETURN_IF_ERROR(ReadHeader(&r, bytes.empty(), &info));
+  if (info.has_metadata && !SkipGeometryMetadata(&r)) {
+    return Malformed("metadata is truncated or declares impossible counts");
+  }
+  RETURN_IF_ERROR(ReadDeclaredCounts(&r, &info));
   return info;
 }
 
