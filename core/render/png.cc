@@ -100,6 +100,88 @@ absl::Status Unfilter(const std::string& raw, Image* image) {
   return absl::OkStatus();
 }
 
+// One chunk of a PNG stream, viewing the stream's bytes.
+struct Chunk {
+  absl::string_view type;  // 4 bytes
+  absl::string_view body;
+};
+
+// The chunk at `*pos` of `png`, its length and CRC checked; advances `*pos`
+// past it.
+absl::StatusOr<Chunk> NextChunk(absl::string_view png, size_t* pos) {
+  const auto* data = reinterpret_cast<const unsigned char*>(png.data());
+  if (png.size() - *pos < 12) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("PNG: truncated chunk header at byte ", *pos));
+  }
+  const uint32_t length = ReadU32(data + *pos);
+  Chunk chunk;
+  chunk.type = png.substr(*pos + 4, 4);
+  if (length > png.size() - *pos - 12) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "PNG: chunk ", chunk.type, " of ", length, " bytes runs past the end"));
+  }
+  chunk.body = png.substr(*pos + 8, length);
+  const uint32_t stored_crc = ReadU32(data + *pos + 8 + length);
+  if (ChunkCrc(png.substr(*pos + 4, 4 + length)) != stored_crc) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("PNG: CRC mismatch in chunk ", chunk.type));
+  }
+  *pos += 12 + length;
+  return chunk;
+}
+
+// Checks a 13-byte IHDR body (size, max_pixels, 8-bit RGB, no interlace)
+// and sets image->width and height.
+absl::Status ReadIhdr(absl::string_view body, const PngDecodeOptions& options,
+                      Image* image) {
+  const auto* h = reinterpret_cast<const unsigned char*>(body.data());
+  const int64_t w = ReadU32(h);
+  const int64_t ht = ReadU32(h + 4);
+  if (w < 1 || ht < 1 || w >= kMaxDimension || ht >= kMaxDimension) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("PNG: size ", w, "x", ht, " out of range"));
+  }
+  if (w * ht > options.max_pixels) {
+    return absl::ResourceExhaustedError(absl::StrCat(
+        "PNG: ", w, "x", ht, " exceeds max_pixels ", options.max_pixels));
+  }
+  if (h[8] != 8 || h[9] != 2) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("PNG: only 8-bit RGB is supported (bit depth ", int{h[8]},
+                     ", colour type ", int{h[9]}, ")"));
+  }
+  if (h[10] != 0 || h[11] != 0) {
+    return absl::InvalidArgumentError("PNG: unknown compression/filter");
+  }
+  if (h[12] != 0) {
+    return absl::InvalidArgumentError("PNG: interlaced images unsupported");
+  }
+  image->width = static_cast<int>(w);
+  image->height = static_cast<int>(ht);
+  return absl::OkStatus();
+}
+
+// Inflates the concatenated IDAT data, which must hold exactly the filtered
+// rows of image->width x image->height, and unfilters them into image->rgb.
+absl::Status InflateImageData(const std::string& idat, Image* image) {
+  const size_t stride = 3 * static_cast<size_t>(image->width);
+  const size_t expected = (stride + 1) * static_cast<size_t>(image->height);
+  // One spare byte tells "exact" from "more data than the image holds".
+  std::string raw(expected + 1, '\0');
+  uLongf raw_size = raw.size();
+  const int rc =
+      uncompress(reinterpret_cast<Bytef*>(raw.data()), &raw_size,
+                 reinterpret_cast<const Bytef*>(idat.data()), idat.size());
+  if (rc != Z_OK || raw_size != expected) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("PNG: image data does not inflate to ", expected,
+                     " bytes (zlib ", rc, ", got ", raw_size, ")"));
+  }
+  image->rgb.assign(expected - image->height, 0);
+  return Unfilter(raw, image);
+}
+
 }  // namespace
 
 absl::StatusOr<std::string> EncodePng(const Image& image,
@@ -162,64 +244,25 @@ absl::StatusOr<Image> DecodePng(absl::string_view png,
       std::memcmp(png.data(), kSignature, kSignatureSize) != 0) {
     return absl::InvalidArgumentError("PNG: bad signature");
   }
-  const auto* data = reinterpret_cast<const unsigned char*>(png.data());
   size_t pos = kSignatureSize;
   bool have_header = false;
   bool have_end = false;
   Image image;
   std::string idat;
   while (pos < png.size()) {
-    if (png.size() - pos < 12) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("PNG: truncated chunk header at byte ", pos));
-    }
-    const uint32_t length = ReadU32(data + pos);
-    const absl::string_view type = png.substr(pos + 4, 4);
-    if (length > png.size() - pos - 12) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "PNG: chunk ", type, " of ", length, " bytes runs past the end"));
-    }
-    const absl::string_view body = png.substr(pos + 8, length);
-    const uint32_t stored_crc = ReadU32(data + pos + 8 + length);
-    if (ChunkCrc(png.substr(pos + 4, 4 + length)) != stored_crc) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("PNG: CRC mismatch in chunk ", type));
-    }
-    pos += 12 + length;
+    ASSIGN_OR_RETURN(const Chunk chunk, NextChunk(png, &pos));
+    const absl::string_view type = chunk.type;
     if (!have_header && type != "IHDR") {
       return absl::InvalidArgumentError("PNG: first chunk is not IHDR");
     }
     if (type == "IHDR") {
-      if (have_header || length != 13) {
+      if (have_header || chunk.body.size() != 13) {
         return absl::InvalidArgumentError("PNG: bad or repeated IHDR");
       }
-      const auto* h = reinterpret_cast<const unsigned char*>(body.data());
-      const int64_t w = ReadU32(h);
-      const int64_t ht = ReadU32(h + 4);
-      if (w < 1 || ht < 1 || w >= kMaxDimension || ht >= kMaxDimension) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("PNG: size ", w, "x", ht, " out of range"));
-      }
-      if (w * ht > options.max_pixels) {
-        return absl::ResourceExhaustedError(absl::StrCat(
-            "PNG: ", w, "x", ht, " exceeds max_pixels ", options.max_pixels));
-      }
-      if (h[8] != 8 || h[9] != 2) {
-        return absl::InvalidArgumentError(
-            absl::StrCat("PNG: only 8-bit RGB is supported (bit depth ",
-                         int{h[8]}, ", colour type ", int{h[9]}, ")"));
-      }
-      if (h[10] != 0 || h[11] != 0) {
-        return absl::InvalidArgumentError("PNG: unknown compression/filter");
-      }
-      if (h[12] != 0) {
-        return absl::InvalidArgumentError("PNG: interlaced images unsupported");
-      }
-      image.width = static_cast<int>(w);
-      image.height = static_cast<int>(ht);
+      RETURN_IF_ERROR(ReadIhdr(chunk.body, options, &image));
       have_header = true;
     } else if (type == "IDAT") {
-      idat.append(body.data(), body.size());
+      idat.append(chunk.body.data(), chunk.body.size());
     } else if (type == "IEND") {
       have_end = true;
       break;
@@ -235,22 +278,7 @@ absl::StatusOr<Image> DecodePng(absl::string_view png,
     return absl::InvalidArgumentError("PNG: trailing bytes after IEND");
   }
   if (idat.empty()) return absl::InvalidArgumentError("PNG: no IDAT");
-
-  const size_t stride = 3 * static_cast<size_t>(image.width);
-  const size_t expected = (stride + 1) * static_cast<size_t>(image.height);
-  // One spare byte tells "exact" from "more data than the image holds".
-  std::string raw(expected + 1, '\0');
-  uLongf raw_size = raw.size();
-  const int rc =
-      uncompress(reinterpret_cast<Bytef*>(raw.data()), &raw_size,
-                 reinterpret_cast<const Bytef*>(idat.data()), idat.size());
-  if (rc != Z_OK || raw_size != expected) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("PNG: image data does not inflate to ", expected,
-                     " bytes (zlib ", rc, ", got ", raw_size, ")"));
-  }
-  image.rgb.assign(expected - image.height, 0);
-  RETURN_IF_ERROR(Unfilter(raw, &image));
+  RETURN_IF_ERROR(InflateImageData(idat, &image));
   return image;
 }
 
