@@ -81,6 +81,111 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> LoadOne(
   return std::shared_ptr<const LoadedModel>(std::move(loaded));
 }
 
+using Snapshot = ModelRepository::Snapshot;
+
+// The model `name` v`version` of `snapshot`, or null.
+std::shared_ptr<const LoadedModel> FindIn(const Snapshot& snapshot,
+                                          const std::string& name,
+                                          int64_t version) {
+  if (const auto n = snapshot.find(name); n != snapshot.end()) {
+    if (const auto v = n->second.find(version); v != n->second.end()) {
+      return v->second;
+    }
+  }
+  return nullptr;
+}
+
+// Puts model `name` v`version` (bundle at `path`) into `next`: the one in
+// `old` when the file is unchanged (or changed but fails to load), else a
+// fresh load; a version that cannot be stat'ed or loaded is left out.
+void RefreshVersion(const std::string& name, int64_t version,
+                    const std::string& path, const Snapshot& old,
+                    Snapshot* next, ReloadReport* report) {
+  const std::shared_ptr<const LoadedModel> previous =
+      FindIn(old, name, version);
+  FileId id;
+  if (!StatFile(path, &id)) {
+    LOG(WARNING) << "skipping model " << name << " v" << version << ": no "
+                 << path;
+    ++report->failed;
+    return;
+  }
+  if (previous != nullptr && previous->file_size == id.size &&
+      previous->file_mtime_ns == id.mtime_ns) {
+    (*next)[name][version] = previous;
+    ++report->unchanged;
+    return;
+  }
+  absl::StatusOr<std::shared_ptr<const LoadedModel>> loaded =
+      LoadOne(name, version, path, id);
+  if (!loaded.ok()) {
+    ++report->failed;
+    if (previous != nullptr) {
+      LOG(ERROR) << "model " << name << " v" << version << " (" << path
+                 << ") changed but failed to load, keeping the loaded one: "
+                 << loaded.status();
+      (*next)[name][version] = previous;
+    } else {
+      LOG(ERROR) << "model " << name << " v" << version << " (" << path
+                 << ") failed to load, skipped: " << loaded.status();
+    }
+    return;
+  }
+  LOG(INFO) << (previous != nullptr ? "reloaded" : "loaded") << " model "
+            << name << " v" << version << " from " << path << " in "
+            << static_cast<int>((*loaded)->load_seconds * 1000) << " ms ("
+            << (*loaded)->model->template_mesh().num_vertices() << " vertices, "
+            << (*loaded)->model->expressions().size() << " expressions)";
+  (*next)[name][version] = *std::move(loaded);
+  ++report->loaded;
+}
+
+// Refreshes every version directory of one <root>/<name> entry into `next`
+// (entries that are not directories, or hidden, are ignored).
+void ScanModelDirectory(const fs::directory_entry& name_dir,
+                        const Snapshot& old, Snapshot* next,
+                        ReloadReport* report) {
+  std::error_code e;
+  if (!name_dir.is_directory(e)) return;
+  const std::string name = name_dir.path().filename().string();
+  if (name.empty() || name[0] == '.') return;
+  fs::directory_iterator versions(name_dir.path(), e);
+  if (e) {
+    LOG(WARNING) << "cannot list " << name_dir.path() << ": " << e.message();
+    return;
+  }
+  for (const fs::directory_entry& version_dir : versions) {
+    if (!version_dir.is_directory(e)) continue;
+    const std::string vname = version_dir.path().filename().string();
+    int64_t version = 0;
+    if (!ParseVersion(vname, &version)) {
+      if (vname.empty() || vname[0] != '.') {
+        LOG(WARNING) << "skipping " << version_dir.path()
+                     << ": a version directory is a positive integer";
+      }
+      continue;
+    }
+    RefreshVersion(name, version,
+                   (version_dir.path() / kBundleFileName).string(), old, next,
+                   report);
+  }
+}
+
+// Logs and counts the versions of `old` that `next` no longer has.
+void CountRemoved(const Snapshot& old, const Snapshot& next,
+                  ReloadReport* report) {
+  for (const auto& [name, versions] : old) {
+    for (const auto& [version, model] : versions) {
+      const auto n = next.find(name);
+      if (n == next.end() || n->second.count(version) == 0) {
+        LOG(INFO) << "model " << name << " v" << version
+                  << " is gone from the repository; unloaded";
+        ++report->removed;
+      }
+    }
+  }
+}
+
 }  // namespace
 
 ModelRepository::ModelRepository(ModelRepositoryOptions options)
@@ -193,81 +298,9 @@ absl::StatusOr<ReloadReport> ModelRepository::Reload() {
         "cannot list model repository ", options_.root, ": ", ec.message()));
   }
   for (const fs::directory_entry& name_dir : names) {
-    std::error_code e;
-    if (!name_dir.is_directory(e)) continue;
-    const std::string name = name_dir.path().filename().string();
-    if (name.empty() || name[0] == '.') continue;
-    fs::directory_iterator versions(name_dir.path(), e);
-    if (e) {
-      LOG(WARNING) << "cannot list " << name_dir.path() << ": " << e.message();
-      continue;
-    }
-    for (const fs::directory_entry& version_dir : versions) {
-      if (!version_dir.is_directory(e)) continue;
-      const std::string vname = version_dir.path().filename().string();
-      int64_t version = 0;
-      if (!ParseVersion(vname, &version)) {
-        if (vname.empty() || vname[0] != '.') {
-          LOG(WARNING) << "skipping " << version_dir.path()
-                       << ": a version directory is a positive integer";
-        }
-        continue;
-      }
-      const std::string path = (version_dir.path() / kBundleFileName).string();
-      std::shared_ptr<const LoadedModel> previous;
-      if (const auto n = old->find(name); n != old->end()) {
-        if (const auto v = n->second.find(version); v != n->second.end()) {
-          previous = v->second;
-        }
-      }
-      FileId id;
-      if (!StatFile(path, &id)) {
-        LOG(WARNING) << "skipping model " << name << " v" << version << ": no "
-                     << path;
-        ++report.failed;
-        continue;
-      }
-      if (previous != nullptr && previous->file_size == id.size &&
-          previous->file_mtime_ns == id.mtime_ns) {
-        (*next)[name][version] = previous;
-        ++report.unchanged;
-        continue;
-      }
-      absl::StatusOr<std::shared_ptr<const LoadedModel>> loaded =
-          LoadOne(name, version, path, id);
-      if (!loaded.ok()) {
-        ++report.failed;
-        if (previous != nullptr) {
-          LOG(ERROR) << "model " << name << " v" << version << " (" << path
-                     << ") changed but failed to load, keeping the loaded one: "
-                     << loaded.status();
-          (*next)[name][version] = previous;
-        } else {
-          LOG(ERROR) << "model " << name << " v" << version << " (" << path
-                     << ") failed to load, skipped: " << loaded.status();
-        }
-        continue;
-      }
-      LOG(INFO) << (previous != nullptr ? "reloaded" : "loaded") << " model "
-                << name << " v" << version << " from " << path << " in "
-                << static_cast<int>((*loaded)->load_seconds * 1000) << " ms ("
-                << (*loaded)->model->template_mesh().num_vertices()
-                << " vertices, " << (*loaded)->model->expressions().size()
-                << " expressions)";
-      (*next)[name][version] = *std::move(loaded);
-      ++report.loaded;
-    }
+    ScanModelDirectory(name_dir, *old, next.get(), &report);
   }
-  for (const auto& [name, versions] : *old) {
-    for (const auto& [version, model] : versions) {
-      const auto n = next->find(name);
-      if (n == next->end() || n->second.count(version) == 0) {
-        LOG(INFO) << "model " << name << " v" << version
-                  << " is gone from the repository; unloaded";
-        ++report.removed;
-      }
-    }
-  }
+  CountRemoved(*old, *next, &report);
   std::function<void(const Snapshot&)> on_swap;
   {
     std::lock_guard<std::mutex> lock(mu_);
