@@ -36,6 +36,18 @@
 
 namespace {
 
+namespace server = facetune::server;
+
+constexpr char kDescription[] =
+    "facetune-server: facial expression transfer over gRPC "
+    "(facetune.v1.FaceTune, grpc.health.v1, server reflection).\n"
+    "Every flag is also read from the environment variable FACETUNE_<NAME> "
+    "(upper case, '-' -> '_'); the command line wins.\n"
+    "FACETUNE_AUTH_TOKEN (environment only, never a flag): the bearer "
+    "token, instead of --auth-token-file.\n"
+    "SIGTERM/SIGINT: readiness NOT_SERVING, in-flight calls get "
+    "--drain-seconds, exit 0.";
+
 struct Flags {
   int port = 8080;
   int health_port = 8081;
@@ -67,17 +79,121 @@ absl::StatusOr<std::string> ReadPem(const std::string& path, const char* flag) {
   return bytes.str();
 }
 
-}  // namespace
+// --port, --health-port, --metrics-port, --model-repository.
+void DefinePortAndRepositoryFlags(CLI::App* app, Flags* f) {
+  app->add_option("--port", f->port,
+                  "gRPC port (FaceTune, health, reflection); TLS with "
+                  "--tls-cert")
+      ->envname("FACETUNE_PORT")
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
+  app->add_option("--health-port", f->health_port,
+                  "plaintext port with grpc.health.v1 only, for kubelet gRPC "
+                  "probes (they cannot use TLS); 0 = none")
+      ->envname("FACETUNE_HEALTH_PORT")
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
+  app->add_option("--metrics-port", f->metrics_port,
+                  "Prometheus GET /metrics port (plain HTTP); 0 = none")
+      ->envname("FACETUNE_METRICS_PORT")
+      ->check(CLI::Range(0, 65535))
+      ->capture_default_str();
+  app->add_option("--model-repository", f->model_repository,
+                  "model repository: <dir>/<name>/<version>/model.ftb, "
+                  "version a positive integer; rescanned every "
+                  "--reload-seconds")
+      ->envname("FACETUNE_MODEL_REPOSITORY")
+      ->capture_default_str();
+}
 
-int main(int argc, char** argv) {
-  facetune::DisableMutexDeadlockDetection();  // core/util/mutex_mode.h
-  // Large tensors come from the heap, not fresh mmaps that are unmapped and
-  // page-faulted again on every call.
+// --threads, --max-inflight, --drain-seconds, --reload-seconds, --workers,
+// --pin-workers.
+void DefineExecutionFlags(CLI::App* app, Flags* f) {
+  app->add_option("--threads", f->threads,
+                  "libtorch intra-op threads per call; 0 = max(1, CPUs / "
+                  "--workers), CPUs = this process's affinity mask (1 when "
+                  "--workers is the CPU count)")
+      ->envname("FACETUNE_THREADS")
+      ->check(CLI::Range(0, 1024))
+      ->capture_default_str();
+  app->add_option("--max-inflight", f->max_inflight,
+                  "FaceTune calls executing at once; more get "
+                  "RESOURCE_EXHAUSTED")
+      ->envname("FACETUNE_MAX_INFLIGHT")
+      ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  app->add_option("--drain-seconds", f->drain_seconds,
+                  "after SIGTERM/SIGINT, seconds in-flight calls get before "
+                  "they are cancelled")
+      ->envname("FACETUNE_DRAIN_SECONDS")
+      ->check(CLI::Range(0, 3600))
+      ->capture_default_str();
+  app->add_option("--reload-seconds", f->reload_seconds,
+                  "seconds between model repository rescans (hot reload); "
+                  "0 = load once")
+      ->envname("FACETUNE_RELOAD_SECONDS")
+      ->check(CLI::Range(0, 86400))
+      ->capture_default_str();
+  app->add_option("--workers", f->workers,
+                  "threads that run admitted calls (gRPC's own threads only "
+                  "admit them); 0 = the CPUs in this process's affinity mask "
+                  "(a cgroup CPU quota is not seen: pass the CPU limit)")
+      ->envname("FACETUNE_WORKERS")
+      ->check(CLI::Range(0, 1024))
+      ->capture_default_str();
+  app->add_option("--pin-workers", f->pin_workers,
+                  "pin each worker (and its intra-op threads) to its own "
+                  "CPUs of the affinity mask: auto = only when workers x "
+                  "threads equals the CPUs in the mask (the process owns "
+                  "them: taskset, cpuset, Kubernetes' static CPU manager), "
+                  "on = always, off = never")
+      ->envname("FACETUNE_PIN_WORKERS")
+      ->check(CLI::IsMember({"auto", "on", "off"}))
+      ->capture_default_str();
+}
+
+// --host, --tls-*, --auth-token-file.
+void DefineHostAndSecurityFlags(CLI::App* app, Flags* f) {
+  app->add_option("--host", f->host, "address to listen on (every port)")
+      ->envname("FACETUNE_HOST")
+      ->capture_default_str();
+  app->add_option("--tls-cert", f->tls_cert,
+                  "PEM certificate chain: TLS on --port (needs --tls-key); "
+                  "unset = plaintext")
+      ->envname("FACETUNE_TLS_CERT");
+  app->add_option("--tls-key", f->tls_key, "PEM private key of --tls-cert")
+      ->envname("FACETUNE_TLS_KEY");
+  app->add_option("--tls-client-ca", f->tls_client_ca,
+                  "PEM CA bundle: client certificates are requested and "
+                  "verified against it (mTLS)")
+      ->envname("FACETUNE_TLS_CLIENT_CA");
+  app->add_flag("--tls-require-client-cert", f->tls_require_client_cert,
+                "refuse TLS clients without a valid certificate (needs "
+                "--tls-client-ca)")
+      ->envname("FACETUNE_TLS_REQUIRE_CLIENT_CERT");
+  app->add_option("--auth-token-file", f->auth_token_file,
+                  "file holding the bearer token FaceTune calls must send as "
+                  "'authorization: Bearer <token>' (health and reflection stay "
+                  "open); unset and no FACETUNE_AUTH_TOKEN = no auth")
+      ->envname("FACETUNE_AUTH_TOKEN_FILE");
+}
+
+// Every flag, bound to `f`, with its FACETUNE_<NAME> environment variable, in
+// --help order.
+void DefineFlags(CLI::App* app, Flags* f) {
+  DefinePortAndRepositoryFlags(app, f);
+  DefineExecutionFlags(app, f);
+  DefineHostAndSecurityFlags(app, f);
+}
+
+// Large tensors come from the heap, not fresh mmaps that are unmapped and
+// page-faulted again on every call.
+void TuneMalloc() {
   mallopt(M_MMAP_THRESHOLD, 1 << 30);
   // Setting the mmap threshold by hand turns glibc's dynamic thresholds off
   // and leaves its trim threshold at the 128 KiB default, so freed tensor
-  // memory went back to the kernel after every call and was page-faulted in
-  // again: page faults were 10% of the server's profile.
+  // memory would go back to the kernel after every call and be
+  // page-faulted in again: page faults were 10% of the server's profile.
   // With the trim threshold (measured via MALLOC_TRIM_THRESHOLD_,
   // docs/benchmarks.md "Service"): kernel time 29.9% -> 4.7%, server CPU per
   // call 6.2 -> 4.2 ms (4.6 -> 3.9 ms in a second run), RSS unchanged.
@@ -85,185 +201,93 @@ int main(int argc, char** argv) {
   // glibc's per-thread arenas are kept (no M_ARENA_MAX): with the trim
   // threshold above, a worker's own arena runs the model as fast as the main
   // thread (BM_BundleTransferOnWorker), while one arena for every thread
-  // serialized concurrent calls on its lock: at concurrency 8, 299 / 326 /
+  // serializes concurrent calls on its lock: at concurrency 8, 299 / 326 /
   // 337 calls/s with one arena against 342 / 395 / 410 without the limit,
-  // VmHWM 302 -> 318 MiB (docs/benchmarks.md, session 6).
+  // VmHWM 302 -> 318 MiB (docs/benchmarks.md "Service", pinned workers).
+}
 
+// Blocks SIGTERM and SIGINT in the calling thread (and so in every thread
+// started after it); returns that set for sigwait().
+sigset_t BlockTerminationSignals() {
   sigset_t signals;
   sigemptyset(&signals);
   sigaddset(&signals, SIGTERM);
   sigaddset(&signals, SIGINT);
   pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+  return signals;
+}
 
-  Flags f;
-  CLI::App app{
-      "facetune-server: facial expression transfer over gRPC "
-      "(facetune.v1.FaceTune, grpc.health.v1, server reflection).\n"
-      "Every flag is also read from the environment variable FACETUNE_<NAME> "
-      "(upper case, '-' -> '_'); the command line wins.\n"
-      "FACETUNE_AUTH_TOKEN (environment only, never a flag): the bearer "
-      "token, instead of --auth-token-file.\n"
-      "SIGTERM/SIGINT: readiness NOT_SERVING, in-flight calls get "
-      "--drain-seconds, exit 0."};
-  app.add_option("--port", f.port,
-                 "gRPC port (FaceTune, health, reflection); TLS with "
-                 "--tls-cert")
-      ->envname("FACETUNE_PORT")
-      ->check(CLI::Range(0, 65535))
-      ->capture_default_str();
-  app.add_option("--health-port", f.health_port,
-                 "plaintext port with grpc.health.v1 only, for kubelet gRPC "
-                 "probes (they cannot use TLS); 0 = none")
-      ->envname("FACETUNE_HEALTH_PORT")
-      ->check(CLI::Range(0, 65535))
-      ->capture_default_str();
-  app.add_option("--metrics-port", f.metrics_port,
-                 "Prometheus GET /metrics port (plain HTTP); 0 = none")
-      ->envname("FACETUNE_METRICS_PORT")
-      ->check(CLI::Range(0, 65535))
-      ->capture_default_str();
-  app.add_option("--model-repository", f.model_repository,
-                 "model repository: <dir>/<name>/<version>/model.ftb, "
-                 "version a positive integer; rescanned every "
-                 "--reload-seconds")
-      ->envname("FACETUNE_MODEL_REPOSITORY")
-      ->capture_default_str();
-  app.add_option("--threads", f.threads,
-                 "libtorch intra-op threads per call; 0 = max(1, CPUs / "
-                 "--workers), CPUs = this process's affinity mask (1 when "
-                 "--workers is the CPU count)")
-      ->envname("FACETUNE_THREADS")
-      ->check(CLI::Range(0, 1024))
-      ->capture_default_str();
-  app.add_option("--max-inflight", f.max_inflight,
-                 "FaceTune calls executing at once; more get "
-                 "RESOURCE_EXHAUSTED")
-      ->envname("FACETUNE_MAX_INFLIGHT")
-      ->check(CLI::Range(1, 100000))
-      ->capture_default_str();
-  app.add_option("--drain-seconds", f.drain_seconds,
-                 "after SIGTERM/SIGINT, seconds in-flight calls get before "
-                 "they are cancelled")
-      ->envname("FACETUNE_DRAIN_SECONDS")
-      ->check(CLI::Range(0, 3600))
-      ->capture_default_str();
-  app.add_option("--reload-seconds", f.reload_seconds,
-                 "seconds between model repository rescans (hot reload); "
-                 "0 = load once")
-      ->envname("FACETUNE_RELOAD_SECONDS")
-      ->check(CLI::Range(0, 86400))
-      ->capture_default_str();
-  app.add_option("--workers", f.workers,
-                 "threads that run admitted calls (gRPC's own threads only "
-                 "admit them); 0 = the CPUs in this process's affinity mask "
-                 "(a cgroup CPU quota is not seen: pass the CPU limit)")
-      ->envname("FACETUNE_WORKERS")
-      ->check(CLI::Range(0, 1024))
-      ->capture_default_str();
-  app.add_option("--pin-workers", f.pin_workers,
-                 "pin each worker (and its intra-op threads) to its own "
-                 "CPUs of the affinity mask: auto = only when workers x "
-                 "threads equals the CPUs in the mask (the process owns "
-                 "them: taskset, cpuset, Kubernetes' static CPU manager), "
-                 "on = always, off = never")
-      ->envname("FACETUNE_PIN_WORKERS")
-      ->check(CLI::IsMember({"auto", "on", "off"}))
-      ->capture_default_str();
-  app.add_option("--host", f.host, "address to listen on (every port)")
-      ->envname("FACETUNE_HOST")
-      ->capture_default_str();
-  app.add_option("--tls-cert", f.tls_cert,
-                 "PEM certificate chain: TLS on --port (needs --tls-key); "
-                 "unset = plaintext")
-      ->envname("FACETUNE_TLS_CERT");
-  app.add_option("--tls-key", f.tls_key, "PEM private key of --tls-cert")
-      ->envname("FACETUNE_TLS_KEY");
-  app.add_option("--tls-client-ca", f.tls_client_ca,
-                 "PEM CA bundle: client certificates are requested and "
-                 "verified against it (mTLS)")
-      ->envname("FACETUNE_TLS_CLIENT_CA");
-  app.add_flag("--tls-require-client-cert", f.tls_require_client_cert,
-               "refuse TLS clients without a valid certificate (needs "
-               "--tls-client-ca)")
-      ->envname("FACETUNE_TLS_REQUIRE_CLIENT_CERT");
-  app.add_option("--auth-token-file", f.auth_token_file,
-                 "file holding the bearer token FaceTune calls must send as "
-                 "'authorization: Bearer <token>' (health and reflection stay "
-                 "open); unset and no FACETUNE_AUTH_TOKEN = no auth")
-      ->envname("FACETUNE_AUTH_TOKEN_FILE");
-  CLI11_PARSE(app, argc, argv);
-
-  FLAGS_logtostderr = true;
-  google::InitGoogleLogging(argv[0]);
-
+// The CPUs and threads the server runs on.
+struct CpuPlan {
   // CPUs this process may run on (the affinity mask; a cgroup CPU quota is
   // not visible here: deployments pass --workers from limits.cpu and
   // --threads 1). The workers are pinned to these too (--pin-workers).
-  const std::vector<int> mask = facetune::server::AffinityCpus();
-  const int cpus = std::max(1, static_cast<int>(mask.size()));
-  const facetune::server::ThreadCounts counts =
-      facetune::server::ResolveThreadCounts(cpus, f.workers, f.threads);
-  at::set_num_threads(counts.threads);
+  std::vector<int> mask;
+  int cpus = 1;  // max(1, mask.size())
+  server::ThreadCounts counts;
+};
+
+CpuPlan PlanCpus(const Flags& f) {
+  CpuPlan plan;
+  plan.mask = server::AffinityCpus();
+  plan.cpus = std::max(1, static_cast<int>(plan.mask.size()));
+  plan.counts = server::ResolveThreadCounts(plan.cpus, f.workers, f.threads);
+  return plan;
+}
+
+void LogStarting(const Flags& f, const CpuPlan& plan) {
   LOG(INFO) << "facetune-server starting: port " << f.port << ", health port "
             << f.health_port << ", model repository " << f.model_repository
-            << ", " << counts.workers << " worker(s)"
+            << ", " << plan.counts.workers << " worker(s)"
             << (f.workers > 0 ? "" : " (default: the CPUs)") << " x "
-            << counts.threads << " libtorch intra-op thread(s)"
+            << plan.counts.threads << " libtorch intra-op thread(s)"
             << (f.threads > 0 ? "" : " (default: max(1, CPUs / workers))")
-            << ", " << cpus << " CPUs in the affinity mask, --pin-workers "
+            << ", " << plan.cpus << " CPUs in the affinity mask, --pin-workers "
             << f.pin_workers << ", max in-flight " << f.max_inflight
             << ", drain " << f.drain_seconds << " s, reload every "
             << f.reload_seconds << " s";
+}
 
-  facetune::server::ServerOptions so;
-  {
-    auto cert = ReadPem(f.tls_cert, "--tls-cert");
-    auto key = ReadPem(f.tls_key, "--tls-key");
-    auto ca = ReadPem(f.tls_client_ca, "--tls-client-ca");
-    for (const auto* r : {&cert, &key, &ca}) {
-      if (!r->ok()) {
-        LOG(ERROR) << r->status();
-        return 1;
-      }
-    }
-    so.tls.cert_chain_pem = *std::move(cert);
-    so.tls.private_key_pem = *std::move(key);
-    so.tls.client_ca_pem = *std::move(ca);
-    so.tls.require_client_cert = f.tls_require_client_cert;
+// The TLS material (--tls-*) and the bearer token (--auth-token-file or
+// FACETUNE_AUTH_TOKEN) into `so`.
+absl::Status ReadCredentials(const Flags& f, server::ServerOptions* so) {
+  auto cert = ReadPem(f.tls_cert, "--tls-cert");
+  auto key = ReadPem(f.tls_key, "--tls-key");
+  auto ca = ReadPem(f.tls_client_ca, "--tls-client-ca");
+  for (const auto* r : {&cert, &key, &ca}) {
+    if (!r->ok()) return r->status();
   }
-  absl::StatusOr<std::string> token = facetune::server::LoadBearerToken(
+  so->tls.cert_chain_pem = *std::move(cert);
+  so->tls.private_key_pem = *std::move(key);
+  so->tls.client_ca_pem = *std::move(ca);
+  so->tls.require_client_cert = f.tls_require_client_cert;
+  absl::StatusOr<std::string> token = server::LoadBearerToken(
       f.auth_token_file, std::getenv("FACETUNE_AUTH_TOKEN"));
-  if (!token.ok()) {
-    LOG(ERROR) << token.status();
-    return 1;
-  }
-  so.service.bearer_token = *std::move(token);
+  if (!token.ok()) return token.status();
+  so->service.bearer_token = *std::move(token);
+  return absl::OkStatus();
+}
 
-  // Before the repository: it reports model loads from its poll thread.
-  facetune::server::PrometheusMetrics metrics;
-  std::unique_ptr<facetune::server::MetricsEndpoint> metrics_endpoint;
-  if (f.metrics_port != 0) {
-    facetune::server::MetricsEndpointOptions mo;
-    mo.host = f.host;
-    mo.port = f.metrics_port;
-    auto e = facetune::server::MetricsEndpoint::Start(
-        mo, [&metrics] { return metrics.Render(); });
-    if (!e.ok()) {
-      LOG(ERROR) << e.status();
-      return 1;
-    }
-    metrics_endpoint = *std::move(e);
-  }
+// The GET /metrics endpoint over `metrics`; null for --metrics-port 0.
+absl::StatusOr<std::unique_ptr<server::MetricsEndpoint>> StartMetricsEndpoint(
+    const Flags& f, server::PrometheusMetrics* metrics) {
+  if (f.metrics_port == 0) return nullptr;
+  server::MetricsEndpointOptions mo;
+  mo.host = f.host;
+  mo.port = f.metrics_port;
+  return server::MetricsEndpoint::Start(
+      mo, [metrics] { return metrics->Render(); });
+}
 
-  facetune::server::ModelRepositoryOptions ro;
+// Opens --model-repository (the first load included) and logs what loaded.
+absl::StatusOr<std::unique_ptr<server::ModelRepository>> OpenRepository(
+    const Flags& f) {
+  server::ModelRepositoryOptions ro;
   ro.root = f.model_repository;
   ro.poll_interval = std::chrono::seconds(f.reload_seconds);
   const auto load_start = std::chrono::steady_clock::now();
-  auto repo = facetune::server::ModelRepository::Create(ro);
-  if (!repo.ok()) {
-    LOG(ERROR) << "cannot open the model repository: " << repo.status();
-    return 1;
-  }
+  auto repo = server::ModelRepository::Create(ro);
+  if (!repo.ok()) return repo.status();
   LOG(INFO) << (*repo)->size() << " model version(s) loaded in "
             << std::chrono::duration_cast<std::chrono::milliseconds>(
                    std::chrono::steady_clock::now() - load_start)
@@ -271,30 +295,34 @@ int main(int argc, char** argv) {
             << " ms"
             << ((*repo)->size() == 0 ? "; not ready until one is published"
                                      : "");
+  return repo;
+}
 
-  so.address = absl::StrCat(f.host, ":", f.port);
+// The listening addresses (--host, --port, --health-port) into `so`.
+void SetAddresses(const Flags& f, server::ServerOptions* so) {
+  so->address = absl::StrCat(f.host, ":", f.port);
   if (f.health_port != 0 && f.health_port != f.port) {
-    so.health_address = absl::StrCat(f.host, ":", f.health_port);
+    so->health_address = absl::StrCat(f.host, ":", f.health_port);
   }
-  if (so.tls.enabled() && so.health_address.empty()) {
+  if (so->tls.enabled() && so->health_address.empty()) {
     LOG(WARNING) << "TLS is on and there is no --health-port: kubelet gRPC "
                     "probes cannot use TLS";
   }
-  so.service.max_inflight = f.max_inflight;
-  so.service.workers = counts.workers;
-  // OpenMP's thread count is per thread: at::set_num_threads above set the
-  // main thread's; the workers, which run the model, need it too.
-  // Pinned, a worker keeps its CPU's caches and is not moved between calls
-  // (server/cpu_affinity.h); its OpenMP threads, started after, inherit the
-  // mask.
-  const facetune::server::PinWorkers pin =
-      *facetune::server::ParsePinWorkers(f.pin_workers);  // checked by CLI11
-  so.service.worker_init = [threads = counts.threads, workers = counts.workers,
-                            pin, mask](int worker) {
+}
+
+// What each worker runs first on its own thread. OpenMP's thread count is
+// per thread: at::set_num_threads in main set the main thread's; the
+// workers, which run the model, need it too. Pinned, a worker keeps its
+// CPU's caches and is not moved between calls (server/cpu_affinity.h); its
+// OpenMP threads, started after, inherit the mask.
+std::function<void(int)> MakeWorkerInit(const CpuPlan& plan,
+                                        server::PinWorkers pin) {
+  return [threads = plan.counts.threads, workers = plan.counts.workers, pin,
+          mask = plan.mask](int worker) {
     const std::vector<int> cpus =
-        facetune::server::WorkerCpus(pin, worker, workers, threads, mask);
+        server::WorkerCpus(pin, worker, workers, threads, mask);
     if (!cpus.empty()) {
-      const absl::Status pinned = facetune::server::PinCurrentThread(cpus);
+      const absl::Status pinned = server::PinCurrentThread(cpus);
       if (pinned.ok()) {
         LOG(INFO) << "worker " << worker << " pinned to CPU(s) "
                   << absl::StrJoin(cpus, ",");
@@ -304,16 +332,16 @@ int main(int argc, char** argv) {
     }
     at::set_num_threads(threads);
   };
-  auto server = facetune::server::Server::Start(repo->get(), so, &metrics);
-  if (!server.ok()) {
-    LOG(ERROR) << server.status();
-    return 1;
-  }
-  LOG(INFO) << "listening on " << f.host << ":" << (*server)->port()
+}
+
+void LogListening(const Flags& f, const server::ServerOptions& so,
+                  const server::Server& grpc_server,
+                  const server::MetricsEndpoint* metrics_endpoint) {
+  LOG(INFO) << "listening on " << f.host << ":" << grpc_server.port()
             << (so.health_address.empty()
                     ? std::string()
                     : absl::StrCat(", health on ", f.host, ":",
-                                   (*server)->health_port()))
+                                   grpc_server.health_port()))
             << (metrics_endpoint == nullptr
                     ? std::string()
                     : absl::StrCat(", metrics on http://", f.host, ":",
@@ -326,23 +354,79 @@ int main(int argc, char** argv) {
                     : "on")
             << ", bearer-token auth "
             << (so.service.bearer_token.empty() ? "off" : "on")
-            << "; ready: " << ((*server)->ready() ? "yes" : "no");
+            << "; ready: " << (grpc_server.ready() ? "yes" : "no");
+}
 
+// Waits for SIGTERM or SIGINT, then drains: readiness NOT_SERVING, in-flight
+// calls get `drain_seconds`, the repository's poll thread stops.
+void RunUntilSignal(const sigset_t& signals, int drain_seconds,
+                    server::Server* grpc_server,
+                    server::ModelRepository* repo) {
   int sig = 0;
   sigwait(&signals, &sig);
   LOG(INFO) << "received " << (sig == SIGTERM ? "SIGTERM" : "SIGINT")
             << ": readiness NOT_SERVING, draining "
-            << (*server)->service().inflight()
-            << " in-flight call(s) for up to " << f.drain_seconds << " s";
+            << grpc_server->service().inflight()
+            << " in-flight call(s) for up to " << drain_seconds << " s";
   const auto drain_start = std::chrono::steady_clock::now();
-  (*server)->Shutdown(std::chrono::system_clock::now() +
-                      std::chrono::seconds(f.drain_seconds));
-  (*repo)->Stop();
+  grpc_server->Shutdown(std::chrono::system_clock::now() +
+                        std::chrono::seconds(drain_seconds));
+  repo->Stop();
   LOG(INFO) << "stopped after "
             << std::chrono::duration_cast<std::chrono::milliseconds>(
                    std::chrono::steady_clock::now() - drain_start)
                    .count()
             << " ms of drain; exit 0";
-  server->reset();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  facetune::DisableMutexDeadlockDetection();  // core/util/mutex_mode.h
+  TuneMalloc();
+  const sigset_t signals = BlockTerminationSignals();
+
+  Flags f;
+  CLI::App app{kDescription};
+  DefineFlags(&app, &f);
+  CLI11_PARSE(app, argc, argv);
+
+  FLAGS_logtostderr = true;
+  google::InitGoogleLogging(argv[0]);
+
+  const CpuPlan plan = PlanCpus(f);
+  at::set_num_threads(plan.counts.threads);
+  LogStarting(f, plan);
+
+  server::ServerOptions so;
+  if (absl::Status read = ReadCredentials(f, &so); !read.ok()) {
+    LOG(ERROR) << read;
+    return 1;
+  }
+  // Before the repository: it reports model loads from its poll thread.
+  server::PrometheusMetrics metrics;
+  auto metrics_endpoint = StartMetricsEndpoint(f, &metrics);
+  if (!metrics_endpoint.ok()) {
+    LOG(ERROR) << metrics_endpoint.status();
+    return 1;
+  }
+  auto repo = OpenRepository(f);
+  if (!repo.ok()) {
+    LOG(ERROR) << "cannot open the model repository: " << repo.status();
+    return 1;
+  }
+  SetAddresses(f, &so);
+  so.service.max_inflight = f.max_inflight;
+  so.service.workers = plan.counts.workers;
+  so.service.worker_init = MakeWorkerInit(
+      plan, *server::ParsePinWorkers(f.pin_workers));  // checked by CLI11
+  auto grpc_server = server::Server::Start(repo->get(), so, &metrics);
+  if (!grpc_server.ok()) {
+    LOG(ERROR) << grpc_server.status();
+    return 1;
+  }
+  LogListening(f, so, **grpc_server, metrics_endpoint->get());
+  RunUntilSignal(signals, f.drain_seconds, grpc_server->get(), repo->get());
+  grpc_server->reset();
   return 0;
 }
