@@ -13,7 +13,7 @@ target_link_libraries(train_bench PRIVATE facetune_training facetune_data
 target_compile_options(train_bench PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 # facetune-loadgen: closed-loop Transfer load on facetune-server against the
-# in-process model call (docs/benchmarks.md, "Service").
+# in-process model call (docs/performance.md, "Service").
 add_executable(facetune-loadgen
   load_gen.cc
   load_gen_run.cc

@@ -1,5 +1,5 @@
 // facetune-loadgen: a closed-loop load generator for facetune-server's
-// Transfer (issue #5, item 7; figures in docs/benchmarks.md).
+// Transfer (issue #5, item 7; figures in docs/performance.md).
 //
 //   facetune-loadgen --server-binary build/release/server/facetune-server
 //       --model-repository /models --threads 2 --concurrency 1,2,8
@@ -166,7 +166,7 @@ int main(int argc, char** argv) {
       "running one, --target, or the binary started here on loopback, "
       "--server-binary) at fixed concurrency levels, against the in-process "
       "FaceModel::Transfer on the same bundle and input; latency by status "
-      "code, throughput, server RSS. See docs/benchmarks.md."};
+      "code, throughput, server RSS. See docs/performance.md."};
   facetune::bench::AddServerFlags(app, o);
   facetune::bench::AddWorkloadFlags(app, o);
   facetune::bench::AddLoadFlags(app, o);

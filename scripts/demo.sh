@@ -419,7 +419,7 @@ md.append("`facetune batch transfer --jobs transfer/jobs.csv` (one Transfer call
 md += ["", "    " + "\n    ".join(summary), ""]
 md.append("Distance of each output to the generator's ground truth for that face "
           "(mean vertex distance, mm; it includes the face's own expression style, "
-          "which no method can know, see docs/benchmark.md), next to how far the "
+          "which no method can know, see docs/dataset.md), next to how far the "
           "true expression moves the face:")
 md += ["", "| face | expression | by | output | to truth, mm | motion, mm |",
        "| --- | --- | --- | --- | ---: | ---: |"]

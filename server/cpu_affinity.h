@@ -5,9 +5,9 @@
 // gRPC and client threads also use between its calls, runs the model
 // slower: on the 2-CPU benchmark machine a Transfer took 4.65 ms in an
 // unpinned worker against 3.7 ms in a pinned one, and the c=1 p50 over
-// gRPC fell from 5.85 to 4.35 ms (docs/benchmarks.md "Service", pinned
-// workers). Pinning is right only when the process owns its CPUs (a taskset or
-// cpuset, or Kubernetes' static CPU manager policy, which gives a Guaranteed
+// gRPC was 5.85 ms unpinned against 4.35 ms pinned (docs/performance.md
+// "Service"). Pinning is right only when the process owns its CPUs (a taskset
+// or cpuset, or Kubernetes' static CPU manager policy, which gives a Guaranteed
 // pod exclusive CPUs); on a CPU pool shared with other processes it is not,
 // which is why `kAuto` pins only when the workers' threads fill the mask
 // exactly.

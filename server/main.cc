@@ -196,15 +196,15 @@ void TuneMalloc() {
   // memory would go back to the kernel after every call and be
   // page-faulted in again: page faults were 10% of the server's profile.
   // With the trim threshold (measured via MALLOC_TRIM_THRESHOLD_,
-  // docs/benchmarks.md "Service"): kernel time 29.9% -> 4.7%, server CPU per
+  // docs/performance.md "Service"): kernel time 29.9% -> 4.7%, server CPU per
   // call 6.2 -> 4.2 ms (4.6 -> 3.9 ms in a second run), RSS unchanged.
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
   // glibc's per-thread arenas are kept (no M_ARENA_MAX): with the trim
   // threshold above, a worker's own arena runs the model as fast as the main
   // thread (BM_BundleTransferOnWorker), while one arena for every thread
   // serializes concurrent calls on its lock: at concurrency 8, 299 / 326 /
-  // 337 calls/s with one arena against 342 / 395 / 410 without the limit,
-  // VmHWM 302 -> 318 MiB (docs/benchmarks.md "Service", pinned workers).
+  // 337 calls/s with one arena against 342 / 395 / 410 with per-thread arenas,
+  // VmHWM 302 and 318 MiB (docs/performance.md "Service").
 }
 
 // Blocks SIGTERM and SIGINT in the calling thread (and so in every thread

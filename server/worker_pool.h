@@ -8,8 +8,8 @@
 // the model), so that sequential calls stay on one thread instead of
 // alternating between workers; tasks wait in FIFO order while every worker
 // is busy. (With one condition variable for all, glibc wakes the longest
-// waiter: at concurrency 1 two workers took turns, and the model ran
-// 0.5 ms slower per call, docs/benchmarks.md.)
+// waiter: at concurrency 1 two workers take turns, and the model runs
+// 0.5 ms slower per call, docs/performance.md "Service".)
 //
 // Thread-safety: Submit() may be called from any thread.
 #ifndef FACETUNE_SERVER_WORKER_POOL_H_

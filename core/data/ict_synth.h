@@ -1,7 +1,7 @@
 // The ict-coupled benchmark: faces with known identity and expression, built
 // on the ICT-FaceKit linear model (../shared/data/ict-face), with an
 // identity-dependent expression model so that copying offsets between faces
-// is NOT exact (it is on the raw linear model). docs/benchmark.md describes
+// is NOT exact (it is on the raw linear model). docs/dataset.md describes
 // the model and its measured properties.
 //
 // Face = identity + expression:

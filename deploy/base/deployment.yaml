@@ -76,7 +76,7 @@ spec:
                   divisor: "1"
             # One libtorch thread per call: batch-1 Transfers gain nothing
             # from intra-op threads, throughput comes from calls side by side
-            # (docs/benchmarks.md "Service", 2 cores, 1 -> 8 clients: 2
+            # (docs/performance.md "Service", 2 cores, 1 -> 8 clients: 2
             # workers x 2 threads 0.32x / 2.07x in two runs, 2 x 1 thread
             # 1.36-2.19x in three). Set here because the server's default,
             # max(1, CPUs / workers), would count the node's cores.
