@@ -47,7 +47,10 @@ find_package(prometheus-cpp CONFIG REQUIRED)
 find_package(Torch CONFIG REQUIRED)
 find_package(Threads REQUIRED)
 
-# Project-wide warnings for our own targets (not for imported ones).
+# Project-wide warnings for our own targets (not for imported ones). Every
+# target takes the same flags, libtorch's users too: Debian installs its
+# headers under /usr/include, so they are system headers and their warnings
+# are not ours.
 add_library(facetune_warnings INTERFACE)
 target_compile_options(facetune_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wno-unused-parameter)

@@ -5,12 +5,10 @@ target_link_libraries(mesh_codec_bench PRIVATE facetune_mesh facetune_testing_da
 add_executable(nn_bench nn_bench.cc)
 target_link_libraries(nn_bench PRIVATE facetune_nn facetune_testing_data
   benchmark::benchmark facetune_warnings)
-target_compile_options(nn_bench PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 add_executable(train_bench train_bench.cc)
 target_link_libraries(train_bench PRIVATE facetune_training facetune_data
   facetune_testing_data benchmark::benchmark facetune_warnings)
-target_compile_options(train_bench PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 # facetune-loadgen: closed-loop Transfer load on facetune-server against the
 # in-process model call (docs/performance.md, "Service").
@@ -28,8 +26,6 @@ target_link_libraries(facetune-loadgen PRIVATE facetune_model facetune_bundle
   facetune_mesh facetune_proto facetune_client_lib facetune_testing_data
   facetune_testing_net gRPC::grpc++ CLI11::CLI11 nlohmann_json::nlohmann_json
   absl::str_format absl::strings torch facetune_warnings)
-# ATen/Parallel.h (at::set_num_threads) trips -Wpedantic and -Wextra.
-target_compile_options(facetune-loadgen PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 add_executable(render_bench render_bench.cc)
 target_link_libraries(render_bench PRIVATE facetune_render facetune_mesh
@@ -50,7 +46,6 @@ if(TARGET facetune_model_testing)
   add_executable(model_bench model_bench.cc)
   target_link_libraries(model_bench PRIVATE facetune_model
     facetune_model_testing facetune_util benchmark::benchmark facetune_warnings)
-  target_compile_options(model_bench PRIVATE -Wno-unused-parameter -Wno-pedantic)
 endif()
 
 # A few seconds of load at concurrency 2 on the real server binary, so that

@@ -4,7 +4,8 @@
 // Encode (content + style) and Decode at batch 1 and 8 under InferenceMode
 // (default architecture, latents 4 + 4 as the peer's).
 //
-//   build/release/bench/nn_bench --benchmark_repetitions=5 --benchmark_report_aggregates_only=true
+//   build/release/bench/nn_bench --benchmark_repetitions=5
+//   --benchmark_report_aggregates_only=true
 //
 // Threads: FACETUNE_THREADS (default 1 for the op benchmarks' per-core view);
 // glibc's mmap threshold is raised first, as the trainer and server do.
@@ -26,7 +27,8 @@ namespace {
 const NetTopology& Topology(int64_t size) {
   static std::shared_ptr<const NetTopology> topo[2];
   if (!topo[size]) {
-    const Mesh& m = size == 0 ? testing::IctNeutral() : testing::IctSubdivided();
+    const Mesh& m =
+        size == 0 ? testing::IctNeutral() : testing::IctSubdivided();
     auto h = BuildHierarchy(m);
     auto sp = ComputeHierarchySpirals(*h);
     topo[size] = *MakeNetTopology(*h, *sp);
@@ -41,7 +43,8 @@ void BM_SpiralGatherTrain(benchmark::State& state) {
   torch::Tensor x = torch::randn({8, t.sizes[0], 32}, torch::requires_grad());
   torch::Tensor g = torch::randn({8, op.out, 32});
   for (auto _ : state) {
-    torch::Tensor y = state.range(1) == 0 ? CsrApply(x, op) : CsrApplyReference(x, op);
+    torch::Tensor y =
+        state.range(1) == 0 ? CsrApply(x, op) : CsrApplyReference(x, op);
     y.backward(g);
     benchmark::DoNotOptimize(x.grad().data_ptr());
     x.mutable_grad().reset();
@@ -49,7 +52,10 @@ void BM_SpiralGatherTrain(benchmark::State& state) {
   state.SetLabel(state.range(1) == 0 ? "csr (ours)" : "index_add (peer)");
 }
 BENCHMARK(BM_SpiralGatherTrain)
-    ->Args({0, 0})->Args({0, 1})->Args({1, 0})->Args({1, 1})
+    ->Args({0, 0})
+    ->Args({0, 1})
+    ->Args({1, 0})
+    ->Args({1, 1})
     ->Unit(benchmark::kMillisecond);
 
 // Args: mesh, batch.
@@ -70,7 +76,10 @@ void BM_Transfer(benchmark::State& state) {
   state.counters["faces"] = static_cast<double>(b);
 }
 BENCHMARK(BM_Transfer)
-    ->Args({0, 1})->Args({0, 8})->Args({1, 1})->Args({1, 8})
+    ->Args({0, 1})
+    ->Args({0, 8})
+    ->Args({1, 1})
+    ->Args({1, 8})
     ->Unit(benchmark::kMillisecond);
 
 // Encode (content + style codes of B faces) and Decode (B faces from codes)
@@ -89,7 +98,10 @@ void BM_Encode(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Encode)
-    ->Args({0, 1})->Args({0, 8})->Args({1, 1})->Args({1, 8})
+    ->Args({0, 1})
+    ->Args({0, 8})
+    ->Args({1, 1})
+    ->Args({1, 8})
     ->Unit(benchmark::kMillisecond);
 
 void BM_Decode(benchmark::State& state) {
@@ -107,7 +119,10 @@ void BM_Decode(benchmark::State& state) {
   }
 }
 BENCHMARK(BM_Decode)
-    ->Args({0, 1})->Args({0, 8})->Args({1, 1})->Args({1, 8})
+    ->Args({0, 1})
+    ->Args({0, 8})
+    ->Args({1, 1})
+    ->Args({1, 8})
     ->Unit(benchmark::kMillisecond);
 
 }  // namespace

@@ -3,10 +3,11 @@
 // (6,706 vertices), in samples/s, to compare with the PyTorch peer
 // (../shared/peer/ftgan_ref.py) run in the same session.
 //
-//   FACETUNE_THREADS=2 build/release/bench/train_bench --benchmark_repetitions=3
+//   FACETUNE_THREADS=2 build/release/bench/train_bench
+//   --benchmark_repetitions=3
+#include <ATen/Parallel.h>
 #include <benchmark/benchmark.h>
 #include <malloc.h>
-#include <ATen/Parallel.h>
 
 #include <cstdlib>
 
@@ -30,7 +31,8 @@ void BM_TrainStep(benchmark::State& state) {
     SynthOptions o;
     o.subjects = 4;
     auto synth = IctSynth::Create(*std::move(model), o);
-    return new Dataset(*GenerateIctCoupled(*synth, testing::TempDir() + "/bench"));
+    return new Dataset(
+        *GenerateIctCoupled(*synth, testing::TempDir() + "/bench"));
   }();
   auto opt = *PresetOptions(state.range(0) == 0 ? "paper" : "default");
   if (state.range(0) == 0) {
@@ -44,16 +46,22 @@ void BM_TrainStep(benchmark::State& state) {
   auto hierarchy = BuildHierarchy(ds->topology);
   auto spirals = ComputeHierarchySpirals(*hierarchy);
   auto topo = *MakeNetTopology(*hierarchy, *spirals);
-  auto trainer = *Trainer::Create(*MakeTrainingData(*ds, {0, 1, 2, 3}, topo), opt);
+  auto trainer =
+      *Trainer::Create(*MakeTrainingData(*ds, {0, 1, 2, 3}, topo), opt);
   trainer->Step();  // warm-up
   for (auto _ : state) trainer->Step();
-  state.counters["samples_per_s"] = benchmark::Counter(
-      static_cast<double>(state.iterations() * opt.batch), benchmark::Counter::kIsRate);
+  state.counters["samples_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * opt.batch),
+                         benchmark::Counter::kIsRate);
   state.SetLabel(state.range(0) == 0 ? "peer's network (32,32,32,64)"
                                      : "default preset");
 }
-BENCHMARK(BM_TrainStep)->Args({0, 8})->Args({1, 8})->Unit(benchmark::kMillisecond)
-    ->UseRealTime()->MinTime(5);
+BENCHMARK(BM_TrainStep)
+    ->Args({0, 8})
+    ->Args({1, 8})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(5);
 
 }  // namespace
 }  // namespace facetune::trainer

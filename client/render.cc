@@ -41,19 +41,6 @@ Eigen::AlignedBox3f Bounds(const Positions& p) {
   return box;
 }
 
-// The sheet with a colour bar centred under it.
-Image WithColorBar(const Image& sheet, float max_mm) {
-  ColorBarOptions bar_options;
-  bar_options.width = std::min(sheet.width, 512);
-  bar_options.max_value = max_mm;
-  const Image bar = ColorBar(bar_options);
-  Image out =
-      MakeImage(sheet.width, sheet.height + bar.height, Rgb{255, 255, 255});
-  Blit(sheet, 0, 0, &out);
-  Blit(bar, (sheet.width - bar.width) / 2, sheet.height, &out);
-  return out;
-}
-
 }  // namespace
 
 absl::StatusOr<Image> RenderMeshFiles(const RenderCommand& c) {

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# The whole test suite from nothing: install dependencies, configure, build,
-# run ctest. This is what CI runs (.ci/run).
+# The whole test suite from nothing: install dependencies, check formatting
+# and function sizes (scripts/check-style.sh), configure, build, run ctest.
+# This is what CI runs (.ci/run).
 #
 #   bash scripts/test.sh              # release build in build/release
 #   PRESET=asan bash scripts/test.sh  # AddressSanitizer + UBSan build
@@ -11,6 +12,7 @@ cd "$root"
 preset="${PRESET:-release}"
 
 bash scripts/install-deps.sh
+bash scripts/check-style.sh
 
 data="${FACETUNE_DATA_DIR:-$root/../shared/data/ict-face}"
 if [ ! -f "$data/neutral.obj" ]; then

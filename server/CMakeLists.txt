@@ -8,7 +8,7 @@ add_library(facetune_server_lib
   facetune_service.cc
   wire.cc
   metrics_endpoint.cc
-  prometheus_metrics.cc
+  prometheus_telemetry.cc
   server.cc
   worker_pool.cc)
 target_include_directories(facetune_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
@@ -24,6 +24,4 @@ target_link_libraries(facetune_server_lib
 add_executable(facetune-server main.cc)
 target_link_libraries(facetune-server PRIVATE facetune_server_lib CLI11::CLI11
   glog::glog torch facetune_warnings)
-# ATen/Parallel.h (at::set_num_threads) trips -Wpedantic and -Wextra.
-target_compile_options(facetune-server PRIVATE -Wno-unused-parameter -Wno-pedantic)
 install(TARGETS facetune-server RUNTIME DESTINATION bin)

@@ -81,12 +81,12 @@ class FaceTuneService::Admission {
       return;
     }
     held_ = true;
-    s_->metrics_->AddInflight(1);
+    s_->telemetry_->AddInflight(1);
   }
   ~Admission() {
     if (!held_) return;
     s_->inflight_.fetch_sub(1);
-    s_->metrics_->AddInflight(-1);
+    s_->telemetry_->AddInflight(-1);
   }
   const absl::Status& status() const { return status_; }
 
@@ -98,10 +98,10 @@ class FaceTuneService::Admission {
 
 FaceTuneService::FaceTuneService(const ModelRepository* repository,
                                  FaceTuneServiceOptions options,
-                                 Metrics* metrics)
+                                 Telemetry* telemetry)
     : repository_(repository),
       options_(std::move(options)),
-      metrics_(metrics != nullptr ? metrics : &no_metrics_),
+      telemetry_(telemetry != nullptr ? telemetry : &no_telemetry_),
       pool_(options_.workers, options_.worker_init) {}
 
 void FaceTuneService::StartDraining() { draining_.store(true); }
@@ -127,7 +127,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Run(
     rejected = admission->status();
   }
   if (!rejected.ok()) {
-    metrics_->CallFinished(rpc, rejected.code(), SecondsSince(start), 0, 0);
+    telemetry_->CallFinished(rpc, rejected.code(), SecondsSince(start), 0, 0);
     reactor->Finish(ToGrpcStatus(rejected));
     return reactor;
   }
@@ -136,7 +136,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Run(
   pool_.Submit([this, rpc, start, context, reactor,
                 admission = std::move(admission),
                 body = std::forward<Body>(body)]() mutable {
-    CallContext call{metrics_, rpc, options_.max_mesh_bytes};
+    CallContext call{telemetry_, rpc, options_.max_mesh_bytes};
     absl::Status status = CheckAlive(context);
     if (status.ok()) status = body(call);
     if (status.code() == absl::StatusCode::kInternal ||
@@ -144,8 +144,8 @@ grpc::ServerUnaryReactor* FaceTuneService::Run(
       LOG(ERROR) << "internal error in a call: " << status;
     }
     admission.reset();  // the slot is free before the client hears back
-    metrics_->CallFinished(rpc, status.code(), SecondsSince(start),
-                           call.bytes_in, call.bytes_out);
+    telemetry_->CallFinished(rpc, status.code(), SecondsSince(start),
+                             call.bytes_in, call.bytes_out);
     reactor->Finish(ToGrpcStatus(status));
   });
   return reactor;

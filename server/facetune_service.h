@@ -15,7 +15,7 @@
 // workers wait in the pool's queue (bounded by max_inflight); their
 // deadline is checked when a worker takes them.
 //
-// Every call, rejected ones included, is reported to the Metrics given at
+// Every call, rejected ones included, is reported to the Telemetry given at
 // construction (method, code, latency, mesh bytes; codec times; in-flight).
 //
 // Thread-safety: all methods may be called concurrently.
@@ -30,9 +30,10 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "core/util/limits.h"
 #include "facetune/v1/facetune.grpc.pb.h"
-#include "server/metrics.h"
 #include "server/model_repository.h"
+#include "server/telemetry.h"
 #include "server/worker_pool.h"
 
 namespace facetune::server {
@@ -44,7 +45,7 @@ struct FaceTuneServiceOptions {
   int max_inflight = 16;
   // Largest Draco mesh accepted, bytes (the decoder refuses more before
   // allocating).
-  int64_t max_mesh_bytes = int64_t{64} << 20;
+  int64_t max_mesh_bytes = kMaxMeshBytes;
   // Threads that run admitted calls (decode, model, encode), >= 1.
   int workers = 2;
   // Run once on each worker thread, with its index (0 .. workers - 1), before
@@ -63,9 +64,10 @@ grpc::Status ToGrpcStatus(const absl::Status& status);
 
 class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
  public:
-  // `repository` and `metrics` (null: none) must outlive the service.
+  // `repository` and `telemetry` (null: none) must outlive the service.
   FaceTuneService(const ModelRepository* repository,
-                  FaceTuneServiceOptions options, Metrics* metrics = nullptr);
+                  FaceTuneServiceOptions options,
+                  Telemetry* telemetry = nullptr);
 
   // From now on every new call fails with UNAVAILABLE (calls already
   // admitted finish). Idempotent.
@@ -114,8 +116,8 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
 
   const ModelRepository* const repository_;
   const FaceTuneServiceOptions options_;
-  NoMetrics no_metrics_;
-  Metrics* const metrics_;  // never null
+  NoTelemetry no_telemetry_;
+  Telemetry* const telemetry_;  // never null
   std::atomic<int> inflight_{0};
   std::atomic<bool> draining_{false};
   WorkerPool pool_;  // last: joined first, while the rest is alive

@@ -31,7 +31,7 @@
 #include "server/cpu_affinity.h"
 #include "server/metrics_endpoint.h"
 #include "server/model_repository.h"
-#include "server/prometheus_metrics.h"
+#include "server/prometheus_telemetry.h"
 #include "server/server.h"
 #include "server/thread_defaults.h"
 
@@ -271,7 +271,7 @@ absl::Status ReadCredentials(const Flags& f, server::ServerOptions* so) {
 
 // The GET /metrics endpoint over `metrics`; null for --metrics-port 0.
 absl::StatusOr<std::unique_ptr<server::MetricsEndpoint>> StartMetricsEndpoint(
-    const Flags& f, server::PrometheusMetrics* metrics) {
+    const Flags& f, server::PrometheusTelemetry* metrics) {
   if (f.metrics_port == 0) return nullptr;
   server::MetricsEndpointOptions mo;
   mo.host = f.host;
@@ -405,7 +405,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   // Before the repository: it reports model loads from its poll thread.
-  server::PrometheusMetrics metrics;
+  server::PrometheusTelemetry metrics;
   auto metrics_endpoint = StartMetricsEndpoint(f, &metrics);
   if (!metrics_endpoint.ok()) {
     LOG(ERROR) << metrics_endpoint.status();

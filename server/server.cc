@@ -19,7 +19,7 @@ struct Server::Readiness {
   std::mutex mu;
   // The main server's and the health server's; empty: stopped.
   std::vector<grpc::HealthCheckServiceInterface*> health;
-  Metrics* metrics = nullptr;  // told about every swap until Shutdown()
+  Telemetry* telemetry = nullptr;  // told about every swap until Shutdown()
   bool draining = false;
   bool have_models = false;
   bool ready = false;  // what "facetune.v1.FaceTune" was last set to
@@ -64,7 +64,7 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MainCredentials(
 
 absl::StatusOr<std::unique_ptr<Server>> Server::Start(
     ModelRepository* repository, const ServerOptions& options,
-    Metrics* metrics) {
+    Telemetry* telemetry) {
   absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> creds =
       MainCredentials(options.tls);
   if (!creds.ok()) return creds.status();
@@ -75,7 +75,7 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(
   s->repository_ = repository;
   s->readiness_ = std::make_shared<Readiness>();
   s->service_ =
-      std::make_unique<FaceTuneService>(repository, options.service, metrics);
+      std::make_unique<FaceTuneService>(repository, options.service, telemetry);
   grpc::ServerBuilder builder;
   builder.AddListeningPort(options.address, *creds, &s->port_);
   // gRPC sets SO_REUSEPORT by default: a second server on a busy port would
@@ -115,13 +115,13 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(
     for (auto* h : s->readiness_->health) h->SetServingStatus("", true);
     s->readiness_->have_models = repository->size() > 0;
     s->readiness_->Update();
-    s->readiness_->metrics = metrics;
-    if (metrics != nullptr) metrics->ModelsLoaded(*repository->snapshot());
+    s->readiness_->telemetry = telemetry;
+    if (telemetry != nullptr) telemetry->ModelsLoaded(*repository->snapshot());
   }
   repository->SetOnSwap(
       [r = s->readiness_](const ModelRepository::Snapshot& snap) {
         std::lock_guard<std::mutex> lock(r->mu);
-        if (r->metrics != nullptr) r->metrics->ModelsLoaded(snap);
+        if (r->telemetry != nullptr) r->telemetry->ModelsLoaded(snap);
         r->have_models = !snap.empty();
         r->Update();
       });
@@ -153,7 +153,7 @@ void Server::Shutdown(std::chrono::system_clock::time_point deadline) {
   }
   std::lock_guard<std::mutex> lock(readiness_->mu);
   readiness_->health.clear();
-  readiness_->metrics = nullptr;
+  readiness_->telemetry = nullptr;
 }
 
 }  // namespace facetune::server

@@ -26,8 +26,8 @@
 #include "absl/status/statusor.h"
 #include "core/util/limits.h"
 #include "server/facetune_service.h"
-#include "server/metrics.h"
 #include "server/model_repository.h"
+#include "server/telemetry.h"
 
 namespace facetune::server {
 
@@ -65,15 +65,15 @@ struct ServerOptions {
 class Server {
  public:
   // Builds and starts the server over `repository` (which must outlive
-  // it), reporting to `metrics` (null: none; used until Shutdown()), and hooks
-  // readiness and the model metrics to the repository's reloads.
+  // it), reporting to `telemetry` (null: none; used until Shutdown()), and
+  // hooks readiness and the model series to the repository's reloads.
   // InvalidArgument for inconsistent TLS options (a certificate without a
   // key or the reverse, a required client certificate without a CA; PEM
   // contents are checked by gRPC when it binds); Unavailable when a port
   // cannot be bound or the TLS material is rejected.
   static absl::StatusOr<std::unique_ptr<Server>> Start(
       ModelRepository* repository, const ServerOptions& options,
-      Metrics* metrics = nullptr);
+      Telemetry* telemetry = nullptr);
   ~Server();  // Shutdown() with no grace if still running
 
   int port() const { return port_; }

@@ -30,7 +30,7 @@ absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
   const auto start = std::chrono::steady_clock::now();
   absl::StatusOr<Positions> decoded = DecodeDracoPositionsWithTopology(
       mesh.draco(), m.model->template_mesh(), o);
-  call.metrics->CodecTime(CodecOp::kDecode, SecondsSince(start));
+  call.telemetry->CodecTime(CodecOp::kDecode, SecondsSince(start));
   if (!decoded.ok()) {
     return absl::InvalidArgumentError(
         absl::StrCat(field, ": ", decoded.status().message()));
@@ -261,7 +261,7 @@ absl::Status EncodeMeshes(const LoadedModel& m,
     mesh.positions = p;
     const auto start = std::chrono::steady_clock::now();
     absl::StatusOr<std::string> bytes = EncodeDraco(mesh, e);
-    call.metrics->CodecTime(CodecOp::kEncode, SecondsSince(start));
+    call.telemetry->CodecTime(CodecOp::kEncode, SecondsSince(start));
     if (!bytes.ok()) {
       return absl::InternalError(
           absl::StrCat("encoding an output mesh: ", bytes.status().message()));

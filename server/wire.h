@@ -22,16 +22,16 @@
 #include "core/mesh/draco_codec.h"
 #include "core/model/face_model.h"
 #include "facetune/v1/facetune.pb.h"
-#include "server/metrics.h"
 #include "server/model_repository.h"
+#include "server/telemetry.h"
 
 namespace facetune::server {
 
 double SecondsSince(std::chrono::steady_clock::time_point start);
 
-// One call's limits and what it decoded and encoded, for Metrics.
+// One call's limits and what it decoded and encoded, for Telemetry.
 struct CallContext {
-  Metrics* metrics;        // not owned, never null
+  Telemetry* telemetry;    // not owned, never null
   const char* rpc;         // method name, e.g. "Transfer"
   int64_t max_mesh_bytes;  // largest Draco mesh accepted
   int64_t bytes_in = 0;
@@ -45,7 +45,7 @@ auto TimedModelCall(CallContext& call, F&& model_call)
     -> decltype(model_call()) {
   const auto start = std::chrono::steady_clock::now();
   auto result = model_call();
-  call.metrics->ModelTime(call.rpc, SecondsSince(start));
+  call.telemetry->ModelTime(call.rpc, SecondsSince(start));
   return result;
 }
 

@@ -27,3 +27,9 @@ add_subdirectory(proto)
 add_subdirectory(deploy)
 add_subdirectory(server)
 add_subdirectory(python)
+
+# scripts/check-function-size.py (run by scripts/check-style.sh) on
+# generated code: what it counts and what it reports.
+add_test(NAME style.check_function_size
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_function_size_test.sh
+    ${PROJECT_SOURCE_DIR}/scripts/check-function-size.py)

@@ -20,7 +20,6 @@ target_include_directories(facetune_training PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_training
   PUBLIC facetune_nn facetune_data facetune_eval
   PRIVATE facetune_util absl::strings facetune_warnings)
-target_compile_options(facetune_training PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 add_library(facetune_train_command
   train_command.cc
@@ -31,10 +30,8 @@ target_link_libraries(facetune_train_command
   PUBLIC facetune_training facetune_model facetune_trainer_commands
   PRIVATE facetune_topology nlohmann_json::nlohmann_json facetune_util
           facetune_warnings)
-target_compile_options(facetune_train_command PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 add_executable(facetune-train main.cc)
 target_link_libraries(facetune-train PRIVATE facetune_trainer_commands
   facetune_train_command facetune_mesh CLI11::CLI11 facetune_warnings)
-target_compile_options(facetune-train PRIVATE -Wno-unused-parameter -Wno-pedantic)
 install(TARGETS facetune-train RUNTIME DESTINATION bin)

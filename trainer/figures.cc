@@ -25,19 +25,6 @@ Image Render(const Dataset& ds, const Positions& p,
   return RenderMesh(Mesh{p, ds.topology.triangles}, colors, opt);
 }
 
-// Stacks the sheet and a centred colour bar.
-Image WithColorBar(const Image& sheet, float max_mm) {
-  ColorBarOptions bar_opt;
-  bar_opt.width = std::min(sheet.width, 512);
-  bar_opt.max_value = max_mm;
-  const Image bar = ColorBar(bar_opt);
-  Image out =
-      MakeImage(sheet.width, sheet.height + bar.height, Rgb{255, 255, 255});
-  Blit(sheet, 0, 0, &out);
-  Blit(bar, (sheet.width - bar.width) / 2, sheet.height, &out);
-  return out;
-}
-
 }  // namespace
 
 absl::Status WriteExpressionContactSheet(const Dataset& ds, int subject,

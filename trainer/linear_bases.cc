@@ -6,6 +6,8 @@
 #include <cmath>
 #include <vector>
 
+#include "core/nn/face_normalization.h"
+
 namespace facetune::trainer {
 namespace {
 
@@ -26,8 +28,8 @@ torch::Tensor Modes(const torch::Tensor& x, int64_t k, bool centre) {
 std::pair<torch::Tensor, torch::Tensor> LinearBases(
     const TrainingData& data, const TrainOptions& options) {
   torch::NoGradGuard ng;
-  const torch::Tensor all =
-      ((data.positions - data.mean) / data.std).flatten(1);  // [N, 3V]
+  const torch::Tensor all = NormalizeFaces(data.positions, data.mean, data.std)
+                                .flatten(1);  // [N, 3V]
   // Identities: each subject's neutral when the data has them, else all.
   const torch::Tensor neutral = data.pair_index.select(1, 0);  // [S]
   const bool has_neutral =

@@ -13,6 +13,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/nn/face_normalization.h"
 #include "core/util/file.h"
 #include "core/util/status_macros.h"
 #include "trainer/linear_bases.h"
@@ -182,10 +183,10 @@ absl::StatusOr<std::unique_ptr<Trainer>> Trainer::Create(TrainingData data,
 }
 
 torch::Tensor Trainer::Normalize(const torch::Tensor& mm) const {
-  return (mm - data_.mean) / data_.std;
+  return NormalizeFaces(mm, data_.mean, data_.std);
 }
 torch::Tensor Trainer::Denormalize(const torch::Tensor& n) const {
-  return n * data_.std + data_.mean;
+  return DenormalizeFaces(n, data_.mean, data_.std);
 }
 
 void Trainer::ScheduleLearningRate() {

@@ -22,24 +22,24 @@ namespace facetune {
 
 // FaceScape's 20 expressions, in its file order (file k is 1-based: k_name).
 inline constexpr std::array<std::string_view, 20> kFaceScapeExpressions = {
-    "neutral",       "smile",       "mouth_stretch", "anger",
-    "jaw_left",      "jaw_right",   "jaw_forward",   "mouth_left",
-    "mouth_right",   "dimpler",     "chin_raiser",   "lip_puckerer",
-    "lip_funneler",  "sadness",     "lip_roll",      "grin",
-    "cheek_blowing", "eye_closed",  "brow_raiser",   "brow_lower"};
+    "neutral",       "smile",      "mouth_stretch", "anger",
+    "jaw_left",      "jaw_right",  "jaw_forward",   "mouth_left",
+    "mouth_right",   "dimpler",    "chin_raiser",   "lip_puckerer",
+    "lip_funneler",  "sadness",    "lip_roll",      "grin",
+    "cheek_blowing", "eye_closed", "brow_raiser",   "brow_lower"};
 
 struct FaceSample {
-  int subject = 0;       // index into Dataset::subjects
-  int expression = 0;    // index into Dataset::expressions; 0 is neutral
-  int frame = -1;        // source frame number (CoMA); -1 when not a sequence
-  Positions positions;   // [V, 3] float32, mm
+  int subject = 0;      // index into Dataset::subjects
+  int expression = 0;   // index into Dataset::expressions; 0 is neutral
+  int frame = -1;       // source frame number (CoMA); -1 when not a sequence
+  Positions positions;  // [V, 3] float32, mm
 };
 
 struct Dataset {
   Mesh topology;                         // triangles; positions of 1st sample
   std::vector<std::string> subjects;     // subject ids, sorted
   std::vector<std::string> expressions;  // class names; [0] == "neutral"
-  std::vector<FaceSample> samples;       // sorted by (subject, expression, frame)
+  std::vector<FaceSample> samples;  // sorted by (subject, expression, frame)
 
   // Index of the first sample of (subject, expression), or -1.
   int Find(int subject, int expression) const;
@@ -54,8 +54,8 @@ struct FaceScapeOptions {
   // When set, every mesh must have this topology; otherwise the first mesh
   // read defines it.
   const Mesh* topology = nullptr;
-  int threads = 2;               // reader threads
-  WarningCallback warn;          // default: print to stderr
+  int threads = 2;       // reader threads
+  WarningCallback warn;  // default: print to stderr
 };
 
 // Reads <root>/<subject>/models_reg/<k>_<expression>.obj for the 20 FaceScape

@@ -1,18 +1,17 @@
 #include "core/data/ict_synth.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <random>
 #include <set>
 
-#include <Eigen/Geometry>
-#include <nlohmann/json.hpp>
-
-#include "absl/strings/str_cat.h"
 #include "absl/strings/match.h"
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/mesh/mesh_io.h"
 #include "core/mesh/validate.h"
@@ -30,7 +29,8 @@ constexpr int kChinLandmark = 8;
 constexpr int kSubnasaleLandmark = 33;
 
 // Area-weighted vertex normals, [V] unit vectors.
-std::vector<Eigen::Vector3d> VertexNormals(const Positions& p, const Triangles& t) {
+std::vector<Eigen::Vector3d> VertexNormals(const Positions& p,
+                                           const Triangles& t) {
   std::vector<Eigen::Vector3d> n(static_cast<size_t>(p.rows()),
                                  Eigen::Vector3d::Zero());
   for (int64_t f = 0; f < t.rows(); ++f) {
@@ -61,13 +61,13 @@ void SmoothNormals(const std::vector<std::vector<int>>& nb, int iterations,
   }
 }
 
-Eigen::Matrix3d RotateOnto(const Eigen::Vector3d& from, const Eigen::Vector3d& to,
-                           double gain, double max_angle) {
+Eigen::Matrix3d RotateOnto(const Eigen::Vector3d& from,
+                           const Eigen::Vector3d& to, double gain,
+                           double max_angle) {
   const Eigen::Vector3d axis = from.cross(to);
   const double s = axis.norm();
   if (s < 1e-12) return Eigen::Matrix3d::Identity();
-  const double angle =
-      std::min(max_angle, gain * std::atan2(s, from.dot(to)));
+  const double angle = std::min(max_angle, gain * std::atan2(s, from.dot(to)));
   return Eigen::AngleAxisd(angle, axis / s).toRotationMatrix();
 }
 
@@ -99,8 +99,10 @@ absl::StatusOr<IctModel> LoadIctModel(const std::string& dir, int threads) {
               [&](int64_t i) { meshes[i] = ReadMesh(paths[i]); });
   for (size_t i = 0; i < paths.size(); ++i) {
     if (!meshes[i].ok()) return meshes[i].status();
-    if (absl::Status s = CheckSameTopology(*meshes[i], model.neutral); !s.ok()) {
-      return absl::InvalidArgumentError(absl::StrCat(paths[i], ": ", s.message()));
+    if (absl::Status s = CheckSameTopology(*meshes[i], model.neutral);
+        !s.ok()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(paths[i], ": ", s.message()));
     }
     Positions offset = meshes[i]->positions - model.neutral.positions;
     if (i < kIdentityModes) {
@@ -117,9 +119,9 @@ absl::StatusOr<IctModel> LoadIctModel(const std::string& dir, int threads) {
     model.landmarks.push_back(std::stoi(line));
   }
   if (model.landmarks.size() != 68) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        dir, "/landmarks68.txt: expected 68 indices, read ",
-        model.landmarks.size()));
+    return absl::InvalidArgumentError(
+        absl::StrCat(dir, "/landmarks68.txt: expected 68 indices, read ",
+                     model.landmarks.size()));
   }
   return model;
 }
@@ -127,14 +129,22 @@ absl::StatusOr<IctModel> LoadIctModel(const std::string& dir, int threads) {
 std::vector<ExpressionRecipe> FaceScapeRecipes() {
   return {
       {"neutral", {}},
-      {"smile", {{"mouthSmile_L", 1}, {"mouthSmile_R", 1},
-                 {"cheekSquint_L", 0.5f}, {"cheekSquint_R", 0.5f}}},
-      {"mouth_stretch", {{"jawOpen", 0.6f}, {"mouthStretch_L", 1},
-                         {"mouthStretch_R", 1}}},
-      {"anger", {{"browDown_L", 1}, {"browDown_R", 1}, {"noseSneer_L", 0.7f},
-                 {"noseSneer_R", 0.7f}, {"mouthPress_L", 0.6f},
-                 {"mouthPress_R", 0.6f}, {"eyeSquint_L", 0.5f},
-                 {"eyeSquint_R", 0.5f}}},
+      {"smile",
+       {{"mouthSmile_L", 1},
+        {"mouthSmile_R", 1},
+        {"cheekSquint_L", 0.5f},
+        {"cheekSquint_R", 0.5f}}},
+      {"mouth_stretch",
+       {{"jawOpen", 0.6f}, {"mouthStretch_L", 1}, {"mouthStretch_R", 1}}},
+      {"anger",
+       {{"browDown_L", 1},
+        {"browDown_R", 1},
+        {"noseSneer_L", 0.7f},
+        {"noseSneer_R", 0.7f},
+        {"mouthPress_L", 0.6f},
+        {"mouthPress_R", 0.6f},
+        {"eyeSquint_L", 0.5f},
+        {"eyeSquint_R", 0.5f}}},
       {"jaw_left", {{"jawLeft", 1}, {"jawOpen", 0.1f}}},
       {"jaw_right", {{"jawRight", 1}, {"jawOpen", 0.1f}}},
       {"jaw_forward", {{"jawForward", 1}}},
@@ -144,23 +154,57 @@ std::vector<ExpressionRecipe> FaceScapeRecipes() {
       {"chin_raiser", {{"mouthShrugLower", 1}, {"mouthShrugUpper", 0.6f}}},
       {"lip_puckerer", {{"mouthPucker", 1}}},
       {"lip_funneler", {{"mouthFunnel", 1}, {"jawOpen", 0.2f}}},
-      {"sadness", {{"mouthFrown_L", 1}, {"mouthFrown_R", 1},
-                   {"browInnerUp_L", 1}, {"browInnerUp_R", 1},
-                   {"mouthLowerDown_L", 0.3f}, {"mouthLowerDown_R", 0.3f}}},
+      {"sadness",
+       {{"mouthFrown_L", 1},
+        {"mouthFrown_R", 1},
+        {"browInnerUp_L", 1},
+        {"browInnerUp_R", 1},
+        {"mouthLowerDown_L", 0.3f},
+        {"mouthLowerDown_R", 0.3f}}},
       {"lip_roll", {{"mouthRollLower", 1}, {"mouthRollUpper", 1}}},
-      {"grin", {{"mouthSmile_L", 1}, {"mouthSmile_R", 1},
-                {"mouthUpperUp_L", 0.7f}, {"mouthUpperUp_R", 0.7f},
-                {"mouthLowerDown_L", 0.7f}, {"mouthLowerDown_R", 0.7f},
-                {"jawOpen", 0.25f}}},
+      {"grin",
+       {{"mouthSmile_L", 1},
+        {"mouthSmile_R", 1},
+        {"mouthUpperUp_L", 0.7f},
+        {"mouthUpperUp_R", 0.7f},
+        {"mouthLowerDown_L", 0.7f},
+        {"mouthLowerDown_R", 0.7f},
+        {"jawOpen", 0.25f}}},
       {"cheek_blowing", {{"cheekPuff_L", 1}, {"cheekPuff_R", 1}}},
       {"eye_closed", {{"eyeBlink_L", 1}, {"eyeBlink_R", 1}}},
-      {"brow_raiser", {{"browInnerUp_L", 1}, {"browInnerUp_R", 1},
-                       {"browOuterUp_L", 1}, {"browOuterUp_R", 1},
-                       {"eyeWide_L", 0.4f}, {"eyeWide_R", 0.4f}}},
-      {"brow_lower", {{"browDown_L", 1}, {"browDown_R", 1},
-                      {"eyeSquint_L", 0.3f}, {"eyeSquint_R", 0.3f}}},
+      {"brow_raiser",
+       {{"browInnerUp_L", 1},
+        {"browInnerUp_R", 1},
+        {"browOuterUp_L", 1},
+        {"browOuterUp_R", 1},
+        {"eyeWide_L", 0.4f},
+        {"eyeWide_R", 0.4f}}},
+      {"brow_lower",
+       {{"browDown_L", 1},
+        {"browDown_R", 1},
+        {"eyeSquint_L", 0.3f},
+        {"eyeSquint_R", 0.3f}}},
   };
 }
+
+namespace {
+
+// Each vertex's neighbours along the mesh's edges, in increasing order.
+std::vector<std::vector<int>> VertexNeighbours(const Mesh& m) {
+  std::vector<std::set<int>> ring(static_cast<size_t>(m.num_vertices()));
+  for (int64_t f = 0; f < m.num_faces(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      ring[m.triangles(f, k)].insert(m.triangles(f, (k + 1) % 3));
+      ring[m.triangles(f, k)].insert(m.triangles(f, (k + 2) % 3));
+    }
+  }
+  std::vector<std::vector<int>> out;
+  out.reserve(ring.size());
+  for (const auto& r : ring) out.emplace_back(r.begin(), r.end());
+  return out;
+}
+
+}  // namespace
 
 absl::StatusOr<IctSynth> IctSynth::Create(IctModel model,
                                           const SynthOptions& options) {
@@ -179,7 +223,8 @@ absl::StatusOr<IctSynth> IctSynth::Create(IctModel model,
   }
   const auto jaw_it = index.find("jawOpen");
   if (jaw_it == index.end()) {
-    return absl::InvalidArgumentError("the ICT model has no jawOpen blendshape");
+    return absl::InvalidArgumentError(
+        "the ICT model has no jawOpen blendshape");
   }
   for (const ExpressionRecipe& r : s.recipes_) {
     std::vector<Term> terms;
@@ -187,15 +232,16 @@ absl::StatusOr<IctSynth> IctSynth::Create(IctModel model,
     for (const auto& [name, w] : r.terms) {
       const auto it = index.find(name);
       if (it == index.end()) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "recipe ", r.name, " uses unknown blendshape ", name));
+        return absl::InvalidArgumentError(
+            absl::StrCat("recipe ", r.name, " uses unknown blendshape ", name));
       }
       if (name == "jawOpen") {
         jaw += w;
         continue;
       }
-      const int side = absl::EndsWith(name, "_L") ? -1
-                       : absl::EndsWith(name, "_R") ? 1 : 0;
+      const int side = absl::EndsWith(name, "_L")   ? -1
+                       : absl::EndsWith(name, "_R") ? 1
+                                                    : 0;
       terms.push_back({it->second, w, side});
     }
     s.terms_.push_back(std::move(terms));
@@ -203,14 +249,7 @@ absl::StatusOr<IctSynth> IctSynth::Create(IctModel model,
   }
   const Mesh& n = model.neutral;
   const int64_t num_v = n.num_vertices();
-  std::vector<std::set<int>> ring(static_cast<size_t>(num_v));
-  for (int64_t f = 0; f < n.num_faces(); ++f) {
-    for (int k = 0; k < 3; ++k) {
-      ring[n.triangles(f, k)].insert(n.triangles(f, (k + 1) % 3));
-      ring[n.triangles(f, k)].insert(n.triangles(f, (k + 2) % 3));
-    }
-  }
-  for (auto& r : ring) s.neighbours_.emplace_back(r.begin(), r.end());
+  s.neighbours_ = VertexNeighbours(n);
   // Jaw: mask from ICT's jawOpen, pivot behind the face at subnasale height.
   const Positions& jaw = model.blendshapes[jaw_it->second];
   const Eigen::VectorXf jaw_len = jaw.rowwise().norm();
@@ -222,16 +261,20 @@ absl::StatusOr<IctSynth> IctSynth::Create(IctModel model,
   if (sub < 0 || chin < 0) {
     return absl::InvalidArgumentError("ICT landmarks 8 and 33 are needed");
   }
-  s.pivot_ = Eigen::Vector3d(0, n.positions(sub, 1), n.positions.col(2).minCoeff());
+  s.pivot_ =
+      Eigen::Vector3d(0, n.positions(sub, 1), n.positions.col(2).minCoeff());
   const Eigen::Vector3d chin_p = n.positions.row(chin).cast<double>();
   s.theta_max_ = jaw_len[chin] / (chin_p - s.pivot_).norm();
   // Opening rotates the chin down: pick the sign that matches ICT's jawOpen.
-  const Eigen::Vector3d target = chin_p + jaw.row(chin).cast<double>().transpose();
+  const Eigen::Vector3d target =
+      chin_p + jaw.row(chin).cast<double>().transpose();
   const auto rotated = [&](double theta) {
-    return Eigen::Vector3d(s.pivot_ + Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitX()) *
-                                          (chin_p - s.pivot_));
+    return Eigen::Vector3d(s.pivot_ +
+                           Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitX()) *
+                               (chin_p - s.pivot_));
   };
-  if ((rotated(-s.theta_max_) - target).norm() < (rotated(s.theta_max_) - target).norm()) {
+  if ((rotated(-s.theta_max_) - target).norm() <
+      (rotated(s.theta_max_) - target).norm()) {
     s.theta_max_ = -s.theta_max_;
   }
   std::mt19937_64 rng(options.seed ^ 0x6a09e667f3bcc909ull);
@@ -273,7 +316,8 @@ Positions IctSynth::Expression(const SubjectParams& shape,
                                int expression) const {
   const Positions x = Identity(shape);
   const std::vector<Term>& terms = terms_[expression];
-  const float jaw_w = jaw_weight_[expression] * static_cast<float>(style.intensity);
+  const float jaw_w =
+      jaw_weight_[expression] * static_cast<float>(style.intensity);
   if (terms.empty() && jaw_w == 0) return x;
   const Positions& n = model_.neutral.positions;
   const int64_t num_v = n.rows();
@@ -281,8 +325,9 @@ Positions IctSynth::Expression(const SubjectParams& shape,
   Eigen::MatrixXd d = Eigen::MatrixXd::Zero(num_v, 3);
   for (const Term& t : terms) {
     const double w = t.weight * style.intensity *
-                     (1.0 + (t.side < 0 ? style.asymmetry
-                                        : t.side > 0 ? -style.asymmetry : 0.0));
+                     (1.0 + (t.side < 0   ? style.asymmetry
+                             : t.side > 0 ? -style.asymmetry
+                                          : 0.0));
     d += w * model_.blendshapes[t.blendshape].cast<double>();
   }
   // Morphology: local size ratio (smoothed) and normal rotation.
@@ -317,7 +362,8 @@ Positions IctSynth::Expression(const SubjectParams& shape,
     Eigen::Vector3d p = x.row(v).cast<double>();
     if (jaw_w != 0) {
       const double theta = jaw_w * theta_max_ * jaw_mask_[v];
-      p = pivot + Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitX()) * (p - pivot);
+      p = pivot +
+          Eigen::AngleAxisd(theta, Eigen::Vector3d::UnitX()) * (p - pivot);
     }
     const double s = std::clamp(
         std::pow(std::max(1e-3, 1.0 + options_.scale_gain * (r[v] - 1.0)),
@@ -341,7 +387,8 @@ absl::StatusOr<Dataset> GenerateIctCoupled(const IctSynth& synth,
   }
   Dataset ds;
   ds.topology = synth.model().neutral;
-  for (const ExpressionRecipe& r : synth.recipes()) ds.expressions.push_back(r.name);
+  for (const ExpressionRecipe& r : synth.recipes())
+    ds.expressions.push_back(r.name);
   const int num_e = static_cast<int>(synth.recipes().size());
   std::vector<SubjectParams> params(static_cast<size_t>(opt.subjects));
   for (int i = 0; i < opt.subjects; ++i) {
@@ -350,20 +397,24 @@ absl::StatusOr<Dataset> GenerateIctCoupled(const IctSynth& synth,
   }
   ds.samples.resize(static_cast<size_t>(opt.subjects) * num_e);
   std::vector<absl::Status> status(ds.samples.size());
-  ParallelFor(static_cast<int64_t>(ds.samples.size()), opt.threads, [&](int64_t i) {
-    const int subject = static_cast<int>(i / num_e);
-    const int e = static_cast<int>(i % num_e);
-    FaceSample& s = ds.samples[i];
-    s.subject = subject;
-    s.expression = e;
-    s.positions = synth.Expression(params[subject], params[subject], e);
-    const fs::path dir = fs::path(out_dir) / ds.subjects[subject] / "models_reg";
-    std::error_code dir_ec;
-    fs::create_directories(dir, dir_ec);
-    Mesh m{s.positions, ds.topology.triangles};
-    status[i] = WriteMesh(
-        (dir / absl::StrCat(e + 1, "_", ds.expressions[e], ".obj")).string(), m);
-  });
+  ParallelFor(
+      static_cast<int64_t>(ds.samples.size()), opt.threads, [&](int64_t i) {
+        const int subject = static_cast<int>(i / num_e);
+        const int e = static_cast<int>(i % num_e);
+        FaceSample& s = ds.samples[i];
+        s.subject = subject;
+        s.expression = e;
+        s.positions = synth.Expression(params[subject], params[subject], e);
+        const fs::path dir =
+            fs::path(out_dir) / ds.subjects[subject] / "models_reg";
+        std::error_code dir_ec;
+        fs::create_directories(dir, dir_ec);
+        Mesh m{s.positions, ds.topology.triangles};
+        status[i] = WriteMesh(
+            (dir / absl::StrCat(e + 1, "_", ds.expressions[e], ".obj"))
+                .string(),
+            m);
+      });
   for (const absl::Status& s : status) RETURN_IF_ERROR(s);
 
   nlohmann::json meta;
@@ -394,9 +445,11 @@ absl::StatusOr<Dataset> GenerateIctCoupled(const IctSynth& synth,
          {"identity", p.identity},
          {"intensity", p.intensity},
          {"asymmetry", p.asymmetry},
-         {"pivot_shift_mm", {p.pivot_shift.x(), p.pivot_shift.y(), p.pivot_shift.z()}}});
+         {"pivot_shift_mm",
+          {p.pivot_shift.x(), p.pivot_shift.y(), p.pivot_shift.z()}}});
   }
-  RETURN_IF_ERROR(WriteFileAtomically(out_dir + "/metadata.json", meta.dump(1)));
+  RETURN_IF_ERROR(
+      WriteFileAtomically(out_dir + "/metadata.json", meta.dump(1)));
   return ds;
 }
 

@@ -22,12 +22,11 @@
 #ifndef FACETUNE_CORE_DATA_ICT_SYNTH_H_
 #define FACETUNE_CORE_DATA_ICT_SYNTH_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <string>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "absl/status/statusor.h"
 #include "core/data/dataset.h"
@@ -37,11 +36,11 @@ namespace facetune {
 
 // The ICT-FaceKit model as shipped in ../shared/data/ict-face.
 struct IctModel {
-  Mesh neutral;                            // template N: 6,706 vertices, mm
-  std::vector<Positions> identity_modes;   // 100 x [V, 3]: +1 sd offsets D_i
+  Mesh neutral;                               // template N: 6,706 vertices, mm
+  std::vector<Positions> identity_modes;      // 100 x [V, 3]: +1 sd offsets D_i
   std::vector<std::string> blendshape_names;  // 53 ARKit-style names
-  std::vector<Positions> blendshapes;      // 53 x [V, 3] offsets E_k
-  std::vector<int> landmarks;              // 68 vertex indices, -1 if absent
+  std::vector<Positions> blendshapes;         // 53 x [V, 3] offsets E_k
+  std::vector<int> landmarks;                 // 68 vertex indices, -1 if absent
 };
 
 // Reads neutral.obj, identity/identityNNN.obj, expression/*.obj and
@@ -59,27 +58,27 @@ std::vector<ExpressionRecipe> FaceScapeRecipes();
 struct SynthOptions {
   int subjects = 330;
   uint64_t seed = 1;
-  double identity_sigma = 1.0;     // sd of identity coefficients, in mode sds
+  double identity_sigma = 1.0;  // sd of identity coefficients, in mode sds
   // Identity-dependent expression model.
-  double scale_gain = 4.0;         // g_s: amplifies local size differences
-  double scale_exponent = 1.5;     // p: nonlinear size law
-  double rotation_gain = 2.0;      // g_r: amplifies normal rotation angles
-  int smoothing_iterations = 10;   // neighbour averaging of ratio and normals
-  double min_scale = 0.5;          // clamp of the size factor s
+  double scale_gain = 4.0;        // g_s: amplifies local size differences
+  double scale_exponent = 1.5;    // p: nonlinear size law
+  double rotation_gain = 2.0;     // g_r: amplifies normal rotation angles
+  int smoothing_iterations = 10;  // neighbour averaging of ratio and normals
+  double min_scale = 0.5;         // clamp of the size factor s
   double max_scale = 2.0;
   double max_rotation_deg = 25.0;  // cap of the amplified normal rotation
-  double pivot_shift_mm = 8.0;     // sd of the identity-specific jaw pivot shift
+  double pivot_shift_mm = 8.0;  // sd of the identity-specific jaw pivot shift
   // Per-subject style: the part no transfer method can know (the floor).
-  double intensity_sigma = 0.08;   // log-normal sd of expression intensity
-  double asymmetry_sigma = 0.05;   // sd of left/right weight asymmetry
+  double intensity_sigma = 0.08;  // log-normal sd of expression intensity
+  double asymmetry_sigma = 0.05;  // sd of left/right weight asymmetry
   int threads = 2;
 };
 
 // Everything that defines one synthetic subject.
 struct SubjectParams {
-  std::vector<double> identity;   // [100] coefficients a_c
-  double intensity = 1.0;         // multiplies every expression weight
-  double asymmetry = 0.0;         // _L weights * (1 + a), _R * (1 - a)
+  std::vector<double> identity;  // [100] coefficients a_c
+  double intensity = 1.0;        // multiplies every expression weight
+  double asymmetry = 0.0;        // _L weights * (1 + a), _R * (1 - a)
   Eigen::Vector3d pivot_shift = Eigen::Vector3d::Zero();  // mm
 };
 
@@ -114,11 +113,11 @@ class IctSynth {
     int side;  // -1 left (_L), +1 right (_R), 0 none
   };
   std::vector<std::vector<Term>> terms_;
-  std::vector<float> jaw_weight_;          // per recipe, jawOpen weight
+  std::vector<float> jaw_weight_;             // per recipe, jawOpen weight
   std::vector<std::vector<int>> neighbours_;  // 1-ring per vertex
-  std::vector<float> jaw_mask_;            // [V] in [0, 1]
-  Eigen::Vector3d pivot_;                  // template jaw pivot, mm
-  double theta_max_ = 0;                   // radians at jawOpen weight 1
+  std::vector<float> jaw_mask_;               // [V] in [0, 1]
+  Eigen::Vector3d pivot_;                     // template jaw pivot, mm
+  double theta_max_ = 0;                      // radians at jawOpen weight 1
   std::vector<Eigen::Vector3d> pivot_basis_;  // [10] mm per identity coeff
 };
 

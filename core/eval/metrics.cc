@@ -77,9 +77,9 @@ absl::StatusOr<ErrorSummary> EvaluateTransfer(
     const int sn = dataset.Find(t.style_subject, 0);
     const int ss = dataset.Find(t.style_subject, t.expression);
     if (cn < 0 || cs < 0 || sn < 0 || ss < 0) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "triplet (", t.content_subject, ", ", t.style_subject, ", ",
-          t.expression, ") refers to missing samples"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("triplet (", t.content_subject, ", ", t.style_subject,
+                       ", ", t.expression, ") refers to missing samples"));
     }
     TransferInputs in{
         &dataset.samples[cn].positions, &dataset.samples[ss].positions,
@@ -149,7 +149,8 @@ absl::StatusOr<double> EvaluateIdentityDecomposition(
     std::vector<Positions> y;
     for (int i : idx) {
       ASSIGN_OR_RETURN(Positions out, decompose(dataset.samples[i]));
-      RETURN_IF_ERROR(CheckShape(out, dataset.samples[i].positions, "decomposition"));
+      RETURN_IF_ERROR(
+          CheckShape(out, dataset.samples[i].positions, "decomposition"));
       y.push_back(std::move(out));
     }
     Eigen::MatrixXd mean = Eigen::MatrixXd::Zero(y[0].rows(), 3);
@@ -204,14 +205,16 @@ absl::StatusOr<MeshFn> ClassMeanOffsetNeutralizer(
   });
 }
 
-ErrorSummary Restrict(const ErrorSummary& summary, const std::vector<int>& classes) {
+ErrorSummary Restrict(const ErrorSummary& summary,
+                      const std::vector<int>& classes) {
   ErrorSummary out;
   double sum = 0;
   int n = 0;
   for (int c : classes) {
     const auto m = summary.per_expression.find(c);
     const auto k = summary.count.find(c);
-    if (m == summary.per_expression.end() || k == summary.count.end() || k->second == 0) {
+    if (m == summary.per_expression.end() || k == summary.count.end() ||
+        k->second == 0) {
       continue;
     }
     out.per_expression[c] = m->second;

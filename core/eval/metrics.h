@@ -58,15 +58,16 @@ std::vector<Triplet> SampleTriplets(const Dataset& dataset,
 
 // Mean and per-expression errors of one method.
 struct ErrorSummary {
-  double overall = 0;                         // mean over all queries, mm
-  std::map<int, double> per_expression;       // class index -> mean, mm
-  std::map<int, int> count;                   // class index -> queries
+  double overall = 0;                    // mean over all queries, mm
+  std::map<int, double> per_expression;  // class index -> mean, mm
+  std::map<int, int> count;              // class index -> queries
 };
 
 // The summary restricted to `classes` (e.g. expressions held out of
 // training): overall is the query-weighted mean over them; classes without
 // queries are skipped. Empty (overall 0, no classes) when none has queries.
-ErrorSummary Restrict(const ErrorSummary& summary, const std::vector<int>& classes);
+ErrorSummary Restrict(const ErrorSummary& summary,
+                      const std::vector<int>& classes);
 
 // Eq. 14: E_transfer = mean over triplets of AVD(T(x_{c,n}, x_{c',s},
 // x_{c',n}), x_{c,s}). With `still_part`, also where the error lies: the
@@ -79,10 +80,11 @@ absl::StatusOr<ErrorSummary> EvaluateTransfer(
     const TransferFn& transfer, ErrorSummary* still_part = nullptr);
 
 // Eq. 11: E_rec = mean over samples of AVD(R(x), x), R a reconstruction.
-using MeshFn = std::function<absl::StatusOr<Positions>(const FaceSample& sample)>;
-absl::StatusOr<ErrorSummary> EvaluateReconstruction(const Dataset& dataset,
-                                                    const std::vector<int>& subjects,
-                                                    const MeshFn& reconstruct);
+using MeshFn =
+    std::function<absl::StatusOr<Positions>(const FaceSample& sample)>;
+absl::StatusOr<ErrorSummary> EvaluateReconstruction(
+    const Dataset& dataset, const std::vector<int>& subjects,
+    const MeshFn& reconstruct);
 
 // Eq. 13: E_neu = mean over non-neutral samples of AVD(N(x_{c,s}), x_{c,n}),
 // N a neutralizer.

@@ -38,9 +38,10 @@ void Table(std::string* md, const std::vector<std::string>& expressions,
     absl::StrAppend(md, "| ", expressions[e], " |");
     for (const ErrorSummary* s : cols) {
       const auto it = s->per_expression.find(e);
-      absl::StrAppend(md, " ",
-                      Cell(*s, e, it != s->per_expression.end() && it->second == best),
-                      " |");
+      absl::StrAppend(
+          md, " ",
+          Cell(*s, e, it != s->per_expression.end() && it->second == best),
+          " |");
     }
     absl::StrAppend(md, "\n");
   }
@@ -49,7 +50,8 @@ void Table(std::string* md, const std::vector<std::string>& expressions,
   for (const ErrorSummary* s : cols) best = std::min(best, s->overall);
   for (const ErrorSummary* s : cols) {
     const std::string v = absl::StrFormat("%.3f", s->overall);
-    absl::StrAppend(md, " ", s->overall == best ? absl::StrCat("**", v, "**") : v, " |");
+    absl::StrAppend(md, " ",
+                    s->overall == best ? absl::StrCat("**", v, "**") : v, " |");
   }
   absl::StrAppend(md, "\n");
 }
@@ -72,12 +74,34 @@ absl::Status ScoreNeutralizer(const Dataset& dataset,
                               const MeshFn& neutralize, MethodReport* report) {
   ASSIGN_OR_RETURN(report->neutralization,
                    EvaluateNeutralization(dataset, subjects, neutralize));
-  ASSIGN_OR_RETURN(report->id_decomp,
-                   EvaluateIdentityDecomposition(dataset, subjects, neutralize));
+  ASSIGN_OR_RETURN(report->id_decomp, EvaluateIdentityDecomposition(
+                                          dataset, subjects, neutralize));
   report->has_neutralization = true;
   report->has_id_decomp = true;
   return absl::OkStatus();
 }
+
+namespace {
+
+// A table of the methods that have the summary `has` says they have, under
+// `heading`; nothing when none has it.
+void AppendSection(std::string* md, const std::vector<std::string>& expressions,
+                   const std::vector<MethodReport>& methods,
+                   const std::string& heading, bool MethodReport::*has,
+                   ErrorSummary MethodReport::*summary) {
+  std::vector<const ErrorSummary*> cols;
+  std::vector<std::string> names;
+  for (const MethodReport& m : methods) {
+    if (!(m.*has)) continue;
+    cols.push_back(&(m.*summary));
+    names.push_back(m.name);
+  }
+  if (cols.empty()) return;
+  absl::StrAppend(md, heading);
+  Table(md, expressions, cols, names);
+}
+
+}  // namespace
 
 std::string ReportMarkdown(const std::vector<std::string>& expressions,
                            const std::vector<MethodReport>& methods,
@@ -86,7 +110,8 @@ std::string ReportMarkdown(const std::vector<std::string>& expressions,
   absl::StrAppend(&md, "- dataset: `", context.dataset, "`\n");
   absl::StrAppend(&md, "- held-out subjects: ", context.test_subjects,
                   "; transfer triplets: ", context.triplets, "\n");
-  for (const auto& [k, v] : context.extra) absl::StrAppend(&md, "- ", k, ": ", v, "\n");
+  for (const auto& [k, v] : context.extra)
+    absl::StrAppend(&md, "- ", k, ": ", v, "\n");
   if (!context.command.empty()) {
     absl::StrAppend(&md, "- command: `", context.command, "`\n");
   }
@@ -101,63 +126,39 @@ std::string ReportMarkdown(const std::vector<std::string>& expressions,
   if (methods.size() >= 2) {
     absl::StrAppend(&md, "\nRatios of overall E_transfer:");
     for (size_t i = 1; i < methods.size(); ++i) {
-      absl::StrAppend(&md, absl::StrFormat(
-                               " %s / %s = %.3f;", methods[0].name, methods[i].name,
-                               methods[0].transfer.overall / methods[i].transfer.overall));
+      absl::StrAppend(
+          &md, absl::StrFormat(
+                   " %s / %s = %.3f;", methods[0].name, methods[i].name,
+                   methods[0].transfer.overall / methods[i].transfer.overall));
     }
     absl::StrAppend(&md, "\n");
   }
-  cols.clear();
-  names.clear();
-  for (const MethodReport& m : methods) {
-    if (m.has_transfer_still) {
-      cols.push_back(&m.transfer_still);
-      names.push_back(m.name);
-    }
-  }
-  if (!cols.empty()) {
-    absl::StrAppend(
-        &md, absl::StrFormat(
-                 "\n## Where the E_transfer error lies: its part on the "
-                 "vertices the true expression leaves still (moved < %.1f mm; "
-                 "mm, per vertex of the whole face)\n\n",
-                 kStillMm));
-    Table(&md, expressions, cols, names);
-  }
-  cols.clear();
-  names.clear();
-  for (const MethodReport& m : methods) {
-    if (m.has_neutralization) {
-      cols.push_back(&m.neutralization);
-      names.push_back(m.name);
-    }
-  }
-  if (!cols.empty()) {
-    absl::StrAppend(&md, "\n## E_neu (mm)\n\n");
-    Table(&md, expressions, cols, names);
-  }
+  AppendSection(
+      &md, expressions, methods,
+      absl::StrFormat("\n## Where the E_transfer error lies: its part on the "
+                      "vertices the true expression leaves still (moved < %.1f "
+                      "mm; mm, per vertex of the whole face)\n\n",
+                      kStillMm),
+      &MethodReport::has_transfer_still, &MethodReport::transfer_still);
+  AppendSection(&md, expressions, methods, "\n## E_neu (mm)\n\n",
+                &MethodReport::has_neutralization,
+                &MethodReport::neutralization);
   bool any_id = false;
   for (const MethodReport& m : methods) any_id |= m.has_id_decomp;
   if (any_id) {
-    absl::StrAppend(&md, "\n## E_id_decomp (mm)\n\n| method | E_id_decomp |\n| --- | ---: |\n");
+    absl::StrAppend(
+        &md,
+        "\n## E_id_decomp (mm)\n\n| method | E_id_decomp |\n| --- | ---: |\n");
     for (const MethodReport& m : methods) {
       if (m.has_id_decomp) {
-        absl::StrAppend(&md, absl::StrFormat("| %s | %.3f |\n", m.name, m.id_decomp));
+        absl::StrAppend(
+            &md, absl::StrFormat("| %s | %.3f |\n", m.name, m.id_decomp));
       }
     }
   }
-  cols.clear();
-  names.clear();
-  for (const MethodReport& m : methods) {
-    if (m.has_reconstruction) {
-      cols.push_back(&m.reconstruction);
-      names.push_back(m.name);
-    }
-  }
-  if (!cols.empty()) {
-    absl::StrAppend(&md, "\n## E_rec (mm)\n\n");
-    Table(&md, expressions, cols, names);
-  }
+  AppendSection(&md, expressions, methods, "\n## E_rec (mm)\n\n",
+                &MethodReport::has_reconstruction,
+                &MethodReport::reconstruction);
   return md;
 }
 
@@ -177,9 +178,11 @@ std::string ReportJson(const std::vector<std::string>& expressions,
     if (m.has_transfer_still) {
       mj["e_transfer_still_part"] = SummaryJson(m.transfer_still, expressions);
     }
-    if (m.has_neutralization) mj["e_neu"] = SummaryJson(m.neutralization, expressions);
+    if (m.has_neutralization)
+      mj["e_neu"] = SummaryJson(m.neutralization, expressions);
     if (m.has_id_decomp) mj["e_id_decomp_mm"] = m.id_decomp;
-    if (m.has_reconstruction) mj["e_rec"] = SummaryJson(m.reconstruction, expressions);
+    if (m.has_reconstruction)
+      mj["e_rec"] = SummaryJson(m.reconstruction, expressions);
     j["methods"].push_back(mj);
   }
   return j.dump(1);

@@ -14,16 +14,16 @@ namespace facetune {
 
 struct MethodReport {
   std::string name;
-  ErrorSummary transfer;           // E_transfer (Eq. 14)
+  ErrorSummary transfer;  // E_transfer (Eq. 14)
   // Its part on the vertices the truth leaves still (EvaluateTransfer).
   bool has_transfer_still = false;
   ErrorSummary transfer_still;
   bool has_neutralization = false;
-  ErrorSummary neutralization;     // E_neu (Eq. 13)
+  ErrorSummary neutralization;  // E_neu (Eq. 13)
   bool has_id_decomp = false;
-  double id_decomp = 0;            // E_id_decomp (Eq. 12)
+  double id_decomp = 0;  // E_id_decomp (Eq. 12)
   bool has_reconstruction = false;
-  ErrorSummary reconstruction;     // E_rec (Eq. 11)
+  ErrorSummary reconstruction;  // E_rec (Eq. 11)
 };
 
 // Scores a neutralizer over `subjects` into `report`: E_neu (Eq. 13) and
@@ -33,8 +33,8 @@ absl::Status ScoreNeutralizer(const Dataset& dataset,
                               const MeshFn& neutralize, MethodReport* report);
 
 struct ReportContext {
-  std::string dataset;             // path or name
-  std::string command;             // the command line that produced it
+  std::string dataset;  // path or name
+  std::string command;  // the command line that produced it
   int test_subjects = 0;
   int triplets = 0;
   std::map<std::string, std::string> extra;  // more key/value facts

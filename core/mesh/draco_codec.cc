@@ -90,8 +90,7 @@ void AppendTrailer(uint32_t flags, std::string* out) {
   std::memcpy(trailer, kTrailerMagic, 4);
   std::memcpy(trailer + 4, &flags, 4);
   std::memcpy(trailer + 8, &payload, 4);
-  const uint32_t crc32v =
-      Crc32(trailer, 12, Crc32(out->data(), out->size()));
+  const uint32_t crc32v = Crc32(trailer, 12, Crc32(out->data(), out->size()));
   std::memcpy(trailer + 12, &crc32v, 4);
   out->append(trailer, kTrailerBytes);
 }

@@ -35,6 +35,7 @@
 #include "absl/strings/string_view.h"
 #include "core/mesh/mesh.h"
 #include "core/mesh/validate.h"
+#include "core/util/limits.h"
 
 namespace facetune {
 
@@ -65,9 +66,9 @@ struct DracoEncodeOptions {
 
 // Limits that a decoder of untrusted bytes enforces before Draco allocates.
 struct DracoDecodeOptions {
-  int64_t max_input_bytes = int64_t{64} << 20;  // bytes
-  int64_t max_vertices = int64_t{1} << 21;      // 2,097,152 vertices
-  int64_t max_faces = int64_t{1} << 22;         // 4,194,304 triangles
+  int64_t max_input_bytes = kMaxMeshBytes;  // bytes
+  int64_t max_vertices = int64_t{1} << 21;  // 2,097,152 vertices
+  int64_t max_faces = int64_t{1} << 22;     // 4,194,304 triangles
   // When >= 0, the number of vertices the receiver expects (its template);
   // anything else is rejected from the header, before decoding.
   int64_t expected_vertices = -1;

@@ -74,8 +74,7 @@ absl::StatusOr<Mesh> ReadMesh(const std::string& path,
     ASSIGN_OR_RETURN(mesh, ReadWithOpenMesh(path));
     if (declared >= 0 && mesh.num_vertices() != declared) {
       return absl::InvalidArgumentError(absl::StrCat(
-          "cannot parse ", path, ": it ",
-          "declares ", declared,
+          "cannot parse ", path, ": it ", "declares ", declared,
           " vertices but only ", mesh.num_vertices(),
           " could be read (a malformed coordinate such as \"nan\"?)"));
     }
@@ -93,7 +92,8 @@ namespace {
 // OBJ ("v x y z" / "f a b c", 1-based) or ASCII OFF, %.<precision>g.
 std::string TextMesh(MeshFormat format, const Mesh& mesh, int precision) {
   std::string out;
-  out.reserve(static_cast<size_t>(mesh.num_vertices() * 40 + mesh.num_faces() * 24));
+  out.reserve(
+      static_cast<size_t>(mesh.num_vertices() * 40 + mesh.num_faces() * 24));
   const int base = format == MeshFormat::kObj ? 1 : 0;
   if (format == MeshFormat::kObj) {
     absl::StrAppend(&out, "# ", mesh.num_vertices(), " vertices, ",
@@ -103,20 +103,20 @@ std::string TextMesh(MeshFormat format, const Mesh& mesh, int precision) {
                     " 0\n");
   }
   char buf[128];
-  const char* vfmt = format == MeshFormat::kObj ? "v %.*g %.*g %.*g\n"
-                                                 : "%.*g %.*g %.*g\n";
+  const char* vfmt =
+      format == MeshFormat::kObj ? "v %.*g %.*g %.*g\n" : "%.*g %.*g %.*g\n";
   for (int64_t v = 0; v < mesh.num_vertices(); ++v) {
-    const int n = std::snprintf(buf, sizeof(buf), vfmt, precision,
-                                mesh.positions(v, 0), precision,
-                                mesh.positions(v, 1), precision,
-                                mesh.positions(v, 2));
+    const int n = std::snprintf(
+        buf, sizeof(buf), vfmt, precision, mesh.positions(v, 0), precision,
+        mesh.positions(v, 1), precision, mesh.positions(v, 2));
     out.append(buf, static_cast<size_t>(n));
   }
-  const char* ffmt = format == MeshFormat::kObj ? "f %d %d %d\n" : "3 %d %d %d\n";
+  const char* ffmt =
+      format == MeshFormat::kObj ? "f %d %d %d\n" : "3 %d %d %d\n";
   for (int64_t f = 0; f < mesh.num_faces(); ++f) {
-    const int n = std::snprintf(buf, sizeof(buf), ffmt, mesh.triangles(f, 0) + base,
-                                mesh.triangles(f, 1) + base,
-                                mesh.triangles(f, 2) + base);
+    const int n =
+        std::snprintf(buf, sizeof(buf), ffmt, mesh.triangles(f, 0) + base,
+                      mesh.triangles(f, 1) + base, mesh.triangles(f, 2) + base);
     out.append(buf, static_cast<size_t>(n));
   }
   return out;

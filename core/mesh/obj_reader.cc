@@ -1,8 +1,8 @@
 #include "core/mesh/obj_reader.h"
 
 #include <charconv>
-#include <cstring>
 #include <cstdint>
+#include <cstring>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -56,21 +56,24 @@ absl::StatusOr<Mesh> ParseObj(absl::string_view text, const std::string& name) {
       xyz.insert(xyz.end(), v, v + 3);
     } else if (kind == "f") {
       poly.clear();
-      for (absl::string_view t = Token(&q, eol); !t.empty(); t = Token(&q, eol)) {
+      for (absl::string_view t = Token(&q, eol); !t.empty();
+           t = Token(&q, eol)) {
         const size_t slash = t.find('/');
         const absl::string_view idx = t.substr(0, slash);
         int64_t i = 0;
         const auto r = std::from_chars(idx.data(), idx.data() + idx.size(), i);
         if (r.ec != std::errc() || r.ptr != idx.data() + idx.size() || i == 0) {
-          return absl::InvalidArgumentError(absl::StrCat(
-              "cannot parse ", name, ":", line, ": bad face index \"", t, "\""));
+          return absl::InvalidArgumentError(
+              absl::StrCat("cannot parse ", name, ":", line,
+                           ": bad face index \"", t, "\""));
         }
         const int64_t nv = static_cast<int64_t>(xyz.size() / 3);
         poly.push_back(i > 0 ? i - 1 : nv + i);
       }
       if (poly.size() < 3) {
-        return absl::InvalidArgumentError(absl::StrCat(
-            "cannot parse ", name, ":", line, ": a face needs 3 or more vertices"));
+        return absl::InvalidArgumentError(
+            absl::StrCat("cannot parse ", name, ":", line,
+                         ": a face needs 3 or more vertices"));
       }
       for (size_t k = 1; k + 1 < poly.size(); ++k) {
         for (int64_t v : {poly[0], poly[k], poly[k + 1]}) {

@@ -15,8 +15,9 @@
 namespace facetune {
 
 // Returns the number of vertices the file declares (PLY, OFF), or -1 where
-// the format has no such count (STL; OBJ is parsed by obj_reader.h). The reader's result must have exactly that many: OpenMesh skips a
-// vertex it cannot parse, which would shift every later index.
+// the format has no such count (STL; OBJ is parsed by obj_reader.h). The
+// reader's result must have exactly that many: OpenMesh skips a vertex it
+// cannot parse, which would shift every later index.
 absl::StatusOr<int64_t> PrecheckMeshFile(const std::string& path,
                                          MeshFormat format, int64_t file_bytes);
 

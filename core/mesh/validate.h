@@ -21,8 +21,8 @@ struct ValidateOptions {
   bool require_finite = true;
 };
 
-// Finite coordinates (no NaN or Inf; see require_finite), every index in [0, V), and, by default,
-// no face repeating a vertex.
+// Finite coordinates (no NaN or Inf; see require_finite), every index in [0,
+// V), and, by default, no face repeating a vertex.
 absl::Status ValidateMesh(const Mesh& mesh,
                           const ValidateOptions& options = {});
 

@@ -40,5 +40,3 @@ target_include_directories(facetune_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_model
   PUBLIC facetune_bundle facetune_mesh absl::status absl::statusor
   PRIVATE facetune_nn facetune_topology absl::strings facetune_warnings)
-# libtorch's headers trip -Wpedantic/-Wextra; keep our warnings, silence theirs.
-target_compile_options(facetune_model PRIVATE -Wno-unused-parameter -Wno-pedantic)

@@ -117,7 +117,7 @@ struct InterpolateRequest {
 struct GenerateRigRequest {
   Positions face;
   std::vector<std::string> expressions = {};  // empty: every class
-  float alpha = 1.0f;  // finite
+  float alpha = 1.0f;                         // finite
   NeutralSource neutral = NeutralFromClass{};
 };
 

@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "core/model/model_state.h"
+#include "core/nn/face_normalization.h"
 
 namespace facetune::internal {
 
@@ -22,7 +23,7 @@ at::Tensor FacesTensor(const FaceModelState& s,
 
 at::Tensor Normalize(const FaceModelState& s,
                      const std::vector<const Positions*>& faces) {
-  return FacesTensor(s, faces).sub_(s.mean).div_(s.std);
+  return NormalizeFaces(FacesTensor(s, faces), s.mean, s.std);
 }
 
 std::vector<const Positions*> Pointers(const std::vector<Positions>& faces) {
@@ -50,7 +51,7 @@ std::vector<Positions> ToPositions(const at::Tensor& t) {
 
 std::vector<Positions> Denormalize(const FaceModelState& s,
                                    const at::Tensor& y) {
-  return ToPositions(y.mul(s.std).add_(s.mean));
+  return ToPositions(DenormalizeFaces(y, s.mean, s.std));
 }
 
 at::Tensor CodesTensor(const std::vector<std::vector<float>>& codes,
@@ -142,9 +143,9 @@ std::vector<Positions> Translate(const FaceModelState& s,
   }
   const at::Tensor own =
       face_style.defined() ? face_style : s.generator->style(x);
-  const at::Tensor delta =
-      s.generator->decode_change(face_content, code, own).mul_(s.std);
-  return ToPositions(delta.add_(FacesTensor(s, faces)));
+  return ToPositions(AddNormalizedChange(
+      FacesTensor(s, faces),
+      s.generator->decode_change(face_content, code, own), s.std));
 }
 
 std::vector<Positions> DecodeInterpolated(

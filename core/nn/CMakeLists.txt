@@ -4,5 +4,3 @@ target_include_directories(facetune_nn PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_nn
   PUBLIC facetune_topology ${TORCH_LIBRARIES} absl::status absl::statusor
   PRIVATE absl::strings facetune_warnings)
-# libtorch's headers trip -Wpedantic/-Wextra; keep our warnings, silence theirs.
-target_compile_options(facetune_nn PRIVATE -Wno-unused-parameter -Wno-pedantic)

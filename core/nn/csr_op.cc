@@ -84,21 +84,26 @@ inline __attribute__((always_inline)) void CsrRowsT(
 // Compiled for AVX-512 and AVX2 as well as the baseline, chosen at load
 // time by CPU features (the build targets plain x86-64). Clones may round
 // differently where the compiler contracts to FMA.
-__attribute__((target_clones("avx512f", "avx2", "default")))
-void CsrRows(int64_t begin, int64_t end, int64_t out_rows, int64_t in_rows,
-             int64_t ch, const float* xp, float* yp, const int64_t* rp,
-             const int64_t* cp, const float* vp, bool unit) {
+__attribute__((target_clones("avx512f", "avx2", "default"))) void CsrRows(
+    int64_t begin, int64_t end, int64_t out_rows, int64_t in_rows, int64_t ch,
+    const float* xp, float* yp, const int64_t* rp, const int64_t* cp,
+    const float* vp, bool unit) {
   switch (ch) {
     case 3:
-      return CsrRowsT<3>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp, unit);
+      return CsrRowsT<3>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp,
+                         unit);
     case 16:
-      return CsrRowsT<16>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp, unit);
+      return CsrRowsT<16>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp,
+                          unit);
     case 32:
-      return CsrRowsT<32>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp, unit);
+      return CsrRowsT<32>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp,
+                          unit);
     case 64:
-      return CsrRowsT<64>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp, unit);
+      return CsrRowsT<64>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp,
+                          unit);
     default:
-      return CsrRowsT<0>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp, unit);
+      return CsrRowsT<0>(begin, end, out_rows, in_rows, ch, xp, yp, rp, cp, vp,
+                         unit);
   }
 }
 
@@ -149,11 +154,11 @@ struct CsrApplyFunction : public torch::autograd::Function<CsrApplyFunction> {
     const bool unit = ctx->saved_data["unit"].toBool();
     // d/dx of A x is A^T g: the same function on the transposed operator,
     // so this is differentiable again.
-    at::Tensor gx = CsrApplyFunction::apply(grad[0], saved[3], saved[4],
-                                            saved[5], saved[0], saved[1],
-                                            saved[2], in_rows, out_rows, unit);
+    at::Tensor gx =
+        CsrApplyFunction::apply(grad[0], saved[3], saved[4], saved[5], saved[0],
+                                saved[1], saved[2], in_rows, out_rows, unit);
     (void)out_rows;
-    return {gx,          at::Tensor(), at::Tensor(), at::Tensor(),
+    return {gx,           at::Tensor(), at::Tensor(), at::Tensor(),
             at::Tensor(), at::Tensor(), at::Tensor(), at::Tensor(),
             at::Tensor(), at::Tensor()};
   }
@@ -284,8 +289,8 @@ std::shared_ptr<const CsrOperator> KronIdentityCsr(const CsrOperator& a,
   return Build(a.out * l, a.in * l, r, c, v);
 }
 
-std::shared_ptr<const CsrOperator> SpiralSumFromGather(const CsrOperator& spiral,
-                                                       int64_t l) {
+std::shared_ptr<const CsrOperator> SpiralSumFromGather(
+    const CsrOperator& spiral, int64_t l) {
   TORCH_CHECK(l > 0 && spiral.out == spiral.in * l && IsRowSelection(spiral),
               "SpiralSumFromGather: not a spiral gather of length ", l);
   const int64_t v = spiral.in;
@@ -310,8 +315,9 @@ bool IsRowSelection(const CsrOperator& op) {
 }
 
 at::Tensor CsrApply(const at::Tensor& x, const CsrOperator& op) {
-  TORCH_CHECK(x.dim() == 3 && x.size(1) == op.in && x.scalar_type() == at::kFloat,
-              "CsrApply: expected [B, ", op.in, ", C] float32, got ", x.sizes());
+  TORCH_CHECK(
+      x.dim() == 3 && x.size(1) == op.in && x.scalar_type() == at::kFloat,
+      "CsrApply: expected [B, ", op.in, ", C] float32, got ", x.sizes());
   if (!at::GradMode::is_enabled() || !x.requires_grad()) {
     // No graph to record (InferenceMode, no_grad, constants): skip the
     // autograd node.

@@ -27,10 +27,11 @@
 namespace facetune {
 
 struct CsrOperator {
-  int64_t out = 0;  // rows of A
-  int64_t in = 0;   // columns of A
-  at::Tensor row_ptr, col, val;        // A:   [out+1] int64, [nnz] int64, [nnz] f32
-  at::Tensor t_row_ptr, t_col, t_val;  // A^T: [in+1]  int64, [nnz] int64, [nnz] f32
+  int64_t out = 0;               // rows of A
+  int64_t in = 0;                // columns of A
+  at::Tensor row_ptr, col, val;  // A:   [out+1] int64, [nnz] int64, [nnz] f32
+  at::Tensor t_row_ptr, t_col,
+      t_val;  // A^T: [in+1]  int64, [nnz] int64, [nnz] f32
   // True when every value is 1 (spirals, down-sampling): no multiply.
   bool unit = false;
 };
@@ -59,8 +60,8 @@ std::shared_ptr<const CsrOperator> KronIdentityCsr(const CsrOperator& a,
 
 // The spiral sum of MakeSpiralSumCsr from the spiral gather of
 // MakeSpiralCsr (whose rows v * L + k hold exactly one column each).
-std::shared_ptr<const CsrOperator> SpiralSumFromGather(const CsrOperator& spiral,
-                                                       int64_t l);
+std::shared_ptr<const CsrOperator> SpiralSumFromGather(
+    const CsrOperator& spiral, int64_t l);
 
 // True when every row holds exactly one entry of value 1 (a row selection,
 // as CoMA's down-sampling).

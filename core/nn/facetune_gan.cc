@@ -34,8 +34,8 @@ absl::StatusOr<std::shared_ptr<const NetTopology>> MakeNetTopology(
   for (size_t l = 0; l <= h.levels.size(); ++l) {
     if (spirals[l].num_vertices() != h.MeshAt(l).num_vertices() ||
         spirals[l].length != t->spiral_length) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "spirals of level ", l, " do not match the hierarchy"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("spirals of level ", l, " do not match the hierarchy"));
     }
     t->sizes.push_back(h.MeshAt(l).num_vertices());
     t->spirals.push_back(MakeSpiralCsr(spirals[l]));
@@ -87,11 +87,12 @@ GeneratorImpl::GeneratorImpl(std::shared_ptr<const NetTopology> topology,
         absl::StrCat("res_d", i),
         SpiralResBlock(c_last, topo_->spirals[levels], len, Norm::kAdaIn)));
   }
-  fc_c_ = register_module("fc_c", Mlp(v_last * c_last, {options_.hidden},
-                                      options_.content_dim));
-  fc_s_ = register_module("fc_s", Mlp(c_last, {options_.hidden}, options_.style_dim));
-  fc_d_ = register_module("fc_d", torch::nn::Linear(options_.content_dim,
-                                                    v_last * c_last));
+  fc_c_ = register_module(
+      "fc_c", Mlp(v_last * c_last, {options_.hidden}, options_.content_dim));
+  fc_s_ = register_module("fc_s",
+                          Mlp(c_last, {options_.hidden}, options_.style_dim));
+  fc_d_ = register_module(
+      "fc_d", torch::nn::Linear(options_.content_dim, v_last * c_last));
   // Decoder: level L -> 0, channels reversed; AdaIN on the first block.
   int64_t cin = c_last;
   int64_t first_out = 0;
@@ -108,7 +109,8 @@ GeneratorImpl::GeneratorImpl(std::shared_ptr<const NetTopology> topology,
   out_ = register_module("out", SpiralConv(ConvAt(*topo_, 0, cin, 3)));
   // (mu, sigma) for the 4 blocks of the two res blocks, then the first block.
   num_adain_ = 4 * 2 * c_last + 2 * first_out;
-  map_ = register_module("map", Mlp(options_.style_dim, options_.mapping, num_adain_));
+  map_ = register_module("map",
+                         Mlp(options_.style_dim, options_.mapping, num_adain_));
   if (options_.linear_path) {
     const int64_t flat = topo_->sizes[0] * 3;
     const int64_t c = options_.content_dim, s = options_.style_dim;
@@ -119,11 +121,14 @@ GeneratorImpl::GeneratorImpl(std::shared_ptr<const NetTopology> topology,
   }
   if (options_.identity_frames) {
     const int64_t level = options_.identity_frames_level;
-    TORCH_CHECK(options_.linear_path, "Generator: identity frames need the linear path");
+    TORCH_CHECK(options_.linear_path,
+                "Generator: identity frames need the linear path");
     TORCH_CHECK(level >= 0 && level < static_cast<int64_t>(topo_->sizes.size()),
-                "Generator: identity frames level ", level, " is not in the hierarchy");
+                "Generator: identity frames level ", level,
+                " is not in the hierarchy");
     frames_ = register_module(
-        "frames", torch::nn::Linear(options_.content_dim, topo_->sizes[level] * 9));
+        "frames",
+        torch::nn::Linear(options_.content_dim, topo_->sizes[level] * 9));
     torch::NoGradGuard ng;
     frames_->weight.zero_();
     frames_->bias.zero_();
@@ -139,14 +144,16 @@ absl::Status GeneratorImpl::InitLinearPath(const torch::Tensor& identity,
   auto bad = [flat](const torch::Tensor& b, int64_t max) {
     return b.dim() != 2 || b.size(1) != flat || b.size(0) > max;
   };
-  if (bad(identity, options_.content_dim) || bad(expression, options_.style_dim)) {
+  if (bad(identity, options_.content_dim) ||
+      bad(expression, options_.style_dim)) {
     return absl::InvalidArgumentError(absl::StrCat(
         "linear path bases must be [<= ", options_.content_dim, ", ", flat,
         "] and [<= ", options_.style_dim, ", ", flat, "]"));
   }
   torch::NoGradGuard ng;
   const int64_t k = identity.size(0), m = expression.size(0);
-  const torch::Tensor b = torch::cat({identity, expression}, 0).to(torch::kDouble);
+  const torch::Tensor b =
+      torch::cat({identity, expression}, 0).to(torch::kDouble);
   // Encoders: (B Bᵀ)⁻¹ B, [k + m, V * 3], for linearly independent rows.
   const torch::Tensor gram = b.matmul(b.t());
   const torch::Tensor eig = torch::linalg_eigvalsh(gram);  // ascending
@@ -269,14 +276,16 @@ DiscriminatorImpl::DiscriminatorImpl(std::shared_ptr<const NetTopology> topo,
   for (int64_t i = 0; i < levels; ++i) {
     SpiralBlockOptions o(ConvAt(*topo, i, i == 0 ? 3 : ch[i - 1], ch[i]));
     o.down = topo->down[i];
-    blocks_.push_back(register_module(absl::StrCat("block", i), SpiralBlock(o)));
+    blocks_.push_back(
+        register_module(absl::StrCat("block", i), SpiralBlock(o)));
   }
   last_vertices_ = topo->sizes[levels];
   last_channels_ = ch.back();
   feat_ = register_module(
-      "feat", torch::nn::Linear(last_vertices_ * last_channels_, options.feature_dim));
-  cls_ = register_module("cls",
-                         torch::nn::Linear(options.feature_dim, options.num_classes));
+      "feat",
+      torch::nn::Linear(last_vertices_ * last_channels_, options.feature_dim));
+  cls_ = register_module(
+      "cls", torch::nn::Linear(options.feature_dim, options.num_classes));
 }
 
 std::pair<torch::Tensor, torch::Tensor> DiscriminatorImpl::forward(

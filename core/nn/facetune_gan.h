@@ -29,10 +29,10 @@ namespace facetune {
 struct NetTopology {
   std::vector<int64_t> sizes;  // vertices per level, [levels + 1], input first
   int64_t spiral_length = 9;
-  std::vector<std::shared_ptr<const CsrOperator>> spirals;  // [levels + 1]
+  std::vector<std::shared_ptr<const CsrOperator>> spirals;      // [levels + 1]
   std::vector<std::shared_ptr<const CsrOperator>> spiral_sums;  // [levels + 1]
-  std::vector<std::shared_ptr<const CsrOperator>> down;     // [levels], l -> l+1
-  std::vector<std::shared_ptr<const CsrOperator>> up;       // [levels], l+1 -> l
+  std::vector<std::shared_ptr<const CsrOperator>> down;  // [levels], l -> l+1
+  std::vector<std::shared_ptr<const CsrOperator>> up;    // [levels], l+1 -> l
 };
 
 // InvalidArgument if the spirals do not match the hierarchy's levels.
@@ -45,9 +45,9 @@ SpiralConvOptions ConvAt(const NetTopology& t, int64_t level, int64_t in,
 
 struct GeneratorOptions {
   std::vector<int64_t> channels = {32, 32, 32, 64};  // per down-sampling level
-  int64_t content_dim = 4;   // paper's CoMA comparison: 4 + 4; FaceScape: 20 + 5
+  int64_t content_dim = 4;  // paper's CoMA comparison: 4 + 4; FaceScape: 20 + 5
   int64_t style_dim = 4;
-  int64_t hidden = 128;      // encoder MLP width
+  int64_t hidden = 128;                           // encoder MLP width
   std::vector<int64_t> mapping = {128, 128, 16};  // style -> AdaIN MLP widths
   // Our extension (off = the paper's network): a fixed linear morphable
   // model beside the spiral networks. Input -> content code, input -> style
@@ -84,7 +84,8 @@ class GeneratorImpl : public torch::nn::Module {
   torch::Tensor content(const torch::Tensor& x);  // [B, V, 3] -> [B, content]
   torch::Tensor style(const torch::Tensor& x);    // [B, V, 3] -> [B, style]
   // [B, content], [B, style] -> [B, V, 3]
-  torch::Tensor decode(const torch::Tensor& content, const torch::Tensor& style);
+  torch::Tensor decode(const torch::Tensor& content,
+                       const torch::Tensor& style);
   // The change of the decoded mesh when one content's style goes from `from`
   // to `to`: decode(c, to) - decode(c, from), [B, V, 3] normalized, with
   // content [M, content], to [B, style] and from [M, style], M = B or 1
@@ -100,13 +101,14 @@ class GeneratorImpl : public torch::nn::Module {
 
   // Starts the linear paths as the least-squares linear model
   // x ≈ Iᵀa + Eᵀb: `identity` [k, V * 3] and `expression` [m, V * 3] float32
-  // modes in normalized coordinates (scaled so that codes are ~ N(0, 1)) (k <= content_dim, m <= style_dim, together
-  // linearly independent) are the decoders' bases, and the rows of the
-  // pseudo-inverse of [I; E]ᵀ the encoders, so that a = content(x) and
-  // b = style(x); missing rows stay zero. Zeroes the spiral content and style
-  // heads and the output layer, so that before training the generator is
-  // exactly that linear model (transfer = offset copying within the bases).
-  // FailedPrecondition without linear_path; InvalidArgument on a bad shape.
+  // modes in normalized coordinates (scaled so that codes are ~ N(0, 1)) (k <=
+  // content_dim, m <= style_dim, together linearly independent) are the
+  // decoders' bases, and the rows of the pseudo-inverse of [I; E]ᵀ the
+  // encoders, so that a = content(x) and b = style(x); missing rows stay zero.
+  // Zeroes the spiral content and style heads and the output layer, so that
+  // before training the generator is exactly that linear model (transfer =
+  // offset copying within the bases). FailedPrecondition without linear_path;
+  // InvalidArgument on a bad shape.
   absl::Status InitLinearPath(const torch::Tensor& identity,
                               const torch::Tensor& expression);
 

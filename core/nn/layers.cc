@@ -1,8 +1,8 @@
 #include "core/nn/layers.h"
 
-#include <torch/nn/functional/activation.h>
 #include <torch/csrc/autograd/autograd.h>
 #include <torch/csrc/autograd/custom_function.h>
+#include <torch/nn/functional/activation.h>
 #include <torch/nn/init.h>
 
 #include <algorithm>
@@ -53,8 +53,9 @@ torch::Tensor SpiralConvImpl::MultiplyFirst(const torch::Tensor& x,
                 cout = options_.out_channels;
   // weight [out, L*in] -> per-position blocks W_k [out, in] stacked as
   // [L*out, in]; z[b, u, k*out + o] = (x[b, u] W_k^T)[o].
-  const torch::Tensor w =
-      linear_->weight.view({cout, l, cin}).transpose(0, 1).reshape({l * cout, cin});
+  const torch::Tensor w = linear_->weight.view({cout, l, cin})
+                              .transpose(0, 1)
+                              .reshape({l * cout, cin});
   const torch::Tensor z = torch::matmul(x, w.t());  // [B, U, L*out]
   return CsrApply(z.view({b, u * l, cout}), sum) + linear_->bias;
 }
@@ -82,11 +83,10 @@ constexpr int64_t kBlock = 256;
 
 // Writes the affine part sigma * n + mu to y (ELU follows, vectorized, in
 // place).
-__attribute__((target_clones("avx512f", "avx2", "default")))
-void NormAffineKernel(const float* __restrict__ x, int64_t batch, int64_t v,
-                      int64_t c, const float* mu, const float* sigma,
-                      double eps, float* __restrict__ y, float* mean,
-                      float* rstd) {
+__attribute__((target_clones("avx512f", "avx2", "default"))) void
+NormAffineKernel(const float* __restrict__ x, int64_t batch, int64_t v,
+                 int64_t c, const float* mu, const float* sigma, double eps,
+                 float* __restrict__ y, float* mean, float* rstd) {
   std::vector<double> sum(c), sq(c);
   std::vector<float> part_v(c);
   float* __restrict__ part = part_v.data();
@@ -141,13 +141,12 @@ void NormAffineKernel(const float* __restrict__ x, int64_t batch, int64_t v,
 
 // Gradients of NormEluForwardKernel from x, y and gy: gx [B, V, C], gmu and
 // gsigma [B, C] (when sigma is given).
-__attribute__((target_clones("avx512f", "avx2", "default")))
-void NormEluBackwardKernel(const float* __restrict__ x,
-                           const float* __restrict__ y,
-                           const float* __restrict__ gy, int64_t batch,
-                           int64_t v, int64_t c, const float* sigma,
-                           const float* mean, const float* rstd,
-                           float* __restrict__ gx, float* gmu, float* gsigma) {
+__attribute__((target_clones("avx512f", "avx2", "default"))) void
+NormEluBackwardKernel(const float* __restrict__ x, const float* __restrict__ y,
+                      const float* __restrict__ gy, int64_t batch, int64_t v,
+                      int64_t c, const float* sigma, const float* mean,
+                      const float* rstd, float* __restrict__ gx, float* gmu,
+                      float* gsigma) {
   std::vector<double> s_ga(c), s_gan(c);
   std::vector<float> p_ga_v(c), p_gan_v(c), a_mean_v(c), an_mean_v(c), f_v(c);
   float* __restrict__ p_ga = p_ga_v.data();
@@ -222,11 +221,10 @@ struct NormEluFunction : public torch::autograd::Function<NormEluFunction> {
     torch::Tensor y = torch::empty_like(xc);
     torch::Tensor mean = torch::empty({b, c}, xc.options());
     torch::Tensor rstd = torch::empty({b, c}, xc.options());
-    NormAffineKernel(xc.data_ptr<float>(), b, v, c,
-                     ada ? muc.data_ptr<float>() : nullptr,
-                     ada ? sc.data_ptr<float>() : nullptr, eps,
-                     y.data_ptr<float>(), mean.data_ptr<float>(),
-                     rstd.data_ptr<float>());
+    NormAffineKernel(
+        xc.data_ptr<float>(), b, v, c, ada ? muc.data_ptr<float>() : nullptr,
+        ada ? sc.data_ptr<float>() : nullptr, eps, y.data_ptr<float>(),
+        mean.data_ptr<float>(), rstd.data_ptr<float>());
     at::elu_(y);
     if (ctx != nullptr) {
       ctx->save_for_backward({xc, y, muc, sc, mean, rstd});
@@ -271,13 +269,12 @@ struct NormEluFunction : public torch::autograd::Function<NormEluFunction> {
       gmu = torch::empty({b, c}, x.options());
       gsigma = torch::empty({b, c}, x.options());
     }
-    NormEluBackwardKernel(x.data_ptr<float>(), y.data_ptr<float>(),
-                          gy.data_ptr<float>(), b, v, c,
-                          ada ? sigma.data_ptr<float>() : nullptr,
-                          mean.data_ptr<float>(), rstd.data_ptr<float>(),
-                          gx.data_ptr<float>(),
-                          ada ? gmu.data_ptr<float>() : nullptr,
-                          ada ? gsigma.data_ptr<float>() : nullptr);
+    NormEluBackwardKernel(
+        x.data_ptr<float>(), y.data_ptr<float>(), gy.data_ptr<float>(), b, v, c,
+        ada ? sigma.data_ptr<float>() : nullptr, mean.data_ptr<float>(),
+        rstd.data_ptr<float>(), gx.data_ptr<float>(),
+        ada ? gmu.data_ptr<float>() : nullptr,
+        ada ? gsigma.data_ptr<float>() : nullptr);
     return {gx, gmu, gsigma, torch::Tensor()};
   }
 };
@@ -289,13 +286,15 @@ torch::Tensor NormElu(const torch::Tensor& x, const torch::Tensor& mu,
   TORCH_CHECK(x.dim() == 3 && x.scalar_type() == at::kFloat,
               "NormElu: expected [B, V, C] float32, got ", x.sizes());
   if (sigma.defined()) {
-    TORCH_CHECK(mu.defined() && mu.sizes() == sigma.sizes() && sigma.dim() == 2 &&
-                    sigma.size(0) == x.size(0) && sigma.size(1) == x.size(2),
+    TORCH_CHECK(mu.defined() && mu.sizes() == sigma.sizes() &&
+                    sigma.dim() == 2 && sigma.size(0) == x.size(0) &&
+                    sigma.size(1) == x.size(2),
                 "NormElu: mu, sigma must be [B, C]");
   }
-  const bool graph = at::GradMode::is_enabled() &&
-                     (x.requires_grad() ||
-                      (sigma.defined() && (sigma.requires_grad() || mu.requires_grad())));
+  const bool graph =
+      at::GradMode::is_enabled() &&
+      (x.requires_grad() ||
+       (sigma.defined() && (sigma.requires_grad() || mu.requires_grad())));
   if (!graph) return NormEluFunction::forward(nullptr, x, mu, sigma, eps);
   if (!sigma.defined()) {
     // apply() needs defined tensors: empty ones stand for "no AdaIN".
@@ -351,9 +350,9 @@ torch::Tensor SpiralBlockImpl::forward(const torch::Tensor& input,
   return options_.down && !down_folded_ ? CsrApply(x, *options_.down) : x;
 }
 
-SpiralResBlockImpl::SpiralResBlockImpl(int64_t channels,
-                                       std::shared_ptr<const CsrOperator> spiral,
-                                       int64_t length, Norm norm) {
+SpiralResBlockImpl::SpiralResBlockImpl(
+    int64_t channels, std::shared_ptr<const CsrOperator> spiral, int64_t length,
+    Norm norm) {
   SpiralBlockOptions o(SpiralConvOptions(channels, channels, spiral, length));
   o.norm = norm;
   a_ = register_module("a", SpiralBlock(o));

@@ -20,7 +20,9 @@ namespace facetune {
 struct SpiralConvOptions {
   SpiralConvOptions(int64_t in, int64_t out,
                     std::shared_ptr<const CsrOperator> spiral, int64_t length)
-      : in_channels(in), out_channels(out), spiral(std::move(spiral)),
+      : in_channels(in),
+        out_channels(out),
+        spiral(std::move(spiral)),
         length(length) {}
   int64_t in_channels;
   int64_t out_channels;
@@ -63,7 +65,8 @@ TORCH_MODULE(SpiralConv);
 // A fixed sampling operator (down: selection; up: barycentric weights).
 class PoolImpl : public torch::nn::Module {
  public:
-  explicit PoolImpl(std::shared_ptr<const CsrOperator> op) : op_(std::move(op)) {}
+  explicit PoolImpl(std::shared_ptr<const CsrOperator> op)
+      : op_(std::move(op)) {}
   // [B, op.in, C] -> [B, op.out, C]
   torch::Tensor forward(const torch::Tensor& x) { return CsrApply(x, *op_); }
 
@@ -110,8 +113,7 @@ class SpiralBlockImpl : public torch::nn::Module {
  public:
   explicit SpiralBlockImpl(SpiralBlockOptions options);
   // mu, sigma [B, out] are used (and required) only with Norm::kAdaIn.
-  torch::Tensor forward(const torch::Tensor& x,
-                        const torch::Tensor& mu = {},
+  torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mu = {},
                         const torch::Tensor& sigma = {});
   int64_t out_channels() const { return options_.conv.out_channels; }
 
@@ -131,8 +133,9 @@ TORCH_MODULE(SpiralBlock);
 // x + block_b(block_a(x)), both blocks C -> C on one level.
 class SpiralResBlockImpl : public torch::nn::Module {
  public:
-  SpiralResBlockImpl(int64_t channels, std::shared_ptr<const CsrOperator> spiral,
-                     int64_t length, Norm norm);
+  SpiralResBlockImpl(int64_t channels,
+                     std::shared_ptr<const CsrOperator> spiral, int64_t length,
+                     Norm norm);
   // With Norm::kAdaIn: (mu_a, sigma_a) for the first block, (mu_b, sigma_b)
   // for the second.
   torch::Tensor forward(const torch::Tensor& x, const torch::Tensor& mu_a = {},

@@ -110,4 +110,16 @@ Image ColorBar(const ColorBarOptions& options) {
   return image;
 }
 
+Image WithColorBar(const Image& image, float max_mm) {
+  ColorBarOptions options;
+  options.width = std::min(image.width, 512);
+  options.max_value = max_mm;
+  const Image bar = ColorBar(options);
+  Image out =
+      MakeImage(image.width, image.height + bar.height, Rgb{255, 255, 255});
+  Blit(image, 0, 0, &out);
+  Blit(bar, (image.width - bar.width) / 2, image.height, &out);
+  return out;
+}
+
 }  // namespace facetune

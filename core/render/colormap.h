@@ -64,6 +64,10 @@ struct ColorBarOptions {
 // right end. Height = 3 * margin + bar_height + 7 * text_scale.
 Image ColorBar(const ColorBarOptions& options);
 
+// `image` with a default colour bar from 0 to max_mm (at most 512 pixels
+// wide) centred under it, on white.
+Image WithColorBar(const Image& image, float max_mm);
+
 }  // namespace facetune
 
 #endif  // FACETUNE_CORE_RENDER_COLORMAP_H_

@@ -1,6 +1,5 @@
 #include "core/topology/serialize.h"
 
-
 #include <cstring>
 #include <exception>
 #include <limits>

@@ -18,8 +18,8 @@ void ParallelFor(int64_t n, int threads, Fn&& fn) {
   auto worker = [&]() {
     for (int64_t i = next.fetch_add(1); i < n; i = next.fetch_add(1)) fn(i);
   };
-  const int extra = static_cast<int>(
-      std::max<int64_t>(0, std::min<int64_t>(threads, n) - 1));
+  const int extra =
+      static_cast<int>(std::max<int64_t>(0, std::min<int64_t>(threads, n) - 1));
   std::vector<std::thread> pool;
   pool.reserve(extra);
   for (int t = 0; t < extra; ++t) pool.emplace_back(worker);

@@ -13,14 +13,12 @@ target_link_libraries(client_test_fixture PUBLIC facetune_server_testing
   facetune_testing_net facetune_client_lib facetune_server_lib facetune_model_testing facetune_bundle facetune_mesh
   facetune_util facetune_testing GTest::gtest
   PRIVATE facetune_warnings)
-target_compile_options(client_test_fixture PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 function(client_server_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE client_test_fixture
     nlohmann_json::nlohmann_json GTest::gmock GTest::gtest_main
     facetune_warnings)
-  target_compile_options(${name} PRIVATE -Wno-unused-parameter -Wno-pedantic)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 TEST_PREFIX "client."
     PROPERTIES ENVIRONMENT "FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}")
 endfunction()
@@ -45,7 +43,6 @@ gtest_discover_tests(client_render_test DISCOVERY_TIMEOUT 60 TEST_PREFIX "client
 add_executable(write_test_bundle write_test_bundle.cc)
 target_link_libraries(write_test_bundle PRIVATE facetune_model_testing
   facetune_bundle facetune_warnings)
-target_compile_options(write_test_bundle PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 # End-to-end: the real facetune-server binary on a loopback port and the real
 # facetune binary: models, transfer, rig, a batch with a failing job, resume.

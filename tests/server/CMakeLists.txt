@@ -5,7 +5,6 @@ add_library(facetune_server_testing STATIC server_test_util.cc)
 target_link_libraries(facetune_server_testing
   PUBLIC facetune_model_testing facetune_bundle
   PRIVATE facetune_warnings)
-target_compile_options(facetune_server_testing PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 # In-process tests of facetune-server's library against a real model bundle
 # (tests/core/model's IctTestModel, written into a temporary repository).
@@ -13,37 +12,32 @@ facetune_test(server_model_repository_test
   SOURCES model_repository_test.cc
   LIBS facetune_server_testing facetune_server_lib facetune_model_testing
     facetune_bundle)
-target_compile_options(server_model_repository_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 facetune_test(server_service_test
   SOURCES facetune_service_test.cc
   LIBS facetune_server_testing facetune_server_lib facetune_model_testing
     facetune_bundle facetune_mesh GTest::gmock)
-target_compile_options(server_service_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 # The real binary, started by the test (posix_spawn) on free loopback ports.
 facetune_test(server_binary_test
   SOURCES server_binary_test.cc
   LIBS facetune_server_testing facetune_testing_net facetune_model_testing
     facetune_bundle facetune_mesh facetune_proto gRPC::grpc++ absl::strings)
-target_compile_options(server_binary_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
 target_compile_definitions(server_binary_test PRIVATE
   FACETUNE_SERVER_BINARY="$<TARGET_FILE:facetune-server>")
 add_dependencies(server_binary_test facetune-server)
 
 # Metrics (HTTP endpoint, Prometheus series from real calls), bearer-token
 # auth and TLS / mTLS (certificates made with the openssl CLI at test time).
-facetune_test(server_metrics_test
-  SOURCES metrics_test.cc
+facetune_test(server_telemetry_test
+  SOURCES prometheus_telemetry_test.cc
   LIBS facetune_server_testing facetune_server_lib facetune_model_testing
     facetune_bundle facetune_mesh GTest::gmock)
-target_compile_options(server_metrics_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 facetune_test(server_auth_tls_test
   SOURCES auth_tls_test.cc
   LIBS facetune_server_testing facetune_server_lib facetune_model_testing
     facetune_bundle GTest::gmock)
-target_compile_options(server_auth_tls_test PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 # --workers / --threads defaults (server/thread_defaults.h, header-only).
 facetune_test(server_thread_defaults_test SOURCES thread_defaults_test.cc)

@@ -19,7 +19,7 @@
 #include "gtest/gtest.h"
 #include "server/auth.h"
 #include "server/model_repository.h"
-#include "server/prometheus_metrics.h"
+#include "server/prometheus_telemetry.h"
 #include "server/server.h"
 #include "tests/server/server_test_util.h"
 
@@ -97,7 +97,7 @@ struct Fixture {
   }
 
   TempRepository dir;
-  PrometheusMetrics metrics;
+  PrometheusTelemetry metrics;
   std::unique_ptr<ModelRepository> repo;
   std::unique_ptr<Server> server;
 };

@@ -9,12 +9,12 @@ namespace {
 void ExpectCounts(int cpus, int workers_flag, int threads_flag, int workers,
                   int threads) {
   const ThreadCounts c = ResolveThreadCounts(cpus, workers_flag, threads_flag);
-  EXPECT_EQ(c.workers, workers) << "cpus " << cpus << ", --workers "
-                                << workers_flag << ", --threads "
-                                << threads_flag;
-  EXPECT_EQ(c.threads, threads) << "cpus " << cpus << ", --workers "
-                                << workers_flag << ", --threads "
-                                << threads_flag;
+  EXPECT_EQ(c.workers, workers)
+      << "cpus " << cpus << ", --workers " << workers_flag << ", --threads "
+      << threads_flag;
+  EXPECT_EQ(c.threads, threads)
+      << "cpus " << cpus << ", --workers " << workers_flag << ", --threads "
+      << threads_flag;
 }
 
 TEST(ServerThreadDefaultsTest, DefaultsGiveOneWorkerPerCpuWithOneThread) {

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "core/mesh/draco_codec.h"
+#include "core/util/limits.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/core/model/test_model.h"
@@ -46,8 +47,8 @@ class WireTest : public ::testing::Test {
   CallContext& call() { return call_; }
 
   static LoadedModel* loaded_;
-  NoMetrics metrics_;
-  CallContext call_{&metrics_, "Test", int64_t{64} << 20};
+  NoTelemetry telemetry_;
+  CallContext call_{&telemetry_, "Test", kMaxMeshBytes};
 };
 LoadedModel* WireTest::loaded_ = nullptr;
 

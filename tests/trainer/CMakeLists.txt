@@ -4,4 +4,3 @@ add_test(NAME trainer.synth_eval_baselines_e2e
 
 facetune_test(training_test SOURCES training_test.cc
   LIBS facetune_training facetune_train_command facetune_model facetune_data)
-target_compile_options(training_test PRIVATE -Wno-unused-parameter -Wno-pedantic)

@@ -43,10 +43,11 @@ void WriteFaceScape(const std::string& root, int subjects,
       Mesh m = Tetra();
       m.positions.col(0).array() += s;
       m.positions.col(1).array() += k;
-      ASSERT_TRUE(WriteMesh(absl::StrCat(dir, "/", k + 1, "_",
-                                         std::string(kFaceScapeExpressions[k]), ".obj"),
-                            m)
-                      .ok());
+      ASSERT_TRUE(
+          WriteMesh(absl::StrCat(dir, "/", k + 1, "_",
+                                 std::string(kFaceScapeExpressions[k]), ".obj"),
+                    m)
+              .ok());
     }
   }
 }
@@ -91,10 +92,12 @@ TEST(FaceScapeTest, RejectsAnotherTopologyNamingTheFile) {
   WriteFaceScape(root, 2);
   Mesh other = Tetra();
   std::swap(other.triangles(1, 1), other.triangles(1, 2));
-  ASSERT_TRUE(WriteMesh(root + "/s01/models_reg/3_mouth_stretch.obj", other).ok());
+  ASSERT_TRUE(
+      WriteMesh(root + "/s01/models_reg/3_mouth_stretch.obj", other).ok());
   auto ds = LoadFaceScape(root);
   EXPECT_EQ(ds.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_THAT(std::string(ds.status().message()), HasSubstr("3_mouth_stretch.obj"));
+  EXPECT_THAT(std::string(ds.status().message()),
+              HasSubstr("3_mouth_stretch.obj"));
   EXPECT_THAT(std::string(ds.status().message()), HasSubstr("wrong topology"));
 }
 
@@ -110,14 +113,16 @@ TEST(ComaTest, PaperFrameSelection) {
   // Two subjects, sequences "bareteeth" (apex at frame 30) and "eyebrow"
   // (apex at frame 5: the window is clipped at frame 1).
   for (const std::string subject : {"FaceTalk_a", "FaceTalk_b"}) {
-    for (const auto& [seq, apex] :
-         std::vector<std::pair<std::string, int>>{{"bareteeth", 30}, {"eyebrow", 5}}) {
+    for (const auto& [seq, apex] : std::vector<std::pair<std::string, int>>{
+             {"bareteeth", 30}, {"eyebrow", 5}}) {
       const std::string dir = root + "/" + subject + "/" + seq;
       fs::create_directories(dir);
       for (int f = 0; f < 45; ++f) {
         Mesh m = Tetra();
-        m.positions(3, 2) += 1.0f - std::abs(f - apex) / 50.0f - (f == 0 ? 0.4f : 0.0f);
-        ASSERT_TRUE(WriteMesh(absl::StrFormat("%s/%s.%06d.ply", dir, seq, f), m).ok());
+        m.positions(3, 2) +=
+            1.0f - std::abs(f - apex) / 50.0f - (f == 0 ? 0.4f : 0.0f);
+        ASSERT_TRUE(
+            WriteMesh(absl::StrFormat("%s/%s.%06d.ply", dir, seq, f), m).ok());
       }
     }
   }

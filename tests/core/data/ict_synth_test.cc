@@ -2,7 +2,6 @@
 
 #include <filesystem>
 #include <fstream>
-
 #include <nlohmann/json.hpp>
 
 #include "core/eval/metrics.h"
@@ -114,7 +113,8 @@ TEST(IctSynthTest, GeneratesFaceScapeLayoutThatLoadsBack) {
   p.asymmetry = meta["subjects"][2]["asymmetry"];
   const auto& ps = meta["subjects"][2]["pivot_shift_mm"];
   p.pivot_shift = Eigen::Vector3d(ps[0], ps[1], ps[2]);
-  EXPECT_TRUE(Synth().Expression(p, p, 7).isApprox(ds->samples[2 * 20 + 7].positions, 1e-6f));
+  EXPECT_TRUE(Synth().Expression(p, p, 7).isApprox(
+      ds->samples[2 * 20 + 7].positions, 1e-6f));
 }
 
 }  // namespace

@@ -209,10 +209,12 @@ TEST(MeshIoTest, NanCoordinatesAreRejected) {
               HasSubstr("vertex 1 has a non-finite coordinate"));
   // A coordinate that is not a number names its line.
   m = ReadMesh(WriteText("bad.obj", "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n"));
-  EXPECT_THAT(std::string(m.status().message()), HasSubstr("bad.obj:2: bad vertex"));
+  EXPECT_THAT(std::string(m.status().message()),
+              HasSubstr("bad.obj:2: bad vertex"));
   // OFF goes through OpenMesh, whose stream goes astray after the bad token;
   // what it reads then fails validation.
-  m = ReadMesh(WriteText("bad.off", "OFF\n3 1 0\n0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n"));
+  m = ReadMesh(
+      WriteText("bad.off", "OFF\n3 1 0\n0 0 0\n1 zero 0\n0 1 0\n3 0 1 2\n"));
   EXPECT_EQ(m.status().code(), absl::StatusCode::kInvalidArgument);
   const std::string inf =
       WriteText("inf.off", "OFF\n3 1 0\n0 0 0\ninf 0 0\n0 1 0\n3 0 1 2\n");

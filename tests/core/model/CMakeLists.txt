@@ -4,10 +4,8 @@ add_library(facetune_model_testing STATIC test_model.cc)
 target_link_libraries(facetune_model_testing
   PUBLIC facetune_bundle facetune_nn facetune_testing_data
   PRIVATE facetune_model facetune_topology facetune_warnings)
-target_compile_options(facetune_model_testing PRIVATE -Wno-unused-parameter -Wno-pedantic)
 
 facetune_test(model_test
   SOURCES bundle_test.cc face_model_test.cc
   LIBS facetune_model facetune_model_testing facetune_bundle_proto facetune_util
     ZLIB::ZLIB)
-target_compile_options(model_test PRIVATE -Wno-unused-parameter -Wno-pedantic)

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "core/nn/face_normalization.h"
 #include "gtest/gtest.h"
 #include "tests/core/model/test_generator.h"
 #include "tests/core/model/test_model.h"
@@ -114,10 +115,11 @@ TEST_F(FaceModelTest, BundleRoundTripGivesTheGeneratorsOutputs) {
   for (int i = 0; i < 3; ++i) {
     x[i].copy_(at::from_blob(const_cast<float*>(in[i].data()), {6706, 3}));
   }
-  x = (x - mean) / std;
+  x = NormalizeFaces(x, mean, std);
   Generator g = IctTestGenerator();
   const at::Tensor content = g->content(x), style = g->style(x);
-  const at::Tensor y = (g->decode(content, style) * std + mean).contiguous();
+  const at::Tensor y =
+      DenormalizeFaces(g->decode(content, style), mean, std).contiguous();
   for (int i = 0; i < 3; ++i) {
     for (int k = 0; k < 4; ++k) {
       EXPECT_EQ((*codes)[i].content[k], content[i][k].item<float>());

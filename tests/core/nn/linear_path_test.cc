@@ -43,9 +43,10 @@ constexpr int64_t kFlat = 6706 * 3;
 TEST_F(LinearPathTest, ThePapersNetworkHasNoLinearPath) {
   Generator paper(*topo_, Options(false));
   EXPECT_TRUE(paper->named_buffers().is_empty());
-  EXPECT_EQ(paper->InitLinearPath(torch::zeros({1, kFlat}), torch::zeros({1, kFlat}))
-                .code(),
-            absl::StatusCode::kFailedPrecondition);
+  EXPECT_EQ(
+      paper->InitLinearPath(torch::zeros({1, kFlat}), torch::zeros({1, kFlat}))
+          .code(),
+      absl::StatusCode::kFailedPrecondition);
   Generator ours(*topo_, Options(true));
   // The linear model is fixed: four buffers, no new parameters.
   EXPECT_EQ(ours->parameters().size(), paper->parameters().size());
@@ -74,20 +75,27 @@ TEST_F(LinearPathTest, StartsAsTheExactLinearModel) {
   const torch::Tensor y =
       (a.matmul(identity) + b2.matmul(expression)).view({2, 6706, 3});
   const torch::Tensor z =
-      (torch::randn({2, 3}).matmul(identity) + b2.matmul(expression)).view({2, 6706, 3});
+      (torch::randn({2, 3}).matmul(identity) + b2.matmul(expression))
+          .view({2, 6706, 3});
   EXPECT_TRUE(torch::allclose(g->decode(c, g->style(z)), y, 1e-4, 1e-4));
 }
 
 TEST_F(LinearPathTest, RejectsBadBasesAndTrainsEveryParameter) {
   torch::manual_seed(6);
   Generator g(*topo_, Options(true));
-  EXPECT_EQ(g->InitLinearPath(torch::zeros({5, kFlat}), torch::zeros({1, kFlat})).code(),
-            absl::StatusCode::kInvalidArgument);  // more rows than content_dim
-  EXPECT_EQ(g->InitLinearPath(torch::zeros({1, 7}), torch::zeros({1, kFlat})).code(),
-            absl::StatusCode::kInvalidArgument);
-  EXPECT_EQ(g->InitLinearPath(torch::zeros({2, kFlat}), torch::zeros({1, kFlat})).code(),
-            absl::StatusCode::kInvalidArgument);  // degenerate: no inverse
-  ASSERT_TRUE(g->InitLinearPath(torch::randn({2, kFlat}) / 100, torch::randn({2, kFlat}) / 100)
+  EXPECT_EQ(
+      g->InitLinearPath(torch::zeros({5, kFlat}), torch::zeros({1, kFlat}))
+          .code(),
+      absl::StatusCode::kInvalidArgument);  // more rows than content_dim
+  EXPECT_EQ(
+      g->InitLinearPath(torch::zeros({1, 7}), torch::zeros({1, kFlat})).code(),
+      absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(
+      g->InitLinearPath(torch::zeros({2, kFlat}), torch::zeros({1, kFlat}))
+          .code(),
+      absl::StatusCode::kInvalidArgument);  // degenerate: no inverse
+  ASSERT_TRUE(g->InitLinearPath(torch::randn({2, kFlat}) / 100,
+                                torch::randn({2, kFlat}) / 100)
                   .ok());
   const torch::Tensor x = torch::randn({2, 6706, 3});
   // Two steps: the zeroed heads get gradients first, then what feeds them.
@@ -138,7 +146,8 @@ TEST_F(LinearPathTest, IdentityFramesStartAtTheLinearModelAndMapOffsets) {
   for (int l = 1; l >= 0; --l) a = CsrApplyReference(a, *(*topo_)->up[l]);
   // s has 4 entries but only 2 expression modes (the linear style
   // decoder's last two columns are zero).
-  const torch::Tensor d = s.narrow(1, 0, 2).matmul(expression).view({2, 6706, 3});
+  const torch::Tensor d =
+      s.narrow(1, 0, 2).matmul(expression).view({2, 6706, 3});
   const torch::Tensor frames = a.view({2, 6706, 3, 3});
   torch::Tensor moved = torch::zeros({2, 6706, 3});
   for (int i = 0; i < 3; ++i) {
@@ -148,8 +157,9 @@ TEST_F(LinearPathTest, IdentityFramesStartAtTheLinearModelAndMapOffsets) {
   }
   const torch::Tensor expected = plain->decode(c, s) + moved;
   EXPECT_TRUE(torch::allclose(framed->decode(c, s), expected, 1e-4, 1e-5));
-  EXPECT_GT((framed->decode(c, s) - plain->decode(c, s)).abs().max().item<float>(),
-            1e-3);
+  EXPECT_GT(
+      (framed->decode(c, s) - plain->decode(c, s)).abs().max().item<float>(),
+      1e-3);
 
   // Misconfigurations are refused when the module is built.
   GeneratorOptions no_linear = Options(false);

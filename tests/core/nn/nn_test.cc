@@ -54,7 +54,8 @@ TEST(CsrOpTest, DoubleBackwardForR1) {
   torch::Tensor w = torch::randn({6, 1}, torch::requires_grad());
   torch::Tensor x = torch::randn({3, 30, 6}, torch::requires_grad());
   auto r1 = [&](bool reference) {
-    torch::Tensor h = reference ? CsrApplyReference(x, **op) : CsrApply(x, **op);
+    torch::Tensor h =
+        reference ? CsrApplyReference(x, **op) : CsrApply(x, **op);
     torch::Tensor f = torch::tanh(h.matmul(w)).sum();
     torch::Tensor gx = torch::autograd::grad({f}, {x}, {}, true, true)[0];
     torch::Tensor penalty = gx.pow(2).sum();
@@ -72,7 +73,8 @@ TEST(CsrOpTest, SpiralOperatorGathersTheSpiral) {
   EXPECT_TRUE(op->unit);
   torch::Tensor x = torch::tensor({{10.0f}, {20.0f}}).view({1, 2, 1});
   torch::Tensor y = CsrApply(x, *op).view({-1});
-  EXPECT_TRUE(torch::equal(y, torch::tensor({10.0f, 20.0f, 20.0f, 20.0f, 10.0f, 10.0f})));
+  EXPECT_TRUE(torch::equal(
+      y, torch::tensor({10.0f, 20.0f, 20.0f, 20.0f, 10.0f, 10.0f})));
 }
 
 TEST(CsrOpTest, RejectsBadOperatorsAndInputs) {
@@ -243,13 +245,15 @@ TEST(CsrOpTest, ProductsAndKroneckerMatchDense) {
   auto b = MakeCsr(RandomOp(5, 6, 3, 12));
   ASSERT_TRUE(a.ok() && b.ok());
   auto dense = [](const CsrOperator& op) {
-    torch::Tensor eye = torch::eye(op.in).unsqueeze(0).contiguous();  // [1, in, in]
-    return CsrApply(eye, op).squeeze(0);  // [out, in]
+    torch::Tensor eye =
+        torch::eye(op.in).unsqueeze(0).contiguous();  // [1, in, in]
+    return CsrApply(eye, op).squeeze(0);              // [out, in]
   };
   EXPECT_TRUE(torch::allclose(dense(*MultiplyCsr(**a, **b)),
                               dense(**a).matmul(dense(**b)), 1e-5, 1e-6));
   EXPECT_TRUE(torch::allclose(dense(*KronIdentityCsr(**a, 3)),
-                              torch::kron(dense(**a), torch::eye(3)), 1e-6, 1e-7));
+                              torch::kron(dense(**a), torch::eye(3)), 1e-6,
+                              1e-7));
   Spirals s;
   s.length = 3;
   s.indices.resize(3, 3);
@@ -276,8 +280,8 @@ TEST(NormEluTest, EqualsTheComposite) {
       torch::Tensor mu = torch::randn({3, c}, torch::requires_grad());
       torch::Tensor sigma = torch::randn({3, c}, torch::requires_grad());
       torch::Tensor y = ada ? NormElu(x, mu, sigma) : NormElu(x);
-      torch::Tensor ref = torch::elu(ada ? AdaIn(x, mu, sigma)
-                                         : InstanceNormVertices(x));
+      torch::Tensor ref =
+          torch::elu(ada ? AdaIn(x, mu, sigma) : InstanceNormVertices(x));
       EXPECT_TRUE(torch::allclose(y, ref, 1e-4, 1e-5)) << ada << c;
       torch::Tensor g = torch::randn_like(y);
       std::vector<torch::Tensor> in = {x};

@@ -73,5 +73,26 @@ TEST(ColormapTest, ColorBarLayoutAndEnds) {
   EXPECT_GT(dark_right, 10);
 }
 
+TEST(ColormapTest, WithColorBarCentresTheBarUnderTheImage) {
+  const Image image = MakeImage(1000, 40, Rgb{10, 20, 30});
+  ColorBarOptions options;
+  options.width = 512;
+  options.max_value = 3.0f;
+  const Image bar = ColorBar(options);
+  const Image out = WithColorBar(image, 3.0f);
+  ASSERT_EQ(out.width, 1000);
+  ASSERT_EQ(out.height, 40 + bar.height);
+  EXPECT_EQ(out.Pixel(999, 39), (Rgb{10, 20, 30}));
+  const int left = (1000 - 512) / 2;
+  for (int y = 0; y < bar.height; ++y) {
+    for (int x = 0; x < bar.width; x += 37) {
+      ASSERT_EQ(out.Pixel(left + x, 40 + y), bar.Pixel(x, y)) << x << "," << y;
+    }
+  }
+  EXPECT_EQ(out.Pixel(left - 1, 40 + 10), (Rgb{255, 255, 255}));
+  // A narrow image gets a bar of its own width.
+  EXPECT_EQ(WithColorBar(MakeImage(100, 5), 1.0f).width, 100);
+}
+
 }  // namespace
 }  // namespace facetune

@@ -1,4 +1,4 @@
-#include "server/prometheus_metrics.h"
+#include "server/prometheus_telemetry.h"
 
 #include <prometheus/text_serializer.h>
 
@@ -33,7 +33,7 @@ const prometheus::Histogram::BucketBoundaries& CodecBuckets() {
 
 }  // namespace
 
-PrometheusMetrics::PrometheusMetrics()
+PrometheusTelemetry::PrometheusTelemetry()
     : registry_(std::make_shared<prometheus::Registry>()),
       requests_(prometheus::BuildCounter()
                     .Name("facetune_requests_total")
@@ -93,7 +93,7 @@ PrometheusMetrics::PrometheusMetrics()
   }
 }
 
-PrometheusMetrics::RpcSeries PrometheusMetrics::MakeRpcSeries(
+PrometheusTelemetry::RpcSeries PrometheusTelemetry::MakeRpcSeries(
     const std::string& rpc) {
   RpcSeries s;
   s.latency = &latency_.Add({{"rpc", rpc}}, LatencyBuckets());
@@ -103,12 +103,12 @@ PrometheusMetrics::RpcSeries PrometheusMetrics::MakeRpcSeries(
   return s;
 }
 
-void PrometheusMetrics::AddInflight(int delta) { inflight_.Increment(delta); }
+void PrometheusTelemetry::AddInflight(int delta) { inflight_.Increment(delta); }
 
-void PrometheusMetrics::CallFinished(absl::string_view rpc,
-                                     absl::StatusCode code, double seconds,
-                                     int64_t mesh_bytes_in,
-                                     int64_t mesh_bytes_out) {
+void PrometheusTelemetry::CallFinished(absl::string_view rpc,
+                                       absl::StatusCode code, double seconds,
+                                       int64_t mesh_bytes_in,
+                                       int64_t mesh_bytes_out) {
   const std::string method(rpc);
   // absl's canonical code names are gRPC's ("OK", "INVALID_ARGUMENT", ...).
   requests_.Add({{"rpc", method}, {"code", absl::StatusCodeToString(code)}})
@@ -120,18 +120,18 @@ void PrometheusMetrics::CallFinished(absl::string_view rpc,
   s.bytes_out->Increment(static_cast<double>(mesh_bytes_out));
 }
 
-void PrometheusMetrics::CodecTime(CodecOp op, double seconds) {
+void PrometheusTelemetry::CodecTime(CodecOp op, double seconds) {
   (op == CodecOp::kDecode ? decode_ : encode_).Observe(seconds);
 }
 
-void PrometheusMetrics::ModelTime(absl::string_view rpc, double seconds) {
+void PrometheusTelemetry::ModelTime(absl::string_view rpc, double seconds) {
   const auto it = rpcs_.find(rpc);
   const RpcSeries s =
       it != rpcs_.end() ? it->second : MakeRpcSeries(std::string(rpc));
   s.model_time->Observe(seconds);
 }
 
-void PrometheusMetrics::ModelsLoaded(
+void PrometheusTelemetry::ModelsLoaded(
     const ModelRepository::Snapshot& snapshot) {
   std::lock_guard<std::mutex> lock(models_mu_);
   std::set<std::pair<std::string, int64_t>> now;
@@ -165,7 +165,7 @@ void PrometheusMetrics::ModelsLoaded(
   models_loaded_.Set(count);
 }
 
-std::string PrometheusMetrics::Render() const {
+std::string PrometheusTelemetry::Render() const {
   return prometheus::TextSerializer().Serialize(registry_->Collect());
 }
 

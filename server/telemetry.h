@@ -1,12 +1,12 @@
-// Metrics: what FaceTuneService and Server report about their work, as a
-// small interface so that the service neither owns nor names a metrics
-// library (PrometheusMetrics in server/prometheus_metrics.h implements it;
+// Telemetry: what FaceTuneService and Server report about their work, as a
+// small interface so that the service neither owns nor names a telemetry
+// library (PrometheusTelemetry in server/prometheus_telemetry.h implements it;
 // tests may record calls). No registry is global: main() builds one
-// PrometheusMetrics and passes it down.
+// PrometheusTelemetry and passes it down.
 //
 // Thread-safety: implementations must accept calls from any thread at once.
-#ifndef FACETUNE_SERVER_METRICS_H_
-#define FACETUNE_SERVER_METRICS_H_
+#ifndef FACETUNE_SERVER_TELEMETRY_H_
+#define FACETUNE_SERVER_TELEMETRY_H_
 
 #include <cstdint>
 
@@ -18,9 +18,9 @@ namespace facetune::server {
 
 enum class CodecOp { kDecode, kEncode };
 
-class Metrics {
+class Telemetry {
  public:
-  virtual ~Metrics() = default;
+  virtual ~Telemetry() = default;
 
   // An in-flight slot was taken (+1) or given back (-1).
   virtual void AddInflight(int delta) = 0;
@@ -42,7 +42,7 @@ class Metrics {
 };
 
 // Does nothing: the service's default.
-class NoMetrics final : public Metrics {
+class NoTelemetry final : public Telemetry {
  public:
   void AddInflight(int) override {}
   void CallFinished(absl::string_view, absl::StatusCode, double, int64_t,
@@ -54,4 +54,4 @@ class NoMetrics final : public Metrics {
 
 }  // namespace facetune::server
 
-#endif  // FACETUNE_SERVER_METRICS_H_
+#endif  // FACETUNE_SERVER_TELEMETRY_H_

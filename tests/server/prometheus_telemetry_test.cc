@@ -1,6 +1,8 @@
-// Metrics: MetricsEndpoint over real HTTP on loopback, and PrometheusMetrics
+// Metrics: MetricsEndpoint over real HTTP on loopback, and PrometheusTelemetry
 // fed by the real service over real gRPC (calls by code, latency histogram,
 // mesh bytes, codec times, in-flight, model info across a reload).
+#include "server/prometheus_telemetry.h"
+
 #include <arpa/inet.h>
 #include <grpcpp/grpcpp.h>
 #include <netinet/in.h>
@@ -21,7 +23,6 @@
 #include "gtest/gtest.h"
 #include "server/metrics_endpoint.h"
 #include "server/model_repository.h"
-#include "server/prometheus_metrics.h"
 #include "server/server.h"
 #include "tests/core/model/test_model.h"
 #include "tests/server/server_test_util.h"
@@ -126,7 +127,7 @@ std::string Wire(const Positions& p) {
   return *EncodeDraco(m, o);
 }
 
-TEST(ServerPrometheusMetricsTest, ServiceCallsModelsAndCodecAreReported) {
+TEST(ServerPrometheusTelemetryTest, ServiceCallsModelsAndCodecAreReported) {
   TempRepository dir;
   dir.AddModel("ict", 1);
   dir.AddModel("ict", 3);
@@ -134,7 +135,7 @@ TEST(ServerPrometheusMetricsTest, ServiceCallsModelsAndCodecAreReported) {
   ro.root = dir.root();
   auto repo = ModelRepository::Create(ro);
   ASSERT_TRUE(repo.ok()) << repo.status();
-  PrometheusMetrics metrics;
+  PrometheusTelemetry metrics;
   ServerOptions so;
   so.address = "127.0.0.1:0";
   auto server = Server::Start(repo->get(), so, &metrics);
@@ -145,14 +146,14 @@ TEST(ServerPrometheusMetricsTest, ServiceCallsModelsAndCodecAreReported) {
 
   std::string text = metrics.Render();
   // Per-method series exist, at 0, for every method before any call.
-  for (const char* rpc : {"Encode", "Decode", "Transfer", "Neutralize",
-                          "Interpolate", "GenerateRig", "ListModels",
-                          "GetModel"}) {
-    EXPECT_EQ(PromSample(text,
-                         absl::StrCat("facetune_request_duration_seconds_count"
+  for (const char* rpc :
+       {"Encode", "Decode", "Transfer", "Neutralize", "Interpolate",
+        "GenerateRig", "ListModels", "GetModel"}) {
+    EXPECT_EQ(
+        PromSample(text, absl::StrCat("facetune_request_duration_seconds_count"
                                       "{rpc=\"",
                                       rpc, "\"}")),
-              0)
+        0)
         << rpc;
     EXPECT_EQ(PromSample(text, absl::StrCat("facetune_mesh_sent_bytes_total"
                                             "{rpc=\"",
@@ -254,13 +255,13 @@ TEST(ServerPrometheusMetricsTest, ServiceCallsModelsAndCodecAreReported) {
 }
 
 // Rejected calls count too, with their code, and never hold a slot.
-TEST(ServerPrometheusMetricsTest, RejectedCallsAreCounted) {
+TEST(ServerPrometheusTelemetryTest, RejectedCallsAreCounted) {
   TempRepository dir;
   ModelRepositoryOptions ro;
   ro.root = dir.root();
   auto repo = ModelRepository::Create(ro);
   ASSERT_TRUE(repo.ok());
-  PrometheusMetrics metrics;
+  PrometheusTelemetry metrics;
   ServerOptions so;
   so.address = "127.0.0.1:0";
   so.service.max_inflight = 0;

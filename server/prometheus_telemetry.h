@@ -1,4 +1,4 @@
-// PrometheusMetrics: server/metrics.h's Metrics over a prometheus-cpp
+// PrometheusTelemetry: server/telemetry.h's Telemetry over a prometheus-cpp
 // registry that this object owns (no global registry), rendered in the
 // Prometheus text format (0.0.4) by Render(). Served on its own port by
 // MetricsEndpoint (server/metrics_endpoint.h), not by prometheus-cpp's
@@ -20,8 +20,8 @@
 // from construction on.
 //
 // Thread-safety: every method may be called from any thread.
-#ifndef FACETUNE_SERVER_PROMETHEUS_METRICS_H_
-#define FACETUNE_SERVER_PROMETHEUS_METRICS_H_
+#ifndef FACETUNE_SERVER_PROMETHEUS_TELEMETRY_H_
+#define FACETUNE_SERVER_PROMETHEUS_TELEMETRY_H_
 
 #include <prometheus/counter.h>
 #include <prometheus/family.h>
@@ -37,15 +37,15 @@
 #include <string>
 #include <utility>
 
-#include "server/metrics.h"
+#include "server/telemetry.h"
 
 namespace facetune::server {
 
-class PrometheusMetrics final : public Metrics {
+class PrometheusTelemetry final : public Telemetry {
  public:
-  PrometheusMetrics();
-  PrometheusMetrics(const PrometheusMetrics&) = delete;
-  PrometheusMetrics& operator=(const PrometheusMetrics&) = delete;
+  PrometheusTelemetry();
+  PrometheusTelemetry(const PrometheusTelemetry&) = delete;
+  PrometheusTelemetry& operator=(const PrometheusTelemetry&) = delete;
 
   void AddInflight(int delta) override;
   void CallFinished(absl::string_view rpc, absl::StatusCode code,
@@ -95,4 +95,4 @@ class PrometheusMetrics final : public Metrics {
 
 }  // namespace facetune::server
 
-#endif  // FACETUNE_SERVER_PROMETHEUS_METRICS_H_
+#endif  // FACETUNE_SERVER_PROMETHEUS_TELEMETRY_H_
