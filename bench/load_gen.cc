@@ -1,5 +1,5 @@
 // facetune-loadgen: a closed-loop load generator for facetune-server's
-// Transfer (issue #5, item 7; figures in docs/performance.md).
+// Transfer (figures in docs/performance.md).
 //
 //   facetune-loadgen --server-binary build/release/server/facetune-server
 //       --model-repository /models --threads 2 --concurrency 1,2,8

@@ -35,8 +35,8 @@ absl::StatusOr<Clock::time_point> TimeOneCall(const FaceModel& model,
                                               const StyleSource& style,
                                               const DracoEncodeOptions& enc,
                                               bool record, BaselineResult& r) {
-  DracoDecodeOptions dec;
-  dec.expected_vertices = model.template_mesh().num_vertices();
+  DracoDecodeOptions dec;  // as server/wire.cc decodes: FaceModel checks
+  dec.validate.require_finite = false;
   const auto t0 = Clock::now();
   ASSIGN_OR_RETURN(Positions in, DecodeDracoPositionsWithTopology(
                                      w.request.contents(0).draco(),

@@ -21,8 +21,8 @@
 namespace facetune::bench {
 
 // Position bits of the server's output when a request leaves
-// OutputOptions.position_bits unset (server/wire.cc): the codec's default.
-inline constexpr int kServerOutputBits = DracoEncodeOptions{}.position_bits;
+// OutputOptions.position_bits unset (server/wire.cc).
+inline constexpr int kServerOutputBits = kDefaultPositionBits;
 
 struct Workload {
   v1::ModelInfo info;

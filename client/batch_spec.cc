@@ -1,7 +1,6 @@
 #include "client/batch_spec.h"
 
 #include <algorithm>
-#include <cmath>
 #include <filesystem>
 #include <iterator>
 #include <utility>
@@ -102,9 +101,10 @@ absl::Status SetField(BatchJob* job, const std::string& key,
   } else if (key == "alpha") {
     if (value.empty()) return absl::OkStatus();
     float alpha = 0;
-    if (!absl::SimpleAtof(value, &alpha) || !std::isfinite(alpha)) {
+    // A number; its value is the server's to check (alpha must be finite).
+    if (!absl::SimpleAtof(value, &alpha)) {
       return absl::InvalidArgumentError(
-          absl::StrCat("alpha '", value, "' is not a finite number"));
+          absl::StrCat("alpha '", value, "' is not a number"));
     }
     job->alpha = alpha;
   } else {
@@ -120,8 +120,8 @@ absl::Status SetJsonField(BatchJob* job, const std::string& key,
     return absl::InvalidArgumentError(absl::StrCat("unknown key '", key, "'"));
   }
   if (key == "alpha") {
-    if (!value.is_number() || !std::isfinite(value.get<double>())) {
-      return absl::InvalidArgumentError("\"alpha\" must be a finite number");
+    if (!value.is_number()) {  // JSON has no NaN or infinity
+      return absl::InvalidArgumentError("\"alpha\" must be a number");
     }
     job->alpha = value.get<float>();
     return absl::OkStatus();

@@ -42,7 +42,7 @@ struct ChannelOptions {
   std::string tls_server_name;
   // Largest message sent or received, bytes (the server's limit: the
   // largest mesh plus room for the rest of the message).
-  int max_message_bytes = kMaxMeshBytes + (1 << 20);
+  int max_message_bytes = kMaxMessageBytes;
 };
 
 // The LB policy `options` resolve to ("round_robin" or "pick_first");

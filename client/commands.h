@@ -36,7 +36,7 @@ struct ModelSelection {
 // How the server encodes the meshes it returns.
 struct OutputSelection {
   // Position quantization, bits in [0, 30]; 0 = raw float32.
-  int position_bits = 15;
+  int position_bits = kDefaultPositionBits;
   // Entropy-coded (OutputOptions.compact): smaller, slower to code.
   bool compact = false;
 };

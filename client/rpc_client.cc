@@ -72,34 +72,55 @@ absl::Status FaceTuneClient::Call(
   }
 }
 
-// One RPC through Call(): the response is cleared before every attempt.
-#define FACETUNE_CLIENT_RPC(Method, Request, Response)                \
-  absl::StatusOr<v1::Response> FaceTuneClient::Method(                \
-      const v1::Request& request) {                                   \
-    v1::Response response;                                            \
-    RETURN_IF_ERROR(Call(#Method, [&](grpc::ClientContext* context) { \
-      response.Clear();                                               \
-      return stub_->Method(context, request, &response);              \
-    }));                                                              \
-    return response;                                                  \
-  }
-
-FACETUNE_CLIENT_RPC(Encode, EncodeRequest, EncodeResponse)
-FACETUNE_CLIENT_RPC(Decode, DecodeRequest, DecodeResponse)
-FACETUNE_CLIENT_RPC(Transfer, TransferRequest, TransferResponse)
-FACETUNE_CLIENT_RPC(Neutralize, NeutralizeRequest, NeutralizeResponse)
-FACETUNE_CLIENT_RPC(Interpolate, InterpolateRequest, InterpolateResponse)
-FACETUNE_CLIENT_RPC(GenerateRig, GenerateRigRequest, GenerateRigResponse)
-FACETUNE_CLIENT_RPC(GetModel, GetModelRequest, GetModelResponse)
-#undef FACETUNE_CLIENT_RPC
-
-absl::StatusOr<v1::ListModelsResponse> FaceTuneClient::ListModels() {
-  v1::ListModelsResponse response;
-  RETURN_IF_ERROR(Call("ListModels", [&](grpc::ClientContext* context) {
+template <typename Request, typename Response>
+absl::StatusOr<Response> FaceTuneClient::Unary(
+    const std::string& what,
+    grpc::Status (v1::FaceTune::StubInterface::*method)(grpc::ClientContext*,
+                                                        const Request&,
+                                                        Response*),
+    const Request& request) {
+  Response response;
+  RETURN_IF_ERROR(Call(what, [&](grpc::ClientContext* context) {
     response.Clear();
-    return stub_->ListModels(context, v1::ListModelsRequest(), &response);
+    return (stub_->*method)(context, request, &response);
   }));
   return response;
+}
+
+absl::StatusOr<v1::EncodeResponse> FaceTuneClient::Encode(
+    const v1::EncodeRequest& request) {
+  return Unary("Encode", &v1::FaceTune::StubInterface::Encode, request);
+}
+absl::StatusOr<v1::DecodeResponse> FaceTuneClient::Decode(
+    const v1::DecodeRequest& request) {
+  return Unary("Decode", &v1::FaceTune::StubInterface::Decode, request);
+}
+absl::StatusOr<v1::TransferResponse> FaceTuneClient::Transfer(
+    const v1::TransferRequest& request) {
+  return Unary("Transfer", &v1::FaceTune::StubInterface::Transfer, request);
+}
+absl::StatusOr<v1::NeutralizeResponse> FaceTuneClient::Neutralize(
+    const v1::NeutralizeRequest& request) {
+  return Unary("Neutralize", &v1::FaceTune::StubInterface::Neutralize, request);
+}
+absl::StatusOr<v1::InterpolateResponse> FaceTuneClient::Interpolate(
+    const v1::InterpolateRequest& request) {
+  return Unary("Interpolate", &v1::FaceTune::StubInterface::Interpolate,
+               request);
+}
+absl::StatusOr<v1::GenerateRigResponse> FaceTuneClient::GenerateRig(
+    const v1::GenerateRigRequest& request) {
+  return Unary("GenerateRig", &v1::FaceTune::StubInterface::GenerateRig,
+               request);
+}
+absl::StatusOr<v1::GetModelResponse> FaceTuneClient::GetModel(
+    const v1::GetModelRequest& request) {
+  return Unary("GetModel", &v1::FaceTune::StubInterface::GetModel, request);
+}
+
+absl::StatusOr<v1::ListModelsResponse> FaceTuneClient::ListModels() {
+  return Unary("ListModels", &v1::FaceTune::StubInterface::ListModels,
+               v1::ListModelsRequest());
 }
 
 absl::StatusOr<std::shared_ptr<const ModelTemplate>> FaceTuneClient::Template(

@@ -36,6 +36,7 @@
 #include "absl/status/status.h"
 #include "absl/status/statusor.h"
 #include "absl/synchronization/mutex.h"
+#include "core/mesh/draco_codec.h"
 #include "core/mesh/mesh.h"
 #include "facetune/v1/facetune.grpc.pb.h"
 
@@ -61,7 +62,7 @@ struct ClientOptions {
   RetryOptions retry;
   // Position quantization of the meshes the client sends, bits in [0, 30]
   // (0 = raw float32, lossless; 15 = ~0.005 mm on a face).
-  int input_position_bits = 15;
+  int input_position_bits = kDefaultPositionBits;
   // Entropy-code the quantized meshes sent (smaller, ~1.5 ms more CPU per
   // mesh between the two ends); false: fixed-width, as the server replies
   // by default.
@@ -146,6 +147,15 @@ class FaceTuneClient {
 
  private:
   double BackoffSeconds(int retry_index);
+  // One unary RPC of the stub through Call(); the response is cleared before
+  // every attempt.
+  template <typename Request, typename Response>
+  absl::StatusOr<Response> Unary(
+      const std::string& what,
+      grpc::Status (v1::FaceTune::StubInterface::*method)(grpc::ClientContext*,
+                                                          const Request&,
+                                                          Response*),
+      const Request& request);
 
   v1::FaceTune::StubInterface* const stub_;
   const ClientOptions options_;

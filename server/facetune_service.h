@@ -4,7 +4,7 @@
 // Every handler does the same five steps: admit the call (UNAUTHENTICATED
 // without the bearer token when one is configured, see server/auth.h;
 // UNAVAILABLE while draining, RESOURCE_EXHAUSTED beyond max_inflight), look the
-// model up, validate and decode the request (Draco with the model's template),
+// model up, parse the request (server/wire.h: Draco with the model's template),
 // call one FaceModel method, encode the reply. Errors are absl::Status
 // throughout and become a grpc::Status once, in the handler (ToGrpcStatus).
 // Cancelled or expired calls are stopped before the model call.

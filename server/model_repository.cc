@@ -58,7 +58,6 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> LoadOne(
       FaceModel::Create(*bundle);
   if (!model.ok()) return model.status();
   DracoEncodeOptions template_encoding;  // edgebreaker, 15 bits, trailer
-  template_encoding.position_bits = 15;
   absl::StatusOr<std::string> template_draco =
       EncodeDraco((*model)->template_mesh(), template_encoding);
   if (!template_draco.ok()) {

@@ -58,7 +58,7 @@ struct ServerOptions {
   TlsOptions tls;
   // Largest message received or sent, bytes: the largest mesh plus room for
   // the rest of the request.
-  int max_message_bytes = kMaxMeshBytes + (1 << 20);
+  int max_message_bytes = kMaxMessageBytes;
   FaceTuneServiceOptions service;
 };
 

@@ -8,7 +8,6 @@
 namespace facetune::server {
 namespace {
 
-constexpr int kDefaultPositionBits = 15;
 constexpr char kUnits[] = "mm";
 
 // One Draco mesh of `m`'s topology. Any failure to decode is the client's:
@@ -93,8 +92,8 @@ absl::StatusOr<StyleSource> ParseStyle(const LoadedModel& m, const v1::Style& s,
   }
 }
 
-// The neutral reference; not decoded when `used` is false (a Transfer or
-// GenerateRig at alpha 1 ignores it).
+// The neutral reference; not decoded when `used` is false (when FaceModel
+// ignores it: at alpha 1, or for a change of style).
 absl::StatusOr<NeutralSource> ParseNeutral(const LoadedModel& m,
                                            const v1::NeutralStyle& n, bool used,
                                            CallContext& call) {
@@ -180,7 +179,7 @@ absl::StatusOr<TransferRequest> ParseTransfer(
                    DecodeMeshes(m, request.contents(), "contents", call));
   ASSIGN_OR_RETURN(r.style, ParseStyle(m, request.style(), call));
   ASSIGN_OR_RETURN(r.neutral,
-                   ParseNeutral(m, request.neutral(), r.alpha != 1.0f, call));
+                   ParseNeutral(m, request.neutral(), UsesNeutral(r), call));
   return r;
 }
 

@@ -3,12 +3,13 @@
 // Parse*() maps a whole request, oneofs included, to FaceModel's request
 // struct (core/model/model_requests.h): it decodes the Draco meshes against
 // the served model's template and copies codes and scalars. It checks only
-// what the wire itself defines (a oneof that must be set, an enum value, a
-// mesh's bytes and topology); FaceModel checks the values (vertex counts,
-// finite positions, code sizes, alpha, t), naming the same fields. A Draco
-// error is the client's (INVALID_ARGUMENT) and names the field and the
-// expected topology; failing to encode an output is INTERNAL. Stateless;
-// thread-safe.
+// what the wire itself defines: a oneof that must be set, an enum value, and
+// a mesh's bytes, which the decoder refuses when they are not a mesh of the
+// template (corrupt, another vertex count or other triangles). FaceModel
+// checks the values (finite positions, code sizes, alpha, t, names), naming
+// the same fields. A Draco error is the client's (INVALID_ARGUMENT) and names
+// the field and the expected topology; failing to encode an output is
+// INTERNAL. Stateless; thread-safe.
 #ifndef FACETUNE_SERVER_WIRE_H_
 #define FACETUNE_SERVER_WIRE_H_
 

@@ -22,8 +22,8 @@ struct EvalCommandOptions {
   int threads = 2;
   int error_map_rows = 4;
   bool deformation_transfer = true;  // also score deformation transfer (slower)
-  // TransferRelative's support threshold (mm) for the "relative, with the
-  // source's support" column; 0 leaves the column out.
+  // The support threshold (mm, StyleFromChange::support_mm) for the "relative,
+  // with the source's support" column; 0 leaves the column out.
   float support_mm = 0.2f;
   std::string command_line;
 };

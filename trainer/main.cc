@@ -240,7 +240,7 @@ CLI::App* AddEval(CLI::App& app, EvalCommandOptions* eval, bool* no_dt) {
       ->capture_default_str();
   cmd->add_option("--threads", eval->threads, "Threads")->capture_default_str();
   cmd->add_option("--support-mm", eval->support_mm,
-                  "Also score TransferRelative keeping the source's "
+                  "Also score the transfer of the source's change keeping its "
                   "support with this threshold (mm; 0: skip)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();

@@ -1,7 +1,9 @@
 #include "trainer/model_bundle.h"
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <torch/serialize.h>
 
+#include <mutex>
 #include <sstream>
 #include <utility>
 
@@ -23,7 +25,7 @@ absl::StatusOr<TrainingTopology> BuildTrainingTopology(const Mesh& mesh,
 
 BundleContents MakeBundle(Trainer& trainer, const TrainingTopology& topology,
                           const std::vector<std::string>& expressions,
-                          const std::string& name) {
+                          const std::string& name, ClassCodes class_codes) {
   BundleContents b;
   b.name = name;
   b.version = 1;
@@ -41,7 +43,12 @@ BundleContents MakeBundle(Trainer& trainer, const TrainingTopology& topology,
       Eigen::Map<const Positions>(d.std.data_ptr<float>(), d.std.size(0), 3);
   b.expressions = expressions;
   b.neutral_expression = 0;
-  b.class_styles = trainer.ClassStyles();
+  b.class_styles =
+      class_codes == ClassCodes::kMeans
+          ? trainer.ClassStyles()
+          : std::vector<std::vector<float>>(
+                expressions.size(),
+                std::vector<float>(trainer.options().generator.style_dim));
   std::ostringstream weights;
   torch::save(trainer.generator(), weights);
   b.generator_weights = weights.str();
@@ -62,10 +69,23 @@ TransferFn FaceModelTransfer(std::shared_ptr<const FaceModel> model) {
 absl::StatusOr<TransferFn> TrainedTransfer(
     Trainer& trainer, const TrainingTopology& topology,
     const std::vector<std::string>& expressions, const std::string& name) {
-  ASSIGN_OR_RETURN(
-      std::shared_ptr<const FaceModel> model,
-      FaceModel::Create(MakeBundle(trainer, topology, expressions, name)));
-  return FaceModelTransfer(std::move(model));
+  const BundleContents bundle =
+      MakeBundle(trainer, topology, expressions, name, ClassCodes::kZeros);
+  // FaceModel::Create initializes a Generator before loading its weights.
+  at::Generator rng = at::detail::getDefaultCPUGenerator();
+  at::Tensor rng_state;
+  {
+    std::lock_guard<std::mutex> lock(rng.mutex());
+    rng_state = rng.get_state();
+  }
+  absl::StatusOr<std::shared_ptr<const FaceModel>> model =
+      FaceModel::Create(bundle);
+  {
+    std::lock_guard<std::mutex> lock(rng.mutex());
+    rng.set_state(rng_state);
+  }
+  if (!model.ok()) return model.status();
+  return FaceModelTransfer(*std::move(model));
 }
 
 }  // namespace facetune::trainer

@@ -34,19 +34,28 @@ struct TrainingTopology {
 absl::StatusOr<TrainingTopology> BuildTrainingTopology(const Mesh& mesh,
                                                        int levels);
 
+// What a bundle's class codes are: each class's mean style code
+// (Trainer::ClassStyles, the released bundle's), or zeros, for a bundle that
+// only transfers from meshes (the evaluations during training, which need
+// not encode every class's samples).
+enum class ClassCodes { kMeans, kZeros };
+
 // The bundle of `trainer`'s current generator, built on `topology`, with
-// the dataset's class names `expressions` (the first is neutral), each
-// class's mean style code (Trainer::ClassStyles) and the weights.
-// training_config_json and evaluation_json are left empty.
+// the dataset's class names `expressions` (the first is neutral), its class
+// codes and the weights. training_config_json and evaluation_json are left
+// empty.
 BundleContents MakeBundle(Trainer& trainer, const TrainingTopology& topology,
                           const std::vector<std::string>& expressions,
-                          const std::string& name);
+                          const std::string& name,
+                          ClassCodes class_codes = ClassCodes::kMeans);
 
 // A transfer callback for EvaluateTransfer: `model`'s Transfer of the
 // content neutral to the style face (StyleFromMesh), as the server runs it.
 TransferFn FaceModelTransfer(std::shared_ptr<const FaceModel> model);
 
-// FaceModelTransfer of the model of MakeBundle(trainer, ...).
+// FaceModelTransfer of the model of MakeBundle(trainer, ..., kZeros).
+// Building the model leaves libtorch's random generator as it was, so that
+// evaluating during training does not change what training draws.
 absl::StatusOr<TransferFn> TrainedTransfer(
     Trainer& trainer, const TrainingTopology& topology,
     const std::vector<std::string>& expressions, const std::string& name);

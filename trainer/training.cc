@@ -35,8 +35,11 @@ torch::Tensor Avd(const torch::Tensor& a, const torch::Tensor& b) {
 // The translation of content faces x (mm) to the style samples' styles
 // from the generator's reconstruction xr = G(c, s_x) and translation
 // xt = G(c, s): with residual translation x + G(c, s) - G(c, s_x), else
-// G(c, s). The same math as FaceModel's translation at inference
-// (core/model/face_model.cc, Translate), written here on the autograd graph.
+// G(c, s). The same translation as FaceModel's at inference
+// (core/model/model_tensors.cc, Translate), which computes it as
+// x + decode_change(c, s, s_x) * std (core/nn/face_normalization.h); here it
+// is written from the two decoded meshes, which the step needs for its other
+// losses anyway, so that no third decoder pass runs.
 torch::Tensor Translation(bool residual, const torch::Tensor& x_mm,
                           const torch::Tensor& xt_mm,
                           const torch::Tensor& xr_mm) {

@@ -397,9 +397,9 @@ absl::StatusOr<Mesh> DecodeAgainstTopology(absl::string_view bytes,
                          " vertices, ", topology.num_faces(), " triangles");
   absl::StatusOr<Mesh> mesh = DecodeDraco(bytes, opt);
   if (!mesh.ok()) {
-    return absl::Status(
-        mesh.status().code(),
-        absl::StrCat(mesh.status().message(), " (expected ", name, ")"));
+    return absl::Status(mesh.status().code(),
+                        absl::StrCat(mesh.status().message(),
+                                     "; the input must be a mesh of ", name));
   }
   if (mesh->num_faces() > 0) {
     Triangles got = mesh->triangles;

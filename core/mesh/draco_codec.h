@@ -41,6 +41,11 @@ namespace facetune {
 
 enum class DracoMethod { kEdgebreaker, kSequential, kPositionsOnly };
 
+// The position quantization the server, the client and the files use unless
+// told otherwise, bits per coordinate (~0.005 mm on a face; see
+// DracoEncodeOptions::position_bits).
+inline constexpr int kDefaultPositionBits = 15;
+
 struct DracoEncodeOptions {
   DracoMethod method = DracoMethod::kEdgebreaker;
   // Position quantization, bits per coordinate over the bounding cube, in
@@ -48,7 +53,7 @@ struct DracoEncodeOptions {
   // keeps the maximum error on the ICT face (198.8 mm extent) at 0.0050 mm
   // (14 bits: 0.0103 mm). 0 disables quantization (kSequential and
   // kPositionsOnly only: raw float32, lossless).
-  int position_bits = 15;
+  int position_bits = kDefaultPositionBits;
   // Draco speed, 0 (smallest output) to 10 (fastest). Applies to encoding and
   // decoding; 7 picks parallelogram prediction and the standard traversal.
   int speed = 7;

@@ -31,7 +31,7 @@ TransferResult TransferChange(const FaceModelState& s,
                               const std::vector<Positions>& content_faces,
                               const StyleFromChange& change, float alpha) {
   const int64_t n = static_cast<int64_t>(content_faces.size());
-  std::vector<const Positions*> batch = internal::Pointers(content_faces);
+  std::vector<const Positions*> batch = internal::PointersTo(content_faces);
   batch.push_back(&change.face);
   batch.push_back(&change.neutral);
   const at::Tensor x = internal::Normalize(s, batch);
@@ -43,7 +43,7 @@ TransferResult TransferChange(const FaceModelState& s,
   const at::Tensor own = styles.narrow(0, 0, n);
   const at::Tensor code = (own + delta).contiguous();
   TransferResult r;
-  r.faces = internal::Translate(s, internal::Pointers(content_faces), xc,
+  r.faces = internal::Translate(s, internal::PointersTo(content_faces), xc,
                                 content, code, own);
   r.codes = internal::ToFaceCodes(content, code);
   if (change.support_mm > 0) {
@@ -60,7 +60,7 @@ TransferResult TransferChange(const FaceModelState& s,
 TransferResult TransferToStyle(const FaceModelState& s,
                                const TransferRequest& r, int target_class) {
   const int64_t n = static_cast<int64_t>(r.contents.size());
-  const std::vector<const Positions*> faces = internal::Pointers(r.contents);
+  const std::vector<const Positions*> faces = internal::PointersTo(r.contents);
   const at::Tensor x = internal::Normalize(s, faces);
   const at::Tensor content = s.generator->content(x);
   at::Tensor code = internal::StyleTensor(s, r.style, target_class);
@@ -136,7 +136,7 @@ absl::StatusOr<std::vector<FaceCodes>> FaceModel::Encode(
                  [&]() -> absl::StatusOr<std::vector<FaceCodes>> {
                    c10::InferenceMode guard;
                    const at::Tensor x = internal::Normalize(
-                       s, internal::Pointers(request.meshes));
+                       s, internal::PointersTo(request.meshes));
                    return internal::ToFaceCodes(s.generator->content(x),
                                                 s.generator->style(x));
                  });
@@ -164,11 +164,7 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Decode(
 absl::StatusOr<TransferResult> FaceModel::Transfer(
     const TransferRequest& request) const {
   const FaceModelState& s = *state_;
-  RETURN_IF_ERROR(CheckRequest(s, request));
-  int target_class = -1;
-  if (const auto* c = std::get_if<StyleFromClass>(&request.style)) {
-    ASSIGN_OR_RETURN(target_class, internal::ExpressionIndex(s, c->expression));
-  }
+  ASSIGN_OR_RETURN(const int target_class, CheckRequest(s, request));
   return Guarded(
       absl::StatusCode::kInternal, "Transfer",
       [&]() -> absl::StatusOr<TransferResult> {
@@ -189,7 +185,7 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Neutralize(
                  [&]() -> absl::StatusOr<std::vector<Positions>> {
                    c10::InferenceMode guard;
                    const std::vector<const Positions*> faces =
-                       internal::Pointers(request.meshes);
+                       internal::PointersTo(request.meshes);
                    const at::Tensor x = internal::Normalize(s, faces);
                    const at::Tensor content = s.generator->content(x);
                    const at::Tensor code =

@@ -3,8 +3,9 @@
 // Positions are in millimetres, [V, 3] float32 each, in the template's vertex
 // order; codes are float32 vectors of the model's content_dim or style_dim.
 // Field names follow facetune.v1's request messages (proto/facetune/v1), so
-// that an error naming a field ("contents[1]", "style.code", "t[2]") names
-// the same field for an in-process caller and for a client of the service.
+// that an error naming a field ("contents[1]", "style.code.values", "t[2]")
+// names the same field for an in-process caller and for a client of the
+// service.
 #ifndef FACETUNE_CORE_MODEL_MODEL_REQUESTS_H_
 #define FACETUNE_CORE_MODEL_MODEL_REQUESTS_H_
 
@@ -51,7 +52,7 @@ struct StyleFromChange {
   Positions neutral;                     // [V, 3] mm
   float support_mm = kDefaultSupportMm;  // mm, finite, >= 0; 0: off
 };
-// Field names in errors: style.mesh, style.code, style.expression,
+// Field names in errors: style.mesh, style.code.values, style.expression,
 // style.change.{face,neutral,support_mm}.
 using StyleSource =
     std::variant<StyleFromMesh, StyleFromCode, StyleFromClass, StyleFromChange>;
@@ -59,7 +60,7 @@ using StyleSource =
 // The reference neutral style s_neutral of Transfer's and GenerateRig's
 // alpha and of Neutralize: the model's neutral class code (the default), the
 // style code of a face (typically the same person's resting face) or a code.
-// Field names in errors: neutral.face, neutral.code.
+// Field names in errors: neutral.face, neutral.code.values.
 struct NeutralFromClass {};
 using NeutralSource =
     std::variant<NeutralFromClass, StyleFromMesh, StyleFromCode>;
@@ -88,6 +89,12 @@ struct TransferRequest {
   float alpha = 1.0f;  // finite; outside [0, 1] extrapolates
   NeutralSource neutral = NeutralFromClass{};
 };
+
+// Whether Transfer uses r.neutral: to scale a target style (alpha != 1); a
+// change of style (StyleFromChange) scales itself.
+inline bool UsesNeutral(const TransferRequest& r) {
+  return r.alpha != 1.0f && !std::holds_alternative<StyleFromChange>(r.style);
+}
 
 // The translated faces and the codes that made them, one entry per content
 // face (its content code, the style code it was translated to).

@@ -46,7 +46,9 @@ struct FaceModelState {
 
 absl::Status CheckRequest(const FaceModelState& s, const EncodeRequest& r);
 absl::Status CheckRequest(const FaceModelState& s, const DecodeRequest& r);
-absl::Status CheckRequest(const FaceModelState& s, const TransferRequest& r);
+// The class index of a StyleFromClass target, -1 for the other styles.
+absl::StatusOr<int> CheckRequest(const FaceModelState& s,
+                                 const TransferRequest& r);
 absl::Status CheckRequest(const FaceModelState& s, const NeutralizeRequest& r);
 absl::Status CheckRequest(const FaceModelState& s, const InterpolateRequest& r);
 // The class indices of r.expressions (every class when empty); NotFound for
@@ -65,7 +67,7 @@ at::Tensor FacesTensor(const FaceModelState& s,
 // The normalized batch [B, V, 3]: (x - mean) / std.
 at::Tensor Normalize(const FaceModelState& s,
                      const std::vector<const Positions*>& faces);
-std::vector<const Positions*> Pointers(const std::vector<Positions>& faces);
+std::vector<const Positions*> PointersTo(const std::vector<Positions>& faces);
 // A decoder output [B, V, 3] de-normalized into B faces in mm.
 std::vector<Positions> Denormalize(const FaceModelState& s,
                                    const at::Tensor& y);

@@ -26,7 +26,7 @@ at::Tensor Normalize(const FaceModelState& s,
   return NormalizeFaces(FacesTensor(s, faces), s.mean, s.std);
 }
 
-std::vector<const Positions*> Pointers(const std::vector<Positions>& faces) {
+std::vector<const Positions*> PointersTo(const std::vector<Positions>& faces) {
   std::vector<const Positions*> p;
   p.reserve(faces.size());
   for (const Positions& f : faces) p.push_back(&f);
@@ -93,28 +93,34 @@ at::Tensor Lerp(const at::Tensor& a, const at::Tensor& b, const at::Tensor& t) {
   return a * (1 - t) + b * t;
 }
 
-at::Tensor StyleTensor(const FaceModelState& s, const StyleSource& style,
-                       int class_index) {
-  if (const auto* m = std::get_if<StyleFromMesh>(&style)) {
+namespace {
+
+// The [1, style_dim] code of a StyleFromMesh or StyleFromCode alternative of
+// `source` (a StyleSource or NeutralSource); undefined for the others.
+template <typename Source>
+at::Tensor FaceOrCodeStyle(const FaceModelState& s, const Source& source) {
+  if (const auto* m = std::get_if<StyleFromMesh>(&source)) {
     return s.generator->style(
         Normalize(s, std::vector<const Positions*>{&m->face}));
   }
-  if (const auto* c = std::get_if<StyleFromCode>(&style)) {
+  if (const auto* c = std::get_if<StyleFromCode>(&source)) {
     return CodesTensor({c->code}, s.style_dim);
   }
-  return s.class_styles.narrow(0, class_index, 1);
+  return at::Tensor();
+}
+
+}  // namespace
+
+at::Tensor StyleTensor(const FaceModelState& s, const StyleSource& style,
+                       int class_index) {
+  const at::Tensor code = FaceOrCodeStyle(s, style);
+  return code.defined() ? code : s.class_styles.narrow(0, class_index, 1);
 }
 
 at::Tensor NeutralTensor(const FaceModelState& s,
                          const NeutralSource& neutral) {
-  if (const auto* m = std::get_if<StyleFromMesh>(&neutral)) {
-    return s.generator->style(
-        Normalize(s, std::vector<const Positions*>{&m->face}));
-  }
-  if (const auto* c = std::get_if<StyleFromCode>(&neutral)) {
-    return CodesTensor({c->code}, s.style_dim);
-  }
-  return s.class_styles.narrow(0, s.neutral, 1);
+  const at::Tensor code = FaceOrCodeStyle(s, neutral);
+  return code.defined() ? code : s.class_styles.narrow(0, s.neutral, 1);
 }
 
 std::pair<at::Tensor, at::Tensor> EndpointCodes(const FaceModelState& s,

@@ -70,12 +70,14 @@ absl::Status CheckAlpha(float alpha) {
   return absl::OkStatus();
 }
 
-absl::Status CheckStyle(const FaceModelState& s, const StyleSource& style) {
+// The values of a target style; a class name is looked up by the caller.
+absl::Status CheckStyleValues(const FaceModelState& s,
+                              const StyleSource& style) {
   if (const auto* m = std::get_if<StyleFromMesh>(&style)) {
     return CheckFace(s, m->face, "style.mesh");
   }
   if (const auto* c = std::get_if<StyleFromCode>(&style)) {
-    return CheckCode(s, c->code, s.style_dim, "style.code");
+    return CheckCode(s, c->code, s.style_dim, "style.code.values");
   }
   if (const auto* c = std::get_if<StyleFromChange>(&style)) {
     RETURN_IF_ERROR(CheckFace(s, c->face, "style.change.face"));
@@ -85,10 +87,8 @@ absl::Status CheckStyle(const FaceModelState& s, const StyleSource& style) {
           "style.change.support_mm must be finite and >= 0 (0 = off), got ",
           c->support_mm));
     }
-    return absl::OkStatus();
   }
-  return ExpressionIndex(s, std::get<StyleFromClass>(style).expression)
-      .status();
+  return absl::OkStatus();
 }
 
 absl::Status CheckNeutral(const FaceModelState& s,
@@ -97,7 +97,7 @@ absl::Status CheckNeutral(const FaceModelState& s,
     return CheckFace(s, m->face, "neutral.face");
   }
   if (const auto* c = std::get_if<StyleFromCode>(&neutral)) {
-    return CheckCode(s, c->code, s.style_dim, "neutral.code");
+    return CheckCode(s, c->code, s.style_dim, "neutral.code.values");
   }
   return absl::OkStatus();
 }
@@ -138,14 +138,18 @@ absl::Status CheckRequest(const FaceModelState& s, const DecodeRequest& r) {
   return absl::OkStatus();
 }
 
-absl::Status CheckRequest(const FaceModelState& s, const TransferRequest& r) {
+absl::StatusOr<int> CheckRequest(const FaceModelState& s,
+                                 const TransferRequest& r) {
   RETURN_IF_ERROR(CheckFaces(s, r.contents, "contents"));
-  RETURN_IF_ERROR(CheckStyle(s, r.style));
   RETURN_IF_ERROR(CheckAlpha(r.alpha));
-  // The neutral reference is used only to scale a target style.
-  const bool uses_neutral =
-      r.alpha != 1.0f && !std::holds_alternative<StyleFromChange>(r.style);
-  return uses_neutral ? CheckNeutral(s, r.neutral) : absl::OkStatus();
+  RETURN_IF_ERROR(CheckStyleValues(s, r.style));
+  if (UsesNeutral(r)) RETURN_IF_ERROR(CheckNeutral(s, r.neutral));
+  // Names last: every malformed value is InvalidArgument before an unknown
+  // name is NotFound.
+  if (const auto* c = std::get_if<StyleFromClass>(&r.style)) {
+    return ExpressionIndex(s, c->expression);
+  }
+  return -1;
 }
 
 absl::Status CheckRequest(const FaceModelState& s, const NeutralizeRequest& r) {
@@ -173,6 +177,7 @@ absl::StatusOr<std::vector<int64_t>> CheckRequest(const FaceModelState& s,
                                                   const GenerateRigRequest& r) {
   RETURN_IF_ERROR(CheckFace(s, r.face, "face"));
   RETURN_IF_ERROR(CheckAlpha(r.alpha));
+  if (r.alpha != 1.0f) RETURN_IF_ERROR(CheckNeutral(s, r.neutral));
   std::vector<int64_t> classes;
   if (r.expressions.empty()) {
     for (size_t i = 0; i < s.expressions.size(); ++i) classes.push_back(i);
@@ -181,7 +186,6 @@ absl::StatusOr<std::vector<int64_t>> CheckRequest(const FaceModelState& s,
     ASSIGN_OR_RETURN(const int index, ExpressionIndex(s, e));
     classes.push_back(index);
   }
-  if (r.alpha != 1.0f) RETURN_IF_ERROR(CheckNeutral(s, r.neutral));
   return classes;
 }
 

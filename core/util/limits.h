@@ -8,6 +8,9 @@ namespace facetune {
 // server's and the client's message limits are this plus room for the rest
 // of the message.
 inline constexpr int kMaxMeshBytes = 64 << 20;
+// The largest gRPC message either end accepts: one mesh at the limit and the
+// rest of the message (codes, options; 1 MiB).
+inline constexpr int kMaxMessageBytes = kMaxMeshBytes + (1 << 20);
 
 }  // namespace facetune
 

@@ -56,7 +56,7 @@ TEST_F(ClientTest, JobsFilesParse) {
               HasSubstr("m.csv:2: needs an input and an output"));
   std::ofstream(Path("n.csv")) << "input,output,alpha\na.obj,b.obj,lots\n";
   EXPECT_THAT(ReadJobsFile(Path("n.csv")).status().message(),
-              HasSubstr("not a finite number"));
+              HasSubstr("alpha 'lots' is not a number"));
   EXPECT_EQ(ReadJobsFile(Path("jobs.txt")).status().code(),
             absl::StatusCode::kInvalidArgument);
 }

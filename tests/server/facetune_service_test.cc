@@ -491,7 +491,7 @@ TEST_F(ServiceTest, TransferErrors) {
               "style is required");
   req.mutable_style()->mutable_code()->add_values(1.0f);
   EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
-              "style.code: expected 4 floats");
+              "style.code.values: expected 4 floats");
   req.mutable_style()->set_expression("smile");
   req.set_alpha(std::nanf(""));
   EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
@@ -499,7 +499,7 @@ TEST_F(ServiceTest, TransferErrors) {
   req.set_alpha(0.5f);
   req.mutable_neutral()->mutable_code()->add_values(1.0f);
   EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), INVALID_ARGUMENT,
-              "neutral.code: expected 4 floats");
+              "neutral.code.values: expected 4 floats");
   req.clear_neutral();
   req.mutable_model()->set_version(2);
   EXPECT_CODE(stub().Transfer(Ctx().get(), req, &r), NOT_FOUND,

@@ -172,7 +172,7 @@ TEST(TrainerTest, CheckpointResumesExactly) {
             std::string::npos);
 }
 
-TEST(TrainerTest, TransferFunctionScoresHeldOutTriplets) {
+TEST(TrainerTest, TrainedTransferScoresHeldOutTriplets) {
   std::unique_ptr<Trainer> t = MakeTrainer(5);
   ASSERT_TRUE(t->Run(nullptr, nullptr).ok());
   TripletOptions o;

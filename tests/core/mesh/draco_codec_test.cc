@@ -126,9 +126,9 @@ TEST(DracoCodecTest, WireFormWithTemplateMeetsTheTargets) {
   auto wrong =
       DecodeDracoWithTopology(*EncodeDraco(testing::IctSubdivided(), opt), ict);
   EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_THAT(
-      std::string(wrong.status().message()),
-      HasSubstr("(expected the template: 6706 vertices, 13120 triangles)"));
+  EXPECT_THAT(std::string(wrong.status().message()),
+              HasSubstr("; the input must be a mesh of the template: 6706 "
+                        "vertices, 13120 triangles"));
   Mesh flipped = ict;
   std::swap(flipped.triangles(5, 1), flipped.triangles(5, 2));  // orientation
   wrong = DecodeDracoWithTopology(*EncodeDraco(flipped), ict);
@@ -155,9 +155,9 @@ TEST(DracoCodecTest, PositionsAgainstTheTemplateMatchTheFullDecode) {
   auto wrong = DecodeDracoPositionsWithTopology(
       *EncodeDraco(testing::IctSubdivided(), opt), ict);
   EXPECT_EQ(wrong.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_THAT(
-      std::string(wrong.status().message()),
-      HasSubstr("(expected the template: 6706 vertices, 13120 triangles)"));
+  EXPECT_THAT(std::string(wrong.status().message()),
+              HasSubstr("; the input must be a mesh of the template: 6706 "
+                        "vertices, 13120 triangles"));
   Mesh flipped = ict;
   std::swap(flipped.triangles(7, 0), flipped.triangles(7, 1));
   wrong = DecodeDracoPositionsWithTopology(*EncodeDraco(flipped), ict);

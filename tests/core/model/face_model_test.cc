@@ -216,9 +216,11 @@ TEST_F(FaceModelTest, NeutralizeWithTheClassMeanOrAGivenFace) {
       *mean,
       DecodeWithStyle(model(), *codes, IctTestModel().contents.class_styles[0]),
       1e-3);
-  auto by_class = model().Neutralize(NeutralizeRequest{in, NeutralFromClass{}});
-  ASSERT_TRUE(by_class.ok()) << by_class.status();
-  ExpectNear(*by_class, *mean, 1e-5);
+  // The neutral class is the class's code given as a code.
+  auto by_code = model().Neutralize(NeutralizeRequest{
+      in, StyleFromCode{IctTestModel().contents.class_styles[0]}});
+  ASSERT_TRUE(by_code.ok()) << by_code.status();
+  ExpectNear(*by_code, *mean, 1e-5);
   auto given =
       model().Neutralize(NeutralizeRequest{in, StyleFromMesh{faces()[0]}});
   ASSERT_TRUE(given.ok()) << given.status();
@@ -305,9 +307,10 @@ TEST_F(FaceModelTest, RejectsBadInputsWithClearMessages) {
 
   auto short_code = model().Transfer(
       TransferRequest{{faces()[0]}, StyleFromCode{{1.0f, 2.0f}}});
-  ExpectStatus(short_code.status(), absl::StatusCode::kInvalidArgument,
-               "style.code: expected 4 floats (model 'test-ict' version 3), "
-               "got 2");
+  ExpectStatus(
+      short_code.status(), absl::StatusCode::kInvalidArgument,
+      "style.code.values: expected 4 floats (model 'test-ict' version 3), "
+      "got 2");
   ExpectStatus(
       model()
           .Transfer(TransferRequest{{faces()[0]},
@@ -342,6 +345,30 @@ TEST_F(FaceModelTest, RejectsBadInputsWithClearMessages) {
               faces()[0], faces()[1], {NAN}, InterpolationSpace::kBoth})
           .status(),
       absl::StatusCode::kInvalidArgument, "t[0] is not finite");
+}
+
+TEST_F(FaceModelTest, MalformedValuesComeBeforeUnknownNames) {
+  // A malformed value is InvalidArgument even when a name is unknown too.
+  auto r = model().Transfer(
+      TransferRequest{{faces()[0]}, StyleFromClass{"frown"}, std::nanf("")});
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("alpha must be finite"),
+            std::string::npos)
+      << r.status();
+  r = model().Transfer(TransferRequest{
+      {faces()[0]}, StyleFromClass{"frown"}, 0.5f, StyleFromCode{{1.0f}}});
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("neutral.code.values"), std::string::npos)
+      << r.status();
+  auto rig = model().GenerateRig(
+      GenerateRigRequest{faces()[0], {"frown"}, 0.5f, StyleFromCode{{1.0f}}});
+  EXPECT_EQ(rig.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(rig.status().message().find("neutral.code.values"),
+            std::string::npos)
+      << rig.status();
+  // Then the name.
+  r = model().Transfer(TransferRequest{{faces()[0]}, StyleFromClass{"frown"}});
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kNotFound);
 }
 
 TEST_F(FaceModelTest, CreateRejectsBundlesThatDoNotLoad) {
@@ -423,8 +450,10 @@ TEST_F(FaceModelTest, TransferReturnsTheCodesAndUsesTheNeutral) {
   const std::vector<float> code = {0.3f, -0.2f, 0.1f, 0.5f};
   auto plain = model().Transfer(TransferRequest{in, StyleFromCode{code}, 0.5f});
   ASSERT_TRUE(plain.ok());
+  // The default neutral is the neutral class's code.
   auto with = model().Transfer(
-      TransferRequest{in, StyleFromCode{code}, 0.5f, NeutralFromClass{}});
+      TransferRequest{in, StyleFromCode{code}, 0.5f,
+                      StyleFromCode{IctTestModel().contents.class_styles[0]}});
   ASSERT_TRUE(with.ok()) << with.status();
   ExpectNear(with->faces, plain->faces, 1e-4);
   auto codes = model().Encode(EncodeRequest{in});
@@ -451,13 +480,14 @@ TEST_F(FaceModelTest, TransferReturnsTheCodesAndUsesTheNeutral) {
       TransferRequest{in, StyleFromCode{code}, 1.0f, StyleFromCode{{1.0f}}});
   ASSERT_TRUE(ignored.ok()) << ignored.status();
   ExpectNear(ignored->faces, DecodeWithStyle(model(), *codes, code), 1e-3);
-  ExpectStatus(model()
-                   .Transfer(TransferRequest{in, StyleFromCode{code}, 0.5f,
-                                             StyleFromCode{{1.0f}}})
-                   .status(),
-               absl::StatusCode::kInvalidArgument,
-               "neutral.code: expected 4 floats (model 'test-ict' version 3), "
-               "got 1");
+  ExpectStatus(
+      model()
+          .Transfer(TransferRequest{in, StyleFromCode{code}, 0.5f,
+                                    StyleFromCode{{1.0f}}})
+          .status(),
+      absl::StatusCode::kInvalidArgument,
+      "neutral.code.values: expected 4 floats (model 'test-ict' version 3), "
+      "got 1");
   EXPECT_EQ(model()
                 .Transfer(TransferRequest{in, StyleFromClass{"nope"}, 1.0f,
                                           NeutralFromClass{}})
