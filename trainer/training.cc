@@ -40,15 +40,15 @@ torch::Tensor Avd(const torch::Tensor& a, const torch::Tensor& b) {
 // x + decode_change(c, s, s_x) * std (core/nn/face_normalization.h); here it
 // is written from the two decoded meshes, which the step needs for its other
 // losses anyway, so that no third decoder pass runs.
-torch::Tensor Translation(bool residual, const torch::Tensor& x_mm,
-                          const torch::Tensor& xt_mm,
-                          const torch::Tensor& xr_mm) {
+torch::Tensor TranslateFromDecoded(bool residual, const torch::Tensor& x_mm,
+                                   const torch::Tensor& xt_mm,
+                                   const torch::Tensor& xr_mm) {
   return residual ? x_mm + xt_mm - xr_mm : xt_mm;
 }
 
 // The translation's displacement from the content face x:
 // G(c, s) - G(c, s_x) with residual translation, else G(c, s) - x.
-torch::Tensor TranslationChange(bool residual, const torch::Tensor& x_mm,
+torch::Tensor ChangeFromDecoded(bool residual, const torch::Tensor& x_mm,
                                 const torch::Tensor& xt_mm,
                                 const torch::Tensor& xr_mm) {
   return residual ? xt_mm - xr_mm : xt_mm - x_mm;
@@ -282,7 +282,7 @@ void Trainer::UpdateGenerator(const Batch& batch, LossReport* r) {
                               F::softplus(-Pick(orr, batch.lx)).mean();
   const torch::Tensor l_feat = (fr - fx).abs().mean() + (ft - fs).abs().mean();
   const torch::Tensor lap_in =
-      w.laplacian_of_change ? TranslationChange(residual, x_mm, xt_mm, xr_mm)
+      w.laplacian_of_change ? ChangeFromDecoded(residual, x_mm, xt_mm, xr_mm)
                             : xt_mm;
   const torch::Tensor l_lap =
       CsrApply(lap_in, *data_.laplacian).norm(2, 2).mean();
@@ -296,7 +296,8 @@ void Trainer::UpdateGenerator(const Batch& batch, LossReport* r) {
     if (have.size(0) > 0) {
       const torch::Tensor truth =
           data_.positions.index_select(0, target.index_select(0, have));
-      const torch::Tensor out = Translation(residual, x_mm, xt_mm, xr_mm);
+      const torch::Tensor out =
+          TranslateFromDecoded(residual, x_mm, xt_mm, xr_mm);
       const torch::Tensor avd =
           (out.index_select(0, have) - truth).norm(2, 2).mean(1);  // [B']
       const torch::Tensor l_pair =
