@@ -8,15 +8,13 @@
 #include "absl/strings/str_cat.h"
 #include "core/mesh/mesh_io.h"
 #include "tests/core/model/test_model.h"
-#include "tests/testing/free_port.h"
 
 namespace facetune::client::testing {
 
 namespace fs = std::filesystem;
-using ::facetune::server::ModelRepository;
-using ::facetune::server::ModelRepositoryOptions;
-using ::facetune::server::Server;
-using ::facetune::server::ServerOptions;
+using ::facetune::server::TlsOptions;
+using ::facetune::server::testing::StartTestServerOrDie;
+using ::facetune::server::testing::TestServerOptions;
 using ::facetune::testing::IctTestModel;
 
 const std::vector<Positions>& Faces() { return IctTestModel().faces; }
@@ -34,32 +32,24 @@ Mesh ReadBack(const std::string& path) {
   return m.ok() ? *m : Mesh();
 }
 
-int FreePort() {
-  const absl::StatusOr<int> port = ::facetune::testing::FreeLoopbackPort();
-  EXPECT_TRUE(port.ok()) << port.status();
-  return port.ok() ? *port : 0;
+namespace {
+
+TestServerOptions BackendOptions(const std::string& address,
+                                 const TlsOptions& tls,
+                                 const std::string& token) {
+  TestServerOptions o;
+  o.server.address = address;
+  o.server.service.workers = 2;
+  o.server.service.bearer_token = token;
+  o.server.tls = tls;
+  return o;
 }
 
-Backend::Backend(const std::string& address,
-                 const ::facetune::server::TlsOptions& tls,
-                 const std::string& token) {
-  dir.AddModel("ict", 1);
-  dir.AddModel("ict", 3);
-  ModelRepositoryOptions ro;
-  ro.root = dir.root();
-  auto r = ModelRepository::Create(ro);
-  EXPECT_TRUE(r.ok()) << r.status();
-  repo = *std::move(r);
-  ServerOptions so;
-  so.address = address;
-  so.service.workers = 2;
-  so.service.bearer_token = token;
-  so.tls = tls;
-  auto s = Server::Start(repo.get(), so);
-  EXPECT_TRUE(s.ok()) << s.status();
-  server = *std::move(s);
-  target = absl::StrCat("127.0.0.1:", server->port());
-}
+}  // namespace
+
+Backend::Backend(const std::string& address, const TlsOptions& tls,
+                 const std::string& token)
+    : TestServer(StartTestServerOrDie(BackendOptions(address, tls, token))) {}
 
 std::shared_ptr<const FaceModel> Backend::Model(int64_t version) const {
   auto m = repo->Get("ict", version);

@@ -46,19 +46,15 @@ double MaxDiff(const Positions& a, const Positions& b);
 Mesh ReadBack(const std::string& path);
 
 // A loopback TCP port free when asked (bound and released).
-int FreePort();
+using ::facetune::server::testing::FreePort;
 
-// A real repository (ict versions 1 and 3) and server.
-struct Backend {
+// A real repository (ict versions 1 and 3) and server (2 workers) on
+// `address`, with `tls` and `token`.
+struct Backend : ::facetune::server::testing::TestServer {
   explicit Backend(const std::string& address = "127.0.0.1:0",
                    const ::facetune::server::TlsOptions& tls = {},
                    const std::string& token = "");
   std::shared_ptr<const FaceModel> Model(int64_t version = 3) const;
-
-  ::facetune::server::testing::TempRepository dir;
-  std::unique_ptr<::facetune::server::ModelRepository> repo;
-  std::unique_ptr<::facetune::server::Server> server;
-  std::string target;
 };
 
 // An insecure channel that reconnects within 100-200 ms.

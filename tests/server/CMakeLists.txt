@@ -1,10 +1,12 @@
 # Helpers of the server and client tests (server_test_util.h): a temporary
-# model repository with the IctTestModel bundle, HTTP GET, Prometheus text
-# lookup, a throwaway PKI (no GoogleTest in it).
+# model repository with the IctTestModel bundle, the server library started
+# on it in-process, a free port, HTTP GET, Prometheus text lookup, a
+# throwaway PKI (no GoogleTest in it).
 add_library(facetune_server_testing STATIC server_test_util.cc)
 target_link_libraries(facetune_server_testing
-  PUBLIC facetune_model_testing facetune_bundle
-  PRIVATE facetune_warnings)
+  PUBLIC facetune_server_lib facetune_model_testing facetune_bundle
+    facetune_proto gRPC::grpc++
+  PRIVATE facetune_testing_net absl::strings facetune_warnings)
 
 # In-process tests of facetune-server's library against a real model bundle
 # (tests/core/model's IctTestModel, written into a temporary repository).

@@ -10,7 +10,9 @@
 #include <fstream>
 #include <future>
 #include <memory>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
@@ -28,8 +30,11 @@ namespace {
 
 using ::facetune::server::testing::PromSample;
 using ::facetune::server::testing::ReadFileOrDie;
+using ::facetune::server::testing::StartTestServer;
 using ::facetune::server::testing::TempRepository;
 using ::facetune::server::testing::TestPki;
+using ::facetune::server::testing::TestServer;
+using ::facetune::server::testing::TestServerOptions;
 using ::testing::HasSubstr;
 
 // 1 SERVING, 2 NOT_SERVING; -code for a failed call.
@@ -71,17 +76,18 @@ grpc::Status ListModels(const std::shared_ptr<grpc::Channel>& channel,
 // A repository with one model, a server over it and its metrics.
 struct Fixture {
   explicit Fixture(ServerOptions so) {
-    dir.AddModel("ict", 1);
-    ModelRepositoryOptions ro;
-    ro.root = dir.root();
-    auto r = ModelRepository::Create(ro);
-    EXPECT_TRUE(r.ok()) << r.status();
-    repo = *std::move(r);
-    so.address = "127.0.0.1:0";
-    so.health_address = "127.0.0.1:0";
-    auto s = Server::Start(repo.get(), so, &metrics);
+    TestServerOptions o;
+    o.versions = {1};
+    o.server = std::move(so);
+    o.server.address = "127.0.0.1:0";
+    o.server.health_address = "127.0.0.1:0";
+    o.telemetry = &metrics;
+    auto s = StartTestServer(o);
     EXPECT_TRUE(s.ok()) << s.status();
-    if (s.ok()) server = *std::move(s);
+    if (s.ok()) {
+      test_server.emplace(*std::move(s));
+      server = test_server->server.get();
+    }
   }
   std::string main_target() const {
     return absl::StrCat("127.0.0.1:", server->port());
@@ -96,10 +102,10 @@ struct Fixture {
         grpc::InsecureChannelCredentials());
   }
 
-  TempRepository dir;
   PrometheusTelemetry metrics;
-  std::unique_ptr<ModelRepository> repo;
-  std::unique_ptr<Server> server;
+  // After `metrics`: the server stops before the telemetry it reports to.
+  std::optional<TestServer> test_server;
+  Server* server = nullptr;  // test_server's; null when it did not start
 };
 
 // --- bearer tokens -----------------------------------------------------------
@@ -348,16 +354,11 @@ TEST_F(ServerTlsTest, TlsAndTokenTogether) {
 }
 
 TEST_F(ServerTlsTest, InconsistentOptionsAreRejected) {
-  TempRepository dir;
-  ModelRepositoryOptions ro;
-  ro.root = dir.root();
-  auto repo = ModelRepository::Create(ro);
-  ASSERT_TRUE(repo.ok());
   auto start = [&](const TlsOptions& t) {
-    ServerOptions so;
-    so.address = "127.0.0.1:0";
-    so.tls = t;
-    return Server::Start(repo->get(), so).status();
+    TestServerOptions o;
+    o.versions.clear();
+    o.server.tls = t;
+    return StartTestServer(o).status();
   };
   TlsOptions t = ServerTls();
   t.private_key_pem.clear();

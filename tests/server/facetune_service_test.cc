@@ -33,7 +33,9 @@
 namespace facetune::server {
 namespace {
 
-using ::facetune::server::testing::TempRepository;
+using ::facetune::server::testing::StartTestServerOrDie;
+using ::facetune::server::testing::TestServer;
+using ::facetune::server::testing::TestServerOptions;
 using ::facetune::testing::IctTestModel;
 using ::testing::HasSubstr;
 
@@ -98,37 +100,27 @@ bool WaitUntil(const std::function<bool()>& f) {
   return true;
 }
 
-// One repository + server + client.
-struct Harness {
+// The test server's options: a health port, `service`, ict versions 1 and 3
+// unless `with_models` is false, and `max_message_bytes` when positive.
+TestServerOptions HarnessOptions(const FaceTuneServiceOptions& service,
+                                 bool with_models, int max_message_bytes) {
+  TestServerOptions o;
+  if (!with_models) o.versions.clear();
+  o.server.health_address = "127.0.0.1:0";
+  o.server.service = service;
+  if (max_message_bytes > 0) o.server.max_message_bytes = max_message_bytes;
+  return o;
+}
+
+// One repository + server + client, and a channel to the health port.
+struct Harness : TestServer {
   explicit Harness(FaceTuneServiceOptions service = {}, bool with_models = true,
-                   int max_message_bytes = 0) {
-    if (with_models) {
-      dir.AddModel("ict", 1);
-      dir.AddModel("ict", 3);
-    }
-    ModelRepositoryOptions ro;
-    ro.root = dir.root();
-    auto r = ModelRepository::Create(ro);
-    EXPECT_TRUE(r.ok()) << r.status();
-    repo = *std::move(r);
-    ServerOptions so;
-    so.address = "127.0.0.1:0";
-    so.health_address = "127.0.0.1:0";
-    so.service = service;
-    if (max_message_bytes > 0) so.max_message_bytes = max_message_bytes;
-    auto s = Server::Start(repo.get(), so);
-    EXPECT_TRUE(s.ok()) << s.status();
-    server = *std::move(s);
-    channel = grpc::CreateChannel(absl::StrCat("127.0.0.1:", server->port()),
-                                  grpc::InsecureChannelCredentials());
+                   int max_message_bytes = 0)
+      : TestServer(StartTestServerOrDie(
+            HarnessOptions(service, with_models, max_message_bytes))) {
     health_channel =
         grpc::CreateChannel(absl::StrCat("127.0.0.1:", server->health_port()),
                             grpc::InsecureChannelCredentials());
-    stub = v1::FaceTune::NewStub(channel);
-  }
-  ~Harness() {
-    server.reset();
-    repo.reset();
   }
   std::shared_ptr<const FaceModel> Model(int64_t version = 3) const {
     auto m = repo->Get("ict", version);
@@ -136,11 +128,7 @@ struct Harness {
     return (*m)->model;
   }
 
-  TempRepository dir;
-  std::unique_ptr<ModelRepository> repo;
-  std::unique_ptr<Server> server;
-  std::shared_ptr<grpc::Channel> channel, health_channel;
-  std::unique_ptr<v1::FaceTune::Stub> stub;
+  std::shared_ptr<grpc::Channel> health_channel;
 };
 
 class ServiceTest : public ::testing::Test {

@@ -32,7 +32,9 @@ namespace {
 
 using ::facetune::server::testing::Http;
 using ::facetune::server::testing::PromSample;
+using ::facetune::server::testing::StartTestServer;
 using ::facetune::server::testing::TempRepository;
+using ::facetune::server::testing::TestServerOptions;
 using ::testing::HasSubstr;
 using ::testing::IsEmpty;
 
@@ -128,21 +130,15 @@ std::string Wire(const Positions& p) {
 }
 
 TEST(ServerPrometheusTelemetryTest, ServiceCallsModelsAndCodecAreReported) {
-  TempRepository dir;
-  dir.AddModel("ict", 1);
-  dir.AddModel("ict", 3);
-  ModelRepositoryOptions ro;
-  ro.root = dir.root();
-  auto repo = ModelRepository::Create(ro);
-  ASSERT_TRUE(repo.ok()) << repo.status();
   PrometheusTelemetry metrics;
-  ServerOptions so;
-  so.address = "127.0.0.1:0";
-  auto server = Server::Start(repo->get(), so, &metrics);
-  ASSERT_TRUE(server.ok()) << server.status();
-  auto stub = v1::FaceTune::NewStub(
-      grpc::CreateChannel(absl::StrCat("127.0.0.1:", (*server)->port()),
-                          grpc::InsecureChannelCredentials()));
+  TestServerOptions o;
+  o.telemetry = &metrics;
+  auto started = StartTestServer(o);
+  ASSERT_TRUE(started.ok()) << started.status();
+  const TempRepository& dir = started->dir;
+  ModelRepository& repo = *started->repo;
+  std::unique_ptr<Server>& server = started->server;
+  v1::FaceTune::Stub* stub = started->stub.get();
 
   std::string text = metrics.Render();
   // Per-method series exist, at 0, for every method before any call.
@@ -244,32 +240,26 @@ TEST(ServerPrometheusTelemetryTest, ServiceCallsModelsAndCodecAreReported) {
 
   // A reload that removes version 1 drops its series.
   std::filesystem::remove_all(std::filesystem::path(dir.root()) / "ict" / "1");
-  ASSERT_TRUE((*repo)->Reload().ok());
+  ASSERT_TRUE(repo.Reload().ok());
   text = metrics.Render();
   EXPECT_EQ(PromSample(text, "facetune_models_loaded"), 1);
   EXPECT_TRUE(std::isnan(
       PromSample(text, "facetune_model_info{name=\"ict\",version=\"1\"}")));
   EXPECT_EQ(PromSample(text, "facetune_model_info{name=\"ict\",version=\"3\"}"),
             1);
-  server->reset();
+  server.reset();
 }
 
 // Rejected calls count too, with their code, and never hold a slot.
 TEST(ServerPrometheusTelemetryTest, RejectedCallsAreCounted) {
-  TempRepository dir;
-  ModelRepositoryOptions ro;
-  ro.root = dir.root();
-  auto repo = ModelRepository::Create(ro);
-  ASSERT_TRUE(repo.ok());
   PrometheusTelemetry metrics;
-  ServerOptions so;
-  so.address = "127.0.0.1:0";
-  so.service.max_inflight = 0;
-  auto server = Server::Start(repo->get(), so, &metrics);
-  ASSERT_TRUE(server.ok()) << server.status();
-  auto stub = v1::FaceTune::NewStub(
-      grpc::CreateChannel(absl::StrCat("127.0.0.1:", (*server)->port()),
-                          grpc::InsecureChannelCredentials()));
+  TestServerOptions o;
+  o.versions.clear();
+  o.server.service.max_inflight = 0;
+  o.telemetry = &metrics;
+  auto started = StartTestServer(o);
+  ASSERT_TRUE(started.ok()) << started.status();
+  v1::FaceTune::Stub* stub = started->stub.get();
   for (int i = 0; i < 3; ++i) {
     v1::ListModelsResponse r;
     grpc::ClientContext ctx;

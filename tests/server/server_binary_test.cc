@@ -26,24 +26,17 @@
 #include "gtest/gtest.h"
 #include "tests/core/model/test_model.h"
 #include "tests/server/server_test_util.h"
-#include "tests/testing/free_port.h"
 #include "tests/testing/server_process.h"
 
 namespace facetune::server {
 namespace {
 
+using ::facetune::server::testing::FreePort;
 using ::facetune::server::testing::Http;
 using ::facetune::server::testing::PromSample;
 using ::facetune::server::testing::TempRepository;
 using ::facetune::testing::ServerProcess;
 using ::facetune::testing::ServerProcessOptions;
-
-// A loopback port that was free a moment ago.
-int FreePort() {
-  const absl::StatusOr<int> port = facetune::testing::FreeLoopbackPort();
-  EXPECT_TRUE(port.ok()) << port.status();
-  return port.value_or(0);
-}
 
 // FACETUNE_SERVER_BINARY with `args`, configured through `env`; its output
 // goes to the test's.

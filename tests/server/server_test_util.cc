@@ -13,10 +13,13 @@
 #include <fstream>
 #include <limits>
 #include <sstream>
+#include <utility>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "core/model/bundle.h"
 #include "tests/core/model/test_model.h"
+#include "tests/testing/free_port.h"
 
 namespace facetune::server::testing {
 
@@ -35,7 +38,11 @@ TempRepository::TempRepository() {
   root_ = buf.data();
 }
 
+TempRepository::TempRepository(TempRepository&& other) noexcept
+    : root_(std::exchange(other.root_, std::string())) {}
+
 TempRepository::~TempRepository() {
+  if (root_.empty()) return;
   std::error_code ec;
   fs::remove_all(root_, ec);
 }
@@ -61,6 +68,51 @@ std::string TempRepository::AddFile(const std::string& relative_path,
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
   out << bytes;
   return path.string();
+}
+
+ServerOptions LoopbackServerOptions() {
+  ServerOptions o;
+  o.address = "127.0.0.1:0";
+  return o;
+}
+
+absl::StatusOr<TestServer> StartTestServer(const TestServerOptions& o) {
+  TestServer s;
+  for (const int64_t version : o.versions) s.dir.AddModel("ict", version);
+  ModelRepositoryOptions ro;
+  ro.root = s.dir.root();
+  absl::StatusOr<std::unique_ptr<ModelRepository>> repo =
+      ModelRepository::Create(ro);
+  if (!repo.ok()) return repo.status();
+  s.repo = *std::move(repo);
+  absl::StatusOr<std::unique_ptr<Server>> server =
+      Server::Start(s.repo.get(), o.server, o.telemetry);
+  if (!server.ok()) return server.status();
+  s.server = *std::move(server);
+  s.target = absl::StrCat("127.0.0.1:", s.server->port());
+  s.channel = grpc::CreateChannel(s.target, grpc::InsecureChannelCredentials());
+  s.stub = v1::FaceTune::NewStub(s.channel);
+  return s;
+}
+
+TestServer StartTestServerOrDie(const TestServerOptions& o) {
+  absl::StatusOr<TestServer> s = StartTestServer(o);
+  if (!s.ok()) {
+    std::fprintf(stderr, "StartTestServer: %s\n",
+                 s.status().ToString().c_str());
+    std::abort();
+  }
+  return *std::move(s);
+}
+
+int FreePort() {
+  const absl::StatusOr<int> port = ::facetune::testing::FreeLoopbackPort();
+  if (!port.ok()) {
+    std::fprintf(stderr, "FreeLoopbackPort: %s\n",
+                 port.status().ToString().c_str());
+    std::abort();
+  }
+  return *port;
 }
 
 HttpResponse Http(int port, const std::string& method,

@@ -1,13 +1,24 @@
-// Test helpers for tests/server: a temporary model repository filled with
-// tests/core/model's IctTestModel bundle (real ICT template, untrained
-// generator; about 0.5 s to build once per process), an HTTP/1.0 GET over
-// loopback, a Prometheus text-format lookup, and a throwaway PKI made with
-// the openssl CLI.
+// Test helpers for tests/server and tests/client: a temporary model
+// repository filled with tests/core/model's IctTestModel bundle (real ICT
+// template, untrained generator; about 0.5 s to build once per process), the
+// real server library started on it in-process on loopback, a free loopback
+// port, an HTTP/1.0 GET over loopback, a Prometheus text-format lookup, and a
+// throwaway PKI made with the openssl CLI.
 #ifndef FACETUNE_TESTS_SERVER_SERVER_TEST_UTIL_H_
 #define FACETUNE_TESTS_SERVER_SERVER_TEST_UTIL_H_
 
+#include <grpcpp/grpcpp.h>
+
 #include <cstdint>
+#include <memory>
 #include <string>
+#include <vector>
+
+#include "absl/status/statusor.h"
+#include "facetune/v1/facetune.grpc.pb.h"
+#include "server/model_repository.h"
+#include "server/server.h"
+#include "server/telemetry.h"
 
 namespace facetune::server::testing {
 
@@ -17,6 +28,9 @@ class TempRepository {
   ~TempRepository();  // removes it
   TempRepository(const TempRepository&) = delete;
   TempRepository& operator=(const TempRepository&) = delete;
+  // The directory moves with the object; the source owns none afterwards.
+  TempRepository(TempRepository&& other) noexcept;
+  TempRepository& operator=(TempRepository&&) = delete;
 
   const std::string& root() const { return root_; }
   // Writes the test bundle as <root>/<name>/<version>/model.ftb; returns the
@@ -29,6 +43,39 @@ class TempRepository {
  private:
   std::string root_;
 };
+
+// ServerOptions with the main port on 127.0.0.1:0 (a free one) and no
+// health port; the rest at their defaults.
+ServerOptions LoopbackServerOptions();
+
+struct TestServerOptions {
+  // Versions of the test bundle written as model "ict" before the
+  // repository loads; empty: an empty repository.
+  std::vector<int64_t> versions = {1, 3};
+  ServerOptions server = LoopbackServerOptions();
+  Telemetry* telemetry = nullptr;  // null: none; must outlive the server
+};
+
+// A model repository in a temporary directory and the real server on it,
+// with an insecure channel and a stub to its main port. Members are
+// destroyed in reverse order: the server stops before the repository goes.
+struct TestServer {
+  TempRepository dir;
+  std::unique_ptr<ModelRepository> repo;
+  std::unique_ptr<Server> server;
+  std::string target;  // 127.0.0.1:<main port>
+  std::shared_ptr<grpc::Channel> channel;
+  std::unique_ptr<v1::FaceTune::Stub> stub;
+};
+
+// The repository's or Server::Start's error when either fails.
+absl::StatusOr<TestServer> StartTestServer(const TestServerOptions& o = {});
+// The same; aborts with the error on stderr when it fails.
+TestServer StartTestServerOrDie(const TestServerOptions& o = {});
+
+// A port of 127.0.0.1 that was free a moment ago
+// (facetune::testing::FreeLoopbackPort); aborts when none can be had.
+int FreePort();
 
 // One HTTP/1.0 request to 127.0.0.1:`port`; status -1 when nothing came
 // back (refused, closed, 10 s timeout).
