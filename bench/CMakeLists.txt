@@ -23,7 +23,8 @@ add_executable(facetune-loadgen
   latency_stats.cc
   proc_stats.cc)
 target_link_libraries(facetune-loadgen PRIVATE facetune_model facetune_bundle
-  facetune_mesh facetune_proto facetune_client_lib facetune_testing_data
+  facetune_mesh facetune_proto facetune_client_lib facetune_server_lib
+  facetune_testing_data
   facetune_testing_net gRPC::grpc++ CLI11::CLI11 nlohmann_json::nlohmann_json
   absl::str_format absl::strings torch facetune_warnings)
 

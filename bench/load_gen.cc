@@ -39,6 +39,7 @@
 #include <malloc.h>
 
 #include <cstdio>
+#include <optional>
 
 #include "CLI/CLI.hpp"
 #include "absl/status/status.h"
@@ -96,11 +97,16 @@ void AddWorkloadFlags(CLI::App& app, LoadGenOptions& o) {
   app.add_flag("--compact", o.compact,
                "entropy-coded meshes both ways (OutputOptions.compact); "
                "default: fixed-width");
-  app.add_option("--output-bits", o.output_bits,
-                 "request OutputOptions.position_bits (0 = raw float32); -1 "
-                 "= unset, the server's 15")
+  // -1 leaves o.output_bits unset.
+  app.add_option_function<int>(
+         "--output-bits",
+         [&o](int bits) {
+           o.output_bits = bits >= 0 ? std::optional<int>(bits) : std::nullopt;
+         },
+         "request OutputOptions.position_bits (0 = raw float32); -1 "
+         "= unset, the server's 15")
       ->check(CLI::Range(-1, 30))
-      ->capture_default_str();
+      ->default_str("-1");
 }
 
 // Levels, windows, rounds, deadlines and sampling.

@@ -9,6 +9,7 @@
 #include "bench/proc_stats.h"
 #include "core/mesh/draco_codec.h"
 #include "core/util/status_macros.h"
+#include "server/wire.h"
 
 namespace facetune::bench {
 namespace {
@@ -16,15 +17,6 @@ namespace {
 StyleSource StyleOf(const Workload& w) {
   if (w.style_face.has_value()) return StyleFromMesh{*w.style_face};
   return StyleFromClass{w.request.style().expression()};
-}
-
-// How the server encodes the response to `request`.
-DracoEncodeOptions ResponseEncoding(const v1::TransferRequest& request) {
-  DracoEncodeOptions enc;
-  enc.method = DracoMethod::kPositionsOnly;
-  enc.position_bits = OutputBits(request);
-  enc.entropy_coding = request.output().compact();
-  return enc;
 }
 
 // One in-process call as the server makes it: decode the request, the
@@ -93,7 +85,10 @@ absl::StatusOr<BaselineResult> RunBaseline(const FaceModel& model,
                                            double deadline_s, double seconds,
                                            int warmup_calls, double gap_ms) {
   const StyleSource style = StyleOf(w);
-  const DracoEncodeOptions enc = ResponseEncoding(w.request);
+  // How the server encodes the response: positions only (the request asks
+  // for no full mesh), at the request's bits and compact flag.
+  ASSIGN_OR_RETURN(const DracoEncodeOptions enc,
+                   server::ParseOutputOptions(w.request.output()));
   BaselineResult r;
   const auto end = Clock::now() + Seconds(seconds);
   for (int i = 0;; ++i) {

@@ -3,6 +3,7 @@
 #define FACETUNE_BENCH_LOAD_GEN_OPTIONS_H_
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,9 +40,9 @@ struct LoadGenOptions {
   std::string style_mesh;
   // Request quantization, bits: the facetune CLI's default.
   int input_bits = client::ClientOptions().input_position_bits;
-  // OutputOptions.position_bits of the request; -1 = unset (the server's
-  // default, kServerOutputBits).
-  int output_bits = -1;
+  // OutputOptions.position_bits of the request; unset: the server's
+  // default, kServerOutputBits.
+  std::optional<int> output_bits;
   // Entropy-coded meshes both ways (OutputOptions.compact); false: the
   // fixed-width default of the server and the facetune CLI.
   bool compact = false;

@@ -340,11 +340,17 @@ void ReportServerMemory(const std::vector<LevelResult>& levels,
 }
 
 Json OptionsJson(const LoadGenOptions& o, int threads) {
-  return Json{{"threads", threads},           {"workers", o.workers},
-              {"concurrency", o.concurrency}, {"duration_s", o.duration_s},
-              {"warmup_s", o.warmup_s},       {"rounds", o.rounds},
-              {"input_bits", o.input_bits},   {"output_bits", o.output_bits},
-              {"compact", o.compact},         {"deadline_s", o.deadline_s}};
+  // output_bits -1: unset, the server's default.
+  return Json{{"threads", threads},
+              {"workers", o.workers},
+              {"concurrency", o.concurrency},
+              {"duration_s", o.duration_s},
+              {"warmup_s", o.warmup_s},
+              {"rounds", o.rounds},
+              {"input_bits", o.input_bits},
+              {"output_bits", o.output_bits.value_or(-1)},
+              {"compact", o.compact},
+              {"deadline_s", o.deadline_s}};
 }
 
 Json WorkloadJson(const LoadGenOptions& o, const Workload& w) {

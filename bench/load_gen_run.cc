@@ -54,8 +54,8 @@ void PrintBanner(const LoadGenOptions& o, const std::string& address,
       info.vertex_count(), info.content_size(), info.style_size(),
       o.content.empty() ? "the ICT template" : o.content.c_str(),
       w.style_label.c_str(), o.input_bits,
-      o.output_bits >= 0
-          ? absl::StrCat(o.output_bits, " bits").c_str()
+      o.output_bits
+          ? absl::StrCat(*o.output_bits, " bits").c_str()
           : absl::StrCat(kServerOutputBits, " bits (server default)").c_str(),
       o.compact ? "entropy-coded" : "fixed-width", threads,
       o.workers > 0 ? absl::StrCat(", ", o.workers, " server workers").c_str()

@@ -88,7 +88,7 @@ absl::StatusOr<Workload> MakeWorkload(const LoadGenOptions& o,
   ASSIGN_OR_RETURN(const Positions content, ReadFace(content_path, v));
   v1::TransferRequest& r = w.request;
   *r.mutable_model() = w.info.model();
-  if (o.output_bits >= 0) r.mutable_output()->set_position_bits(o.output_bits);
+  if (o.output_bits) r.mutable_output()->set_position_bits(*o.output_bits);
   r.mutable_output()->set_compact(o.compact);
   ASSIGN_OR_RETURN(*r.add_contents()->mutable_draco(),
                    EncodeFace(content, o.input_bits, o.compact));
@@ -108,13 +108,6 @@ absl::StatusOr<Workload> MakeWorkload(const LoadGenOptions& o,
     w.style_label = absl::StrCat("class ", e);
   }
   return w;
-}
-
-int OutputBits(const v1::TransferRequest& request) {
-  return request.output().position_bits_set_case() ==
-                 v1::OutputOptions::kPositionBits
-             ? request.output().position_bits()
-             : kServerOutputBits;
 }
 
 void SetDeadline(grpc::ClientContext& ctx, double seconds) {

@@ -45,9 +45,6 @@ absl::StatusOr<v1::ModelInfo> WaitForModel(v1::FaceTune::Stub& stub,
 absl::StatusOr<Workload> MakeWorkload(const LoadGenOptions& o,
                                       v1::ModelInfo info);
 
-// The position bits the server encodes the response to `request` with.
-int OutputBits(const v1::TransferRequest& request);
-
 // Sets a deadline `seconds` from now (millisecond resolution).
 void SetDeadline(grpc::ClientContext& ctx, double seconds);
 
