@@ -163,7 +163,7 @@ def main():
             print(f"{f}: {n} lines (limit {a.max_file_lines})")
             bad += 1
         for name, open_line, close_line in functions(strip(text)):
-            length = close_line - open_line - 1
+            length = close_line - open_line
             if length > a.max_lines:
                 print(f"{f}:{open_line}: {name}: {length} lines "
                       f"(limit {a.max_lines})")

@@ -218,6 +218,18 @@ absl::StatusOr<Mesh> DecodeUnchecked(absl::string_view payload,
   return ConvertDecoded(*decoded.value(), nullptr);
 }
 
+// `triangles` [F, 3] as the Draco mesh's faces.
+void SetFaces(const Triangles& triangles, draco::Mesh* dm) {
+  dm->SetNumFaces(static_cast<size_t>(triangles.rows()));
+  for (int64_t f = 0; f < triangles.rows(); ++f) {
+    draco::Mesh::Face face;
+    for (int k = 0; k < 3; ++k) {
+      face[k] = draco::PointIndex(static_cast<uint32_t>(triangles(f, k)));
+    }
+    dm->SetFace(draco::FaceIndex(static_cast<uint32_t>(f)), face);
+  }
+}
+
 }  // namespace
 
 absl::StatusOr<std::string> EncodeDraco(const Mesh& mesh,
@@ -276,15 +288,7 @@ absl::StatusOr<std::string> EncodeDraco(const Mesh& mesh,
         index_id = AddVertexIndices(&dm);
         flags |= kTrailerFlagVertexIndex;
       }
-      dm.SetNumFaces(static_cast<size_t>(mesh.num_faces()));
-      for (int64_t f = 0; f < mesh.num_faces(); ++f) {
-        draco::Mesh::Face face;
-        for (int k = 0; k < 3; ++k) {
-          face[k] =
-              draco::PointIndex(static_cast<uint32_t>(mesh.triangles(f, k)));
-        }
-        dm.SetFace(draco::FaceIndex(static_cast<uint32_t>(f)), face);
-      }
+      SetFaces(mesh.triangles, &dm);
       draco::ExpertEncoder encoder(dm);
       configure(&encoder, pos_id, index_id);
       encoder.SetEncodingMethod(method == DracoMethod::kEdgebreaker

@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# scripts/check-function-size.py on generated C++: a function body of 81
-# lines fails (named, with its line), 80 passes; lambdas, class bodies and
+# scripts/check-function-size.py on generated C++: a function of 81 lines
+# (as clang-tidy's readability-function-size counts them, from the line after
+# the opening brace to the closing brace) fails, named with its line; 80
+# passes; lambdas, class bodies and
 # control blocks are not functions of their own; a 601-line file fails.
 set -euo pipefail
 checker="$1"
@@ -13,17 +15,17 @@ body() {  # N statement lines
 {
   echo "namespace a {"
   echo "int Long(int x) {"; body 81; echo "  return x;"; echo "}"
-  echo "int AtTheLimit(int x) {"; body 79; echo "  return x;"; echo "}"
+  echo "int AtTheLimit(int x) {"; body 78; echo "  return x;"; echo "}"
   echo "struct S {"
   echo "  int Method(int x) const {"; body 90; echo "    return x;"; echo "  }"
   echo "};"
   echo "}  // namespace a"
 } > "$tmp/long.cc"
 if python3 "$checker" "$tmp/long.cc" > "$tmp/out" 2>&1; then
-  echo "FAIL: an 82-line function passed"; cat "$tmp/out"; exit 1
+  echo "FAIL: an 83-line function passed"; cat "$tmp/out"; exit 1
 fi
-grep -q "long.cc:2: Long: 82 lines (limit 80)" "$tmp/out" || { echo "FAIL: Long not named"; cat "$tmp/out"; exit 1; }
-grep -q "Method: 91 lines" "$tmp/out" || { echo "FAIL: inline method not checked"; cat "$tmp/out"; exit 1; }
+grep -q "long.cc:2: Long: 83 lines (limit 80)" "$tmp/out" || { echo "FAIL: Long not named"; cat "$tmp/out"; exit 1; }
+grep -q "Method: 92 lines" "$tmp/out" || { echo "FAIL: inline method not checked"; cat "$tmp/out"; exit 1; }
 if grep -q "AtTheLimit" "$tmp/out"; then echo "FAIL: an 80-line function reported"; exit 1; fi
 
 {
@@ -33,7 +35,7 @@ if grep -q "AtTheLimit" "$tmp/out"; then echo "FAIL: an 80-line function reporte
   echo "  return f(x);"
   echo "}"
 } > "$tmp/lambda.cc"
-python3 "$checker" "$tmp/lambda.cc" || { echo "FAIL: a 67-line function with a lambda failed"; exit 1; }
+python3 "$checker" "$tmp/lambda.cc" || { echo "FAIL: a 68-line function with a lambda failed"; exit 1; }
 
 {
   echo "int F(int x) {"
