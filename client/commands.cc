@@ -241,15 +241,8 @@ absl::Status RunGetModel(FaceTuneClient& client, const ModelsCommand& command,
   ASSIGN_OR_RETURN(const v1::GetModelResponse response,
                    client.GetModel(request));
   if (!command.template_output.empty()) {
-    DracoDecodeOptions decode;
-    decode.validate.reject_degenerate_faces = false;
-    auto mesh = DecodeDraco(response.template_mesh().draco(), decode);
-    if (!mesh.ok()) {
-      return absl::Status(
-          mesh.status().code(),
-          absl::StrCat("GetModel: template: ", mesh.status().message()));
-    }
-    RETURN_IF_ERROR(WriteMesh(command.template_output, *mesh));
+    ASSIGN_OR_RETURN(const Mesh mesh, DecodeTemplate(response));
+    RETURN_IF_ERROR(WriteMesh(command.template_output, mesh));
   }
   const v1::ModelInfo& m = response.info();
   if (command.json) return PrintJson(m, "GetModel", out);

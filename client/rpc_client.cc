@@ -123,6 +123,28 @@ absl::StatusOr<v1::ListModelsResponse> FaceTuneClient::ListModels() {
                v1::ListModelsRequest());
 }
 
+absl::StatusOr<Mesh> DecodeTemplate(const v1::GetModelResponse& response) {
+  const v1::ModelRef& ref = response.info().model();
+  const std::string what = absl::StrCat("template of model '", ref.name(),
+                                        "' version ", ref.version(), ": ");
+  DracoDecodeOptions decode;
+  decode.validate.reject_degenerate_faces = false;
+  absl::StatusOr<Mesh> mesh =
+      DecodeDraco(response.template_mesh().draco(), decode);
+  if (!mesh.ok()) {
+    return absl::Status(mesh.status().code(),
+                        absl::StrCat(what, mesh.status().message()));
+  }
+  if (mesh->num_vertices() != response.info().vertex_count() ||
+      mesh->num_faces() == 0) {
+    return absl::InternalError(
+        absl::StrCat(what, mesh->num_vertices(), " vertices and ",
+                     mesh->num_faces(), " triangles, ModelInfo says ",
+                     response.info().vertex_count(), " vertices"));
+  }
+  return mesh;
+}
+
 absl::StatusOr<std::shared_ptr<const ModelTemplate>> FaceTuneClient::Template(
     const v1::ModelRef& model) {
   v1::ModelRef ref = model;
@@ -143,26 +165,10 @@ absl::StatusOr<std::shared_ptr<const ModelTemplate>> FaceTuneClient::Template(
   v1::GetModelRequest request;
   *request.mutable_model() = ref;
   ASSIGN_OR_RETURN(v1::GetModelResponse response, GetModel(request));
-  DracoDecodeOptions decode;
-  decode.validate.reject_degenerate_faces = false;
-  auto mesh = DecodeDraco(response.template_mesh().draco(), decode);
-  if (!mesh.ok()) {
-    return absl::Status(
-        mesh.status().code(),
-        absl::StrCat("template of model '", ref.name(), "' version ",
-                     ref.version(), ": ", mesh.status().message()));
-  }
-  if (mesh->num_vertices() != response.info().vertex_count() ||
-      mesh->num_faces() == 0) {
-    return absl::InternalError(absl::StrCat(
-        "template of model '", ref.name(), "' version ", ref.version(), ": ",
-        mesh->num_vertices(), " vertices and ", mesh->num_faces(),
-        " triangles, ModelInfo says ", response.info().vertex_count(),
-        " vertices"));
-  }
+  ASSIGN_OR_RETURN(Mesh mesh, DecodeTemplate(response));
   auto t = std::make_shared<ModelTemplate>();
   t->info = std::move(*response.mutable_info());
-  t->mesh = *std::move(mesh);
+  t->mesh = std::move(mesh);
   absl::MutexLock lock(&mu_);
   return templates_.emplace(key, std::move(t)).first->second;
 }

@@ -82,6 +82,10 @@ absl::Status FromGrpcStatus(const grpc::Status& status,
 // Whether `code` is retried (UNAVAILABLE, RESOURCE_EXHAUSTED).
 bool IsRetryable(absl::StatusCode code);
 
+// The template mesh of a GetModel response (requested with the template),
+// checked against its ModelInfo; the error names the model.
+absl::StatusOr<Mesh> DecodeTemplate(const v1::GetModelResponse& response);
+
 class FaceTuneClient {
  public:
   // `stub` must outlive the client.

@@ -28,6 +28,7 @@
 namespace facetune::server {
 namespace {
 
+using ::facetune::server::testing::HealthStatus;
 using ::facetune::server::testing::PromSample;
 using ::facetune::server::testing::ReadFileOrDie;
 using ::facetune::server::testing::StartTestServer;
@@ -36,31 +37,6 @@ using ::facetune::server::testing::TestPki;
 using ::facetune::server::testing::TestServer;
 using ::facetune::server::testing::TestServerOptions;
 using ::testing::HasSubstr;
-
-// 1 SERVING, 2 NOT_SERVING; -code for a failed call.
-int HealthStatus(const std::shared_ptr<grpc::Channel>& channel,
-                 const std::string& service) {
-  grpc::GenericStub stub(channel);
-  std::string req = "\x0a";
-  req.push_back(static_cast<char>(service.size()));
-  req += service;
-  grpc::Slice slice(req);
-  grpc::ByteBuffer in(&slice, 1), out;
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-  std::promise<grpc::Status> done;
-  stub.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &in,
-                 &out, [&](grpc::Status s) { done.set_value(s); });
-  const grpc::Status s = done.get_future().get();
-  if (!s.ok()) return -static_cast<int>(s.error_code());
-  std::vector<grpc::Slice> slices;
-  EXPECT_TRUE(out.Dump(&slices).ok());
-  std::string bytes;
-  for (const auto& sl : slices) {
-    bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
-  }
-  return bytes.size() >= 2 && bytes[0] == '\x08' ? bytes[1] : 0;
-}
 
 // ListModels with an optional authorization value; the status.
 grpc::Status ListModels(const std::shared_ptr<grpc::Channel>& channel,

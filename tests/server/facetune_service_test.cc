@@ -33,6 +33,7 @@
 namespace facetune::server {
 namespace {
 
+using ::facetune::server::testing::HealthStatus;
 using ::facetune::server::testing::StartTestServerOrDie;
 using ::facetune::server::testing::TestServer;
 using ::facetune::server::testing::TestServerOptions;
@@ -61,34 +62,6 @@ v1::Mesh WireMesh(const Positions& p) {
 double MaxDiff(const Positions& a, const Positions& b) {
   if (a.rows() != b.rows()) return std::numeric_limits<double>::infinity();
   return (a - b).cwiseAbs().maxCoeff();
-}
-
-// Health status by hand-encoded grpc.health.v1 messages: 1 SERVING,
-// 2 NOT_SERVING, 0 UNKNOWN; -code for a failed call.
-int HealthStatus(const std::shared_ptr<grpc::Channel>& channel,
-                 const std::string& service) {
-  grpc::GenericStub stub(channel);
-  std::string req;
-  req.push_back('\x0a');
-  req.push_back(static_cast<char>(service.size()));
-  req += service;
-  grpc::Slice slice(req);
-  grpc::ByteBuffer in(&slice, 1), out;
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
-  std::promise<grpc::Status> done;
-  stub.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &in,
-                 &out, [&](grpc::Status s) { done.set_value(s); });
-  const grpc::Status s = done.get_future().get();
-  if (!s.ok()) return -static_cast<int>(s.error_code());
-  std::vector<grpc::Slice> slices;
-  EXPECT_TRUE(out.Dump(&slices).ok());
-  std::string bytes;
-  for (const auto& sl : slices) {
-    bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
-  }
-  if (bytes.size() < 2 || bytes[0] != '\x08') return 0;
-  return bytes[1];
 }
 
 bool WaitUntil(const std::function<bool()>& f) {

@@ -32,11 +32,15 @@ namespace facetune::server {
 namespace {
 
 using ::facetune::server::testing::FreePort;
+using ::facetune::server::testing::HealthStatus;
 using ::facetune::server::testing::Http;
 using ::facetune::server::testing::PromSample;
 using ::facetune::server::testing::TempRepository;
 using ::facetune::testing::ServerProcess;
 using ::facetune::testing::ServerProcessOptions;
+
+// Health checks poll a starting server: a short deadline per check.
+constexpr std::chrono::milliseconds kHealthDeadline = std::chrono::seconds(2);
 
 // FACETUNE_SERVER_BINARY with `args`, configured through `env`; its output
 // goes to the test's.
@@ -51,31 +55,6 @@ std::unique_ptr<ServerProcess> StartServer(
       ServerProcess::Start(o);
   EXPECT_TRUE(server.ok()) << server.status();
   return server.ok() ? *std::move(server) : nullptr;
-}
-
-// 1 SERVING, 2 NOT_SERVING, -code for a failed call.
-int HealthStatus(const std::shared_ptr<grpc::Channel>& channel,
-                 const std::string& service) {
-  grpc::GenericStub stub(channel);
-  std::string req = "\x0a";
-  req.push_back(static_cast<char>(service.size()));
-  req += service;
-  grpc::Slice slice(req);
-  grpc::ByteBuffer in(&slice, 1), out;
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(2));
-  std::promise<grpc::Status> done;
-  stub.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &in,
-                 &out, [&](grpc::Status s) { done.set_value(s); });
-  const grpc::Status s = done.get_future().get();
-  if (!s.ok()) return -static_cast<int>(s.error_code());
-  std::vector<grpc::Slice> slices;
-  out.Dump(&slices);
-  std::string bytes;
-  for (const auto& sl : slices) {
-    bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
-  }
-  return bytes.size() >= 2 && bytes[0] == '\x08' ? bytes[1] : 0;
 }
 
 bool WaitFor(const std::function<bool()>& f, std::chrono::seconds limit) {
@@ -121,10 +100,12 @@ TEST(ServerBinaryTest, HealthTransferReloadMetricsAuthAndSigterm) {
   auto main_channel = grpc::CreateChannel(absl::StrCat("127.0.0.1:", port),
                                           grpc::InsecureChannelCredentials());
   // Alive, not ready: the repository is empty.
-  EXPECT_TRUE(WaitFor([&] { return HealthStatus(health, "") == 1; },
-                      std::chrono::seconds(30)));
-  EXPECT_EQ(HealthStatus(health, "facetune.v1.FaceTune"), 2);
-  EXPECT_EQ(HealthStatus(main_channel, "facetune.v1.FaceTune"), 2);
+  EXPECT_TRUE(
+      WaitFor([&] { return HealthStatus(health, "", kHealthDeadline) == 1; },
+              std::chrono::seconds(30)));
+  EXPECT_EQ(HealthStatus(health, "facetune.v1.FaceTune", kHealthDeadline), 2);
+  EXPECT_EQ(HealthStatus(main_channel, "facetune.v1.FaceTune", kHealthDeadline),
+            2);
 
   // Publish a model: the poll picks it up. FACETUNE_TEST_BUNDLE (e.g. a
   // trained smoke bundle over the ICT template) replaces the untrained one.
@@ -139,9 +120,12 @@ TEST(ServerBinaryTest, HealthTransferReloadMetricsAuthAndSigterm) {
   } else {
     dir.AddModel("ict", 2);
   }
-  EXPECT_TRUE(
-      WaitFor([&] { return HealthStatus(health, "facetune.v1.FaceTune") == 1; },
-              std::chrono::seconds(30)));
+  EXPECT_TRUE(WaitFor(
+      [&] {
+        return HealthStatus(health, "facetune.v1.FaceTune", kHealthDeadline) ==
+               1;
+      },
+      std::chrono::seconds(30)));
 
   // /metrics answers in this process (libtorch loaded) and knows the model.
   auto scrape = Http(metrics_port, "GET", "/metrics");
@@ -233,9 +217,12 @@ TEST(ServerBinaryTest, MutualTlsFromTheEnvironment) {
   ASSERT_NE(server, nullptr);
   auto health = grpc::CreateChannel(absl::StrCat("127.0.0.1:", health_port),
                                     grpc::InsecureChannelCredentials());
-  EXPECT_TRUE(
-      WaitFor([&] { return HealthStatus(health, "facetune.v1.FaceTune") == 1; },
-              std::chrono::seconds(30)));
+  EXPECT_TRUE(WaitFor(
+      [&] {
+        return HealthStatus(health, "facetune.v1.FaceTune", kHealthDeadline) ==
+               1;
+      },
+      std::chrono::seconds(30)));
   auto channel = [&](bool with_cert) {
     grpc::SslCredentialsOptions o;
     o.pem_root_certs = testing::ReadFileOrDie(pki.ca_cert);

@@ -1,6 +1,7 @@
 #include "tests/server/server_test_util.h"
 
 #include <arpa/inet.h>
+#include <grpcpp/generic/generic_stub.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
 #include <sys/time.h>
@@ -11,6 +12,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <limits>
 #include <sstream>
 #include <utility>
@@ -235,6 +237,33 @@ std::string ReadFileOrDie(const std::string& path) {
     std::abort();
   }
   return bytes.str();
+}
+
+int HealthStatus(const std::shared_ptr<grpc::Channel>& channel,
+                 const std::string& service,
+                 std::chrono::milliseconds deadline) {
+  grpc::GenericStub stub(channel);
+  std::string req;
+  req.push_back('\x0a');  // field 1 (service), length-delimited
+  req.push_back(static_cast<char>(service.size()));
+  req += service;
+  grpc::Slice slice(req);
+  grpc::ByteBuffer in(&slice, 1), out;
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + deadline);
+  std::promise<grpc::Status> done;
+  stub.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &in,
+                 &out, [&](grpc::Status s) { done.set_value(s); });
+  const grpc::Status s = done.get_future().get();
+  if (!s.ok()) return -static_cast<int>(s.error_code());
+  std::vector<grpc::Slice> slices;
+  if (!out.Dump(&slices).ok()) return 0;
+  std::string bytes;
+  for (const auto& sl : slices) {
+    bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+  }
+  // field 1 (status), varint
+  return bytes.size() >= 2 && bytes[0] == '\x08' ? bytes[1] : 0;
 }
 
 }  // namespace facetune::server::testing

@@ -9,6 +9,7 @@
 
 #include <grpcpp/grpcpp.h>
 
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -103,6 +104,13 @@ bool MakeTestPki(const std::string& dir, TestPki* pki);
 
 // The whole file; aborts when it cannot be read.
 std::string ReadFileOrDie(const std::string& path);
+
+// The grpc.health.v1 status of `service` on `channel`, by hand-encoded
+// messages: 1 SERVING, 2 NOT_SERVING, 0 UNKNOWN or an unreadable answer;
+// -code for a failed call.
+int HealthStatus(const std::shared_ptr<grpc::Channel>& channel,
+                 const std::string& service,
+                 std::chrono::milliseconds deadline = std::chrono::seconds(10));
 
 }  // namespace facetune::server::testing
 
