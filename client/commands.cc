@@ -211,6 +211,12 @@ absl::Status RunListModels(FaceTuneClient& client, const ModelsCommand& command,
   }
   ASSIGN_OR_RETURN(const v1::ListModelsResponse list, client.ListModels());
   if (command.json) return PrintJson(list, "ListModels", out);
+  for (const v1::ModelLoadFailure& f : list.failures()) {
+    out << "not served as on disk: " << f.model().name() << " version "
+        << f.model().version()
+        << (f.serving_previous() ? " (an earlier load is served)" : "") << ": "
+        << f.error() << "\n";
+  }
   if (list.models().empty()) {
     out << "no models loaded\n";
     return absl::OkStatus();

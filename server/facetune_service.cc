@@ -300,6 +300,9 @@ grpc::ServerUnaryReactor* FaceTuneService::ListModels(
                    FillInfo(*v->second, response->add_models());
                  }
                }
+               for (const ModelLoadFailure& f : *repository_->failures()) {
+                 FillFailure(f, response->add_failures());
+               }
                return absl::OkStatus();
              });
 }

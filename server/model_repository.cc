@@ -26,14 +26,13 @@ bool ParseVersion(const std::string& s, int64_t* out) {
   return absl::SimpleAtoi(s, out) && *out > 0;
 }
 
-struct FileId {
-  int64_t size = 0;
-  int64_t mtime_ns = 0;
-};
+using FileId = FileIdentity;
 
 bool StatFile(const std::string& path, FileId* id) {
   struct stat st;
   if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;
+  id->device = static_cast<uint64_t>(st.st_dev);
+  id->inode = static_cast<uint64_t>(st.st_ino);
   id->size = static_cast<int64_t>(st.st_size);
   id->mtime_ns =
       static_cast<int64_t>(st.st_mtim.tv_sec) * 1000000000 + st.st_mtim.tv_nsec;
@@ -72,8 +71,7 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> LoadOne(
   loaded->model = *std::move(model);
   loaded->training_config_json = std::move(bundle->training_config_json);
   loaded->evaluation_json = std::move(bundle->evaluation_json);
-  loaded->file_size = id.size;
-  loaded->file_mtime_ns = id.mtime_ns;
+  loaded->file = id;
   loaded->load_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
           .count();
@@ -94,40 +92,76 @@ std::shared_ptr<const LoadedModel> FindIn(const Snapshot& snapshot,
   return nullptr;
 }
 
-// Puts model `name` v`version` (bundle at `path`) into `next`: the one in
-// `old` when the file is unchanged (or changed but fails to load), else a
-// fresh load; a version that cannot be stat'ed or loaded is left out.
+using FailureKey = std::pair<std::string, int64_t>;
+using Failures = std::map<FailureKey, ModelLoadFailure>;
+
+// One Reload()'s inputs (the published snapshot and failures) and outputs.
+struct Scan {
+  const Snapshot& old;
+  const Failures& old_failures;
+  Snapshot next = {};
+  Failures failures = {};
+  std::vector<ModelLoadFailure> new_failures = {};  // to report
+  ReloadReport report = {};
+};
+
+// Records that `name` v`version` is not served as on disk, keeping a
+// previous load if there is one; logged and reported only when new (another
+// file, or another error).
+void RecordFailure(ModelLoadFailure failure,
+                   const std::shared_ptr<const LoadedModel>& previous,
+                   Scan* scan) {
+  const FailureKey key{failure.name, failure.version};
+  failure.serving_previous = previous != nullptr;
+  if (previous != nullptr) scan->next[failure.name][failure.version] = previous;
+  const auto known = scan->old_failures.find(key);
+  const bool repeated = known != scan->old_failures.end() &&
+                        known->second.file == failure.file &&
+                        known->second.status == failure.status;
+  if (!repeated) {
+    ++scan->report.failed;
+    LOG(ERROR) << "model " << failure.name << " v" << failure.version << " ("
+               << failure.path << ") "
+               << (previous != nullptr ? "changed but failed to load, keeping "
+                                         "the loaded one: "
+                                       : "failed to load, skipped: ")
+               << failure.status;
+    scan->new_failures.push_back(failure);
+  } else {
+    ++scan->report.still_failing;
+  }
+  scan->failures[key] = std::move(failure);
+}
+
+// Puts model `name` v`version` (bundle at `path`) into the scan's snapshot:
+// the previous load when the file is unchanged, else a fresh load; a file
+// that failed before and is unchanged is not tried again.
 void RefreshVersion(const std::string& name, int64_t version,
-                    const std::string& path, const Snapshot& old,
-                    Snapshot* next, ReloadReport* report) {
+                    const std::string& path, Scan* scan) {
   const std::shared_ptr<const LoadedModel> previous =
-      FindIn(old, name, version);
-  FileId id;
-  if (!StatFile(path, &id)) {
-    LOG(WARNING) << "skipping model " << name << " v" << version << ": no "
-                 << path;
-    ++report->failed;
+      FindIn(scan->old, name, version);
+  ModelLoadFailure failure{name, version, path};
+  if (!StatFile(path, &failure.file)) {
+    failure.file = FileId{};
+    failure.status = absl::NotFoundError(absl::StrCat("no ", path));
+    RecordFailure(std::move(failure), nullptr, scan);
     return;
   }
-  if (previous != nullptr && previous->file_size == id.size &&
-      previous->file_mtime_ns == id.mtime_ns) {
-    (*next)[name][version] = previous;
-    ++report->unchanged;
+  if (previous != nullptr && previous->file == failure.file) {
+    scan->next[name][version] = previous;
+    ++scan->report.unchanged;
+    return;
+  }
+  if (const auto known = scan->old_failures.find({name, version});
+      known != scan->old_failures.end() && known->second.file == failure.file) {
+    RecordFailure(known->second, previous, scan);
     return;
   }
   absl::StatusOr<std::shared_ptr<const LoadedModel>> loaded =
-      LoadOne(name, version, path, id);
+      LoadOne(name, version, path, failure.file);
   if (!loaded.ok()) {
-    ++report->failed;
-    if (previous != nullptr) {
-      LOG(ERROR) << "model " << name << " v" << version << " (" << path
-                 << ") changed but failed to load, keeping the loaded one: "
-                 << loaded.status();
-      (*next)[name][version] = previous;
-    } else {
-      LOG(ERROR) << "model " << name << " v" << version << " (" << path
-                 << ") failed to load, skipped: " << loaded.status();
-    }
+    failure.status = loaded.status();
+    RecordFailure(std::move(failure), previous, scan);
     return;
   }
   LOG(INFO) << (previous != nullptr ? "reloaded" : "loaded") << " model "
@@ -135,15 +169,13 @@ void RefreshVersion(const std::string& name, int64_t version,
             << static_cast<int>((*loaded)->load_seconds * 1000) << " ms ("
             << (*loaded)->model->template_mesh().num_vertices() << " vertices, "
             << (*loaded)->model->expressions().size() << " expressions)";
-  (*next)[name][version] = *std::move(loaded);
-  ++report->loaded;
+  scan->next[name][version] = *std::move(loaded);
+  ++scan->report.loaded;
 }
 
 // Refreshes every version directory of one <root>/<name> entry into `next`
 // (entries that are not directories, or hidden, are ignored).
-void ScanModelDirectory(const fs::directory_entry& name_dir,
-                        const Snapshot& old, Snapshot* next,
-                        ReloadReport* report) {
+void ScanModelDirectory(const fs::directory_entry& name_dir, Scan* scan) {
   std::error_code e;
   if (!name_dir.is_directory(e)) return;
   const std::string name = name_dir.path().filename().string();
@@ -165,8 +197,7 @@ void ScanModelDirectory(const fs::directory_entry& name_dir,
       continue;
     }
     RefreshVersion(name, version,
-                   (version_dir.path() / kBundleFileName).string(), old, next,
-                   report);
+                   (version_dir.path() / kBundleFileName).string(), scan);
   }
 }
 
@@ -185,11 +216,25 @@ void CountRemoved(const Snapshot& old, const Snapshot& next,
   }
 }
 
+// "; version 2 failed to load: ..." for the failures of `name` (at `version`
+// unless it is 0), else "".
+std::string FailureNote(const std::vector<ModelLoadFailure>& failures,
+                        const std::string& name, int64_t version) {
+  std::string note;
+  for (const ModelLoadFailure& f : failures) {
+    if (f.name != name || (version != 0 && f.version != version)) continue;
+    absl::StrAppend(&note, "; version ", f.version,
+                    " is not served as on disk: ", f.status.message());
+  }
+  return note;
+}
+
 }  // namespace
 
 ModelRepository::ModelRepository(ModelRepositoryOptions options)
     : options_(std::move(options)),
-      current_(std::make_shared<const Snapshot>()) {}
+      current_(std::make_shared<const Snapshot>()),
+      failures_(std::make_shared<const std::vector<ModelLoadFailure>>()) {}
 
 ModelRepository::~ModelRepository() { Stop(); }
 
@@ -255,6 +300,18 @@ void ModelRepository::SetOnSwap(std::function<void(const Snapshot&)> on_swap) {
   on_swap_ = std::move(on_swap);
 }
 
+void ModelRepository::SetOnLoadFailure(
+    std::function<void(const ModelLoadFailure&)> on_load_failure) {
+  std::lock_guard<std::mutex> lock(mu_);
+  on_load_failure_ = std::move(on_load_failure);
+}
+
+std::shared_ptr<const std::vector<ModelLoadFailure>> ModelRepository::failures()
+    const {
+  std::lock_guard<std::mutex> lock(mu_);
+  return failures_;
+}
+
 absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelRepository::Get(
     const std::string& name, int64_t version) const {
   if (name.empty()) {
@@ -271,7 +328,8 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelRepository::Get(
     for (const auto& [n, v] : *snap) names.push_back(n);
     return absl::NotFoundError(absl::StrCat(
         "unknown model '", name, "'; loaded: ",
-        names.empty() ? std::string("none") : absl::StrJoin(names, ", ")));
+        names.empty() ? std::string("none") : absl::StrJoin(names, ", "),
+        FailureNote(*failures(), name, version)));
   }
   if (version == 0) return it->second.rbegin()->second;
   const auto v = it->second.find(version);
@@ -280,7 +338,8 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelRepository::Get(
     for (const auto& [n, m] : it->second) versions.push_back(n);
     return absl::NotFoundError(
         absl::StrCat("model '", name, "' has no version ", version,
-                     "; loaded versions: ", absl::StrJoin(versions, ", ")));
+                     "; loaded versions: ", absl::StrJoin(versions, ", "),
+                     FailureNote(*failures(), name, version)));
   }
   return v->second;
 }
@@ -288,26 +347,35 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> ModelRepository::Get(
 absl::StatusOr<ReloadReport> ModelRepository::Reload() {
   std::lock_guard<std::mutex> reload_lock(reload_mu_);
   const std::shared_ptr<const Snapshot> old = snapshot();
-  auto next = std::make_shared<Snapshot>();
-  ReloadReport report;
   std::error_code ec;
   fs::directory_iterator names(options_.root, ec);
   if (ec) {
     return absl::UnavailableError(absl::StrCat(
         "cannot list model repository ", options_.root, ": ", ec.message()));
   }
+  Scan scan{*old, failures_by_key_};
   for (const fs::directory_entry& name_dir : names) {
-    ScanModelDirectory(name_dir, *old, next.get(), &report);
+    ScanModelDirectory(name_dir, &scan);
   }
-  CountRemoved(*old, *next, &report);
+  CountRemoved(*old, scan.next, &scan.report);
+  auto next = std::make_shared<const Snapshot>(std::move(scan.next));
+  auto listed = std::make_shared<std::vector<ModelLoadFailure>>();
+  for (const auto& [key, failure] : scan.failures) listed->push_back(failure);
+  failures_by_key_ = std::move(scan.failures);
   std::function<void(const Snapshot&)> on_swap;
+  std::function<void(const ModelLoadFailure&)> on_load_failure;
   {
     std::lock_guard<std::mutex> lock(mu_);
     current_ = next;
+    failures_ = std::move(listed);
     on_swap = on_swap_;
+    on_load_failure = on_load_failure_;
+  }
+  if (on_load_failure) {
+    for (const ModelLoadFailure& f : scan.new_failures) on_load_failure(f);
   }
   if (on_swap) on_swap(*next);
-  return report;
+  return scan.report;
 }
 
 }  // namespace facetune::server

@@ -17,8 +17,11 @@
 // reload never fails an in-flight request. Reload() builds new and changed
 // bundles aside, unlocked, then swaps the pointer. A bundle that fails to load
 // is logged and skipped; on reload a version that fails keeps its previously
-// loaded model if the old file is gone or broken mid-write (it is retried on
-// the next reload).
+// loaded model if the old file is gone or broken mid-write. A failure is
+// logged, reported (SetOnLoadFailure) and listed (failures()) once per change
+// of the file: the bundle is tried again only when its identity (device,
+// inode, size, nanosecond mtime) changes, so that a replacement copied with
+// `cp -p` or renamed into place counts as a change.
 //
 // Thread-safety: every method may be called from any thread.
 #ifndef FACETUNE_SERVER_MODEL_REPOSITORY_H_
@@ -52,6 +55,18 @@ struct ModelRepositoryOptions {
   std::chrono::milliseconds poll_interval{0};
 };
 
+// What identifies the contents of a bundle file between two rescans.
+struct FileIdentity {
+  uint64_t device = 0;
+  uint64_t inode = 0;
+  int64_t size = 0;
+  int64_t mtime_ns = 0;
+  friend bool operator==(const FileIdentity& a, const FileIdentity& b) {
+    return a.device == b.device && a.inode == b.inode && a.size == b.size &&
+           a.mtime_ns == b.mtime_ns;
+  }
+};
+
 // One loaded model version.
 struct LoadedModel {
   std::string name;
@@ -67,16 +82,27 @@ struct LoadedModel {
   std::string template_draco;
   double load_seconds = 0;  // read + FaceModel::Create + template encoding
   // File identity when loaded; a change triggers a rebuild on Reload().
-  int64_t file_size = 0;
-  int64_t file_mtime_ns = 0;
+  FileIdentity file;
+};
+
+// A model version whose bundle is not served: it failed to load, or its
+// version directory has no bundle.
+struct ModelLoadFailure {
+  std::string name;
+  int64_t version = 0;
+  std::string path;               // the bundle file
+  absl::Status status = {};       // why
+  FileIdentity file = {};         // of the file that failed (zeros: missing)
+  bool serving_previous = false;  // an earlier load of the version is kept
 };
 
 // What one Reload() did.
 struct ReloadReport {
-  int loaded = 0;     // new or changed versions built
-  int unchanged = 0;  // kept as they were
-  int removed = 0;    // no longer on disk, dropped
-  int failed = 0;     // failed to load, skipped (logged)
+  int loaded = 0;         // new or changed versions built
+  int unchanged = 0;      // kept as they were
+  int removed = 0;        // no longer on disk, dropped
+  int failed = 0;         // failed to load now, skipped (logged once)
+  int still_failing = 0;  // failed before, file unchanged: not tried again
 };
 
 class ModelRepository {
@@ -105,6 +131,9 @@ class ModelRepository {
   std::shared_ptr<const Snapshot> snapshot() const;
   // Number of loaded model versions.
   int size() const;
+  // The versions that are not served as they are on disk, sorted by name and
+  // version (never null).
+  std::shared_ptr<const std::vector<ModelLoadFailure>> failures() const;
 
   // Rescans the root: builds new and changed bundles aside, then swaps the
   // snapshot. Serialized with other Reload() calls. Fails only when the root
@@ -115,6 +144,10 @@ class ModelRepository {
   // new snapshot, e.g. to update health. Set before the poll thread runs
   // anything relevant; called on the thread that reloaded.
   void SetOnSwap(std::function<void(const Snapshot&)> on_swap);
+  // Called once for each new failure (not again while the file stays the
+  // same), on the thread that reloaded.
+  void SetOnLoadFailure(
+      std::function<void(const ModelLoadFailure&)> on_load_failure);
 
   // Stops the poll thread (idempotent).
   void Stop();
@@ -124,10 +157,13 @@ class ModelRepository {
   void PollLoop();
 
   const ModelRepositoryOptions options_;
-  mutable std::mutex mu_;  // guards current_ and on_swap_
+  mutable std::mutex mu_;  // guards current_, failures_ and the callbacks
   std::shared_ptr<const Snapshot> current_;
+  std::shared_ptr<const std::vector<ModelLoadFailure>> failures_;
   std::function<void(const Snapshot&)> on_swap_;
-  std::mutex reload_mu_;  // serializes Reload()
+  std::function<void(const ModelLoadFailure&)> on_load_failure_;
+  std::mutex reload_mu_;  // serializes Reload(); guards failures_by_key_
+  std::map<std::pair<std::string, int64_t>, ModelLoadFailure> failures_by_key_;
 
   std::mutex stop_mu_;
   std::condition_variable stop_cv_;

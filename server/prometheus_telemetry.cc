@@ -84,7 +84,12 @@ PrometheusTelemetry::PrometheusTelemetry()
                       .Name("facetune_model_load_seconds")
                       .Help("time to load a model version (read, build, "
                             "template encoding)")
-                      .Register(*registry_)) {
+                      .Register(*registry_)),
+      model_load_failures_(
+          prometheus::BuildCounter()
+              .Name("facetune_model_load_failures_total")
+              .Help("bundles that failed to load, once per change of the file")
+              .Register(*registry_)) {
   const google::protobuf::ServiceDescriptor* service =
       v1::TransferRequest::descriptor()->file()->FindServiceByName("FaceTune");
   for (int i = 0; service != nullptr && i < service->method_count(); ++i) {
@@ -129,6 +134,12 @@ void PrometheusTelemetry::ModelTime(absl::string_view rpc, double seconds) {
   const RpcSeries s =
       it != rpcs_.end() ? it->second : MakeRpcSeries(std::string(rpc));
   s.model_time->Observe(seconds);
+}
+
+void PrometheusTelemetry::ModelLoadFailed(const std::string& name,
+                                          int64_t version) {
+  model_load_failures_.Add({{"name", name}, {"version", absl::StrCat(version)}})
+      .Increment();
 }
 
 void PrometheusTelemetry::ModelsLoaded(

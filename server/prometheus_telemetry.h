@@ -54,6 +54,7 @@ class PrometheusTelemetry final : public Telemetry {
   void CodecTime(CodecOp op, double seconds) override;
   void ModelTime(absl::string_view rpc, double seconds) override;
   void ModelsLoaded(const ModelRepository::Snapshot& snapshot) override;
+  void ModelLoadFailed(const std::string& name, int64_t version) override;
 
   // Every series, in the Prometheus text exposition format.
   std::string Render() const;
@@ -72,6 +73,7 @@ class PrometheusTelemetry final : public Telemetry {
   prometheus::Gauge& models_loaded_;
   prometheus::Family<prometheus::Gauge>& model_info_;
   prometheus::Family<prometheus::Gauge>& model_load_;
+  prometheus::Family<prometheus::Counter>& model_load_failures_;
 
   // The series of one FaceTune method, made once (Family::Add builds a
   // metric on every call, even for labels that exist).

@@ -116,8 +116,18 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(
     s->readiness_->have_models = repository->size() > 0;
     s->readiness_->Update();
     s->readiness_->telemetry = telemetry;
-    if (telemetry != nullptr) telemetry->ModelsLoaded(*repository->snapshot());
+    if (telemetry != nullptr) {
+      telemetry->ModelsLoaded(*repository->snapshot());
+      for (const ModelLoadFailure& f : *repository->failures()) {
+        telemetry->ModelLoadFailed(f.name, f.version);
+      }
+    }
   }
+  repository->SetOnLoadFailure([r = s->readiness_](const ModelLoadFailure& f) {
+    std::lock_guard<std::mutex> lock(r->mu);
+    if (r->telemetry != nullptr)
+      r->telemetry->ModelLoadFailed(f.name, f.version);
+  });
   repository->SetOnSwap(
       [r = s->readiness_](const ModelRepository::Snapshot& snap) {
         std::lock_guard<std::mutex> lock(r->mu);

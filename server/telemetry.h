@@ -9,6 +9,7 @@
 #define FACETUNE_SERVER_TELEMETRY_H_
 
 #include <cstdint>
+#include <string>
 
 #include "absl/status/status.h"
 #include "absl/strings/string_view.h"
@@ -39,6 +40,9 @@ class Telemetry {
   // The models loaded now: called once when the server starts and after
   // every repository swap.
   virtual void ModelsLoaded(const ModelRepository::Snapshot& snapshot) = 0;
+  // A model version's bundle failed to load (once per change of the file;
+  // ModelRepository::SetOnLoadFailure).
+  virtual void ModelLoadFailed(const std::string& name, int64_t version) = 0;
 };
 
 // Does nothing: the service's default.
@@ -50,6 +54,7 @@ class NoTelemetry final : public Telemetry {
   void CodecTime(CodecOp, double) override {}
   void ModelTime(absl::string_view, double) override {}
   void ModelsLoaded(const ModelRepository::Snapshot&) override {}
+  void ModelLoadFailed(const std::string&, int64_t) override {}
 };
 
 }  // namespace facetune::server

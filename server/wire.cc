@@ -306,4 +306,11 @@ void FillInfo(const LoadedModel& m, v1::ModelInfo* info) {
   md["translation"] = m.model->residual() ? "residual" : "decode";
 }
 
+void FillFailure(const ModelLoadFailure& f, v1::ModelLoadFailure* out) {
+  out->mutable_model()->set_name(f.name);
+  out->mutable_model()->set_version(f.version);
+  out->set_error(f.status.ToString());
+  out->set_serving_previous(f.serving_previous);
+}
+
 }  // namespace facetune::server

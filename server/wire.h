@@ -82,6 +82,7 @@ void AppendCodes(const std::vector<FaceCodes>& codes,
 
 void SetRef(const LoadedModel& m, v1::ModelRef* ref);
 void FillInfo(const LoadedModel& m, v1::ModelInfo* info);
+void FillFailure(const ModelLoadFailure& f, v1::ModelLoadFailure* out);
 
 }  // namespace facetune::server
 

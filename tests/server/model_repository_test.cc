@@ -1,9 +1,13 @@
 #include "server/model_repository.h"
 
+#include <fcntl.h>
+#include <sys/stat.h>
+
 #include <chrono>
 #include <filesystem>
 #include <thread>
 
+#include "absl/strings/str_cat.h"
 #include "gtest/gtest.h"
 #include "tests/server/server_test_util.h"
 
@@ -135,6 +139,93 @@ TEST(ModelRepositoryTest, ReloadAddsChangesAndRemovesKeepingOldHandles) {
   auto still = repo->Get("ict");
   ASSERT_TRUE(still.ok());
   EXPECT_EQ((*still)->version, 2);
+}
+
+// The file's nanosecond mtime, set to `ns`.
+void SetMtime(const std::string& path, int64_t ns) {
+  timespec times[2];
+  times[0].tv_sec = times[1].tv_sec = ns / 1000000000;
+  times[0].tv_nsec = times[1].tv_nsec = ns % 1000000000;
+  ASSERT_EQ(utimensat(AT_FDCWD, path.c_str(), times, 0), 0) << path;
+}
+
+TEST(ModelRepositoryTest, AFailedBundleIsTriedAgainOnlyWhenItsFileChanges) {
+  TempRepository dir;
+  dir.AddModel("ict", 1);
+  const std::string bad = dir.AddFile("ict/2/model.ftb", "not a bundle");
+  dir.AddFile("ict/3/README", "no bundle here");
+  auto repo = MustCreate(dir.root());
+  ASSERT_NE(repo, nullptr);
+  std::vector<std::string> reported;
+  repo->SetOnLoadFailure([&](const ModelLoadFailure& f) {
+    reported.push_back(absl::StrCat(f.name, " v", f.version));
+  });
+  auto failures = repo->failures();
+  ASSERT_EQ(failures->size(), 2u);
+  EXPECT_EQ((*failures)[0].version, 2);
+  EXPECT_FALSE((*failures)[0].status.ok());
+  EXPECT_FALSE((*failures)[0].serving_previous);
+  EXPECT_EQ((*failures)[1].version, 3);
+  EXPECT_EQ((*failures)[1].status.code(), absl::StatusCode::kNotFound);
+  auto missing = repo->Get("ict", 2);
+  EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound);
+  EXPECT_NE(
+      missing.status().message().find("version 2 is not served as on disk: "),
+      std::string::npos)
+      << missing.status();
+
+  // Unchanged files: not tried, logged or reported again.
+  for (int i = 0; i < 3; ++i) {
+    auto r = repo->Reload();
+    ASSERT_TRUE(r.ok());
+    EXPECT_EQ(r->failed, 0);
+    EXPECT_EQ(r->still_failing, 2);
+    EXPECT_EQ(r->loaded, 0);
+  }
+  EXPECT_TRUE(reported.empty());
+  EXPECT_EQ(repo->failures()->size(), 2u);
+
+  // Another broken file renamed into place with the same size and mtime
+  // (what `cp -p` and a rename give): a new inode, tried and reported.
+  struct stat st;
+  ASSERT_EQ(stat(bad.c_str(), &st), 0);
+  const int64_t mtime =
+      int64_t{st.st_mtim.tv_sec} * 1000000000 + st.st_mtim.tv_nsec;
+  const std::string other = dir.AddFile("ict/2/next.tmp", "not a bundlE");
+  SetMtime(other, mtime);
+  std::filesystem::rename(other, bad);
+  auto r = repo->Reload();
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->failed, 1);
+  EXPECT_EQ(r->still_failing, 1);
+  EXPECT_EQ(reported, (std::vector<std::string>{"ict v2"}));
+
+  // A valid bundle: loaded, and no longer a failure.
+  std::filesystem::remove(bad);
+  dir.AddModel("ict", 2);
+  r = repo->Reload();
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->loaded, 1);
+  EXPECT_TRUE(repo->Get("ict", 2).ok());
+  failures = repo->failures();
+  ASSERT_EQ(failures->size(), 1u);
+  EXPECT_EQ((*failures)[0].version, 3);
+
+  // Broken again over a loaded version: the loaded one is kept and listed as
+  // served.
+  dir.AddFile("ict/2/model.ftb", "truncated");
+  r = repo->Reload();
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->failed, 1);
+  EXPECT_TRUE(repo->Get("ict", 2).ok());
+  failures = repo->failures();
+  ASSERT_EQ(failures->size(), 2u);
+  EXPECT_EQ((*failures)[0].version, 2);
+  EXPECT_TRUE((*failures)[0].serving_previous);
+  r = repo->Reload();
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->failed, 0);
+  EXPECT_EQ(reported.size(), 2u);
 }
 
 TEST(ModelRepositoryTest, PollThreadPicksUpNewVersions) {

@@ -247,6 +247,26 @@ TEST(ServerPrometheusTelemetryTest, ServiceCallsModelsAndCodecAreReported) {
       PromSample(text, "facetune_model_info{name=\"ict\",version=\"1\"}")));
   EXPECT_EQ(PromSample(text, "facetune_model_info{name=\"ict\",version=\"3\"}"),
             1);
+
+  // A bundle that fails to load counts once while its file stays the same,
+  // and ListModels says why the version is missing.
+  started->dir.AddFile("ict/5/model.ftb", "not a bundle");
+  ASSERT_TRUE(repo.Reload().ok());
+  ASSERT_TRUE(repo.Reload().ok());
+  text = metrics.Render();
+  EXPECT_EQ(PromSample(text,
+                       "facetune_model_load_failures_total{name=\"ict\","
+                       "version=\"5\"}"),
+            1);
+  grpc::ClientContext ctx;
+  v1::ListModelsResponse list;
+  ASSERT_TRUE(stub->ListModels(&ctx, {}, &list).ok());
+  ASSERT_EQ(list.failures_size(), 1);
+  EXPECT_EQ(list.failures(0).model().name(), "ict");
+  EXPECT_EQ(list.failures(0).model().version(), 5);
+  EXPECT_FALSE(list.failures(0).error().empty());
+  EXPECT_FALSE(list.failures(0).serving_previous());
+  EXPECT_EQ(list.models_size(), 1);
   server.reset();
 }
 
