@@ -110,6 +110,7 @@ template <typename Body>
 grpc::ServerUnaryReactor* FaceTuneService::Run(
     const char* rpc, grpc::CallbackServerContext* context, Body&& body) {
   const auto start = std::chrono::steady_clock::now();
+  calls_received_.fetch_add(1);
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
   absl::Status rejected;
   if (!options_.bearer_token.empty()) {

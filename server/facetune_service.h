@@ -75,6 +75,8 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
   bool draining() const { return draining_.load(); }
   // Calls admitted and not finished.
   int inflight() const { return inflight_.load(); }
+  // Calls that reached a handler, rejected ones included.
+  int64_t calls_received() const { return calls_received_.load(); }
 
   grpc::ServerUnaryReactor* Encode(grpc::CallbackServerContext* context,
                                    const v1::EncodeRequest* request,
@@ -120,6 +122,7 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
   Telemetry* const telemetry_;  // never null
   std::atomic<int> inflight_{0};
   std::atomic<bool> draining_{false};
+  std::atomic<int64_t> calls_received_{0};
   WorkerPool pool_;  // last: joined first, while the rest is alive
 };
 

@@ -5,6 +5,7 @@
 #include <grpcpp/health_check_service_interface.h>
 
 #include <mutex>
+#include <thread>
 #include <utility>
 #include <vector>
 
@@ -31,6 +32,9 @@ struct Server::Readiness {
 };
 
 namespace {
+
+// How often the drain checks whether the service is idle.
+constexpr std::chrono::milliseconds kDrainPoll(5);
 
 absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MainCredentials(
     const TlsOptions& tls) {
@@ -145,6 +149,23 @@ bool Server::ready() const {
 
 Server::~Server() { Shutdown(std::chrono::system_clock::now()); }
 
+void Server::WaitUntilQuiet(std::chrono::system_clock::time_point deadline) {
+  using Clock = std::chrono::system_clock;
+  int64_t received = service_->calls_received();
+  Clock::time_point quiet_since = Clock::now();
+  for (Clock::time_point now = quiet_since; now < deadline;
+       now = Clock::now()) {
+    const int64_t r = service_->calls_received();
+    if (r != received || service_->inflight() > 0) {
+      received = r;
+      quiet_since = now;
+    } else if (now - quiet_since >= kQuietBeforeStop) {
+      return;
+    }
+    std::this_thread::sleep_for(kDrainPoll);
+  }
+}
+
 void Server::Shutdown(std::chrono::system_clock::time_point deadline) {
   if (shut_down_ || server_ == nullptr) return;
   shut_down_ = true;
@@ -154,6 +175,7 @@ void Server::Shutdown(std::chrono::system_clock::time_point deadline) {
     readiness_->Update();
   }
   service_->StartDraining();
+  WaitUntilQuiet(deadline);
   server_->Shutdown(deadline);
   server_->Wait();
   // Probes see the main server's drain until it has stopped.

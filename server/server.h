@@ -82,14 +82,33 @@ class Server {
   // Whether "facetune.v1.FaceTune" is SERVING (models loaded, not draining).
   bool ready() const;
 
-  // Drain: readiness NOT_SERVING, new FaceTune calls UNAVAILABLE, then
-  // grpc::Server::Shutdown(deadline): calls in flight get until `deadline`,
-  // then are cancelled. Waits for the server to stop. Idempotent.
+  // Drain: readiness NOT_SERVING and new FaceTune calls UNAVAILABLE; waits
+  // until no admitted call runs and no call has arrived for
+  // kQuietBeforeStop (bounded by `deadline`), then
+  // grpc::Server::Shutdown(deadline): calls still in flight get until
+  // `deadline`, then are cancelled. Waits for the server to stop.
+  // Idempotent.
+  //
+  // Why not grpc::Server::Shutdown at once: from the moment it starts until
+  // a client has read its GOAWAY, gRPC (1.51, the callback API's request
+  // matcher) cancels every call that arrives on an open connection before
+  // any handler sees it, and the client gets CANCELLED, a code it does not
+  // retry elsewhere. Under load a client sends its next call as soon as the
+  // last one is answered, so such a call is likely; while gRPC still runs,
+  // the service answers it UNAVAILABLE instead.
   void Shutdown(std::chrono::system_clock::time_point deadline);
+
+  // How long the service must have been idle (no admitted call running, no
+  // call arriving) before gRPC shuts down: a client's next call, sent when
+  // its last one was answered, is on the wire for about a round trip.
+  static constexpr std::chrono::milliseconds kQuietBeforeStop{100};
 
  private:
   struct Readiness;
   Server() = default;
+  // Waits until the service has been idle for kQuietBeforeStop, or until
+  // `deadline`.
+  void WaitUntilQuiet(std::chrono::system_clock::time_point deadline);
 
   ModelRepository* repository_ = nullptr;
   std::unique_ptr<FaceTuneService> service_;

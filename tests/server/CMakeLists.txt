@@ -29,6 +29,16 @@ target_compile_definitions(server_binary_test PRIVATE
   FACETUNE_SERVER_BINARY="$<TARGET_FILE:facetune-server>")
 add_dependencies(server_binary_test facetune-server)
 
+# Drain: the real binary under 8 concurrent callers, SIGTERM, three times:
+# every call ends OK or UNAVAILABLE and the process exits 0.
+facetune_test(server_drain_test
+  SOURCES drain_test.cc
+  LIBS facetune_server_testing facetune_testing_net facetune_model_testing
+    facetune_bundle facetune_mesh facetune_proto gRPC::grpc++ absl::strings)
+target_compile_definitions(server_drain_test PRIVATE
+  FACETUNE_SERVER_BINARY="$<TARGET_FILE:facetune-server>")
+add_dependencies(server_drain_test facetune-server)
+
 # Metrics (HTTP endpoint, Prometheus series from real calls), bearer-token
 # auth and TLS / mTLS (certificates made with the openssl CLI at test time).
 facetune_test(server_telemetry_test
