@@ -2,8 +2,10 @@
 // (each its own channel and TCP connection) calling Transfer in a loop with
 // long deadlines, SIGTERM while they run. Every call the server admitted
 // finishes (OK); every call it will not run gets UNAVAILABLE, which clients
-// retry on another replica; the process exits 0. Three trials.
+// retry on another replica; readiness goes NOT_SERVING first; the process
+// exits 0. Three trials.
 #include <grpcpp/grpcpp.h>
+#include <signal.h>
 
 #include <atomic>
 #include <chrono>
@@ -151,12 +153,20 @@ void DrainUnderLoad(int trial) {
   }
   std::this_thread::sleep_for(kLoadBeforeSigterm);
   const int ok_before = codes.Count(grpc::StatusCode::OK);
-  const int exit_code = server.Stop(/*grace_s=*/20);
+  ASSERT_EQ(kill(server.pid(), SIGTERM), 0);
+  // Readiness goes NOT_SERVING before the server stops answering.
+  bool saw_not_serving = false;
+  while (!saw_not_serving && server.Alive()) {
+    saw_not_serving =
+        HealthStatus(probe, "facetune.v1.FaceTune", kProbeDeadline) == 2;
+  }
+  const int exit_code = server.Wait();
   stop.store(true);
   for (std::thread& t : callers) t.join();
 
   const std::string counts = codes.Describe();
   EXPECT_EQ(exit_code, 0) << server.ExitedError();
+  EXPECT_TRUE(saw_not_serving) << "readiness never went NOT_SERVING";
   EXPECT_GT(ok_before, 0) << "no call finished before SIGTERM:\n" << counts;
   int total = 0;
   {
