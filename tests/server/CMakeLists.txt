@@ -20,24 +20,23 @@ facetune_test(server_service_test
   LIBS facetune_server_testing facetune_server_lib facetune_model_testing
     facetune_bundle facetune_mesh GTest::gmock)
 
-# The real binary, started by the test (posix_spawn) on free loopback ports.
-facetune_test(server_binary_test
-  SOURCES server_binary_test.cc
-  LIBS facetune_server_testing facetune_testing_net facetune_model_testing
-    facetune_bundle facetune_mesh facetune_proto gRPC::grpc++ absl::strings)
-target_compile_definitions(server_binary_test PRIVATE
-  FACETUNE_SERVER_BINARY="$<TARGET_FILE:facetune-server>")
-add_dependencies(server_binary_test facetune-server)
+# A test of the real facetune-server binary, which it starts (posix_spawn)
+# on free loopback ports.
+function(facetune_server_binary_test name source)
+  facetune_test(${name}
+    SOURCES ${source}
+    LIBS facetune_server_testing facetune_testing_net facetune_model_testing
+      facetune_bundle facetune_mesh facetune_proto gRPC::grpc++ absl::strings)
+  target_compile_definitions(${name} PRIVATE
+    FACETUNE_SERVER_BINARY="$<TARGET_FILE:facetune-server>")
+  add_dependencies(${name} facetune-server)
+endfunction()
 
+facetune_server_binary_test(server_binary_test server_binary_test.cc)
 # Drain: the real binary under 8 concurrent callers, SIGTERM, three times:
-# every call ends OK or UNAVAILABLE and the process exits 0.
-facetune_test(server_drain_test
-  SOURCES drain_test.cc
-  LIBS facetune_server_testing facetune_testing_net facetune_model_testing
-    facetune_bundle facetune_mesh facetune_proto gRPC::grpc++ absl::strings)
-target_compile_definitions(server_drain_test PRIVATE
-  FACETUNE_SERVER_BINARY="$<TARGET_FILE:facetune-server>")
-add_dependencies(server_drain_test facetune-server)
+# every call ends OK or UNAVAILABLE, readiness goes NOT_SERVING first and the
+# process exits 0.
+facetune_server_binary_test(server_drain_test drain_test.cc)
 
 # Metrics (HTTP endpoint, Prometheus series from real calls), bearer-token
 # auth and TLS / mTLS (certificates made with the openssl CLI at test time).
