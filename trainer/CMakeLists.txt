@@ -15,7 +15,8 @@ add_library(facetune_training
   training.cc
   training_data.cc
   linear_bases.cc
-  presets.cc)
+  presets.cc
+  run_files.cc)
 target_include_directories(facetune_training PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_training
   PUBLIC facetune_nn facetune_data facetune_eval

@@ -197,7 +197,13 @@ CLI::App* AddTrain(CLI::App& app, TrainCommandOptions* train) {
          "libtorch intra-op threads (libtorch sees 1 core here otherwise)")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
-  cmd->add_flag("--resume", train->resume, "Continue from <out>/checkpoint.pt");
+  cmd->add_flag("--resume", train->resume,
+                "Continue from <out>/checkpoint.pt (from step 0 without one)");
+  cmd->add_option("--checkpoint-every", train->checkpoint_every,
+                  "Steps between checkpoints (0: a tenth of the run, at least "
+                  "50); one is also written at the end")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->add_option("--device", train->device, "cpu (cuda needs a CUDA libtorch)")
       ->capture_default_str();
   cmd->add_option("--test-fraction", train->split.test_fraction,

@@ -18,6 +18,7 @@
 #include "core/util/file.h"
 #include "core/util/status_macros.h"
 #include "trainer/model_bundle.h"
+#include "trainer/run_files.h"
 #include "trainer/training.h"
 
 namespace facetune::trainer {
@@ -93,10 +94,53 @@ absl::StatusOr<TrainOptions> RunOptions(const TrainCommandOptions& options) {
     return absl::PermissionDeniedError("cannot create " + options.out_dir);
   train.csv_path = options.out_dir + "/train.csv";
   train.checkpoint_path = options.out_dir + "/checkpoint.pt";
-  if (train.checkpoint_every == 0) {
+  if (options.checkpoint_every > 0) {
+    train.checkpoint_every = options.checkpoint_every;
+  } else if (train.checkpoint_every == 0) {
     train.checkpoint_every = std::max<int64_t>(train.steps / 10, 50);
   }
   return train;
+}
+
+// Makes the output directory the run's alone, removes the temporaries a
+// killed run left and, for a fresh run, an earlier run's checkpoint (a later
+// --resume must not continue that run with this one's log). Its lines, and
+// Resume's, are flushed at once: a kill may follow.
+absl::Status ClaimOutputDirectory(const TrainCommandOptions& options,
+                                  const TrainOptions& train) {
+  RETURN_IF_ERROR(LockRunDirectory(options.out_dir));
+  ASSIGN_OR_RETURN(const std::vector<std::string> stale,
+                   RemoveStaleTemporaries(options.out_dir));
+  for (const std::string& path : stale) {
+    std::cout << "removed " << path << " (a temporary of a killed run)"
+              << std::endl;
+  }
+  std::error_code ec;
+  if (!options.resume && std::filesystem::remove(train.checkpoint_path, ec)) {
+    std::cout << "removed the checkpoint of an earlier run (no --resume)"
+              << std::endl;
+  }
+  return absl::OkStatus();
+}
+
+// --resume: continues from the checkpoint (from step 0 when there is none:
+// a run killed before its first one) and cuts train.csv back to its steps.
+absl::Status Resume(const TrainOptions& train, Trainer& trainer) {
+  const absl::Status loaded = trainer.LoadCheckpoint(train.checkpoint_path);
+  if (absl::IsNotFound(loaded)) {
+    std::cout << "no checkpoint at " << train.checkpoint_path
+              << ": starting at step 0" << std::endl;
+    return absl::OkStatus();
+  }
+  RETURN_IF_ERROR(loaded);
+  ASSIGN_OR_RETURN(const int dropped,
+                   TruncateTrainLog(train.csv_path, trainer.step()));
+  std::cout << "resumed at step " << trainer.step() << std::endl;
+  if (dropped > 0) {
+    std::cout << "train.csv: dropped " << dropped
+              << " line(s) written after the checkpoint" << std::endl;
+  }
+  return absl::OkStatus();
 }
 
 // Loads the dataset, builds the networks' topology and the trainer
@@ -127,10 +171,7 @@ absl::Status PrepareRun(const TrainCommandOptions& options,
   ASSIGN_OR_RETURN(run->trainer, Trainer::Create(std::move(data), train));
   std::cout << absl::StrFormat("topology: levels %d, built in %.2f s\n", levels,
                                Since(t0));
-  if (options.resume) {
-    RETURN_IF_ERROR(run->trainer->LoadCheckpoint(train.checkpoint_path));
-    std::cout << "resumed at step " << run->trainer->step() << "\n";
-  }
+  if (options.resume) RETURN_IF_ERROR(Resume(train, *run->trainer));
   return absl::OkStatus();
 }
 
@@ -225,7 +266,9 @@ absl::Status WriteOutputs(const TrainCommandOptions& options,
                                       ReportMarkdown(classes, methods, ctx)));
   RETURN_IF_ERROR(WriteFileAtomically(options.out_dir + "/report.json",
                                       bundle.evaluation_json));
-  RETURN_IF_ERROR(WriteBundle(options.out_dir + "/model.ftb", bundle));
+  ASSIGN_OR_RETURN(const std::string bytes, SerializeBundle(bundle));
+  RETURN_IF_ERROR(
+      WriteDurably(options.out_dir + "/model.ftb", bytes, "bundle"));
   std::cout << "bundle: " << options.out_dir << "/model.ftb\n";
   return absl::OkStatus();
 }
@@ -274,6 +317,9 @@ std::string UnseenSummary(const Dataset& ds, const std::vector<int>& unseen,
 absl::Status RunTrain(const TrainCommandOptions& options) {
   RETURN_IF_ERROR(CheckDevice(options.device));
   ASSIGN_OR_RETURN(const TrainOptions train, RunOptions(options));
+  RETURN_IF_ERROR(ClaimOutputDirectory(options, train));
+  if (options.resume)
+    RETURN_IF_ERROR(CheckCheckpointFile(train.checkpoint_path));
   TrainingRun run;
   RETURN_IF_ERROR(PrepareRun(options, train, &run));
   ASSIGN_OR_RETURN(const double train_seconds, Train(options, run));

@@ -23,7 +23,10 @@ struct TrainCommandOptions {
   TrainOverrides overrides;        // of the preset's fields
   uint64_t seed = 0;
   int threads = 2;
-  bool resume = false;         // continue from <out>/checkpoint.pt
+  bool resume = false;  // continue from <out>/checkpoint.pt
+  // Steps between checkpoints; 0: the preset's, else a tenth of the run
+  // (at least 50). One is also written at the end.
+  int64_t checkpoint_every = 0;
   std::string device = "cpu";  // this libtorch build has no CUDA
   // As eval-baselines; split.triplets are the final evaluation's.
   SplitOptions split;

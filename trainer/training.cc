@@ -1,5 +1,6 @@
 #include "trainer/training.h"
 
+#include <ATen/CPUGeneratorImpl.h>
 #include <torch/autograd.h>
 #include <torch/nn/functional/activation.h>
 #include <torch/serialize.h>
@@ -8,8 +9,9 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
-#include <fstream>
+#include <mutex>
 #include <sstream>
+#include <stdexcept>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -17,6 +19,7 @@
 #include "core/util/file.h"
 #include "core/util/status_macros.h"
 #include "trainer/linear_bases.h"
+#include "trainer/run_files.h"
 
 namespace facetune::trainer {
 namespace {
@@ -59,61 +62,9 @@ double Seconds(std::chrono::steady_clock::time_point since) {
       .count();
 }
 
-// The losses summed over the steps of one logging window.
-class LossWindow {
- public:
-  void Add(const LossReport& r) {
-    sum_.d_loss += r.d_loss;
-    sum_.r1 += r.r1;
-    sum_.g_loss += r.g_loss;
-    sum_.rec += r.rec;
-    sum_.cyc += r.cyc;
-    sum_.srec += r.srec;
-    sum_.adv += r.adv;
-    sum_.feat += r.feat;
-    sum_.lap += r.lap;
-    sum_.pair += r.pair;
-    ++steps_;
-  }
-  // The window's mean losses at `step` and its samples per second.
-  LossReport Mean(int64_t step, int64_t batch) const {
-    const double secs = Seconds(start_);
-    LossReport m;
-    m.step = step;
-    const double k = 1.0 / steps_;
-    m.d_loss = sum_.d_loss * k;
-    m.r1 = sum_.r1 * k;
-    m.g_loss = sum_.g_loss * k;
-    m.rec = sum_.rec * k;
-    m.cyc = sum_.cyc * k;
-    m.srec = sum_.srec * k;
-    m.adv = sum_.adv * k;
-    m.feat = sum_.feat * k;
-    m.lap = sum_.lap * k;
-    m.pair = sum_.pair * k;
-    m.samples_per_second = secs > 0 ? steps_ * batch / secs : 0;
-    return m;
-  }
-
- private:
-  LossReport sum_;
-  int64_t steps_ = 0;
-  std::chrono::steady_clock::time_point start_ =
-      std::chrono::steady_clock::now();
-};
-
-// The training log (train.csv): truncated and headed for a fresh run,
-// appended to when resuming; not opened for an empty path.
-absl::Status OpenCsv(const std::string& path, bool fresh, std::ofstream* csv) {
-  if (path.empty()) return absl::OkStatus();
-  csv->open(path, fresh ? std::ios::trunc : std::ios::app);
-  if (!*csv) return absl::PermissionDeniedError("cannot write " + path);
-  if (fresh) {
-    *csv << "step,d_loss,r1,g_loss,rec_mm,cyc_mm,srec,adv,feat,lap_mm,"
-            "samples_per_s,eval_transfer_mm,pair_mm\n";
-  }
-  return absl::OkStatus();
-}
+constexpr char kCsvHeader[] =
+    "step,d_loss,r1,g_loss,rec_mm,cyc_mm,srec,adv,feat,lap_mm,"
+    "samples_per_s,eval_transfer_mm,pair_mm\n";
 
 // One train.csv row; `eval` < 0: no evaluation at this step.
 std::string CsvRow(const LossReport& m, double eval) {
@@ -139,7 +90,64 @@ bool Every(int64_t step, int64_t every) {
   return every > 0 && step % every == 0;
 }
 
+// The fields of a LossReport that a window sums, in a fixed order.
+std::vector<double*> Sums(LossReport& r) {
+  return {&r.d_loss, &r.r1,  &r.g_loss, &r.rec, &r.cyc,
+          &r.srec,   &r.adv, &r.feat,   &r.lap, &r.pair};
+}
+
+// A string as a uint8 tensor (for an archive), and back.
+torch::Tensor BytesTensor(const std::string& s) {
+  torch::Tensor t =
+      torch::empty({static_cast<int64_t>(s.size())}, torch::kUInt8);
+  if (!s.empty()) std::memcpy(t.data_ptr<uint8_t>(), s.data(), s.size());
+  return t;
+}
+std::string TensorBytes(const torch::Tensor& t) {
+  const torch::Tensor c = t.to(torch::kUInt8).contiguous();
+  return std::string(reinterpret_cast<const char*>(c.data_ptr<uint8_t>()),
+                     static_cast<size_t>(c.numel()));
+}
+
 }  // namespace
+
+void LossWindow::Add(const LossReport& r) {
+  LossReport in = r;
+  const std::vector<double*> add = Sums(in), sum = Sums(sum_);
+  for (size_t i = 0; i < sum.size(); ++i) *sum[i] += *add[i];
+  ++steps_;
+}
+
+LossReport LossWindow::Mean(int64_t step, int64_t batch) const {
+  const double secs = Seconds(start_);
+  LossReport m = sum_;
+  m.step = step;
+  const double k = 1.0 / steps_;
+  for (double* v : Sums(m)) *v *= k;
+  m.samples_per_second = secs > 0 ? steps_ * batch / secs : 0;
+  return m;
+}
+
+torch::Tensor LossWindow::ToTensor() const {
+  LossReport s = sum_;
+  std::vector<double> v;
+  for (double* x : Sums(s)) v.push_back(*x);
+  v.push_back(static_cast<double>(steps_));
+  return torch::tensor(v, torch::kFloat64);
+}
+
+absl::StatusOr<LossWindow> LossWindow::FromTensor(const torch::Tensor& t) {
+  LossWindow w;
+  const std::vector<double*> sum = Sums(w.sum_);
+  if (t.dim() != 1 || t.size(0) != static_cast<int64_t>(sum.size()) + 1) {
+    return absl::InvalidArgumentError("the logging window has the wrong size");
+  }
+  const torch::Tensor c = t.to(torch::kFloat64).contiguous();
+  const double* v = c.data_ptr<double>();
+  for (size_t i = 0; i < sum.size(); ++i) *sum[i] = v[i];
+  w.steps_ = static_cast<int64_t>(v[sum.size()]);
+  return w;
+}
 
 struct Trainer::Batch {
   torch::Tensor content_index;  // [B] int64: the content samples
@@ -322,6 +330,7 @@ LossReport Trainer::Step() {
   ScheduleLearningRate();
   const Batch batch = SampleBatch();
   const auto [d_loss, r1] = UpdateDiscriminator(batch);
+  CrashPoint("step");  // test hook (trainer/run_files.h)
   LossReport r;
   UpdateGenerator(batch, &r);
   ++step_;
@@ -332,32 +341,32 @@ LossReport Trainer::Step() {
 }
 
 absl::Status Trainer::Run(const ProgressFn& progress, const EvalFn& evaluate) {
-  std::ofstream csv;
-  RETURN_IF_ERROR(OpenCsv(options_.csv_path, step_ == 0, &csv));
+  TrainLog csv;
+  RETURN_IF_ERROR(csv.Open(options_.csv_path, step_ == 0, kCsvHeader));
   const auto t0 = std::chrono::steady_clock::now();
   const int64_t first = step_;
-  LossWindow window;
   try {
     while (step_ < options_.steps) {
-      window.Add(Step());
+      window_.Add(Step());
       const bool last = step_ == options_.steps;
       double eval = -1;
       if (evaluate && (Every(step_, options_.eval_every) || last)) {
         ASSIGN_OR_RETURN(eval, evaluate(*this));
       }
       if (step_ % options_.log_every == 0 || last) {
-        const LossReport m = window.Mean(step_, options_.batch);
+        const LossReport m = window_.Mean(step_, options_.batch);
         const double eta = Seconds(t0) / static_cast<double>(step_ - first) *
                            static_cast<double>(options_.steps - step_);
-        if (csv) {
-          csv << CsvRow(m, eval);
-          csv.flush();
-        }
+        RETURN_IF_ERROR(csv.Append(CsvRow(m, eval)));
+        CrashPoint("log");  // test hook
         if (progress) progress(m, ProgressLine(m, options_.steps, eta, eval));
-        window = LossWindow();
+        window_ = LossWindow();
       }
       if (!options_.checkpoint_path.empty() &&
           (Every(step_, options_.checkpoint_every) || last)) {
+        // The rows first: a checkpoint never names a step missing from the
+        // log.
+        RETURN_IF_ERROR(csv.Sync());
         RETURN_IF_ERROR(SaveCheckpoint(options_.checkpoint_path));
       }
     }
@@ -369,6 +378,7 @@ absl::Status Trainer::Run(const ProgressFn& progress, const EvalFn& evaluate) {
 }
 
 absl::Status Trainer::SaveCheckpoint(const std::string& path) {
+  std::string bytes;
   try {
     torch::serialize::OutputArchive archive;
     torch::serialize::OutputArchive g, d, og, od;
@@ -381,37 +391,70 @@ absl::Status Trainer::SaveCheckpoint(const std::string& path) {
     archive.write("opt_generator", og);
     archive.write("opt_discriminator", od);
     archive.write("step", torch::tensor(step_));
+    std::ostringstream rng;
+    rng << rng_;
+    archive.write("sampler_rng", BytesTensor(rng.str()));
+    at::Generator torch_rng = at::detail::getDefaultCPUGenerator();
+    {
+      std::lock_guard<std::mutex> lock(torch_rng.mutex());
+      archive.write("torch_rng", torch_rng.get_state());
+    }
+    archive.write("log_window", window_.ToTensor());
     std::ostringstream out;
     archive.save_to(out);
-    return WriteFileAtomically(path, out.str());
+    bytes = FrameCheckpoint(out.str());
   } catch (const std::exception& e) {
     return absl::InternalError(
         absl::StrCat("cannot save checkpoint: ", e.what()));
   }
+  return WriteDurably(path, bytes, "checkpoint");
 }
 
 absl::Status Trainer::LoadCheckpoint(const std::string& path) {
   ASSIGN_OR_RETURN(const std::string bytes, ReadFileToString(path));
+  const absl::StatusOr<absl::string_view> body = UnframeCheckpoint(bytes);
+  if (!body.ok()) {
+    return absl::Status(body.status().code(),
+                        absl::StrCat("cannot load checkpoint ", path, ": ",
+                                     body.status().message()));
+  }
   try {
     torch::serialize::InputArchive archive;
-    std::istringstream in(bytes);
-    archive.load_from(in);
+    archive.load_from(body->data(), body->size());
     torch::serialize::InputArchive g, d, og, od;
     archive.read("generator", g);
     archive.read("discriminator", d);
     archive.read("opt_generator", og);
     archive.read("opt_discriminator", od);
+    torch::Tensor step, sampler, torch_state, window;
+    archive.read("step", step);
+    archive.read("sampler_rng", sampler);
+    archive.read("torch_rng", torch_state);
+    archive.read("log_window", window);
+    std::mt19937_64 rng;
+    std::istringstream rng_in(TensorBytes(sampler));
+    rng_in >> rng;
+    if (!rng_in) throw std::runtime_error("unreadable sampler_rng");
+    absl::StatusOr<LossWindow> restored = LossWindow::FromTensor(window);
+    if (!restored.ok()) throw std::runtime_error(restored.status().ToString());
     g_->load(g);
     d_->load(d);
     opt_g_->load(og);
     opt_d_->load(od);
-    torch::Tensor step;
-    archive.read("step", step);
+    at::Generator torch_rng = at::detail::getDefaultCPUGenerator();
+    {
+      std::lock_guard<std::mutex> lock(torch_rng.mutex());
+      torch_rng.set_state(torch_state);
+    }
     step_ = step.item<int64_t>();
+    rng_ = rng;
+    window_ = *std::move(restored);
   } catch (const std::exception& e) {
     return absl::InvalidArgumentError(
         absl::StrCat("cannot load checkpoint ", path,
-                     " (corrupt, or from another architecture): ", e.what()));
+                     " (from another architecture or an older "
+                     "facetune-train?): ",
+                     e.what()));
   }
   return absl::OkStatus();
 }

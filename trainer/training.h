@@ -12,6 +12,7 @@
 #include <torch/nn/module.h>
 #include <torch/optim/adam.h>
 
+#include <chrono>
 #include <functional>
 #include <memory>
 #include <random>
@@ -36,6 +37,26 @@ struct LossReport {
   double samples_per_second = 0;
 };
 
+// The losses summed over the steps of one logging window. A checkpoint keeps
+// the unfinished window, so that a run resumed between two logged steps logs
+// the same means as one that was never stopped.
+class LossWindow {
+ public:
+  void Add(const LossReport& r);
+  // The window's mean losses at `step` and its samples per second (since the
+  // window began, or since it was restored).
+  LossReport Mean(int64_t step, int64_t batch) const;
+  // The sums and the step count as a float64 tensor, and back.
+  torch::Tensor ToTensor() const;
+  static absl::StatusOr<LossWindow> FromTensor(const torch::Tensor& t);
+
+ private:
+  LossReport sum_;
+  int64_t steps_ = 0;
+  std::chrono::steady_clock::time_point start_ =
+      std::chrono::steady_clock::now();
+};
+
 class Trainer {
  public:
   static absl::StatusOr<std::unique_ptr<Trainer>> Create(TrainingData data,
@@ -50,7 +71,12 @@ class Trainer {
   using EvalFn = std::function<absl::StatusOr<double>(Trainer&)>;
   absl::Status Run(const ProgressFn& progress, const EvalFn& evaluate);
 
-  // Checkpoint: G, D, both optimizers, step; written atomically.
+  // Checkpoint: G, D, both optimizers, the step, the batch sampler's and
+  // libtorch's random state and the unfinished logging window, so that a
+  // resumed run continues the same loss curve; written atomically with a
+  // checksummed trailer (trainer/run_files.h). LoadCheckpoint: NotFound
+  // without a file, DataLoss for a truncated or damaged one, InvalidArgument
+  // for one of another architecture.
   absl::Status SaveCheckpoint(const std::string& path);
   absl::Status LoadCheckpoint(const std::string& path);
 
@@ -83,6 +109,7 @@ class Trainer {
   torch::Tensor pair_class_weight_;  // [classes] float32, PairClassWeights()
   int64_t step_ = 0;
   std::mt19937_64 rng_;
+  LossWindow window_;  // the steps since the last logged one
 };
 
 }  // namespace facetune::trainer

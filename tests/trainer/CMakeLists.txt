@@ -4,3 +4,11 @@ add_test(NAME trainer.synth_eval_baselines_e2e
 
 facetune_test(training_test SOURCES training_test.cc
   LIBS facetune_training facetune_train_command facetune_model facetune_data)
+facetune_test(run_files_test SOURCES run_files_test.cc
+  LIBS facetune_training facetune_util)
+
+# SIGKILL at seeded points, then --resume: the same curve, no torn files.
+add_test(NAME trainer.crash_resume
+  COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/trainer_crash_test.sh $<TARGET_FILE:facetune-train>)
+set_tests_properties(trainer.crash_resume PROPERTIES TIMEOUT 300)

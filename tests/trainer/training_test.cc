@@ -164,12 +164,43 @@ TEST(TrainerTest, CheckpointResumesExactly) {
   ASSERT_EQ(pa.size(), pb.size());
   for (size_t i = 0; i < pa.size(); ++i)
     EXPECT_TRUE(torch::equal(pa[i], pb[i]));
+  // The batch sampler's state came back too: the next steps draw the same
+  // batches and give the same losses, bit for bit.
+  for (int i = 0; i < 2; ++i) {
+    const LossReport ra = a->Step(), rb = b->Step();
+    EXPECT_EQ(ra.g_loss, rb.g_loss) << i;
+    EXPECT_EQ(ra.d_loss, rb.d_loss) << i;
+  }
   // Corrupt checkpoints are refused with a message.
   ASSERT_TRUE(WriteFileAtomically(path, "not a checkpoint").ok());
   const absl::Status s = b->LoadCheckpoint(path);
-  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(s.code(), absl::StatusCode::kDataLoss);
   EXPECT_NE(std::string(s.message()).find("cannot load checkpoint"),
             std::string::npos);
+}
+
+TEST(TrainerTest, TruncatedOrDamagedCheckpointIsRefused) {
+  const std::string path = testing::TempDir() + "/ckpt-bad.pt";
+  std::unique_ptr<Trainer> a = MakeTrainer(2);
+  ASSERT_TRUE(a->Run(nullptr, nullptr).ok());
+  ASSERT_TRUE(a->SaveCheckpoint(path).ok());
+  const absl::StatusOr<std::string> bytes = ReadFileToString(path);
+  ASSERT_TRUE(bytes.ok());
+  std::unique_ptr<Trainer> b = MakeTrainer(2);
+  ASSERT_TRUE(
+      WriteFileAtomically(path, bytes->substr(0, bytes->size() - 1)).ok());
+  absl::Status s = b->LoadCheckpoint(path);
+  EXPECT_EQ(s.code(), absl::StatusCode::kDataLoss) << s;
+  EXPECT_NE(std::string(s.message()).find("truncated"), std::string::npos) << s;
+  std::string flipped = *bytes;
+  flipped[flipped.size() / 2] ^= 0x55;
+  ASSERT_TRUE(WriteFileAtomically(path, flipped).ok());
+  s = b->LoadCheckpoint(path);
+  EXPECT_EQ(s.code(), absl::StatusCode::kDataLoss) << s;
+  EXPECT_NE(std::string(s.message()).find("checksum mismatch"),
+            std::string::npos)
+      << s;
+  EXPECT_EQ(b->step(), 0);  // nothing was read
 }
 
 TEST(TrainerTest, TrainedTransferScoresHeldOutTriplets) {
