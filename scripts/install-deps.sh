@@ -29,6 +29,8 @@ packages=(
   libgtest-dev libgmock-dev googletest libbenchmark-dev
   # The Python client test (tests/python) and TLS test certificates.
   python3 python3-grpcio python3-grpc-tools openssl
+  # `ss`, which the idle-connection test counts connections with.
+  iproute2
 )
 
 SUDO=""

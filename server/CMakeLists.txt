@@ -7,6 +7,7 @@ add_library(facetune_server_lib
   model_repository.cc
   facetune_service.cc
   wire.cc
+  memory_budget.cc
   metrics_endpoint.cc
   prometheus_telemetry.cc
   server.cc

@@ -64,10 +64,11 @@ grpc::Status ToGrpcStatus(const absl::Status& status) {
   return grpc::Status(grpc_code, std::string(status.message()));
 }
 
-// Holds one in-flight slot for the lifetime of a call.
+// Holds one in-flight slot and the request's bytes of the memory budget for
+// the lifetime of a call.
 class FaceTuneService::Admission {
  public:
-  explicit Admission(FaceTuneService* s) : s_(s) {
+  Admission(FaceTuneService* s, size_t request_bytes) : s_(s) {
     if (s_->draining_.load()) {
       status_ = absl::UnavailableError(
           "the server is draining (shutting down); retry on another replica");
@@ -80,6 +81,14 @@ class FaceTuneService::Admission {
           " calls); retry with backoff"));
       return;
     }
+    absl::StatusOr<MemoryBudget::Reservation> memory =
+        s_->budget_.Reserve(static_cast<int64_t>(request_bytes), "the request");
+    if (!memory.ok()) {
+      s_->inflight_.fetch_sub(1);
+      status_ = memory.status();
+      return;
+    }
+    memory_ = *std::move(memory);
     held_ = true;
     s_->telemetry_->AddInflight(1);
   }
@@ -93,6 +102,7 @@ class FaceTuneService::Admission {
  private:
   FaceTuneService* const s_;
   absl::Status status_;
+  MemoryBudget::Reservation memory_;
   bool held_ = false;
 };
 
@@ -102,13 +112,15 @@ FaceTuneService::FaceTuneService(const ModelRepository* repository,
     : repository_(repository),
       options_(std::move(options)),
       telemetry_(telemetry != nullptr ? telemetry : &no_telemetry_),
+      budget_(options_.memory_budget_bytes),
       pool_(options_.workers, options_.worker_init) {}
 
 void FaceTuneService::StartDraining() { draining_.store(true); }
 
 template <typename Body>
 grpc::ServerUnaryReactor* FaceTuneService::Run(
-    const char* rpc, grpc::CallbackServerContext* context, Body&& body) {
+    const char* rpc, grpc::CallbackServerContext* context, size_t request_bytes,
+    Body&& body) {
   const auto start = std::chrono::steady_clock::now();
   calls_received_.fetch_add(1);
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
@@ -124,7 +136,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Run(
   }
   std::shared_ptr<Admission> admission;
   if (rejected.ok()) {
-    admission = std::make_shared<Admission>(this);
+    admission = std::make_shared<Admission>(this, request_bytes);
     rejected = admission->status();
   }
   if (!rejected.ok()) {
@@ -138,8 +150,10 @@ grpc::ServerUnaryReactor* FaceTuneService::Run(
                 admission = std::move(admission),
                 body = std::forward<Body>(body)]() mutable {
     CallContext call{telemetry_, rpc, options_.max_mesh_bytes};
+    call.budget = &budget_;
     absl::Status status = CheckAlive(context);
     if (status.ok()) status = body(call);
+    call.working = MemoryBudget::Reservation();
     if (status.code() == absl::StatusCode::kInternal ||
         status.code() == absl::StatusCode::kUnknown) {
       LOG(ERROR) << "internal error in a call: " << status;
@@ -156,10 +170,12 @@ grpc::ServerUnaryReactor* FaceTuneService::Encode(
     grpc::CallbackServerContext* context, const v1::EncodeRequest* request,
     v1::EncodeResponse* response) {
   return Run(
-      "Encode", context,
+      "Encode", context, request->ByteSizeLong(),
       [this, context, request, response](CallContext& call) -> absl::Status {
         ASSIGN_OR_RETURN(const auto m,
                          FindModel(*repository_, request->model()));
+        ASSIGN_OR_RETURN(const int64_t batch, BatchFaces(*request));
+        RETURN_IF_ERROR(ReserveWorkingMemory(*m, batch, call));
         ASSIGN_OR_RETURN(const EncodeRequest req,
                          ParseEncode(*m, *request, call));
         RETURN_IF_ERROR(CheckAlive(context));
@@ -176,10 +192,12 @@ grpc::ServerUnaryReactor* FaceTuneService::Decode(
     grpc::CallbackServerContext* context, const v1::DecodeRequest* request,
     v1::DecodeResponse* response) {
   return Run(
-      "Decode", context,
+      "Decode", context, request->ByteSizeLong(),
       [this, context, request, response](CallContext& call) -> absl::Status {
         ASSIGN_OR_RETURN(const auto m,
                          FindModel(*repository_, request->model()));
+        ASSIGN_OR_RETURN(const int64_t batch, BatchFaces(*request));
+        RETURN_IF_ERROR(ReserveWorkingMemory(*m, batch, call));
         ASSIGN_OR_RETURN(const DracoEncodeOptions output,
                          ParseOutputOptions(request->output()));
         const DecodeRequest req = ParseDecode(*request);
@@ -197,10 +215,12 @@ grpc::ServerUnaryReactor* FaceTuneService::Transfer(
     grpc::CallbackServerContext* context, const v1::TransferRequest* request,
     v1::TransferResponse* response) {
   return Run(
-      "Transfer", context,
+      "Transfer", context, request->ByteSizeLong(),
       [this, context, request, response](CallContext& call) -> absl::Status {
         ASSIGN_OR_RETURN(const auto m,
                          FindModel(*repository_, request->model()));
+        ASSIGN_OR_RETURN(const int64_t batch, BatchFaces(*request));
+        RETURN_IF_ERROR(ReserveWorkingMemory(*m, batch, call));
         ASSIGN_OR_RETURN(const DracoEncodeOptions output,
                          ParseOutputOptions(request->output()));
         ASSIGN_OR_RETURN(const TransferRequest req,
@@ -221,10 +241,12 @@ grpc::ServerUnaryReactor* FaceTuneService::Neutralize(
     grpc::CallbackServerContext* context, const v1::NeutralizeRequest* request,
     v1::NeutralizeResponse* response) {
   return Run(
-      "Neutralize", context,
+      "Neutralize", context, request->ByteSizeLong(),
       [this, context, request, response](CallContext& call) -> absl::Status {
         ASSIGN_OR_RETURN(const auto m,
                          FindModel(*repository_, request->model()));
+        ASSIGN_OR_RETURN(const int64_t batch, BatchFaces(*request));
+        RETURN_IF_ERROR(ReserveWorkingMemory(*m, batch, call));
         ASSIGN_OR_RETURN(const DracoEncodeOptions output,
                          ParseOutputOptions(request->output()));
         ASSIGN_OR_RETURN(const NeutralizeRequest req,
@@ -242,10 +264,12 @@ grpc::ServerUnaryReactor* FaceTuneService::Interpolate(
     grpc::CallbackServerContext* context, const v1::InterpolateRequest* request,
     v1::InterpolateResponse* response) {
   return Run(
-      "Interpolate", context,
+      "Interpolate", context, request->ByteSizeLong(),
       [this, context, request, response](CallContext& call) -> absl::Status {
         ASSIGN_OR_RETURN(const auto m,
                          FindModel(*repository_, request->model()));
+        ASSIGN_OR_RETURN(const int64_t batch, BatchFaces(*request));
+        RETURN_IF_ERROR(ReserveWorkingMemory(*m, batch, call));
         ASSIGN_OR_RETURN(const DracoEncodeOptions output,
                          ParseOutputOptions(request->output()));
         ASSIGN_OR_RETURN(const InterpolateRequest req,
@@ -263,10 +287,12 @@ grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
     grpc::CallbackServerContext* context, const v1::GenerateRigRequest* request,
     v1::GenerateRigResponse* response) {
   return Run(
-      "GenerateRig", context,
+      "GenerateRig", context, request->ByteSizeLong(),
       [this, context, request, response](CallContext& call) -> absl::Status {
         ASSIGN_OR_RETURN(const auto m,
                          FindModel(*repository_, request->model()));
+        ASSIGN_OR_RETURN(const int64_t batch, BatchFaces(*m, *request));
+        RETURN_IF_ERROR(ReserveWorkingMemory(*m, batch, call));
         ASSIGN_OR_RETURN(const DracoEncodeOptions output,
                          ParseOutputOptions(request->output()));
         ASSIGN_OR_RETURN(const GenerateRigRequest req,
@@ -292,7 +318,7 @@ grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
 grpc::ServerUnaryReactor* FaceTuneService::ListModels(
     grpc::CallbackServerContext* context, const v1::ListModelsRequest* request,
     v1::ListModelsResponse* response) {
-  return Run("ListModels", context,
+  return Run("ListModels", context, request->ByteSizeLong(),
              [this, response](CallContext& /*call*/) -> absl::Status {
                const std::shared_ptr<const ModelRepository::Snapshot> snap =
                    repository_->snapshot();
@@ -312,7 +338,7 @@ grpc::ServerUnaryReactor* FaceTuneService::GetModel(
     grpc::CallbackServerContext* context, const v1::GetModelRequest* request,
     v1::GetModelResponse* response) {
   return Run(
-      "GetModel", context,
+      "GetModel", context, request->ByteSizeLong(),
       [this, request, response](CallContext& call) -> absl::Status {
         ASSIGN_OR_RETURN(const std::shared_ptr<const LoadedModel> m,
                          FindModel(*repository_, request->model()));

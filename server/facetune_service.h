@@ -3,11 +3,13 @@
 //
 // Every handler does the same five steps: admit the call (UNAUTHENTICATED
 // without the bearer token when one is configured, see server/auth.h;
-// UNAVAILABLE while draining, RESOURCE_EXHAUSTED beyond max_inflight), look the
-// model up, parse the request (server/wire.h: Draco with the model's template),
-// call one FaceModel method, encode the reply. Errors are absl::Status
-// throughout and become a grpc::Status once, in the handler (ToGrpcStatus).
-// Cancelled or expired calls are stopped before the model call.
+// UNAVAILABLE while draining, RESOURCE_EXHAUSTED beyond max_inflight or when
+// the memory budget cannot hold the request), look the model up, check the
+// batch's size and reserve its working memory (RESOURCE_EXHAUSTED when the
+// budget cannot hold it), parse the request (server/wire.h: Draco with the
+// model's template), call one FaceModel method, encode the reply. Errors are
+// absl::Status throughout and become a grpc::Status once, in the handler
+// (ToGrpcStatus). Cancelled or expired calls are stopped before the model call.
 //
 // Admission runs on gRPC's callback thread; the rest of a call runs on the
 // service's WorkerPool (`workers` threads), so gRPC's threads stay free for
@@ -32,6 +34,7 @@
 #include "absl/status/status.h"
 #include "core/util/limits.h"
 #include "facetune/v1/facetune.grpc.pb.h"
+#include "server/memory_budget.h"
 #include "server/model_repository.h"
 #include "server/telemetry.h"
 #include "server/worker_pool.h"
@@ -46,6 +49,13 @@ struct FaceTuneServiceOptions {
   // Largest Draco mesh accepted, bytes (the decoder refuses more before
   // allocating).
   int64_t max_mesh_bytes = kMaxMeshBytes;
+  // Bytes that admitted calls may hold at once (server/memory_budget.h): each
+  // reserves its request's size when admitted and its batch's working memory
+  // (FaceModel::BatchWorkingBytes) once its model is known. Beyond it:
+  // RESOURCE_EXHAUSTED. Must hold one call of the largest message and batch
+  // (facetune-server checks). server/README.md, "Memory", has the arithmetic
+  // for a 1 GiB container.
+  int64_t memory_budget_bytes = int64_t{384} << 20;
   // Threads that run admitted calls (decode, model, encode), >= 1.
   int workers = 2;
   // Run once on each worker thread, with its index (0 .. workers - 1), before
@@ -77,6 +87,8 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
   int inflight() const { return inflight_.load(); }
   // Calls that reached a handler, rejected ones included.
   int64_t calls_received() const { return calls_received_.load(); }
+  // Bytes of the memory budget held by calls now.
+  int64_t memory_in_use() const { return budget_.in_use(); }
 
   grpc::ServerUnaryReactor* Encode(grpc::CallbackServerContext* context,
                                    const v1::EncodeRequest* request,
@@ -109,12 +121,13 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
 
  private:
   class Admission;
-  // Admits the call, runs `body` (absl::Status(CallContext&)) on the pool,
-  // finishes the reactor with its status and reports the call as `rpc`.
+  // Admits the call (holding `request_bytes` of the budget), runs `body`
+  // (absl::Status(CallContext&)) on the pool, finishes the reactor with its
+  // status and reports the call as `rpc`.
   template <typename Body>
   grpc::ServerUnaryReactor* Run(const char* rpc,
                                 grpc::CallbackServerContext* context,
-                                Body&& body);
+                                size_t request_bytes, Body&& body);
 
   const ModelRepository* const repository_;
   const FaceTuneServiceOptions options_;
@@ -123,6 +136,7 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
   std::atomic<int> inflight_{0};
   std::atomic<bool> draining_{false};
   std::atomic<int64_t> calls_received_{0};
+  MemoryBudget budget_;
   WorkerPool pool_;  // last: joined first, while the rest is alive
 };
 

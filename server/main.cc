@@ -56,6 +56,8 @@ struct Flags {
   std::string model_repository = "/models";
   int threads = 0;
   int max_inflight = 16;
+  int memory_budget_mib = 384;
+  int grpc_memory_mib = 128;
   int drain_seconds = 25;
   int reload_seconds = 10;
   int workers = 0;
@@ -181,9 +183,28 @@ void DefineHostAndSecurityFlags(CLI::App* app, Flags* f) {
 
 // Every flag, bound to `f`, with its FACETUNE_<NAME> environment variable, in
 // --help order.
+// --memory-budget-mib, --grpc-memory-mib.
+void DefineMemoryFlags(CLI::App* app, Flags* f) {
+  app->add_option("--memory-budget-mib", f->memory_budget_mib,
+                  "MiB that admitted calls may hold at once (requests, "
+                  "decoded meshes, the model's working tensors); beyond it "
+                  "calls get RESOURCE_EXHAUSTED. Must hold one 65 MiB "
+                  "message. See server/README.md, Memory")
+      ->envname("FACETUNE_MEMORY_BUDGET_MIB")
+      ->check(CLI::Range(65, 1 << 20))
+      ->capture_default_str();
+  app->add_option("--grpc-memory-mib", f->grpc_memory_mib,
+                  "MiB of gRPC's memory quota for connections (buffers of "
+                  "messages still arriving); near it gRPC slows senders")
+      ->envname("FACETUNE_GRPC_MEMORY_MIB")
+      ->check(CLI::Range(8, 1 << 20))
+      ->capture_default_str();
+}
+
 void DefineFlags(CLI::App* app, Flags* f) {
   DefinePortAndRepositoryFlags(app, f);
   DefineExecutionFlags(app, f);
+  DefineMemoryFlags(app, f);
   DefineHostAndSecurityFlags(app, f);
 }
 
@@ -245,6 +266,8 @@ void LogStarting(const Flags& f, const CpuPlan& plan) {
             << (f.threads > 0 ? "" : " (default: max(1, CPUs / workers))")
             << ", " << plan.cpus << " CPUs in the affinity mask, --pin-workers "
             << f.pin_workers << ", max in-flight " << f.max_inflight
+            << ", memory budget " << f.memory_budget_mib << " MiB + gRPC "
+            << f.grpc_memory_mib << " MiB"
             << ", drain " << f.drain_seconds << " s, reload every "
             << f.reload_seconds << " s";
 }
@@ -418,6 +441,8 @@ int main(int argc, char** argv) {
   }
   SetAddresses(f, &so);
   so.service.max_inflight = f.max_inflight;
+  so.service.memory_budget_bytes = int64_t{f.memory_budget_mib} << 20;
+  so.transport_memory_bytes = int64_t{f.grpc_memory_mib} << 20;
   so.service.workers = plan.counts.workers;
   so.service.worker_init = MakeWorkerInit(
       plan, *server::ParsePinWorkers(f.pin_workers));  // checked by CLI11

@@ -4,12 +4,14 @@
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/health_check_service_interface.h>
 
+#include <algorithm>
 #include <mutex>
 #include <thread>
 #include <utility>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/util/status_macros.h"
 
 namespace facetune::server {
 
@@ -64,6 +66,19 @@ absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> MainCredentials(
   return grpc::SslServerCredentials(o);
 }
 
+absl::Status CheckMemoryOptions(const ServerOptions& options) {
+  if (options.service.memory_budget_bytes < options.max_message_bytes) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the memory budget for calls (", options.service.memory_budget_bytes,
+        " bytes) must hold one message of the largest size (",
+        options.max_message_bytes, " bytes)"));
+  }
+  if (options.transport_memory_bytes <= 0) {
+    return absl::InvalidArgumentError("gRPC's memory quota must be positive");
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace
 
 absl::StatusOr<std::unique_ptr<Server>> Server::Start(
@@ -72,6 +87,7 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(
   absl::StatusOr<std::shared_ptr<grpc::ServerCredentials>> creds =
       MainCredentials(options.tls);
   if (!creds.ok()) return creds.status();
+  RETURN_IF_ERROR(CheckMemoryOptions(options));
   grpc::EnableDefaultHealthCheckService(true);
   grpc::reflection::InitProtoReflectionServerBuilderPlugin();
 
@@ -87,6 +103,11 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(
   builder.AddChannelArgument(GRPC_ARG_ALLOW_REUSEPORT, 0);
   builder.SetMaxReceiveMessageSize(options.max_message_bytes);
   builder.SetMaxSendMessageSize(options.max_message_bytes);
+  grpc::ResourceQuota quota("facetune-server");
+  quota.Resize(static_cast<size_t>(options.transport_memory_bytes));
+  builder.SetResourceQuota(quota);
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS,
+                             std::max(1, options.service.max_inflight));
   builder.RegisterService(s->service_.get());
   s->server_ = builder.BuildAndStart();
   if (s->server_ == nullptr || s->port_ == 0) {

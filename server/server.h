@@ -59,6 +59,11 @@ struct ServerOptions {
   // Largest message received or sent, bytes: the largest mesh plus room for
   // the rest of the request.
   int max_message_bytes = kMaxMessageBytes;
+  // gRPC's own memory for the main port's connections (grpc::ResourceQuota):
+  // the transport's buffers, among them messages still arriving, which no
+  // handler has seen yet. Near it, gRPC shrinks the flow-control windows it
+  // grants, so senders slow down instead of the process growing.
+  int64_t transport_memory_bytes = int64_t{128} << 20;
   FaceTuneServiceOptions service;
 };
 
@@ -69,8 +74,13 @@ class Server {
   // hooks readiness and the model series to the repository's reloads.
   // InvalidArgument for inconsistent TLS options (a certificate without a
   // key or the reverse, a required client certificate without a CA; PEM
-  // contents are checked by gRPC when it binds); Unavailable when a port
+  // contents are checked by gRPC when it binds) and for a memory budget
+  // smaller than one message of max_message_bytes; Unavailable when a port
   // cannot be bound or the TLS material is rejected.
+  //
+  // Each connection carries at most service.max_inflight calls at once
+  // (HTTP/2 MAX_CONCURRENT_STREAMS): a client's calls beyond it wait on the
+  // client's side instead of arriving as messages nothing can run yet.
   static absl::StatusOr<std::unique_ptr<Server>> Start(
       ModelRepository* repository, const ServerOptions& options,
       Telemetry* telemetry = nullptr);

@@ -3,6 +3,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "core/util/limits.h"
 #include "core/util/status_macros.h"
 
 namespace facetune::server {
@@ -311,6 +312,48 @@ void FillFailure(const ModelLoadFailure& f, v1::ModelLoadFailure* out) {
   out->mutable_model()->set_version(f.version);
   out->set_error(f.status.ToString());
   out->set_serving_previous(f.serving_previous);
+}
+
+absl::StatusOr<int64_t> BatchFaces(const v1::EncodeRequest& r) {
+  RETURN_IF_ERROR(CheckBatchSize("meshes", r.meshes_size(), "mesh"));
+  return r.meshes_size();
+}
+
+absl::StatusOr<int64_t> BatchFaces(const v1::DecodeRequest& r) {
+  RETURN_IF_ERROR(CheckBatchSize("codes", r.codes_size(), "code"));
+  return r.codes_size();
+}
+
+absl::StatusOr<int64_t> BatchFaces(const v1::TransferRequest& r) {
+  RETURN_IF_ERROR(CheckBatchSize("contents", r.contents_size(), "mesh"));
+  return r.contents_size() + (r.style().has_change() ? 2 : 0);
+}
+
+absl::StatusOr<int64_t> BatchFaces(const v1::NeutralizeRequest& r) {
+  RETURN_IF_ERROR(CheckBatchSize("meshes", r.meshes_size(), "mesh"));
+  return r.meshes_size();
+}
+
+absl::StatusOr<int64_t> BatchFaces(const v1::InterpolateRequest& r) {
+  RETURN_IF_ERROR(CheckBatchSize("t", r.t_size(), "value"));
+  return r.t_size() + 2;
+}
+
+absl::StatusOr<int64_t> BatchFaces(const LoadedModel& m,
+                                   const v1::GenerateRigRequest& r) {
+  RETURN_IF_ERROR(CheckRigShapes(r.expressions_size()));
+  return r.expressions_size() > 0
+             ? r.expressions_size()
+             : static_cast<int64_t>(m.model->expressions().size());
+}
+
+absl::Status ReserveWorkingMemory(const LoadedModel& m, int64_t faces,
+                                  CallContext& call) {
+  if (call.budget == nullptr) return absl::OkStatus();
+  ASSIGN_OR_RETURN(call.working,
+                   call.budget->Reserve(m.model->BatchWorkingBytes(faces),
+                                        "the batch's working memory"));
+  return absl::OkStatus();
 }
 
 }  // namespace facetune::server

@@ -23,6 +23,7 @@
 #include "core/mesh/draco_codec.h"
 #include "core/model/face_model.h"
 #include "facetune/v1/facetune.pb.h"
+#include "server/memory_budget.h"
 #include "server/model_repository.h"
 #include "server/telemetry.h"
 
@@ -37,7 +38,29 @@ struct CallContext {
   int64_t max_mesh_bytes;  // largest Draco mesh accepted
   int64_t bytes_in = 0;
   int64_t bytes_out = 0;
+  MemoryBudget* budget = nullptr;  // not owned; null: no budget
+  // The batch's working memory (ReserveWorkingMemory), held until the call
+  // ends.
+  MemoryBudget::Reservation working = {};
 };
+
+// The faces (or shapes) a request runs through the model, checked against
+// the batch limits (CheckBatchSize, kMaxRigShapes) before anything is
+// decoded: INVALID_ARGUMENT naming the field beyond them. A Transfer as a
+// change and an Interpolate count their two extra faces.
+absl::StatusOr<int64_t> BatchFaces(const v1::EncodeRequest& r);
+absl::StatusOr<int64_t> BatchFaces(const v1::DecodeRequest& r);
+absl::StatusOr<int64_t> BatchFaces(const v1::TransferRequest& r);
+absl::StatusOr<int64_t> BatchFaces(const v1::NeutralizeRequest& r);
+absl::StatusOr<int64_t> BatchFaces(const v1::InterpolateRequest& r);
+absl::StatusOr<int64_t> BatchFaces(const LoadedModel& m,
+                                   const v1::GenerateRigRequest& r);
+
+// Reserves `m`'s FaceModel::BatchWorkingBytes(faces) in call.budget (when
+// there is one) until the call ends; RESOURCE_EXHAUSTED when the budget
+// cannot hold it now.
+absl::Status ReserveWorkingMemory(const LoadedModel& m, int64_t faces,
+                                  CallContext& call);
 
 // Runs `model_call` (one FaceModel operation) and records its duration as
 // the call's model time.

@@ -3,12 +3,14 @@
 #include <ATen/ATen.h>
 #include <c10/core/InferenceMode.h>
 
+#include <algorithm>
 #include <utility>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "core/model/generator_loading.h"
 #include "core/model/model_state.h"
+#include "core/util/limits.h"
 #include "core/util/status_macros.h"
 
 namespace facetune {
@@ -106,6 +108,9 @@ absl::StatusOr<std::shared_ptr<const FaceModel>> FaceModel::Create(
       absl::StrCat("the template of model '", s->name, "' version ", s->version,
                    ": ", s->template_mesh.num_vertices(), " vertices, ",
                    s->template_mesh.num_faces(), " triangles");
+  for (const int64_t c : bundle.architecture.channels) {
+    s->widest_channels = std::max(s->widest_channels, c);
+  }
   ASSIGN_OR_RETURN(s->topology, internal::LoadTopology(bundle));
   ASSIGN_OR_RETURN(s->generator, internal::LoadGenerator(bundle, s->topology));
   s->mean = PositionsTensor(bundle.mean);
@@ -126,6 +131,21 @@ int64_t FaceModel::style_dim() const { return state_->style_dim; }
 bool FaceModel::residual() const { return state_->residual; }
 const std::string& FaceModel::topology_name() const {
   return state_->topology_name;
+}
+
+int64_t FaceModel::BatchWorkingBytes(int64_t faces) const {
+  // Per template vertex and face: the network's activations (spiral
+  // gathers, convolutions, up-sampling; measured 1,160 bytes at 64 channels,
+  // with a margin), and the float32 [V, 3] copies of the input, its
+  // normalization, the output tensor and the output positions, plus the
+  // encoded reply.
+  constexpr int64_t kNetworkBytesPerVertex = 1280;  // at 64 channels
+  constexpr int64_t kCopyBytesPerVertex = 5 * 12 + 8;
+  const int64_t v = state_->template_mesh.num_vertices();
+  const int64_t batch = std::min<int64_t>(faces, kMaxBatchFaces);
+  const int64_t network = kNetworkBytesPerVertex *
+                          std::max<int64_t>(64, state_->widest_channels) / 64;
+  return batch * v * network + faces * v * kCopyBytesPerVertex;
 }
 
 absl::StatusOr<std::vector<FaceCodes>> FaceModel::Encode(
@@ -216,24 +236,32 @@ absl::StatusOr<std::vector<Positions>> FaceModel::GenerateRig(
   const FaceModelState& s = *state_;
   ASSIGN_OR_RETURN(std::vector<int64_t> classes, CheckRequest(s, request));
   const int64_t k = static_cast<int64_t>(classes.size());
-  return Guarded(absl::StatusCode::kInternal, "GenerateRig",
-                 [&]() -> absl::StatusOr<std::vector<Positions>> {
-                   c10::InferenceMode guard;
-                   const std::vector<const Positions*> faces{&request.face};
-                   const at::Tensor x = internal::Normalize(s, faces);
-                   const at::Tensor face_content =
-                       s.generator->content(x);  // [1, C]
-                   const at::Tensor index =
-                       at::from_blob(classes.data(), {k}, at::kLong).clone();
-                   at::Tensor code = s.class_styles.index_select(0, index);
-                   if (request.alpha != 1.0f) {
-                     code = internal::Lerp(
-                         internal::NeutralTensor(s, request.neutral), code,
-                         at::full({1, 1}, request.alpha, at::kFloat));
-                   }
-                   return internal::Translate(s, faces, x, face_content,
-                                              code.contiguous());
-                 });
+  return Guarded(
+      absl::StatusCode::kInternal, "GenerateRig",
+      [&]() -> absl::StatusOr<std::vector<Positions>> {
+        c10::InferenceMode guard;
+        const std::vector<const Positions*> faces{&request.face};
+        const at::Tensor x = internal::Normalize(s, faces);
+        const at::Tensor face_content = s.generator->content(x);  // [1, C]
+        const at::Tensor index =
+            at::from_blob(classes.data(), {k}, at::kLong).clone();
+        at::Tensor code = s.class_styles.index_select(0, index);
+        if (request.alpha != 1.0f) {
+          code =
+              internal::Lerp(internal::NeutralTensor(s, request.neutral), code,
+                             at::full({1, 1}, request.alpha, at::kFloat));
+        }
+        // kMaxBatchFaces shapes at a time: the working memory of one batch.
+        std::vector<Positions> shapes;
+        shapes.reserve(static_cast<size_t>(k));
+        for (int64_t first = 0; first < k; first += kMaxBatchFaces) {
+          const int64_t n = std::min<int64_t>(kMaxBatchFaces, k - first);
+          std::vector<Positions> part = internal::Translate(
+              s, faces, x, face_content, code.narrow(0, first, n).contiguous());
+          for (Positions& p : part) shapes.push_back(std::move(p));
+        }
+        return shapes;
+      });
 }
 
 absl::StatusOr<std::vector<float>> FaceModel::ClassStyle(

@@ -67,9 +67,19 @@ class FaceModel {
   // errors about a face's topology name it.
   const std::string& topology_name() const;
 
+  // An upper bound of the memory, bytes, that an operation on a batch of
+  // `faces` faces (or shapes) allocates while it runs: the network's tensors
+  // for min(faces, kMaxBatchFaces) faces at a time, plus the decoded inputs
+  // and outputs of every face. Measured with the peak RSS of the server for
+  // batches of 1 to 128 faces of the ICT template (server/README.md,
+  // "Memory"): ~7.4 MiB per face for 64 channels, scaled with the widest
+  // level's channels and the template's vertices. Callers budget with it.
+  int64_t BatchWorkingBytes(int64_t faces) const;
+
   // The operations. Each checks its whole request first (InvalidArgument
   // naming the field, NotFound for an unknown expression), then runs under
-  // torch::InferenceMode.
+  // torch::InferenceMode. A batch (meshes, codes, contents, t) holds 1 to
+  // kMaxBatchFaces (core/util/limits.h) and runs as one tensor batch.
   absl::StatusOr<std::vector<FaceCodes>> Encode(
       const EncodeRequest& request) const;
   absl::StatusOr<std::vector<Positions>> Decode(
@@ -80,7 +90,7 @@ class FaceModel {
   absl::StatusOr<std::vector<Positions>> Interpolate(
       const InterpolateRequest& request) const;
   // One face per class, in the order of request.expressions (or
-  // expressions()).
+  // expressions()); at most kMaxRigShapes, decoded kMaxBatchFaces at a time.
   absl::StatusOr<std::vector<Positions>> GenerateRig(
       const GenerateRigRequest& request) const;
   // The expression class's mean style code ([style_dim]); NotFound for an

@@ -13,9 +13,21 @@
 #include <variant>
 #include <vector>
 
+#include "absl/status/status.h"
+#include "absl/strings/string_view.h"
 #include "core/mesh/mesh.h"
 
 namespace facetune {
+
+// INVALID_ARGUMENT naming `field` unless 1 <= n <= kMaxBatchFaces
+// (core/util/limits.h); `what` names an element ("mesh", "code", "value",
+// "expression"). Every request's batch is checked with it, by FaceModel and
+// by the service before it decodes a batch.
+absl::Status CheckBatchSize(absl::string_view field, int64_t n,
+                            absl::string_view what);
+// INVALID_ARGUMENT unless a GenerateRig call's `n` expression names are at
+// most kMaxRigShapes (0: every class).
+absl::Status CheckRigShapes(int64_t n);
 
 // One face's latent codes.
 struct FaceCodes {

@@ -30,11 +30,12 @@ struct FaceModelState {
   int neutral = 0;
   int64_t content_dim = 0;
   int64_t style_dim = 0;
-  bool residual = false;      // GeneratorOptions::residual
-  std::string topology_name;  // FaceModel::topology_name()
-  at::Tensor mean;            // [1, V, 3] float32 mm
-  at::Tensor std;             // [1, V, 3] float32 mm
-  at::Tensor class_styles;    // [classes, style_dim] float32
+  bool residual = false;        // GeneratorOptions::residual
+  std::string topology_name;    // FaceModel::topology_name()
+  int64_t widest_channels = 0;  // the largest of architecture.channels
+  at::Tensor mean;              // [1, V, 3] float32 mm
+  at::Tensor std;               // [1, V, 3] float32 mm
+  at::Tensor class_styles;      // [classes, style_dim] float32
   std::shared_ptr<const NetTopology> topology;
   // mutable: libtorch's forward methods are non-const, but they only read
   // parameters (InferenceMode, eval()), so concurrent const callers may share

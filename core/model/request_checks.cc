@@ -5,7 +5,35 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "core/model/model_state.h"
+#include "core/util/limits.h"
 #include "core/util/status_macros.h"
+
+namespace facetune {
+
+absl::Status CheckBatchSize(absl::string_view field, int64_t n,
+                            absl::string_view what) {
+  if (n < 1) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": at least one ", what, " is required"));
+  }
+  if (n > kMaxBatchFaces) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": ", n, " in one call; at most ", kMaxBatchFaces,
+                     " (the model's batch; split it into several calls)"));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckRigShapes(int64_t n) {
+  if (n > kMaxRigShapes) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("expressions: ", n, " names; at most ", kMaxRigShapes,
+                     " shapes per call"));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace facetune
 
 namespace facetune::internal {
 namespace {
@@ -30,10 +58,7 @@ absl::Status CheckFace(const FaceModelState& s, const Positions& face,
 absl::Status CheckFaces(const FaceModelState& s,
                         const std::vector<Positions>& faces,
                         absl::string_view field) {
-  if (faces.empty()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat(field, ": at least one mesh is required"));
-  }
+  RETURN_IF_ERROR(CheckBatchSize(field, faces.size(), "mesh"));
   for (size_t i = 0; i < faces.size(); ++i) {
     RETURN_IF_ERROR(CheckFace(s, faces[i], absl::StrCat(field, "[", i, "]")));
   }
@@ -128,9 +153,7 @@ absl::Status CheckRequest(const FaceModelState& s, const EncodeRequest& r) {
 }
 
 absl::Status CheckRequest(const FaceModelState& s, const DecodeRequest& r) {
-  if (r.codes.empty()) {
-    return absl::InvalidArgumentError("codes: at least one code is required");
-  }
+  RETURN_IF_ERROR(CheckBatchSize("codes", r.codes.size(), "code"));
   for (size_t i = 0; i < r.codes.size(); ++i) {
     RETURN_IF_ERROR(
         CheckFaceCodes(s, r.codes[i], absl::StrCat("codes[", i, "]")));
@@ -161,9 +184,7 @@ absl::Status CheckRequest(const FaceModelState& s,
                           const InterpolateRequest& r) {
   RETURN_IF_ERROR(CheckEndpoint(s, r.start, "start"));
   RETURN_IF_ERROR(CheckEndpoint(s, r.end, "end"));
-  if (r.t.empty()) {
-    return absl::InvalidArgumentError("t: at least one value is required");
-  }
+  RETURN_IF_ERROR(CheckBatchSize("t", r.t.size(), "value"));
   for (size_t i = 0; i < r.t.size(); ++i) {
     if (!std::isfinite(r.t[i])) {
       return absl::InvalidArgumentError(
@@ -178,6 +199,7 @@ absl::StatusOr<std::vector<int64_t>> CheckRequest(const FaceModelState& s,
   RETURN_IF_ERROR(CheckFace(s, r.face, "face"));
   RETURN_IF_ERROR(CheckAlpha(r.alpha));
   if (r.alpha != 1.0f) RETURN_IF_ERROR(CheckNeutral(s, r.neutral));
+  RETURN_IF_ERROR(CheckRigShapes(r.expressions.size()));
   std::vector<int64_t> classes;
   if (r.expressions.empty()) {
     for (size_t i = 0; i < s.expressions.size(); ++i) classes.push_back(i);

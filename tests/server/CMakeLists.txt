@@ -1,12 +1,15 @@
 # Helpers of the server and client tests (server_test_util.h): a temporary
 # model repository with the IctTestModel bundle, the server library started
 # on it in-process, a free port, HTTP GET, Prometheus text lookup, a
-# throwaway PKI (no GoogleTest in it).
-add_library(facetune_server_testing STATIC server_test_util.cc)
+# throwaway PKI (no GoogleTest in it);
+# load_test_util.h: the real binary started and ready, callers on their own
+# connections, a tally of status codes.
+add_library(facetune_server_testing STATIC server_test_util.cc
+  load_test_util.cc)
 target_link_libraries(facetune_server_testing
   PUBLIC facetune_server_lib facetune_model_testing facetune_bundle
-    facetune_proto gRPC::grpc++
-  PRIVATE facetune_testing_net absl::strings facetune_warnings)
+    facetune_proto facetune_testing_net gRPC::grpc++
+  PRIVATE facetune_mesh absl::strings facetune_warnings)
 
 # In-process tests of facetune-server's library against a real model bundle
 # (tests/core/model's IctTestModel, written into a temporary repository).
@@ -67,3 +70,22 @@ facetune_test(server_cpu_affinity_test SOURCES cpu_affinity_test.cc
 facetune_test(server_wire_test SOURCES wire_test.cc
   LIBS facetune_server_lib facetune_model_testing facetune_bundle facetune_mesh
     GTest::gmock)
+
+# Hot reload under load: 8 callers while a version is published, one removed,
+# a corrupt one published and a bundle replaced in place; no call fails and
+# answers switch versions in order.
+facetune_server_binary_test(server_reload_test reload_test.cc)
+
+# 500 idle connections (each its own TCP connection, counted with `ss`) do
+# not starve real calls.
+facetune_server_binary_test(server_idle_connections_test
+  idle_connections_test.cc)
+
+# Memory limits: a burst of 64 MiB requests and of batches at and beyond the
+# batch limit keeps the server's peak RSS bounded; every call gets a precise
+# code.
+facetune_server_binary_test(server_memory_limits_test memory_limits_test.cc)
+
+# MemoryBudget: reservations up to the capacity, released once.
+facetune_test(server_memory_budget_test SOURCES memory_budget_test.cc
+  LIBS facetune_server_lib GTest::gmock)
