@@ -16,6 +16,11 @@ data:
   FACETUNE_MODEL_REPOSITORY: /models
   # Calls executing at once; more get RESOURCE_EXHAUSTED (clients retry).
   FACETUNE_MAX_INFLIGHT: "16"
+  # Memory that admitted calls may hold, and gRPC's quota for messages still
+  # arriving, MiB: with a served model (~318 MiB) they fit the 1 GiB limit
+  # (server/README.md, Memory).
+  FACETUNE_MEMORY_BUDGET_MIB: "384"
+  FACETUNE_GRPC_MEMORY_MIB: "128"
   # After SIGTERM: seconds in-flight calls get to finish. Must stay below
   # terminationGracePeriodSeconds minus the preStop sleep (deployment.yaml).
   FACETUNE_DRAIN_SECONDS: "25"

@@ -5,3 +5,6 @@ metadata:
   name: facetune-config
 data:
   FACETUNE_MAX_INFLIGHT: "32"
+  # 2 GiB: 318 + 256 + 1024 MiB (server/README.md, Memory).
+  FACETUNE_MEMORY_BUDGET_MIB: "1024"
+  FACETUNE_GRPC_MEMORY_MIB: "256"
