@@ -1,5 +1,6 @@
 #include "tests/server/load_test_util.h"
 
+#include <algorithm>
 #include <sstream>
 #include <utility>
 
@@ -82,6 +83,13 @@ absl::StatusOr<RunningServer> StartServerBinary(
             std::to_string(s.port),
             "--model-repository",
             repository};
+  // No health or metrics port unless asked for: their defaults (8081, 9090)
+  // would collide between tests that run side by side.
+  for (const char* port : {"--health-port", "--metrics-port"}) {
+    if (std::find(args.begin(), args.end(), port) == args.end()) {
+      o.args.insert(o.args.end(), {port, "0"});
+    }
+  }
   o.args.insert(o.args.end(), args.begin(), args.end());
   o.log_path = log_path;
   absl::StatusOr<std::unique_ptr<facetune::testing::ServerProcess>> started =

@@ -50,7 +50,8 @@ class CallCodes {
 std::shared_ptr<grpc::Channel> OwnConnection(const std::string& target);
 
 // The real server binary, started with `args` (the port, host and
-// repository flags are added) and ready: its port listens and
+// repository flags are added, and --health-port 0 --metrics-port 0 unless
+// `args` names them) and ready: its port listens and
 // "facetune.v1.FaceTune" is SERVING.
 struct RunningServer {
   std::unique_ptr<facetune::testing::ServerProcess> process;
