@@ -52,3 +52,15 @@ add_test(NAME client.rpc_e2e
       $<TARGET_FILE:facetune> $<TARGET_FILE:facetune-server>
       $<TARGET_FILE:write_test_bundle>)
 set_tests_properties(client.rpc_e2e PROPERTIES TIMEOUT 300)
+# Without openssl on PATH the end-to-end test fails (its TLS + token checks
+# need it), and so do the client's TLS tests: they never skip.
+add_test(NAME client.rpc_e2e_fails_without_openssl
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tests/testing/fails_without_openssl.sh
+    "FAIL: openssl is not on PATH" bash
+    ${CMAKE_CURRENT_SOURCE_DIR}/rpc_e2e_test.sh
+    $<TARGET_FILE:facetune> $<TARGET_FILE:facetune-server>
+    $<TARGET_FILE:write_test_bundle>)
+add_test(NAME client.tls_tests_fail_without_openssl
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tests/testing/fails_without_openssl.sh
+    "openssl is not on PATH" $<TARGET_FILE:client_connection_test>
+    --gtest_filter=*Tls*:-*TlsFilesAreCheckedAndNamed)

@@ -10,6 +10,13 @@
 # replaces it, e.g. a trained smoke bundle over the ICT template); faces are
 # the ICT data's identities (FACETUNE_DATA_DIR).
 set -euo pipefail
+# The TLS + token checks need openssl: without it this test fails, first
+# thing (client.rpc_e2e_fails_without_openssl keeps it so).
+if ! command -v openssl > /dev/null 2>&1; then
+  echo "FAIL: openssl is not on PATH; the TLS + bearer-token checks need it" \
+    "(scripts/install-deps.sh installs it)" >&2
+  exit 1
+fi
 cli="$1"
 server_bin="$2"
 write_bundle="$3"
@@ -163,37 +170,36 @@ printf '{"input": "%s", "output": "rigs/a", "expressions": ["smile"]}\n' \
 [ -s "$tmp/batch/rigs/a/smile.obj" ] && [ -s "$tmp/batch/rigs/a/rig.json" ] || fail "batch rig outputs"
 
 # TLS + bearer token: a second server with both.
-if command -v openssl > /dev/null; then
-  pki="$tmp/pki"
-  mkdir -p "$pki"
-  (
-    cd "$pki"
-    printf 'subjectAltName=DNS:localhost,IP:127.0.0.1\nextendedKeyUsage=serverAuth\n' > server.ext
-    openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes \
-      -keyout ca.key -out ca.crt -days 1 -subj /CN=facetune-e2e-ca \
-      -addext basicConstraints=critical,CA:TRUE -addext keyUsage=critical,keyCertSign,cRLSign
-    openssl req -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes \
-      -keyout server.key -out server.csr -subj /CN=localhost
-    openssl x509 -req -in server.csr -CA ca.crt -CAkey ca.key -CAcreateserial \
-      -days 1 -extfile server.ext -out server.crt
-  ) > "$tmp/openssl.log" 2>&1 || fail "openssl: $(cat "$tmp/openssl.log")"
-  echo "e2e-secret" > "$tmp/token"
-  tls_port=$(free_port)
-  "$server_bin" --model-repository "$tmp/models" --host 127.0.0.1 --port "$tls_port" \
-    --health-port 0 --metrics-port 0 --threads 1 --reload-seconds 0 \
-    --tls-cert "$pki/server.crt" --tls-key "$pki/server.key" \
-    --auth-token-file "$tmp/token" > "$tmp/server-tls.log" 2>&1 &
-  pids+=($!)
-  tls=(--server "localhost:$tls_port" --tls-ca "$pki/ca.crt" --deadline 60)
-  "$cli" models "${tls[@]}" --token-file "$tmp/token" --retries 12 --retry-backoff 0.25 \
-    > /dev/null || fail "models over TLS with the token"
-  "$cli" transfer "${tls[@]}" --token-file "$tmp/token" \
-    "$data/identity/identity003.obj" "$tmp/tls.obj" -e smile || fail "transfer over TLS"
-  cmp -s "$tmp/tls.obj" "$tmp/smile.obj" || fail "TLS transfer differs from plaintext"
-  set +e
-  out=$("$cli" models "${tls[@]}" --token wrong 2>&1); rc=$?
-  set -e
-  [ "$rc" -eq 1 ] && echo "$out" | grep -q UNAUTHENTICATED || fail "wrong token: rc $rc: $out"
-fi
+pki="$tmp/pki"
+mkdir -p "$pki"
+(
+  cd "$pki"
+  printf 'subjectAltName=DNS:localhost,IP:127.0.0.1\nextendedKeyUsage=serverAuth\n' > server.ext
+  openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes \
+    -keyout ca.key -out ca.crt -days 1 -subj /CN=facetune-e2e-ca \
+    -addext basicConstraints=critical,CA:TRUE -addext keyUsage=critical,keyCertSign,cRLSign
+  openssl req -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes \
+    -keyout server.key -out server.csr -subj /CN=localhost
+  openssl x509 -req -in server.csr -CA ca.crt -CAkey ca.key -CAcreateserial \
+    -days 1 -extfile server.ext -out server.crt
+) > "$tmp/openssl.log" 2>&1 || fail "openssl: $(cat "$tmp/openssl.log")"
+echo "e2e-secret" > "$tmp/token"
+tls_port=$(free_port)
+"$server_bin" --model-repository "$tmp/models" --host 127.0.0.1 --port "$tls_port" \
+  --health-port 0 --metrics-port 0 --threads 1 --reload-seconds 0 \
+  --tls-cert "$pki/server.crt" --tls-key "$pki/server.key" \
+  --auth-token-file "$tmp/token" > "$tmp/server-tls.log" 2>&1 &
+pids+=($!)
+tls=(--server "localhost:$tls_port" --tls-ca "$pki/ca.crt" --deadline 60)
+"$cli" models "${tls[@]}" --token-file "$tmp/token" --retries 12 --retry-backoff 0.25 \
+  > /dev/null || fail "models over TLS with the token"
+"$cli" transfer "${tls[@]}" --token-file "$tmp/token" \
+  "$data/identity/identity003.obj" "$tmp/tls.obj" -e smile || fail "transfer over TLS"
+cmp -s "$tmp/tls.obj" "$tmp/smile.obj" || fail "TLS transfer differs from plaintext"
+set +e
+out=$("$cli" models "${tls[@]}" --token wrong 2>&1); rc=$?
+set -e
+[ "$rc" -eq 1 ] && echo "$out" | grep -q UNAUTHENTICATED || fail "wrong token: rc $rc: $out"
+if grep -q e2e-secret "$tmp/server-tls.log"; then fail "the server's log shows the token"; fi
 
 echo "rpc e2e: all checks passed"

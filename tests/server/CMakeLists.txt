@@ -52,6 +52,23 @@ facetune_test(server_auth_tls_test
   SOURCES auth_tls_test.cc
   LIBS facetune_server_testing facetune_server_lib facetune_model_testing
     facetune_bundle GTest::gmock)
+# Without openssl on PATH the TLS tests (in-process and on the real binary)
+# fail with a message saying so; none skips.
+add_test(NAME server.tls_tests_fail_without_openssl
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tests/testing/fails_without_openssl.sh
+    "openssl is not on PATH" $<TARGET_FILE:server_auth_tls_test>
+    --gtest_filter=ServerTlsTest.*)
+add_test(NAME server.binary_tls_test_fails_without_openssl
+  COMMAND bash ${PROJECT_SOURCE_DIR}/tests/testing/fails_without_openssl.sh
+    "openssl is not on PATH" $<TARGET_FILE:server_binary_test>
+    --gtest_filter=*Tls*)
+
+# The bearer token on the real binary, given by FACETUNE_AUTH_TOKEN and by
+# --auth-token-file: never in its output (start-up, calls, shutdown, --help,
+# a rejected token) nor in a rejected call's message; calls without it or
+# with a wrong one are UNAUTHENTICATED and counted in /metrics.
+facetune_server_binary_test(server_auth_binary_test auth_binary_test.cc)
+target_link_libraries(server_auth_binary_test PRIVATE GTest::gmock)
 
 # --workers / --threads defaults (server/thread_defaults.h, header-only).
 facetune_test(server_thread_defaults_test SOURCES thread_defaults_test.cc)

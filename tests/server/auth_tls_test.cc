@@ -5,7 +5,10 @@
 #include <grpcpp/grpcpp.h>
 #include <stdlib.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -94,6 +97,71 @@ TEST(ServerAuthTest, ConstantTimeEquals) {
   EXPECT_FALSE(ConstantTimeEquals("ab", "abc"));
   EXPECT_FALSE(ConstantTimeEquals("", "a"));
   EXPECT_FALSE(ConstantTimeEquals(std::string("a\0", 2), "a"));
+}
+
+// Median nanoseconds of kBatch calls of `eq`, over token vs. a copy that
+// differs in its first byte and over token vs. one that differs in its last,
+// sampled alternately (drift and preemption hit both alike); last / first.
+using EqualsFn = bool (*)(absl::string_view, absl::string_view);
+double LastOverFirstMismatchTime(EqualsFn eq) {
+  constexpr size_t kBytes = 64 << 10;
+  constexpr int kBatch = 16, kSamples = 201;
+  std::string token(kBytes, 'a');
+  for (size_t i = 0; i < kBytes; ++i) token[i] = 'a' + (i * 7) % 26;
+  std::string first = token, last = token;
+  first.front() ^= 1;
+  last.back() ^= 1;
+  volatile bool sink = false;
+  auto batch_ns = [&](const std::string& other) {
+    const auto start = std::chrono::steady_clock::now();
+    for (int i = 0; i < kBatch; ++i) sink = sink ^ eq(token, other);
+    return std::chrono::duration<double, std::nano>(
+               std::chrono::steady_clock::now() - start)
+        .count();
+  };
+  std::vector<double> f, l;
+  for (int i = 0; i < kSamples; ++i) {
+    f.push_back(batch_ns(first));
+    l.push_back(batch_ns(last));
+  }
+  std::nth_element(f.begin(), f.begin() + kSamples / 2, f.end());
+  std::nth_element(l.begin(), l.begin() + kSamples / 2, l.end());
+  return l[kSamples / 2] / std::max(f[kSamples / 2], 1.0);
+}
+
+// What the check must tell apart: comparisons that stop at the first
+// difference.
+__attribute__((noinline)) bool EarlyExitEquals(absl::string_view a,
+                                               absl::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (a[i] != b[i]) return false;
+  }
+  return true;
+}
+__attribute__((noinline)) bool MemcmpEquals(absl::string_view a,
+                                            absl::string_view b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size()) == 0;
+}
+
+// The time of ConstantTimeEquals does not depend on where the tokens differ;
+// the same measurement sees an early-exit loop (ratio ~5,000 in a release
+// build) and memcmp (~150; ~2 under ASan, whose memcmp interceptor reads both
+// ranges whole first, so that half is off there).
+TEST(ServerAuthTest, ConstantTimeEqualsTakesAsLongWhereverTheTokensDiffer) {
+  const double ct = LastOverFirstMismatchTime(ConstantTimeEquals);
+  const double early = LastOverFirstMismatchTime(EarlyExitEquals);
+  const double memcmp = LastOverFirstMismatchTime(MemcmpEquals);
+  std::printf(
+      "last/first-byte mismatch time: ConstantTimeEquals %.2f, "
+      "early exit %.0f, memcmp %.1f\n",
+      ct, early, memcmp);
+  EXPECT_GT(ct, 0.5);
+  EXPECT_LT(ct, 2.0);
+  EXPECT_GT(early, 10.0);
+#ifndef __SANITIZE_ADDRESS__
+  EXPECT_GT(memcmp, 4.0);
+#endif
 }
 
 TEST(ServerAuthTest, CheckBearerToken) {
@@ -198,8 +266,28 @@ TEST(ServerAuthTest, NoTokenConfiguredMeansNoAuth) {
   EXPECT_TRUE(ListModels(f.Plaintext(), "Bearer anything").ok());
 }
 
-// --- TLS
-// -----------------------------------------------------------------------
+// --- TLS -------------------------------------------------------------------
+
+// Without openssl on PATH the test PKI is not made, and the TLS tests, which
+// assert it in SetUp, fail rather than skip (the whole binary is run that
+// way by server.tls_tests_fail_without_openssl).
+TEST(ServerTlsPkiTest, MakeTestPkiFailsWithoutOpenssl) {
+  TempRepository dir;
+  const std::string empty = dir.root() + "/empty-path";
+  std::filesystem::create_directories(empty);
+  const char* old_path = std::getenv("PATH");
+  const std::string saved = old_path != nullptr ? old_path : "";
+  ASSERT_EQ(setenv("PATH", empty.c_str(), 1), 0);
+  TestPki pki;
+  const bool made = testing::MakeTestPki(dir.root(), &pki);
+  if (old_path != nullptr) {
+    setenv("PATH", saved.c_str(), 1);
+  } else {
+    unsetenv("PATH");
+  }
+  EXPECT_FALSE(made);
+  EXPECT_FALSE(std::filesystem::exists(pki.ca_cert));
+}
 
 class ServerTlsTest : public ::testing::Test {
  protected:
@@ -213,7 +301,8 @@ class ServerTlsTest : public ::testing::Test {
     delete dir_;
   }
   void SetUp() override {
-    ASSERT_TRUE(pki_ok_) << "openssl could not make the test certificates";
+    ASSERT_TRUE(pki_ok_) << "openssl could not make the test certificates "
+                            "(see stderr); TLS tests fail without it";
   }
 
   static TlsOptions ServerTls() {

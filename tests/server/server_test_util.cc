@@ -166,6 +166,14 @@ double PromSample(const std::string& text, const std::string& series) {
 }
 
 bool MakeTestPki(const std::string& dir, TestPki* pki) {
+  // The TLS tests fail, never skip, without openssl.
+  if (std::system("command -v openssl >/dev/null 2>&1") != 0) {
+    std::fprintf(stderr,
+                 "openssl is not on PATH: the TLS tests need it to make "
+                 "their certificates and fail without it (install it: "
+                 "scripts/install-deps.sh)\n");
+    return false;
+  }
   const std::string d = dir + "/";
   pki->ca_cert = d + "ca.crt";
   pki->server_cert = d + "server.crt";

@@ -99,7 +99,8 @@ struct TestPki {
   std::string ca_cert, server_cert, server_key, client_cert, client_key,
       other_client_cert, other_client_key;  // file paths
 };
-// False (and a message on stderr) when openssl fails.
+// False (and a message on stderr) when openssl is not on PATH or fails; the
+// tests that need it then fail (server.tls_tests_fail_without_openssl).
 bool MakeTestPki(const std::string& dir, TestPki* pki);
 
 // The whole file; aborts when it cannot be read.
