@@ -4,7 +4,9 @@
 #include <c10/core/InferenceMode.h>
 
 #include <algorithm>
+#include <cmath>
 #include <utility>
+#include <vector>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
@@ -75,6 +77,45 @@ TransferResult TransferToStyle(const FaceModelState& s,
   out.faces = internal::Translate(s, faces, x, content, code);
   out.codes = internal::ToFaceCodes(content, code);
   return out;
+}
+
+// `faces` or InvalidArgument when one is not finite: every input was finite
+// (CheckRequest), but coordinates, codes, alpha or t this far from the
+// model's range overflow float32 in the network. `inputs` names them.
+absl::StatusOr<std::vector<Positions>> Finite(std::vector<Positions> faces,
+                                              const char* inputs) {
+  for (size_t i = 0; i < faces.size(); ++i) {
+    if (!faces[i].allFinite()) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "result ", i, " is not finite: the request's ", inputs,
+          " are too far from the model's range (float32 overflow)"));
+    }
+  }
+  return faces;
+}
+
+absl::StatusOr<std::vector<FaceCodes>> Finite(std::vector<FaceCodes> codes,
+                                              const char* inputs) {
+  for (size_t i = 0; i < codes.size(); ++i) {
+    for (const std::vector<float>* c : {&codes[i].content, &codes[i].style}) {
+      for (const float v : *c) {
+        if (!std::isfinite(v)) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("the codes of result ", i,
+                           " are not finite: the request's ", inputs,
+                           " are too far from the model's range (float32 "
+                           "overflow)"));
+        }
+      }
+    }
+  }
+  return codes;
+}
+
+absl::StatusOr<TransferResult> Finite(TransferResult r, const char* inputs) {
+  ASSIGN_OR_RETURN(r.faces, Finite(std::move(r.faces), inputs));
+  ASSIGN_OR_RETURN(r.codes, Finite(std::move(r.codes), inputs));
+  return r;
 }
 
 }  // namespace
@@ -157,8 +198,9 @@ absl::StatusOr<std::vector<FaceCodes>> FaceModel::Encode(
                    c10::InferenceMode guard;
                    const at::Tensor x = internal::Normalize(
                        s, internal::PointersTo(request.meshes));
-                   return internal::ToFaceCodes(s.generator->content(x),
-                                                s.generator->style(x));
+                   return Finite(internal::ToFaceCodes(s.generator->content(x),
+                                                       s.generator->style(x)),
+                                 "coordinates");
                  });
 }
 
@@ -177,7 +219,7 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Decode(
                    const at::Tensor y = s.generator->decode(
                        internal::CodesTensor(content, s.content_dim),
                        internal::CodesTensor(style, s.style_dim));
-                   return internal::Denormalize(s, y);
+                   return Finite(internal::Denormalize(s, y), "codes");
                  });
 }
 
@@ -190,9 +232,12 @@ absl::StatusOr<TransferResult> FaceModel::Transfer(
       [&]() -> absl::StatusOr<TransferResult> {
         c10::InferenceMode guard;
         if (const auto* change = std::get_if<StyleFromChange>(&request.style)) {
-          return TransferChange(s, request.contents, *change, request.alpha);
+          return Finite(
+              TransferChange(s, request.contents, *change, request.alpha),
+              "coordinates or alpha");
         }
-        return TransferToStyle(s, request, target_class);
+        return Finite(TransferToStyle(s, request, target_class),
+                      "coordinates, codes or alpha");
       });
 }
 
@@ -201,19 +246,20 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Neutralize(
   const FaceModelState& s = *state_;
   RETURN_IF_ERROR(CheckRequest(s, request));
   const int64_t n = static_cast<int64_t>(request.meshes.size());
-  return Guarded(absl::StatusCode::kInternal, "Neutralize",
-                 [&]() -> absl::StatusOr<std::vector<Positions>> {
-                   c10::InferenceMode guard;
-                   const std::vector<const Positions*> faces =
-                       internal::PointersTo(request.meshes);
-                   const at::Tensor x = internal::Normalize(s, faces);
-                   const at::Tensor content = s.generator->content(x);
-                   const at::Tensor code =
-                       internal::NeutralTensor(s, request.neutral)
-                           .expand({n, s.style_dim})
-                           .contiguous();
-                   return internal::Translate(s, faces, x, content, code);
-                 });
+  return Guarded(
+      absl::StatusCode::kInternal, "Neutralize",
+      [&]() -> absl::StatusOr<std::vector<Positions>> {
+        c10::InferenceMode guard;
+        const std::vector<const Positions*> faces =
+            internal::PointersTo(request.meshes);
+        const at::Tensor x = internal::Normalize(s, faces);
+        const at::Tensor content = s.generator->content(x);
+        const at::Tensor code = internal::NeutralTensor(s, request.neutral)
+                                    .expand({n, s.style_dim})
+                                    .contiguous();
+        return Finite(internal::Translate(s, faces, x, content, code),
+                      "coordinates or codes");
+      });
 }
 
 absl::StatusOr<std::vector<Positions>> FaceModel::Interpolate(
@@ -226,8 +272,9 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Interpolate(
         c10::InferenceMode guard;
         const auto [ca, sa] = internal::EndpointCodes(s, request.start);
         const auto [cb, sb] = internal::EndpointCodes(s, request.end);
-        return internal::DecodeInterpolated(s, ca, sa, cb, sb, request.t,
-                                            request.space);
+        return Finite(internal::DecodeInterpolated(s, ca, sa, cb, sb, request.t,
+                                                   request.space),
+                      "coordinates, codes or t");
       });
 }
 
@@ -260,7 +307,7 @@ absl::StatusOr<std::vector<Positions>> FaceModel::GenerateRig(
               s, faces, x, face_content, code.narrow(0, first, n).contiguous());
           for (Positions& p : part) shapes.push_back(std::move(p));
         }
-        return shapes;
+        return Finite(std::move(shapes), "coordinates, codes or alpha");
       });
 }
 

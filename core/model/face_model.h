@@ -79,7 +79,10 @@ class FaceModel {
   // The operations. Each checks its whole request first (InvalidArgument
   // naming the field, NotFound for an unknown expression), then runs under
   // torch::InferenceMode. A batch (meshes, codes, contents, t) holds 1 to
-  // kMaxBatchFaces (core/util/limits.h) and runs as one tensor batch.
+  // kMaxBatchFaces (core/util/limits.h) and runs as one tensor batch. A
+  // result (face or code) that is not finite is InvalidArgument ("result i
+  // is not finite"): finite inputs far beyond the model's range (coordinates
+  // of 1e30 mm, huge codes) overflow float32 in the network.
   absl::StatusOr<std::vector<FaceCodes>> Encode(
       const EncodeRequest& request) const;
   absl::StatusOr<std::vector<Positions>> Decode(

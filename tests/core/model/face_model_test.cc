@@ -371,6 +371,44 @@ TEST_F(FaceModelTest, MalformedValuesComeBeforeUnknownNames) {
   EXPECT_EQ(r.status().code(), absl::StatusCode::kNotFound);
 }
 
+TEST_F(FaceModelTest, ResultsThatOverflowAreInvalidArgument) {
+  // Finite inputs far beyond the model's range overflow float32 in the
+  // network. No operation returns a non-finite value: the request is refused
+  // (tests/fuzz/service_request_fuzzer found Interpolate answering INTERNAL,
+  // the server failing to encode a NaN mesh).
+  const float huge = 3e38f;
+  const std::vector<float> code(4, huge);
+  const absl::StatusCode invalid = absl::StatusCode::kInvalidArgument;
+  Positions far = faces()[1];
+  far.col(0).setConstant(huge);
+  far.col(1).setConstant(-huge);
+  SCOPED_TRACE("Decode");
+  ExpectStatus(model().Decode(DecodeRequest{{FaceCodes{code, code}}}).status(),
+               invalid, "result 0 is not finite");
+  SCOPED_TRACE("Encode");
+  ExpectStatus(model().Encode(EncodeRequest{{faces()[0], far}}).status(),
+               invalid, "the codes of result 1 are not finite");
+  SCOPED_TRACE("Neutralize");
+  ExpectStatus(model().Neutralize(NeutralizeRequest{{far}}).status(), invalid,
+               "result 0 is not finite");
+  SCOPED_TRACE("Transfer");
+  ExpectStatus(model()
+                   .Transfer(TransferRequest{{faces()[0]}, StyleFromCode{code}})
+                   .status(),
+               invalid, "result 0 is not finite");
+  SCOPED_TRACE("Interpolate");
+  ExpectStatus(
+      model()
+          .Interpolate(InterpolateRequest{
+              faces()[0], faces()[1], {0.0f, huge}, InterpolationSpace::kBoth})
+          .status(),
+      invalid, "result 1 is not finite");
+  SCOPED_TRACE("GenerateRig");
+  ExpectStatus(
+      model().GenerateRig(GenerateRigRequest{faces()[0], {}, huge}).status(),
+      invalid, "is not finite");
+}
+
 TEST_F(FaceModelTest, CreateRejectsBundlesThatDoNotLoad) {
   BundleContents c = IctTestModel().contents;
   c.generator_weights = "not a torch archive";
