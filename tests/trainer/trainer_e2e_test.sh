@@ -62,8 +62,15 @@ out=$("$bin" train --data "$tmp/set" --out "$tmp/ours" --preset smoke --steps 20
       --pair-weight 1 --content-dim 8 --style-dim 4 --lr-final 0.1 \
       --test-fraction 0.25 --eval-triplets 3 --threads 1)
 echo "$out"
-grep -q '"linear_path": true' "$tmp/ours/report.json" 2>/dev/null \
-  || grep -q "pair" "$tmp/ours/train.csv" || fail "ours: no pair column"
+# The bundle's training config (stored as JSON text in model.ftb) has the
+# extensions on, and the paired loss was computed: the last logged pair_mm
+# (train.csv's last column) is a positive number.
+for key in '"linear_path": true' '"identity_frames": true' '"residual": true'; do
+  grep -aq "$key" "$tmp/ours/model.ftb" || fail "ours: bundle config lacks $key"
+done
+last_pair=$(tail -n 1 "$tmp/ours/train.csv" | awk -F, '{print $NF}')
+awk -v p="$last_pair" 'BEGIN { exit !(p + 0 > 0) }' \
+  || fail "ours: paired loss not computed (last pair_mm '$last_pair')"
 ours_net=$(echo "$out" | sed -n 's/.*FaceTuneGAN \([0-9.]*\) mm.*/\1/p')
 out=$("$bin" eval --model "$tmp/ours/model.ftb" --data "$tmp/set" --report "$tmp/eval-ours" \
       --test-fraction 0.25 --triplets 3 --threads 1)
