@@ -13,6 +13,12 @@ namespace facetune::trainer {
 // function. `dataset` must outlive it. Not thread-safe.
 TransferFn DeformationTransferFn(const Dataset& dataset);
 
+// The report name of core/eval's ClassMeanOffsetTransfer: the target face
+// plus the class's mean training offset, the baseline with the inputs of
+// transfer by class name.
+inline constexpr char kClassMeanOffsetTransfer[] =
+    "class-mean offset (target + the class's mean training offset)";
+
 }  // namespace facetune::trainer
 
 #endif  // FACETUNE_TRAINER_BASELINES_H_

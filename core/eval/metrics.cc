@@ -177,7 +177,7 @@ TransferFn OffsetCopy() {
   };
 }
 
-absl::StatusOr<MeshFn> ClassMeanOffsetNeutralizer(
+absl::StatusOr<std::vector<Positions>> ClassMeanOffsets(
     const Dataset& dataset, const std::vector<int>& train_subjects) {
   const int64_t v = dataset.topology.num_vertices();
   std::vector<Eigen::MatrixXd> sum(dataset.expressions.size(),
@@ -191,18 +191,44 @@ absl::StatusOr<MeshFn> ClassMeanOffsetNeutralizer(
         (x.positions - dataset.samples[n].positions).cast<double>();
     ++count[x.expression];
   }
-  auto offsets = std::make_shared<std::vector<Positions>>();
+  std::vector<Positions> offsets;
   for (size_t e = 0; e < sum.size(); ++e) {
     if (count[e] == 0 && e != 0) {
       return absl::InvalidArgumentError(absl::StrCat(
           "class ", dataset.expressions[e], " has no training sample"));
     }
-    offsets->push_back(count[e] ? Positions((sum[e] / count[e]).cast<float>())
-                                : Positions(Positions::Zero(v, 3)));
+    offsets.push_back(count[e] ? Positions((sum[e] / count[e]).cast<float>())
+                               : Positions(Positions::Zero(v, 3)));
   }
+  return offsets;
+}
+
+absl::StatusOr<MeshFn> ClassMeanOffsetNeutralizer(
+    const Dataset& dataset, const std::vector<int>& train_subjects) {
+  ASSIGN_OR_RETURN(std::vector<Positions> mean,
+                   ClassMeanOffsets(dataset, train_subjects));
+  auto offsets =
+      std::make_shared<const std::vector<Positions>>(std::move(mean));
   return MeshFn([offsets](const FaceSample& x) -> absl::StatusOr<Positions> {
     return Positions(x.positions - (*offsets)[x.expression]);
   });
+}
+
+absl::StatusOr<TransferFn> ClassMeanOffsetTransfer(
+    const Dataset& dataset, const std::vector<int>& train_subjects) {
+  ASSIGN_OR_RETURN(std::vector<Positions> mean,
+                   ClassMeanOffsets(dataset, train_subjects));
+  auto offsets =
+      std::make_shared<const std::vector<Positions>>(std::move(mean));
+  return TransferFn(
+      [offsets](const TransferInputs& in) -> absl::StatusOr<Positions> {
+        if (in.expression < 0 ||
+            in.expression >= static_cast<int>(offsets->size())) {
+          return absl::InvalidArgumentError(
+              "class-mean offset transfer needs the triplet's class");
+        }
+        return Positions(*in.content_neutral + (*offsets)[in.expression]);
+      });
 }
 
 ErrorSummary Restrict(const ErrorSummary& summary,

@@ -107,9 +107,21 @@ absl::StatusOr<double> EvaluateIdentityDecomposition(
 //   x_{c,n} + x_{c',s} - x_{c',n}.
 TransferFn OffsetCopy();
 
+// The mean offset of each class over `train_subjects`, mean of x_{.,s} -
+// x_{.,n}: [classes] of [V, 3] float32 mm (neutral's is zero).
+// InvalidArgument when a non-neutral class has no training sample.
+absl::StatusOr<std::vector<Positions>> ClassMeanOffsets(
+    const Dataset& dataset, const std::vector<int>& train_subjects);
+
 // The neutralization baseline: subtract the mean offset of the sample's class
-// (mean over `train_subjects` of x_{.,s} - x_{.,n}). Needs the class label.
+// (ClassMeanOffsets over `train_subjects`). Needs the class label.
 absl::StatusOr<MeshFn> ClassMeanOffsetNeutralizer(
+    const Dataset& dataset, const std::vector<int>& train_subjects);
+
+// The baseline with the inputs of transfer by class name (the target face
+// and the class, no source face): x_{c,n} + the class's mean training offset
+// (ClassMeanOffsets over `train_subjects`). Needs TransferInputs::expression.
+absl::StatusOr<TransferFn> ClassMeanOffsetTransfer(
     const Dataset& dataset, const std::vector<int>& train_subjects);
 
 }  // namespace facetune

@@ -115,6 +115,35 @@ TEST(MetricsTest, NeutralizationAndIdentityDecomposition) {
   EXPECT_NEAR(e_neu->per_expression.at(2), 2.0, 1e-6);
 }
 
+TEST(MetricsTest, ClassMeanOffsetTransferAddsTheTrainingMeanOffset) {
+  // Scale 0.5: class e of subject s moves e * (1 + s / 2) in y. Trained on
+  // subjects 0 and 1, the mean offset of class e is e * 1.25.
+  const Dataset ds = Toy(0.5f);
+  absl::StatusOr<TransferFn> fn = ClassMeanOffsetTransfer(ds, {0, 1});
+  ASSERT_TRUE(fn.ok()) << fn.status();
+  const Positions& neutral_c = ds.samples[ds.Find(2, 0)].positions;
+  const Positions& face = ds.samples[ds.Find(3, 2)].positions;
+  const Positions& neutral_s = ds.samples[ds.Find(3, 0)].positions;
+  absl::StatusOr<Positions> y = (*fn)({&neutral_c, &face, &neutral_s, 2, 2});
+  ASSERT_TRUE(y.ok());
+  EXPECT_NEAR((*y - neutral_c).col(1).maxCoeff(), 2 * 1.25, 1e-6);
+  EXPECT_NEAR((*y - neutral_c).col(1).minCoeff(), 2 * 1.25, 1e-6);
+  EXPECT_NEAR((*y - neutral_c).col(0).cwiseAbs().maxCoeff(), 0.0, 1e-6);
+  // The source face plays no part; the class does.
+  y = (*fn)({&neutral_c, &neutral_c, &neutral_c, 2, 1});
+  ASSERT_TRUE(y.ok());
+  EXPECT_NEAR((*y - neutral_c).col(1).maxCoeff(), 1.25, 1e-6);
+  // Without the class it refuses.
+  EXPECT_EQ((*fn)({&neutral_c, &face, &neutral_s, 2, -1}).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  // Subject 2's truth is 2 * 2 = 4: the error is the per-subject intensity
+  // no class mean knows.
+  const auto t = SampleTriplets(ds, {2, 3});
+  absl::StatusOr<ErrorSummary> e = EvaluateTransfer(ds, t, *fn);
+  ASSERT_TRUE(e.ok());
+  EXPECT_GT(e->overall, 0.5);
+}
+
 TEST(ReportTest, MarkdownTableInTheShapeOfTable4) {
   const Dataset ds = Toy(0.5f);
   const auto t = SampleTriplets(ds, {0, 1, 2, 3});
