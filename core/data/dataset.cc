@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <iostream>
 #include <map>
@@ -281,6 +282,11 @@ absl::StatusOr<Dataset> LoadComa(const std::string& root,
 
 Split SplitBySubject(const Dataset& dataset, double test_fraction,
                      uint64_t seed) {
+  return SplitBySubject(dataset, test_fraction, 0.0, seed);
+}
+
+Split SplitBySubject(const Dataset& dataset, double test_fraction,
+                     double val_fraction, uint64_t seed) {
   const int n = static_cast<int>(dataset.subjects.size());
   std::vector<int> order(n);
   std::iota(order.begin(), order.end(), 0);
@@ -288,12 +294,81 @@ Split SplitBySubject(const Dataset& dataset, double test_fraction,
   std::shuffle(order.begin(), order.end(), rng);
   int n_test = static_cast<int>(std::lround(test_fraction * n));
   if (n >= 2) n_test = std::clamp(n_test, 1, n - 1);
+  n_test = std::clamp(n_test, 0, n);
+  int n_val = 0;
+  if (val_fraction > 0) {
+    n_val = std::max(static_cast<int>(std::lround(val_fraction * n)), 2);
+    n_val = std::clamp(n_val, 0, std::max(n - n_test - 1, 0));
+  }
+  const auto test_end = order.begin() + n_test;
+  const auto val_end = test_end + n_val;
   Split split;
-  split.test_subjects.assign(order.begin(), order.begin() + n_test);
-  split.train_subjects.assign(order.begin() + n_test, order.end());
-  std::sort(split.test_subjects.begin(), split.test_subjects.end());
-  std::sort(split.train_subjects.begin(), split.train_subjects.end());
+  split.test_subjects.assign(order.begin(), test_end);
+  split.val_subjects.assign(test_end, val_end);
+  split.train_subjects.assign(val_end, order.end());
+  for (std::vector<int>* part :
+       {&split.train_subjects, &split.val_subjects, &split.test_subjects}) {
+    std::sort(part->begin(), part->end());
+  }
   return split;
+}
+
+namespace {
+
+// FNV-1a over 8-byte words (the tail zero-padded), for DatasetFingerprint.
+class WordHash {
+ public:
+  void Bytes(const void* data, size_t size) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    size_t i = 0;
+    for (; i + 8 <= size; i += 8) {
+      uint64_t w;
+      std::memcpy(&w, p + i, 8);
+      Word(w);
+    }
+    if (i < size) {
+      uint64_t w = 0;
+      std::memcpy(&w, p + i, size - i);
+      Word(w);
+    }
+  }
+  void Word(uint64_t w) { h_ = (h_ ^ w) * 0x100000001b3ull; }
+  void String(const std::string& s) {
+    Word(s.size());
+    Bytes(s.data(), s.size());
+  }
+  uint64_t Final() const {  // splitmix64's finalizer
+    uint64_t z = h_;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+  }
+
+ private:
+  uint64_t h_ = 0xcbf29ce484222325ull;
+};
+
+}  // namespace
+
+std::string DatasetFingerprint(const Dataset& dataset) {
+  WordHash h;
+  h.String("facetune dataset v1");
+  h.Word(dataset.subjects.size());
+  for (const std::string& s : dataset.subjects) h.String(s);
+  h.Word(dataset.expressions.size());
+  for (const std::string& e : dataset.expressions) h.String(e);
+  const Triangles& t = dataset.topology.triangles;
+  h.Word(static_cast<uint64_t>(t.size()));
+  h.Bytes(t.data(), sizeof(int32_t) * t.size());
+  h.Word(dataset.samples.size());
+  for (const FaceSample& x : dataset.samples) {
+    h.Word(static_cast<uint32_t>(x.subject));
+    h.Word(static_cast<uint32_t>(x.expression));
+    h.Word(static_cast<uint64_t>(static_cast<int64_t>(x.frame)));
+    h.Word(static_cast<uint64_t>(x.positions.rows()));
+    h.Bytes(x.positions.data(), sizeof(float) * x.positions.size());
+  }
+  return absl::StrCat(absl::Hex(h.Final(), absl::kZeroPad16));
 }
 
 absl::StatusOr<VertexStats> ComputeVertexStats(const Dataset& dataset,

@@ -85,13 +85,36 @@ absl::StatusOr<Dataset> LoadComa(const std::string& root,
 
 struct Split {
   std::vector<int> train_subjects;  // sorted subject indices
-  std::vector<int> test_subjects;   // sorted; disjoint from train
+  std::vector<int> val_subjects;    // sorted; validation (model selection)
+  std::vector<int> test_subjects;   // sorted; the three are disjoint
 };
 
 // Subject-level split: round(test_fraction * subjects) subjects (at least 1
-// when there are 2 or more) drawn with a fixed seed go to test.
+// when there are 2 or more) drawn with a fixed seed go to test. No
+// validation part.
 Split SplitBySubject(const Dataset& dataset, double test_fraction,
                      uint64_t seed);
+
+// Train / validation / test by subject. The test part is exactly the one of
+// SplitBySubject(dataset, test_fraction, seed) (the same shuffle, its first
+// subjects), whatever val_fraction; validation takes the next
+// round(val_fraction * subjects) subjects of that shuffle (at least 2 when
+// val_fraction > 0: a transfer triplet needs two), never the last training
+// subject; the rest train. Deterministic.
+Split SplitBySubject(const Dataset& dataset, double test_fraction,
+                     double val_fraction, uint64_t seed);
+
+// A fingerprint of a dataset's contents, 16 lowercase hex digits: a 64-bit
+// hash (FNV-1a over 8-byte words, then a splitmix64 finalizer; not
+// cryptographic) of the subject ids, the class names, the triangles and
+// every sample's subject, class, frame and float32 positions, in the
+// dataset's sorted order. The same files give the same fingerprint on every
+// run and machine; any changed coordinate, subject, class or file set gives
+// another. It needs no file access (the loaded dataset), and costs one
+// word-wise pass over the positions (0.1-0.2 s for the 530 MB of 330
+// subjects x 20 ICT meshes on the 2-core machine; loading them takes far
+// longer).
+std::string DatasetFingerprint(const Dataset& dataset);
 
 struct VertexStats {
   Positions mean;  // [V, 3] float32, mm

@@ -1,5 +1,6 @@
 #include "core/data/dataset.h"
 
+#include <algorithm>
 #include <filesystem>
 #include <set>
 
@@ -160,6 +161,122 @@ TEST(SplitTest, DisjointDeterministicAndSized) {
   EXPECT_NE(SplitBySubject(ds, 0.2, 4).test_subjects, a.test_subjects);
   ds.subjects.resize(2);
   EXPECT_EQ(SplitBySubject(ds, 0.01, 1).test_subjects.size(), 1u);
+}
+
+TEST(SplitTest, ThreeWayKeepsTheTestPartAndIsDisjoint) {
+  Dataset ds;
+  for (int i = 0; i < 50; ++i) ds.subjects.push_back(absl::StrCat("s", i));
+  for (const uint64_t seed : {3u, 7u, 11u}) {
+    const Split two = SplitBySubject(ds, 0.2, seed);
+    const Split a = SplitBySubject(ds, 0.2, 0.1, seed);
+    const Split b = SplitBySubject(ds, 0.2, 0.1, seed);
+    // The test subjects are the two-way split's, whatever val_fraction.
+    EXPECT_EQ(a.test_subjects, two.test_subjects) << seed;
+    EXPECT_EQ(SplitBySubject(ds, 0.2, 0.3, seed).test_subjects,
+              two.test_subjects);
+    EXPECT_TRUE(two.val_subjects.empty());
+    // Deterministic.
+    EXPECT_EQ(a.train_subjects, b.train_subjects);
+    EXPECT_EQ(a.val_subjects, b.val_subjects);
+    EXPECT_EQ(a.test_subjects, b.test_subjects);
+    EXPECT_EQ(a.test_subjects.size(), 10u);
+    EXPECT_EQ(a.val_subjects.size(), 5u);
+    EXPECT_EQ(a.train_subjects.size(), 35u);
+    // Disjoint, covering, sorted; validation comes out of the old training
+    // part.
+    std::set<int> all;
+    for (const auto* part :
+         {&a.train_subjects, &a.val_subjects, &a.test_subjects}) {
+      EXPECT_TRUE(std::is_sorted(part->begin(), part->end()));
+      for (int s : *part) EXPECT_TRUE(all.insert(s).second) << s;
+    }
+    EXPECT_EQ(all.size(), 50u);
+    const std::set<int> old_train(two.train_subjects.begin(),
+                                  two.train_subjects.end());
+    for (int s : a.val_subjects) EXPECT_EQ(old_train.count(s), 1u) << s;
+  }
+  EXPECT_NE(SplitBySubject(ds, 0.2, 0.1, 4).val_subjects,
+            SplitBySubject(ds, 0.2, 0.1, 3).val_subjects);
+}
+
+TEST(SplitTest, ValidationHasTwoSubjectsAndLeavesOneToTrain) {
+  Dataset ds;
+  for (int i = 0; i < 12; ++i) ds.subjects.push_back(absl::StrCat("s", i));
+  Split s = SplitBySubject(ds, 0.25, 0.1, 7);  // round(1.2) = 1 -> 2
+  EXPECT_EQ(s.test_subjects.size(), 3u);
+  EXPECT_EQ(s.val_subjects.size(), 2u);
+  EXPECT_EQ(s.train_subjects.size(), 7u);
+  EXPECT_TRUE(SplitBySubject(ds, 0.25, 0.0, 7).val_subjects.empty());
+  s = SplitBySubject(ds, 0.5, 0.9, 7);  // 6 test, at most 5 validation
+  EXPECT_EQ(s.test_subjects.size(), 6u);
+  EXPECT_EQ(s.val_subjects.size(), 5u);
+  EXPECT_EQ(s.train_subjects.size(), 1u);
+  ds.subjects.resize(2);
+  s = SplitBySubject(ds, 0.5, 0.5, 7);
+  EXPECT_EQ(s.test_subjects.size(), 1u);
+  EXPECT_TRUE(s.val_subjects.empty());
+  EXPECT_EQ(s.train_subjects.size(), 1u);
+}
+
+// Two subjects of the tetrahedron, neutral and one class.
+Dataset TinyDataset() {
+  Dataset ds;
+  ds.topology = Tetra();
+  ds.subjects = {"a", "b"};
+  ds.expressions = {"neutral", "smile"};
+  for (int s = 0; s < 2; ++s) {
+    for (int e = 0; e < 2; ++e) {
+      FaceSample x;
+      x.subject = s;
+      x.expression = e;
+      x.positions = Tetra().positions;
+      x.positions.array() += static_cast<float>(s + 0.5 * e);
+      ds.samples.push_back(x);
+    }
+  }
+  return ds;
+}
+
+TEST(FingerprintTest, StableAndChangesWithAnyContent) {
+  const Dataset ds = TinyDataset();
+  const std::string fp = DatasetFingerprint(ds);
+  EXPECT_EQ(fp.size(), 16u);
+  EXPECT_EQ(fp.find_first_not_of("0123456789abcdef"), std::string::npos);
+  EXPECT_EQ(DatasetFingerprint(TinyDataset()), fp);
+  // Fixed: the same data gives these digits on every run and machine (and
+  // build: a bundle stores them to recognise its training data).
+  EXPECT_EQ(fp, "1a02264a1d6852a9");
+  Dataset d = ds;
+  d.samples[3].positions(2, 1) += 1e-6f;  // one coordinate, one ulp or so
+  EXPECT_NE(DatasetFingerprint(d), fp);
+  d = ds;
+  d.subjects[1] = "c";
+  EXPECT_NE(DatasetFingerprint(d), fp);
+  d = ds;
+  d.expressions[1] = "grin";
+  EXPECT_NE(DatasetFingerprint(d), fp);
+  d = ds;
+  d.samples.pop_back();
+  EXPECT_NE(DatasetFingerprint(d), fp);
+  d = ds;
+  d.samples[0].frame = 3;
+  EXPECT_NE(DatasetFingerprint(d), fp);
+}
+
+TEST(FingerprintTest, SameFilesGiveTheSameFingerprint) {
+  const std::string a = NewDir("fingerprint_a");
+  const std::string b = NewDir("fingerprint_b");
+  WriteFaceScape(a, 3);
+  WriteFaceScape(b, 3);
+  auto da = LoadFaceScape(a);
+  auto db = LoadFaceScape(b);
+  ASSERT_TRUE(da.ok()) << da.status();
+  ASSERT_TRUE(db.ok()) << db.status();
+  EXPECT_EQ(DatasetFingerprint(*da), DatasetFingerprint(*db));
+  WriteFaceScape(b, 4);  // one more subject
+  db = LoadFaceScape(b);
+  ASSERT_TRUE(db.ok()) << db.status();
+  EXPECT_NE(DatasetFingerprint(*da), DatasetFingerprint(*db));
 }
 
 TEST(StatsTest, MeanAndStdOverTrainingSubjects) {
