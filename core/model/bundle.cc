@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <limits>
+#include <optional>
 #include <set>
 #include <utility>
 
@@ -93,6 +94,32 @@ void ToProto(const BundleContents& c, pb::ModelBundle* b) {
   b->set_generator_weights(c.generator_weights);
   b->set_training_config_json(c.training_config_json);
   b->set_evaluation_json(c.evaluation_json);
+  if (c.split) {
+    const BundleSplit& s = *c.split;
+    pb::DataSplit* ps = b->mutable_split();
+    ps->set_test_fraction(s.test_fraction);
+    ps->set_val_fraction(s.val_fraction);
+    ps->set_seed(s.seed);
+    for (const std::string& id : s.train_subjects) ps->add_train_subjects(id);
+    for (const std::string& id : s.val_subjects) ps->add_val_subjects(id);
+    for (const std::string& id : s.test_subjects) ps->add_test_subjects(id);
+    ps->set_dataset_fingerprint(s.dataset_fingerprint);
+  }
+}
+
+std::optional<BundleSplit> FromProto(const pb::ModelBundle& b) {
+  if (!b.has_split()) return std::nullopt;
+  const pb::DataSplit& ps = b.split();
+  BundleSplit s;
+  s.test_fraction = ps.test_fraction();
+  s.val_fraction = ps.val_fraction();
+  s.seed = ps.seed();
+  s.train_subjects.assign(ps.train_subjects().begin(),
+                          ps.train_subjects().end());
+  s.val_subjects.assign(ps.val_subjects().begin(), ps.val_subjects().end());
+  s.test_subjects.assign(ps.test_subjects().begin(), ps.test_subjects().end());
+  s.dataset_fingerprint = ps.dataset_fingerprint();
+  return s;
 }
 
 absl::Status FromProto(pb::ModelBundle* b, BundleContents* c) {
@@ -141,6 +168,7 @@ absl::Status FromProto(pb::ModelBundle* b, BundleContents* c) {
   c->generator_weights = std::move(*b->mutable_generator_weights());
   c->training_config_json = std::move(*b->mutable_training_config_json());
   c->evaluation_json = std::move(*b->mutable_evaluation_json());
+  c->split = FromProto(*b);
   return absl::OkStatus();
 }
 
@@ -201,6 +229,30 @@ absl::Status ValidateStats(const Positions& p, const char* what, int64_t v,
           what, " of vertex ", i / 3, " is ", x,
           positive ? " (must be finite and > 0)" : " (must be finite)"));
     }
+  }
+  return absl::OkStatus();
+}
+
+absl::Status ValidateSplit(const BundleSplit& s) {
+  for (const double f : {s.test_fraction, s.val_fraction}) {
+    if (!(f >= 0 && f <= 1)) {
+      return Inconsistent(
+          absl::StrCat("split fraction ", f, " outside [0, 1]"));
+    }
+  }
+  std::set<absl::string_view> ids;
+  for (const auto* part :
+       {&s.train_subjects, &s.val_subjects, &s.test_subjects}) {
+    for (const std::string& id : *part) {
+      if (id.empty()) return Inconsistent("empty subject id in the split");
+      if (!ids.insert(id).second) {
+        return Inconsistent(
+            absl::StrCat("subject \"", id, "\" twice in the split"));
+      }
+    }
+  }
+  if (s.dataset_fingerprint.empty()) {
+    return Inconsistent("split without a dataset fingerprint");
   }
   return absl::OkStatus();
 }
@@ -267,7 +319,7 @@ absl::Status ValidateContents(const BundleContents& c) {
   }
   if (c.generator_weights.empty())
     return Inconsistent("empty generator weights");
-  return absl::OkStatus();
+  return c.split ? ValidateSplit(*c.split) : absl::OkStatus();
 }
 
 absl::Status WithPath(const std::string& path, const absl::Status& s) {

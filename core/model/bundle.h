@@ -13,6 +13,7 @@
 #define FACETUNE_CORE_MODEL_BUNDLE_H_
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -41,6 +42,18 @@ struct BundleArchitecture {
   bool residual = false;              // GeneratorOptions::residual
 };
 
+// The subject split a model was trained under (bundle.proto DataSplit).
+struct BundleSplit {
+  double test_fraction = 0;
+  double val_fraction = 0;
+  uint64_t seed = 0;
+  // Subject ids, each part sorted; disjoint.
+  std::vector<std::string> train_subjects;
+  std::vector<std::string> val_subjects;
+  std::vector<std::string> test_subjects;
+  std::string dataset_fingerprint;  // DatasetFingerprint, non-empty
+};
+
 struct BundleContents {
   std::string name;     // model name, e.g. "ict-coupled"
   int64_t version = 1;  // model version (>= 1)
@@ -57,6 +70,8 @@ struct BundleContents {
   std::string generator_weights;     // torch::save of the Generator module
   std::string training_config_json;  // the config the model was trained with
   std::string evaluation_json;       // evaluation summary (report.json)
+  // The training split; none in bundles written before it was stored.
+  std::optional<BundleSplit> split;
 };
 
 // Serializes and writes `contents` to `path` atomically.
@@ -77,7 +92,9 @@ absl::StatusOr<BundleContents> ParseBundle(const std::string& bytes);
 // std rows != template vertices, std not finite and > 0, class_styles count
 // != expressions, a class style's size != style_dim, neutral index out of
 // range, spiral sets != hierarchy_levels + 1, duplicate or empty expression
-// names, empty name, hierarchy or weights, version < 1, a bad architecture.
+// names, empty name, hierarchy or weights, version < 1, a bad architecture,
+// a split with a fraction outside [0, 1], an empty or repeated subject id or
+// no dataset fingerprint.
 // It does not decode the hierarchy, spirals or weights (Create does).
 absl::Status ValidateBundle(const BundleContents& contents);
 

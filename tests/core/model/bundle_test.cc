@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/model/bundle.pb.h"
@@ -47,6 +48,28 @@ void ExpectContentsEqual(const BundleContents& a, const BundleContents& b) {
   EXPECT_TRUE(a.generator_weights == b.generator_weights);
   EXPECT_EQ(a.training_config_json, b.training_config_json);
   EXPECT_EQ(a.evaluation_json, b.evaluation_json);
+  ASSERT_EQ(a.split.has_value(), b.split.has_value());
+  if (a.split) {
+    EXPECT_EQ(a.split->test_fraction, b.split->test_fraction);
+    EXPECT_EQ(a.split->val_fraction, b.split->val_fraction);
+    EXPECT_EQ(a.split->seed, b.split->seed);
+    EXPECT_EQ(a.split->train_subjects, b.split->train_subjects);
+    EXPECT_EQ(a.split->val_subjects, b.split->val_subjects);
+    EXPECT_EQ(a.split->test_subjects, b.split->test_subjects);
+    EXPECT_EQ(a.split->dataset_fingerprint, b.split->dataset_fingerprint);
+  }
+}
+
+BundleSplit ExampleSplit() {
+  BundleSplit s;
+  s.test_fraction = 0.25;
+  s.val_fraction = 0.1;
+  s.seed = 0x8000000000000007ull;  // all 64 bits travel
+  s.train_subjects = {"subject_0001", "subject_0003", "subject_0004"};
+  s.val_subjects = {"subject_0000", "subject_0005"};
+  s.test_subjects = {"subject_0002"};
+  s.dataset_fingerprint = "0123456789abcdef";
+  return s;
 }
 
 std::string Serialized() {
@@ -110,6 +133,64 @@ TEST(BundleTest, RoundTripKeepsEveryField) {
   auto back = ParseBundle(*bytes);
   ASSERT_TRUE(back.ok()) << back.status();
   ExpectContentsEqual(ours, *back);
+}
+
+TEST(BundleTest, SplitRoundTripsAndOldBundlesHaveNone) {
+  // The test model, like every bundle written before the split was stored,
+  // has none, and reads back without one.
+  BundleContents c = IctTestModel().contents;
+  ASSERT_FALSE(c.split.has_value());
+  auto old = ParseBundle(Serialized());
+  ASSERT_TRUE(old.ok()) << old.status();
+  EXPECT_FALSE(old->split.has_value());
+  bundle::v1::ModelBundle message;
+  ASSERT_TRUE(message.ParseFromString(PayloadOf(Serialized())));
+  EXPECT_FALSE(message.has_split());
+
+  c.split = ExampleSplit();
+  const std::string path = ::facetune::testing::TempDir() + "/split.ftb";
+  ASSERT_TRUE(WriteBundle(path, c).ok());
+  auto read = ReadBundle(path);
+  ASSERT_TRUE(read.ok()) << read.status();
+  ExpectContentsEqual(c, *read);
+  ASSERT_TRUE(read->split.has_value());
+  EXPECT_EQ(read->split->seed, 0x8000000000000007ull);
+  EXPECT_EQ(read->split->val_subjects,
+            (std::vector<std::string>{"subject_0000", "subject_0005"}));
+
+  // An empty split (a validation fraction of 0, say) is still a split.
+  c.split = BundleSplit();
+  c.split->dataset_fingerprint = "00000000deadbeef";
+  auto bytes = SerializeBundle(c);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  auto back = ParseBundle(*bytes);
+  ASSERT_TRUE(back.ok()) << back.status();
+  ASSERT_TRUE(back->split.has_value());
+  EXPECT_TRUE(back->split->val_subjects.empty());
+}
+
+TEST(BundleTest, InconsistentSplitsAreRejected) {
+  const std::vector<std::pair<std::function<void(BundleSplit*)>, std::string>>
+      cases = {
+          {[](BundleSplit* s) { s->test_fraction = 1.5; },
+           "split fraction 1.5 outside [0, 1]"},
+          {[](BundleSplit* s) { s->val_fraction = -0.1; },
+           "split fraction -0.1"},
+          {[](BundleSplit* s) { s->test_subjects.push_back("subject_0001"); },
+           "subject \"subject_0001\" twice in the split"},
+          {[](BundleSplit* s) { s->val_subjects.push_back(""); },
+           "empty subject id"},
+          {[](BundleSplit* s) { s->dataset_fingerprint.clear(); },
+           "split without a dataset fingerprint"},
+      };
+  for (const auto& [mutate, message] : cases) {
+    BundleContents c = IctTestModel().contents;
+    c.split = ExampleSplit();
+    mutate(&*c.split);
+    const absl::Status s = SerializeBundle(c).status();
+    EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << message;
+    EXPECT_NE(s.message().find(message), std::string::npos) << s;
+  }
 }
 
 TEST(BundleTest, WriteIsAtomicAndLeavesNoTemporary) {
