@@ -108,8 +108,18 @@ std::string ReportMarkdown(const std::vector<std::string>& expressions,
                            const ReportContext& context) {
   std::string md = "# Evaluation report\n\n";
   absl::StrAppend(&md, "- dataset: `", context.dataset, "`\n");
-  absl::StrAppend(&md, "- held-out subjects: ", context.test_subjects,
-                  "; transfer triplets: ", context.triplets, "\n");
+  if (context.split.empty()) {
+    absl::StrAppend(&md, "- held-out subjects: ", context.test_subjects,
+                    "; transfer triplets: ", context.triplets, "\n");
+  } else {
+    absl::StrAppend(&md, "- scored split: ", context.split, ", ",
+                    context.test_subjects,
+                    " subjects; transfer triplets: ", context.triplets, "\n");
+  }
+  if (!context.dataset_fingerprint.empty()) {
+    absl::StrAppend(&md, "- dataset fingerprint: `",
+                    context.dataset_fingerprint, "`\n");
+  }
   for (const auto& [k, v] : context.extra)
     absl::StrAppend(&md, "- ", k, ": ", v, "\n");
   if (!context.command.empty()) {
@@ -170,6 +180,10 @@ std::string ReportJson(const std::vector<std::string>& expressions,
   j["command"] = context.command;
   j["test_subjects"] = context.test_subjects;
   j["triplets"] = context.triplets;
+  if (!context.split.empty()) j["split"] = context.split;
+  if (!context.dataset_fingerprint.empty()) {
+    j["dataset_fingerprint"] = context.dataset_fingerprint;
+  }
   for (const auto& [k, v] : context.extra) j["extra"][k] = v;
   for (const MethodReport& m : methods) {
     nlohmann::json mj;

@@ -33,10 +33,14 @@ absl::Status ScoreNeutralizer(const Dataset& dataset,
                               const MeshFn& neutralize, MethodReport* report);
 
 struct ReportContext {
-  std::string dataset;  // path or name
-  std::string command;  // the command line that produced it
-  int test_subjects = 0;
+  std::string dataset;    // path or name
+  std::string command;    // the command line that produced it
+  int test_subjects = 0;  // the scored subjects (JSON "test_subjects")
   int triplets = 0;
+  // The part of the split scored ("test", "validation"); empty: not said
+  // (the report then says "held-out subjects").
+  std::string split;
+  std::string dataset_fingerprint;  // DatasetFingerprint; empty: not said
   std::map<std::string, std::string> extra;  // more key/value facts
 };
 

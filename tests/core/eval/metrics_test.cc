@@ -8,6 +8,7 @@ namespace facetune {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 Positions Points(std::initializer_list<float> xyz) {
   Positions p(static_cast<int64_t>(xyz.size() / 3), 3);
@@ -167,6 +168,29 @@ TEST(ReportTest, MarkdownTableInTheShapeOfTable4) {
   const std::string json = ReportJson(ds.expressions, {a, b}, ctx);
   EXPECT_THAT(json, HasSubstr("\"e_transfer\""));
   EXPECT_THAT(json, HasSubstr("\"upper\""));
+  EXPECT_THAT(md, HasSubstr("- held-out subjects: 0"));  // no split named
+  EXPECT_THAT(json, Not(HasSubstr("\"split\"")));
+}
+
+TEST(ReportTest, SaysWhichSplitItScoredAndTheFingerprint) {
+  const Dataset ds = Toy(0.5f);
+  MethodReport a;
+  a.name = "offset copy";
+  a.transfer = *EvaluateTransfer(ds, SampleTriplets(ds, {0, 1}), OffsetCopy());
+  ReportContext ctx;
+  ctx.split = "validation";
+  ctx.test_subjects = 2;
+  ctx.triplets = 4;
+  ctx.dataset_fingerprint = "0123456789abcdef";
+  const std::string md = ReportMarkdown(ds.expressions, {a}, ctx);
+  EXPECT_THAT(md, HasSubstr("- scored split: validation, 2 subjects; "
+                            "transfer triplets: 4\n"));
+  EXPECT_THAT(md, HasSubstr("- dataset fingerprint: `0123456789abcdef`\n"));
+  EXPECT_THAT(md, Not(HasSubstr("held-out subjects")));
+  const std::string json = ReportJson(ds.expressions, {a}, ctx);
+  EXPECT_THAT(json, HasSubstr("\"split\": \"validation\""));
+  EXPECT_THAT(json, HasSubstr("\"test_subjects\": 2"));
+  EXPECT_THAT(json, HasSubstr("\"dataset_fingerprint\": \"0123456789abcdef\""));
 }
 
 }  // namespace
