@@ -25,6 +25,7 @@ target_link_libraries(facetune_training
 add_library(facetune_train_command
   train_command.cc
   eval_command.cc
+  eval_split.cc
   model_bundle.cc)
 target_include_directories(facetune_train_command PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_train_command

@@ -7,6 +7,7 @@
 #include <utility>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/data/dataset.h"
 #include "core/eval/report.h"
@@ -57,11 +58,18 @@ absl::Status WriteReports(const EvalBaselinesOptions& options,
   ReportContext ctx;
   ctx.dataset = options.data_dir;
   ctx.command = options.command_line;
-  ctx.test_subjects = static_cast<int>(held_out.split.test_subjects.size());
+  ctx.split = SplitPartName(options.part);
+  ctx.test_subjects =
+      static_cast<int>(PartSubjects(held_out.split, options.part).size());
   ctx.triplets = static_cast<int>(held_out.triplets.size());
+  ctx.dataset_fingerprint = DatasetFingerprint(ds);
   const SplitOptions& split = options.split;
-  ctx.extra["split"] = absl::StrFormat("test fraction %.2f, seed %d",
-                                       split.test_fraction, split.split_seed);
+  ctx.extra["split"] = absl::StrFormat(
+      "%d train, %d validation, %d test subjects (test fraction %.2f, "
+      "validation fraction %.2f, seed %d)",
+      held_out.split.train_subjects.size(), held_out.split.val_subjects.size(),
+      held_out.split.test_subjects.size(), split.test_fraction,
+      split.val_fraction, split.split_seed);
   ctx.extra["triplet sampling"] =
       absl::StrFormat("%d per expression, seed %d",
                       split.triplets.per_expression, split.triplets.seed);
@@ -89,7 +97,18 @@ absl::Status RunEvalBaselines(const EvalBaselinesOptions& options) {
                                static_cast<int>(ds.subjects.size()),
                                static_cast<int>(ds.samples.size()),
                                Seconds(t0));
-  const HeldOut held_out = SampleHeldOut(ds, options.split);
+  HeldOut held_out = SampleHeldOut(ds, options.split);
+  const std::vector<int>& scored = PartSubjects(held_out.split, options.part);
+  if (scored.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the ", SplitPartName(options.part), " split has no subjects"));
+  }
+  if (options.part != SplitPart::kTest) {
+    held_out.triplets = SampleTriplets(ds, scored, options.split.triplets);
+  }
+  std::cout << absl::StrFormat(
+      "scoring the %s split: %d subjects, dataset fingerprint %s\n",
+      SplitPartName(options.part), scored.size(), DatasetFingerprint(ds));
 
   std::vector<Method> fns = {{"offset copy", "offset", OffsetCopy()}};
   if (options.deformation_transfer) {
@@ -103,8 +122,7 @@ absl::Status RunEvalBaselines(const EvalBaselinesOptions& options) {
       ClassMeanOffsetNeutralizer(ds, held_out.split.train_subjects));
   MethodReport neu;
   neu.name = "class-mean offset";
-  RETURN_IF_ERROR(
-      ScoreNeutralizer(ds, held_out.split.test_subjects, neutralize, &neu));
+  RETURN_IF_ERROR(ScoreNeutralizer(ds, scored, neutralize, &neu));
   std::cout << absl::StrFormat(
       "class-mean offset neutralizer: E_neu %.4f mm, E_id_decomp %.4f mm\n",
       neu.neutralization.overall, neu.id_decomp);

@@ -17,6 +17,7 @@
 #include "core/util/file.h"
 #include "core/util/status_macros.h"
 #include "trainer/baselines.h"
+#include "trainer/eval_split.h"
 #include "trainer/figures.h"
 #include "trainer/model_bundle.h"
 #include "trainer/train_command.h"
@@ -40,7 +41,8 @@ struct Evaluation {
   BundleContents bundle;
   std::shared_ptr<const FaceModel> model;
   Dataset dataset;
-  HeldOut held_out;
+  EvalSplit scored;  // which subjects are scored, and why
+  HeldOut held_out;  // scored.split and the triplets over scored.subjects
 };
 
 absl::Status Load(const EvalCommandOptions& options, Evaluation* e) {
@@ -54,7 +56,21 @@ absl::Status Load(const EvalCommandOptions& options, Evaluation* e) {
     return absl::InvalidArgumentError(
         "the dataset's expression classes differ from the model's");
   }
-  e->held_out = SampleHeldOut(e->dataset, options.split);
+  EvalSplitRequest request;
+  request.part = options.part;
+  request.split = options.split;
+  request.test_fraction_given = options.test_fraction_given;
+  request.val_fraction_given = options.val_fraction_given;
+  request.split_seed_given = options.split_seed_given;
+  ASSIGN_OR_RETURN(e->scored,
+                   ResolveEvalSplit(e->bundle.split, e->dataset, request));
+  std::cout << "split: " << e->scored.description << "\n";
+  for (const std::string& w : e->scored.warnings) {
+    std::cerr << "warning: " << w << "\n";
+  }
+  e->held_out.split = e->scored.split;
+  e->held_out.triplets =
+      SampleTriplets(e->dataset, e->scored.subjects, options.split.triplets);
   return absl::OkStatus();
 }
 
@@ -79,10 +95,10 @@ absl::StatusOr<MethodReport> ScoreModel(const Evaluation& e) {
                                                   &net.transfer_still));
   net.has_transfer_still = true;
   net.has_reconstruction = true;
-  const std::vector<int>& test = e.held_out.split.test_subjects;
+  const std::vector<int>& scored = e.scored.subjects;
   ASSIGN_OR_RETURN(net.reconstruction,
-                   EvaluateReconstruction(ds, test, reconstruct));
-  RETURN_IF_ERROR(ScoreNeutralizer(ds, test, neutralize, &net));
+                   EvaluateReconstruction(ds, scored, reconstruct));
+  RETURN_IF_ERROR(ScoreNeutralizer(ds, scored, neutralize, &net));
   return net;
 }
 
@@ -98,8 +114,7 @@ absl::StatusOr<MethodReport> ScoreOffset(const Evaluation& e) {
   ASSIGN_OR_RETURN(
       const MeshFn class_mean,
       ClassMeanOffsetNeutralizer(ds, e.held_out.split.train_subjects));
-  RETURN_IF_ERROR(ScoreNeutralizer(ds, e.held_out.split.test_subjects,
-                                   class_mean, &offset));
+  RETURN_IF_ERROR(ScoreNeutralizer(ds, e.scored.subjects, class_mean, &offset));
   return offset;
 }
 
@@ -209,8 +224,14 @@ absl::Status WriteReports(const EvalCommandOptions& options,
   ReportContext ctx;
   ctx.dataset = options.data_dir;
   ctx.command = options.command_line;
-  ctx.test_subjects = static_cast<int>(e.held_out.split.test_subjects.size());
+  ctx.split = SplitPartName(e.scored.part);
+  ctx.test_subjects = static_cast<int>(e.scored.subjects.size());
   ctx.triplets = static_cast<int>(e.held_out.triplets.size());
+  ctx.dataset_fingerprint = e.scored.fingerprint;
+  ctx.extra["split"] = e.scored.description;
+  for (size_t i = 0; i < e.scored.warnings.size(); ++i) {
+    ctx.extra[absl::StrCat("warning ", i + 1)] = e.scored.warnings[i];
+  }
   ctx.extra["model"] = options.model_path;
   if (!unseen_line.empty()) ctx.extra["unseen styles"] = unseen_line;
   RETURN_IF_ERROR(
@@ -226,6 +247,11 @@ absl::Status WriteReports(const EvalCommandOptions& options,
         {{"net", FaceModelTransfer(e.model)}, {"offset", OffsetCopy()}},
         options.report_dir + "/error_maps.png"));
   }
+  std::cout << absl::StrFormat(
+      "scored the %s split: %d subjects, %d triplets, dataset fingerprint "
+      "%s%s\n",
+      ctx.split, ctx.test_subjects, ctx.triplets, ctx.dataset_fingerprint,
+      e.scored.stored ? " (the bundle's training data, its stored split)" : "");
   std::cout << "report: " << options.report_dir << "/report.md\n";
   return absl::OkStatus();
 }

@@ -83,6 +83,19 @@ CLI::App* AddSynth(CLI::App& app, SynthCommandOptions* synth) {
   return cmd;
 }
 
+// --split test|val: the part of the split a command scores.
+void AddSplitPart(CLI::App* cmd, SplitPart* part) {
+  cmd->add_option_function<std::string>(
+         "--split",
+         [part](const std::string& v) {
+           *part = v == "val" ? SplitPart::kValidation : SplitPart::kTest;
+         },
+         "The split scored: test (once per released bundle) or val (every "
+         "choice; docs/evaluation.md)")
+      ->check(CLI::IsMember({"test", "val"}))
+      ->default_str("test");
+}
+
 CLI::App* AddEvalBaselines(CLI::App& app, EvalBaselinesOptions* eval,
                            bool* no_dt) {
   CLI::App* cmd = app.add_subcommand(
@@ -93,11 +106,17 @@ CLI::App* AddEvalBaselines(CLI::App& app, EvalBaselinesOptions* eval,
       ->required();
   cmd->add_option("--report", eval->report_dir, "Report directory")->required();
   cmd->add_option("--test-fraction", eval->split.test_fraction,
-                  "Held-out fraction")
+                  "Test subject fraction")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd->add_option("--val-fraction", eval->split.val_fraction,
+                  "Validation subject fraction (drawn after the test "
+                  "subjects; not in the class-mean offsets)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   cmd->add_option("--split-seed", eval->split.split_seed, "Split seed")
       ->capture_default_str();
+  AddSplitPart(cmd, &eval->part);
   cmd->add_option("--triplets", eval->split.triplets.per_expression,
                   "Transfer triplets per expression")
       ->capture_default_str();
@@ -207,12 +226,19 @@ CLI::App* AddTrain(CLI::App& app, TrainCommandOptions* train) {
   cmd->add_option("--device", train->device, "cpu (cuda needs a CUDA libtorch)")
       ->capture_default_str();
   cmd->add_option("--test-fraction", train->split.test_fraction,
-                  "Held-out fraction")
+                  "Test subject fraction (never trained on nor evaluated "
+                  "during training; stored in the bundle)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  cmd->add_option("--val-fraction", train->split.val_fraction,
+                  "Validation subject fraction (what training evaluates; "
+                  "drawn after the test subjects)")
+      ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   cmd->add_option("--split-seed", train->split.split_seed, "Split seed")
       ->capture_default_str();
   cmd->add_option("--eval-triplets", train->split.triplets.per_expression,
-                  "Final evaluation triplets per expression")
+                  "Final evaluation triplets per expression (validation)")
       ->capture_default_str();
   cmd->add_option("--name", train->model_name, "Model name in the bundle")
       ->capture_default_str();
@@ -237,10 +263,15 @@ CLI::App* AddEval(CLI::App& app, EvalCommandOptions* eval, bool* no_dt) {
       ->required();
   cmd->add_option("--report", eval->report_dir, "Report directory")->required();
   cmd->add_option("--test-fraction", eval->split.test_fraction,
-                  "Held-out fraction")
-      ->capture_default_str();
-  cmd->add_option("--split-seed", eval->split.split_seed, "Split seed")
-      ->capture_default_str();
+                  "Test subject fraction (default: the bundle's stored one; "
+                  "on its training data only that one is accepted)")
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--val-fraction", eval->split.val_fraction,
+                  "Validation subject fraction (default: the bundle's)")
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--split-seed", eval->split.split_seed,
+                  "Split seed (default: the bundle's)");
+  AddSplitPart(cmd, &eval->part);
   cmd->add_option("--triplets", eval->split.triplets.per_expression,
                   "Transfer triplets per expression")
       ->capture_default_str();
@@ -284,6 +315,10 @@ absl::Status Run(CLI::App* synth_cmd, CLI::App* train_cmd, CLI::App* eval_cmd,
     at::set_num_threads(c.eval.threads);
     c.eval.command_line = command_line;
     c.eval.deformation_transfer = !c.eval_no_dt;
+    // Split values not given come from the bundle (eval_split.h).
+    c.eval.test_fraction_given = eval_cmd->count("--test-fraction") > 0;
+    c.eval.val_fraction_given = eval_cmd->count("--val-fraction") > 0;
+    c.eval.split_seed_given = eval_cmd->count("--split-seed") > 0;
     return RunEval(c.eval);
   }
   if (*eval_baselines_cmd) {

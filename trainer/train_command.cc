@@ -17,6 +17,7 @@
 #include "core/model/face_model.h"
 #include "core/util/file.h"
 #include "core/util/status_macros.h"
+#include "trainer/eval_split.h"
 #include "trainer/model_bundle.h"
 #include "trainer/run_files.h"
 #include "trainer/training.h"
@@ -60,6 +61,7 @@ nlohmann::json ConfigJson(const TrainOptions& o, const TrainCommandOptions& c) {
                   {"laplacian_of_change", o.weights.laplacian_of_change}};
   j["data"] = c.data_dir;
   j["split"] = {{"test_fraction", c.split.test_fraction},
+                {"val_fraction", c.split.val_fraction},
                 {"seed", c.split.split_seed}};
   j["threads"] = c.threads;
   return j;
@@ -69,6 +71,9 @@ nlohmann::json ConfigJson(const TrainOptions& o, const TrainCommandOptions& c) {
 struct TrainingRun {
   Dataset dataset;
   HeldOut held_out;
+  // Over the validation subjects: what training evaluates (the test
+  // subjects are left to `eval`).
+  std::vector<Triplet> val_triplets;
   std::vector<int> unseen;  // classes held out of training
   TrainingTopology topology;
   std::unique_ptr<Trainer> trainer;
@@ -155,12 +160,21 @@ absl::Status PrepareRun(const TrainCommandOptions& options,
   run->held_out = SampleHeldOut(ds, options.split);
   const Split& split = run->held_out.split;
   ASSIGN_OR_RETURN(run->unseen, ClassIndices(ds, options.holdout_expressions));
+  run->val_triplets =
+      SampleTriplets(ds, split.val_subjects, options.split.triplets);
   std::cout << absl::StrFormat(
-      "data: %d subjects (%d train, %d held out), %d meshes, %.1f s\n",
+      "data: %d subjects (%d train, %d validation, %d test), %d meshes, "
+      "%.1f s\n",
       static_cast<int>(ds.subjects.size()),
       static_cast<int>(split.train_subjects.size()),
+      static_cast<int>(split.val_subjects.size()),
       static_cast<int>(split.test_subjects.size()),
       static_cast<int>(ds.samples.size()), Since(t0));
+  if (split.val_subjects.size() < 2) {
+    std::cout << "warning: fewer than 2 validation subjects: no evaluation "
+                 "during or after training (facetune-train eval scores the "
+                 "test split)\n";
+  }
 
   t0 = std::chrono::steady_clock::now();
   const int levels = static_cast<int>(train.generator.channels.size());
@@ -175,15 +189,16 @@ absl::Status PrepareRun(const TrainCommandOptions& options,
   return absl::OkStatus();
 }
 
-// Trains to the last step, evaluating on a few held-out triplets through
-// FaceModel on the way; returns the training time in seconds.
+// Trains to the last step, evaluating on a few validation triplets (never
+// test ones) through FaceModel on the way; returns the training time in
+// seconds.
 absl::StatusOr<double> Train(const TrainCommandOptions& options,
                              TrainingRun& run) {
   TripletOptions probe_triplets;
   probe_triplets.per_expression = run.trainer->options().eval_triplets;
   const std::vector<Triplet> probe = SampleTriplets(
-      run.dataset, run.held_out.split.test_subjects, probe_triplets);
-  const Trainer::EvalFn evaluate = [&](Trainer& t) -> absl::StatusOr<double> {
+      run.dataset, run.held_out.split.val_subjects, probe_triplets);
+  Trainer::EvalFn evaluate = [&](Trainer& t) -> absl::StatusOr<double> {
     ASSIGN_OR_RETURN(const TransferFn transfer,
                      TrainedTransfer(t, run.topology, run.dataset.expressions,
                                      options.model_name));
@@ -191,6 +206,7 @@ absl::StatusOr<double> Train(const TrainCommandOptions& options,
                      EvaluateTransfer(run.dataset, probe, transfer));
     return s.overall;
   };
+  if (probe.empty()) evaluate = nullptr;
   const bool tty = isatty(STDOUT_FILENO);
   const auto train_start = std::chrono::steady_clock::now();
   RETURN_IF_ERROR(run.trainer->Run(
@@ -206,8 +222,9 @@ absl::StatusOr<double> Train(const TrainCommandOptions& options,
   return Since(train_start);
 }
 
-// The paper's protocol on the held-out triplets: the bundle's model, served
-// by FaceModel, next to offset copy.
+// The paper's protocol on the validation triplets: the bundle's model,
+// served by FaceModel, next to offset copy (no methods without validation
+// triplets).
 struct FinalEvaluation {
   MethodReport net, offset;
   std::string unseen_line;  // UnseenSummary
@@ -216,10 +233,11 @@ struct FinalEvaluation {
 absl::StatusOr<FinalEvaluation> Evaluate(const TrainingRun& run,
                                          const BundleContents& bundle) {
   const Dataset& ds = run.dataset;
-  const std::vector<Triplet>& triplets = run.held_out.triplets;
+  const std::vector<Triplet>& triplets = run.val_triplets;
+  FinalEvaluation e;
+  if (triplets.empty()) return e;
   ASSIGN_OR_RETURN(const std::shared_ptr<const FaceModel> model,
                    FaceModel::Create(bundle));
-  FinalEvaluation e;
   e.net.name = "FaceTuneGAN";
   e.offset.name = "offset copy";
   ASSIGN_OR_RETURN(e.net.transfer,
@@ -227,8 +245,8 @@ absl::StatusOr<FinalEvaluation> Evaluate(const TrainingRun& run,
   ASSIGN_OR_RETURN(e.offset.transfer,
                    EvaluateTransfer(ds, triplets, OffsetCopy()));
   std::cout << absl::StrFormat(
-      "held-out E_transfer: FaceTuneGAN %.4f mm, offset copy %.4f mm (ratio "
-      "%.3f)\n",
+      "validation E_transfer: FaceTuneGAN %.4f mm, offset copy %.4f mm "
+      "(ratio %.3f)\n",
       e.net.transfer.overall, e.offset.transfer.overall,
       e.net.transfer.overall / e.offset.transfer.overall);
   e.unseen_line =
@@ -249,17 +267,29 @@ absl::Status WriteOutputs(const TrainCommandOptions& options,
   config["command"] = options.command_line;
   bundle.training_config_json = config.dump(1);
 
+  const Split& split = run.held_out.split;
+  bundle.split = ToBundleSplit(run.dataset, options.split, split);
   ReportContext ctx;
   ctx.dataset = options.data_dir;
   ctx.command = options.command_line;
-  ctx.test_subjects = static_cast<int>(run.held_out.split.test_subjects.size());
-  ctx.triplets = static_cast<int>(run.held_out.triplets.size());
+  ctx.split = SplitPartName(SplitPart::kValidation);
+  ctx.test_subjects = static_cast<int>(split.val_subjects.size());
+  ctx.triplets = static_cast<int>(run.val_triplets.size());
+  ctx.dataset_fingerprint = bundle.split->dataset_fingerprint;
+  ctx.extra["split"] = absl::StrFormat(
+      "%d train, %d validation, %d test subjects (test fraction %g, "
+      "validation fraction %g, seed %d), stored in the bundle; the test "
+      "subjects are scored by facetune-train eval",
+      split.train_subjects.size(), split.val_subjects.size(),
+      split.test_subjects.size(), options.split.test_fraction,
+      options.split.val_fraction, options.split.split_seed);
   ctx.extra["preset"] = options.preset;
   ctx.extra["training"] =
       absl::StrFormat("%d steps of batch %d in %.0f s, %d threads", train.steps,
                       train.batch, train_seconds, options.threads);
   if (!e.unseen_line.empty()) ctx.extra["unseen styles"] = e.unseen_line;
-  const std::vector<MethodReport> methods = {e.net, e.offset};
+  std::vector<MethodReport> methods;
+  if (!run.val_triplets.empty()) methods = {e.net, e.offset};
   const std::vector<std::string>& classes = run.dataset.expressions;
   bundle.evaluation_json = ReportJson(classes, methods, ctx);
   RETURN_IF_ERROR(WriteFileAtomically(options.out_dir + "/report.md",

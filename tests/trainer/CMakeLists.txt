@@ -6,6 +6,8 @@ facetune_test(training_test SOURCES training_test.cc
   LIBS facetune_training facetune_train_command facetune_model facetune_data)
 facetune_test(run_files_test SOURCES run_files_test.cc
   LIBS facetune_training facetune_util)
+facetune_test(eval_split_test SOURCES eval_split_test.cc
+  LIBS facetune_train_command facetune_data)
 
 # SIGKILL at seeded points, then --resume: the same curve, no torn files.
 add_test(NAME trainer.crash_resume
