@@ -114,6 +114,11 @@ absl::Status RunEvalBaselines(const EvalBaselinesOptions& options) {
   if (options.deformation_transfer) {
     fns.push_back({"deformation transfer", "DT", DeformationTransferFn(ds)});
   }
+  // The inputs of transfer by class name: the target and the class.
+  ASSIGN_OR_RETURN(TransferFn class_mean,
+                   ClassMeanOffsetTransfer(ds, held_out.split.train_subjects));
+  fns.push_back(
+      {kClassMeanOffsetTransfer, "class-mean", std::move(class_mean)});
   ASSIGN_OR_RETURN(const std::vector<MethodReport> methods,
                    ScoreTransfers(ds, held_out.triplets, fns));
   // Neutralization baseline: subtract the training class-mean offset.

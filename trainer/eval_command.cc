@@ -269,6 +269,21 @@ absl::Status RunEval(const EvalCommandOptions& options) {
                    ScoreModes(options, e, net, offset));
   for (MethodReport& m : modes) methods.push_back(std::move(m));
   methods.push_back(offset);
+  {
+    // The baseline with the inputs of transfer by class name.
+    MethodReport class_mean;
+    class_mean.name = kClassMeanOffsetTransfer;
+    ASSIGN_OR_RETURN(
+        const TransferFn fn,
+        ClassMeanOffsetTransfer(ds, e.held_out.split.train_subjects));
+    ASSIGN_OR_RETURN(class_mean.transfer,
+                     EvaluateTransfer(ds, e.held_out.triplets, fn));
+    std::cout << absl::StrFormat(
+        "%s: E_transfer %.4f mm (ratio %.3f)\n", class_mean.name,
+        class_mean.transfer.overall,
+        class_mean.transfer.overall / offset.transfer.overall);
+    methods.push_back(std::move(class_mean));
+  }
   if (options.deformation_transfer) {
     MethodReport dt;
     dt.name = "deformation transfer";

@@ -99,7 +99,8 @@ absl::Status WriteTransferErrorMaps(
     TransferInputs in{
         &ds.samples[ds.Find(t.content_subject, 0)].positions,
         &ds.samples[ds.Find(t.style_subject, t.expression)].positions,
-        &ds.samples[ds.Find(t.style_subject, 0)].positions, t.content_subject};
+        &ds.samples[ds.Find(t.style_subject, 0)].positions, t.content_subject,
+        t.expression};
     std::vector<NamedPrediction> row;
     for (const LabelledTransfer& m : methods) {
       ASSIGN_OR_RETURN(Positions p, m.transfer(in));
