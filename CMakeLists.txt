@@ -30,6 +30,15 @@ if(FACETUNE_SANITIZE)
   endforeach()
   add_compile_options(-fno-omit-frame-pointer -fno-sanitize-recover=all)
 endif()
+if(FACETUNE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "FACETUNE_FUZZ needs clang (cmake --preset fuzz)")
+  endif()
+  # libFuzzer's coverage in every target, so that it sees the libraries a
+  # fuzz target calls (server, core), not only the target's own file.
+  add_compile_options(-fsanitize=fuzzer-no-link)
+  enable_testing()  # the short fuzz runs (tests/fuzz), ctest --preset fuzz
+endif()
 
 # Every dependency is a Debian 12 package (scripts/install-deps.sh); nothing is
 # downloaded at configure or build time.
@@ -79,6 +88,8 @@ if(FACETUNE_BUILD_BENCH)
   find_package(benchmark CONFIG REQUIRED)
   add_subdirectory(bench)
 endif()
-if(FACETUNE_FUZZ)
+# The fuzz targets (FACETUNE_FUZZ) and the test suite's replay of their
+# corpus (FACETUNE_BUILD_TESTS).
+if(FACETUNE_FUZZ OR FACETUNE_BUILD_TESTS)
   add_subdirectory(tests/fuzz)
 endif()
