@@ -65,6 +65,17 @@ CLI::App* AddSynth(CLI::App& app, SynthCommandOptions* synth) {
   cmd->add_option("--asymmetry-sigma", synth->synth.asymmetry_sigma,
                   "sd of per-subject left/right asymmetry")
       ->capture_default_str();
+  cmd->add_option("--law", synth->law,
+                  "Coupling of expression and morphology (docs/dataset.md)")
+      ->check(CLI::IsMember({"ict-coupled", "ict-coupled-b"}))
+      ->capture_default_str();
+  cmd->add_option("--noise-mm", synth->synth.noise_mm,
+                  "Scan-like noise on every mesh: sd M of the per-coordinate "
+                  "part (plus a 30 mm-wave field of sd 2M); absent: clean, "
+                  "--noise-mm alone: 0.1")
+      ->expected(0, 1)
+      ->default_str("0.1")
+      ->check(CLI::Range(0.0, 100.0));
   cmd->add_option("--threads", synth->synth.threads, "Worker threads")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();

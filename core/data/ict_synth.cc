@@ -13,6 +13,8 @@
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/data/ict_geometry.h"
+#include "core/data/ict_law_b.h"
 #include "core/mesh/mesh_io.h"
 #include "core/mesh/validate.h"
 #include "core/util/file.h"
@@ -28,50 +30,27 @@ constexpr int kPivotModes = 10;  // identity coefficients that move the pivot
 constexpr int kChinLandmark = 8;
 constexpr int kSubnasaleLandmark = 33;
 
-// Area-weighted vertex normals, [V] unit vectors.
-std::vector<Eigen::Vector3d> VertexNormals(const Positions& p,
-                                           const Triangles& t) {
-  std::vector<Eigen::Vector3d> n(static_cast<size_t>(p.rows()),
-                                 Eigen::Vector3d::Zero());
-  for (int64_t f = 0; f < t.rows(); ++f) {
-    const Eigen::Vector3d a = p.row(t(f, 0)).cast<double>();
-    const Eigen::Vector3d b = p.row(t(f, 1)).cast<double>();
-    const Eigen::Vector3d c = p.row(t(f, 2)).cast<double>();
-    const Eigen::Vector3d fn = (b - a).cross(c - a);
-    for (int k = 0; k < 3; ++k) n[t(f, k)] += fn;
+}  // namespace
+
+absl::StatusOr<CouplingLaw> ParseCouplingLaw(const std::string& name) {
+  for (CouplingLaw law :
+       {CouplingLaw::kIctCoupled, CouplingLaw::kIctCoupledB}) {
+    if (name == CouplingLawName(law)) return law;
   }
-  for (auto& v : n) {
-    const double len = v.norm();
-    v = len > 0 ? Eigen::Vector3d(v / len) : Eigen::Vector3d(0, 0, 1);
-  }
+  return absl::InvalidArgumentError(absl::StrCat(
+      "unknown coupling law \"", name, "\" (ict-coupled, ict-coupled-b)"));
+}
+
+std::string CouplingLawName(CouplingLaw law) {
+  return law == CouplingLaw::kIctCoupledB ? "ict-coupled-b" : "ict-coupled";
+}
+
+ScanNoiseOptions IctScanNoise(const SynthOptions& options) {
+  ScanNoiseOptions n;
+  n.sigma_mm = options.noise_mm;
+  n.field_mm = 2.0 * options.noise_mm;
   return n;
 }
-
-// Neighbour averaging of unit vectors, renormalised.
-void SmoothNormals(const std::vector<std::vector<int>>& nb, int iterations,
-                   std::vector<Eigen::Vector3d>* n) {
-  std::vector<Eigen::Vector3d> tmp(n->size());
-  for (int it = 0; it < iterations; ++it) {
-    for (size_t v = 0; v < n->size(); ++v) {
-      Eigen::Vector3d sum = (*n)[v];
-      for (int u : nb[v]) sum += (*n)[u];
-      tmp[v] = sum.normalized();
-    }
-    n->swap(tmp);
-  }
-}
-
-Eigen::Matrix3d RotateOnto(const Eigen::Vector3d& from,
-                           const Eigen::Vector3d& to, double gain,
-                           double max_angle) {
-  const Eigen::Vector3d axis = from.cross(to);
-  const double s = axis.norm();
-  if (s < 1e-12) return Eigen::Matrix3d::Identity();
-  const double angle = std::min(max_angle, gain * std::atan2(s, from.dot(to)));
-  return Eigen::AngleAxisd(angle, axis / s).toRotationMatrix();
-}
-
-}  // namespace
 
 absl::StatusOr<IctModel> LoadIctModel(const std::string& dir, int threads) {
   IctModel model;
@@ -189,31 +168,38 @@ std::vector<ExpressionRecipe> FaceScapeRecipes() {
 
 namespace {
 
-// Each vertex's neighbours along the mesh's edges, in increasing order.
-std::vector<std::vector<int>> VertexNeighbours(const Mesh& m) {
-  std::vector<std::set<int>> ring(static_cast<size_t>(m.num_vertices()));
-  for (int64_t f = 0; f < m.num_faces(); ++f) {
-    for (int k = 0; k < 3; ++k) {
-      ring[m.triangles(f, k)].insert(m.triangles(f, (k + 1) % 3));
-      ring[m.triangles(f, k)].insert(m.triangles(f, (k + 2) % 3));
-    }
-  }
-  std::vector<std::vector<int>> out;
-  out.reserve(ring.size());
-  for (const auto& r : ring) out.emplace_back(r.begin(), r.end());
-  return out;
-}
-
-}  // namespace
-
-absl::StatusOr<IctSynth> IctSynth::Create(IctModel model,
-                                          const SynthOptions& options) {
+absl::Status CheckSynthInputs(const IctModel& model,
+                              const SynthOptions& options) {
   if (model.identity_modes.size() != kIdentityModes) {
     return absl::InvalidArgumentError("the ICT model needs 100 identity modes");
   }
   if (options.subjects < 1) {
     return absl::InvalidArgumentError("subjects must be >= 1");
   }
+  if (!(options.noise_mm >= 0 && options.noise_mm < 1e3)) {
+    return absl::InvalidArgumentError("noise_mm must be in [0, 1000)");
+  }
+  return absl::OkStatus();
+}
+
+// The main law's pivot shift per identity coefficient, mm.
+std::vector<Eigen::Vector3d> PivotBasis(const SynthOptions& options) {
+  std::vector<Eigen::Vector3d> basis;
+  std::mt19937_64 rng(options.seed ^ 0x6a09e667f3bcc909ull);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  for (int i = 0; i < kPivotModes; ++i) {
+    Eigen::Vector3d b(normal(rng), normal(rng), normal(rng));
+    basis.push_back(b.normalized() * options.pivot_shift_mm /
+                    std::sqrt(static_cast<double>(kPivotModes)));
+  }
+  return basis;
+}
+
+}  // namespace
+
+absl::StatusOr<IctSynth> IctSynth::Create(IctModel model,
+                                          const SynthOptions& options) {
+  RETURN_IF_ERROR(CheckSynthInputs(model, options));
   IctSynth s;
   s.options_ = options;
   s.recipes_ = FaceScapeRecipes();
@@ -249,7 +235,7 @@ absl::StatusOr<IctSynth> IctSynth::Create(IctModel model,
   }
   const Mesh& n = model.neutral;
   const int64_t num_v = n.num_vertices();
-  s.neighbours_ = VertexNeighbours(n);
+  s.neighbours_ = ict::VertexNeighbours(n);
   // Jaw: mask from ICT's jawOpen, pivot behind the face at subnasale height.
   const Positions& jaw = model.blendshapes[jaw_it->second];
   const Eigen::VectorXf jaw_len = jaw.rowwise().norm();
@@ -277,12 +263,10 @@ absl::StatusOr<IctSynth> IctSynth::Create(IctModel model,
       (rotated(s.theta_max_) - target).norm()) {
     s.theta_max_ = -s.theta_max_;
   }
-  std::mt19937_64 rng(options.seed ^ 0x6a09e667f3bcc909ull);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  for (int i = 0; i < kPivotModes; ++i) {
-    Eigen::Vector3d b(normal(rng), normal(rng), normal(rng));
-    s.pivot_basis_.push_back(b.normalized() * options.pivot_shift_mm /
-                             std::sqrt(static_cast<double>(kPivotModes)));
+  s.pivot_basis_ = PivotBasis(options);
+  if (options.law == CouplingLaw::kIctCoupledB) {
+    s.law_b_ = std::make_shared<const ict::LawB>(
+        model, s.neighbours_, options, s.pivot_, s.theta_max_, s.jaw_mask_);
   }
   s.model_ = std::move(model);
   return s;
@@ -311,25 +295,38 @@ Positions IctSynth::Identity(const SubjectParams& subject) const {
   return x;
 }
 
-Positions IctSynth::Expression(const SubjectParams& shape,
-                               const SubjectParams& style,
-                               int expression) const {
-  const Positions x = Identity(shape);
-  const std::vector<Term>& terms = terms_[expression];
-  const float jaw_w =
-      jaw_weight_[expression] * static_cast<float>(style.intensity);
-  if (terms.empty() && jaw_w == 0) return x;
-  const Positions& n = model_.neutral.positions;
-  const int64_t num_v = n.rows();
-  // Linear part, with the subject's style weights.
-  Eigen::MatrixXd d = Eigen::MatrixXd::Zero(num_v, 3);
-  for (const Term& t : terms) {
+Eigen::MatrixXd IctSynth::LinearOffsets(const SubjectParams& style,
+                                        int expression) const {
+  Eigen::MatrixXd d = Eigen::MatrixXd::Zero(model_.neutral.num_vertices(), 3);
+  for (const Term& t : terms_[expression]) {
     const double w = t.weight * style.intensity *
                      (1.0 + (t.side < 0   ? style.asymmetry
                              : t.side > 0 ? -style.asymmetry
                                           : 0.0));
     d += w * model_.blendshapes[t.blendshape].cast<double>();
   }
+  return d;
+}
+
+Positions IctSynth::Expression(const SubjectParams& shape,
+                               const SubjectParams& style,
+                               int expression) const {
+  const Positions x = Identity(shape);
+  const float jaw_w =
+      jaw_weight_[expression] * static_cast<float>(style.intensity);
+  if (terms_[expression].empty() && jaw_w == 0) return x;
+  // Linear part, with the subject's style weights.
+  const Eigen::MatrixXd d = LinearOffsets(style, expression);
+  if (options_.law == CouplingLaw::kIctCoupledB) {
+    return law_b_->Apply(x, d, static_cast<double>(jaw_w));
+  }
+  return CoupledA(x, d, jaw_w, shape);
+}
+
+Positions IctSynth::CoupledA(const Positions& x, const Eigen::MatrixXd& d,
+                             float jaw_w, const SubjectParams& shape) const {
+  const Positions& n = model_.neutral.positions;
+  const int64_t num_v = n.rows();
   // Morphology: local size ratio (smoothed) and normal rotation.
   std::vector<double> r(static_cast<size_t>(num_v)), tmp(r.size());
   for (int64_t v = 0; v < num_v; ++v) {
@@ -350,10 +347,12 @@ Positions IctSynth::Expression(const SubjectParams& shape,
   }
   // Smoothed normals: the lips and eyelids are thin, and raw normals there
   // differ between faces by more than their shape does.
-  std::vector<Eigen::Vector3d> n0 = VertexNormals(n, model_.neutral.triangles);
-  std::vector<Eigen::Vector3d> n1 = VertexNormals(x, model_.neutral.triangles);
-  SmoothNormals(neighbours_, options_.smoothing_iterations, &n0);
-  SmoothNormals(neighbours_, options_.smoothing_iterations, &n1);
+  std::vector<Eigen::Vector3d> n0 =
+      ict::VertexNormals(n, model_.neutral.triangles);
+  std::vector<Eigen::Vector3d> n1 =
+      ict::VertexNormals(x, model_.neutral.triangles);
+  ict::SmoothNormals(neighbours_, options_.smoothing_iterations, &n0);
+  ict::SmoothNormals(neighbours_, options_.smoothing_iterations, &n1);
   const double max_angle = options_.max_rotation_deg * M_PI / 180.0;
   // Jaw hinge about the subject's pivot.
   const Eigen::Vector3d pivot = pivot_ + shape.pivot_shift;
@@ -370,11 +369,81 @@ Positions IctSynth::Expression(const SubjectParams& shape,
                  options_.scale_exponent),
         options_.min_scale, options_.max_scale);
     const Eigen::Vector3d dv = d.row(v).transpose();
-    p += s * (RotateOnto(n0[v], n1[v], options_.rotation_gain, max_angle) * dv);
+    p += s * (ict::RotateOnto(n0[v], n1[v], options_.rotation_gain, max_angle) *
+              dv);
     out.row(v) = p.cast<float>().transpose();
   }
   return out;
 }
+
+namespace {
+
+// metadata.json: seed, options, recipes and every subject's parameters.
+nlohmann::json Metadata(const IctSynth& synth, const Dataset& ds,
+                        const std::vector<SubjectParams>& params) {
+  const SynthOptions& opt = synth.options();
+  nlohmann::json meta;
+  meta["generator"] = "facetune ict-coupled";
+  meta["format_version"] = 1;
+  meta["seed"] = opt.seed;
+  meta["options"] = {{"subjects", opt.subjects},
+                     {"identity_sigma", opt.identity_sigma},
+                     {"scale_gain", opt.scale_gain},
+                     {"scale_exponent", opt.scale_exponent},
+                     {"rotation_gain", opt.rotation_gain},
+                     {"smoothing_iterations", opt.smoothing_iterations},
+                     {"min_scale", opt.min_scale},
+                     {"max_scale", opt.max_scale},
+                     {"max_rotation_deg", opt.max_rotation_deg},
+                     {"pivot_shift_mm", opt.pivot_shift_mm},
+                     {"intensity_sigma", opt.intensity_sigma},
+                     {"asymmetry_sigma", opt.asymmetry_sigma}};
+  // Written only when not the defaults: the main set's metadata is unchanged.
+  if (opt.law == CouplingLaw::kIctCoupledB) {
+    const LawBOptions& b = opt.law_b;
+    meta["law"] = CouplingLawName(opt.law);
+    meta["law_b"] = {{"warp_degree", b.warp_degree},
+                     {"stretch_exponent", b.stretch_exponent},
+                     {"min_stretch", b.min_stretch},
+                     {"max_stretch", b.max_stretch},
+                     {"warp_rotation_gain", b.warp_rotation_gain},
+                     {"max_warp_rotation_deg", b.max_warp_rotation_deg},
+                     {"tissue_mm", b.tissue_mm},
+                     {"tissue_gain", b.tissue_gain},
+                     {"min_tissue_mm", b.min_tissue_mm},
+                     {"max_tissue_mm", b.max_tissue_mm},
+                     {"max_bulge_mm", b.max_bulge_mm},
+                     {"max_thinning_mm", b.max_thinning_mm},
+                     {"hinge_gain", b.hinge_gain},
+                     {"axis_tilt_gain", b.axis_tilt_gain},
+                     {"max_axis_tilt_deg", b.max_axis_tilt_deg}};
+  }
+  if (opt.noise_mm > 0) {
+    const ScanNoiseOptions n = IctScanNoise(opt);
+    meta["scan_noise"] = {{"sigma_mm", n.sigma_mm},
+                          {"field_mm", n.field_mm},
+                          {"wavelength_mm", n.wavelength_mm},
+                          {"waves", n.waves}};
+  }
+  for (const ExpressionRecipe& r : synth.recipes()) {
+    nlohmann::json terms = nlohmann::json::object();
+    for (const auto& [name, w] : r.terms) terms[name] = w;
+    meta["recipes"].push_back({{"name", r.name}, {"blendshapes", terms}});
+  }
+  for (int i = 0; i < opt.subjects; ++i) {
+    const SubjectParams& p = params[i];
+    meta["subjects"].push_back(
+        {{"id", ds.subjects[i]},
+         {"identity", p.identity},
+         {"intensity", p.intensity},
+         {"asymmetry", p.asymmetry},
+         {"pivot_shift_mm",
+          {p.pivot_shift.x(), p.pivot_shift.y(), p.pivot_shift.z()}}});
+  }
+  return meta;
+}
+
+}  // namespace
 
 absl::StatusOr<Dataset> GenerateIctCoupled(const IctSynth& synth,
                                            const std::string& out_dir) {
@@ -405,6 +474,10 @@ absl::StatusOr<Dataset> GenerateIctCoupled(const IctSynth& synth,
         s.subject = subject;
         s.expression = e;
         s.positions = synth.Expression(params[subject], params[subject], e);
+        if (opt.noise_mm > 0) {
+          AddScanNoise(IctScanNoise(opt), ScanNoiseSeed(opt.seed, subject, e),
+                       &s.positions);
+        }
         const fs::path dir =
             fs::path(out_dir) / ds.subjects[subject] / "models_reg";
         std::error_code dir_ec;
@@ -417,37 +490,7 @@ absl::StatusOr<Dataset> GenerateIctCoupled(const IctSynth& synth,
       });
   for (const absl::Status& s : status) RETURN_IF_ERROR(s);
 
-  nlohmann::json meta;
-  meta["generator"] = "facetune ict-coupled";
-  meta["format_version"] = 1;
-  meta["seed"] = opt.seed;
-  meta["options"] = {{"subjects", opt.subjects},
-                     {"identity_sigma", opt.identity_sigma},
-                     {"scale_gain", opt.scale_gain},
-                     {"scale_exponent", opt.scale_exponent},
-                     {"rotation_gain", opt.rotation_gain},
-                     {"smoothing_iterations", opt.smoothing_iterations},
-                     {"min_scale", opt.min_scale},
-                     {"max_scale", opt.max_scale},
-                     {"max_rotation_deg", opt.max_rotation_deg},
-                     {"pivot_shift_mm", opt.pivot_shift_mm},
-                     {"intensity_sigma", opt.intensity_sigma},
-                     {"asymmetry_sigma", opt.asymmetry_sigma}};
-  for (const ExpressionRecipe& r : synth.recipes()) {
-    nlohmann::json terms = nlohmann::json::object();
-    for (const auto& [name, w] : r.terms) terms[name] = w;
-    meta["recipes"].push_back({{"name", r.name}, {"blendshapes", terms}});
-  }
-  for (int i = 0; i < opt.subjects; ++i) {
-    const SubjectParams& p = params[i];
-    meta["subjects"].push_back(
-        {{"id", ds.subjects[i]},
-         {"identity", p.identity},
-         {"intensity", p.intensity},
-         {"asymmetry", p.asymmetry},
-         {"pivot_shift_mm",
-          {p.pivot_shift.x(), p.pivot_shift.y(), p.pivot_shift.z()}}});
-  }
+  const nlohmann::json meta = Metadata(synth, ds, params);
   RETURN_IF_ERROR(
       WriteFileAtomically(out_dir + "/metadata.json", meta.dump(1)));
   return ds;

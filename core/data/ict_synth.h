@@ -24,12 +24,14 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
 #include "core/data/dataset.h"
+#include "core/data/scan_noise.h"
 #include "core/mesh/mesh.h"
 
 namespace facetune {
@@ -55,6 +57,47 @@ struct ExpressionRecipe {
 // The 20 FaceScape expressions, in kFaceScapeExpressions order.
 std::vector<ExpressionRecipe> FaceScapeRecipes();
 
+// The identity-dependent coupling of expression and morphology
+// (docs/dataset.md): the main benchmark's law (above), or the second law of
+// the variant set, a different mechanism (core/data/ict_law_b.h):
+//   warp      d' = M_cv d: the offsets turn and stretch with the smooth
+//             shape of the face, not its local mesh: J_cv, the Jacobian at
+//             N_v of the cubic polynomial map that best takes N onto X_c
+//             (least squares over all vertices), polar-decomposed J = R U,
+//             M = R^g_w U^gamma (angle and eigenvalues amplified, clamped);
+//   jaw       a hinge whose pivot and axis follow the subject's own jaw
+//             angles: the pivot moves with the mean identity offset of the
+//             jaw-angle landmarks (amplified), the axis turns with the line
+//             between them (angle amplified, capped);
+//   tissue    incompressible soft tissue: where the expression shrinks the
+//             skin's area by exp(lambda) the surface moves along the normal
+//             by t_cv (exp(-lambda) - 1), t_cv growing with how far X_c lies
+//             outside N there.
+enum class CouplingLaw { kIctCoupled, kIctCoupledB };
+// "ict-coupled", "ict-coupled-b".
+absl::StatusOr<CouplingLaw> ParseCouplingLaw(const std::string& name);
+std::string CouplingLawName(CouplingLaw law);
+
+// The second law's constants, fixed with its offset-copy figure before any
+// training on it (docs/dataset.md "Variants").
+struct LawBOptions {
+  int warp_degree = 3;            // of the polynomial shape warp
+  double stretch_exponent = 5.0;  // gamma
+  double min_stretch = 0.5;       // clamp of U^gamma's eigenvalues
+  double max_stretch = 2.0;
+  double warp_rotation_gain = 5.0;  // g_w
+  double max_warp_rotation_deg = 25.0;
+  double tissue_mm = 8.0;      // t on the template
+  double tissue_gain = 6.0;    // mm of t per mm of outward offset
+  double min_tissue_mm = 1.0;  // clamp of t
+  double max_tissue_mm = 15.0;
+  double max_bulge_mm = 4.0;     // clamp of the outward displacement
+  double max_thinning_mm = 0.5;  // clamp of the inward displacement
+  double hinge_gain = 6.0;       // pivot shift per mm of jaw-angle offset
+  double axis_tilt_gain = 6.0;   // amplification of the axis's tilt
+  double max_axis_tilt_deg = 20.0;
+};
+
 struct SynthOptions {
   int subjects = 330;
   uint64_t seed = 1;
@@ -71,6 +114,12 @@ struct SynthOptions {
   // Per-subject style: the part no transfer method can know (the floor).
   double intensity_sigma = 0.08;  // log-normal sd of expression intensity
   double asymmetry_sigma = 0.05;  // sd of left/right weight asymmetry
+  CouplingLaw law = CouplingLaw::kIctCoupled;
+  LawBOptions law_b;  // used by CouplingLaw::kIctCoupledB only
+  // Scan-like noise on every written mesh (core/data/scan_noise.h): sd of the
+  // independent part, the smooth field's sd being twice it. 0: clean, the
+  // main benchmark.
+  double noise_mm = 0.0;
   int threads = 2;
 };
 
@@ -81,6 +130,10 @@ struct SubjectParams {
   double asymmetry = 0.0;        // _L weights * (1 + a), _R * (1 - a)
   Eigen::Vector3d pivot_shift = Eigen::Vector3d::Zero();  // mm
 };
+
+namespace ict {
+class LawB;
+}  // namespace ict
 
 class IctSynth {
  public:
@@ -97,12 +150,19 @@ class IctSynth {
   Positions Identity(const SubjectParams& subject) const;
   // Expression `expression` (index into recipes()) on the face of `shape`
   // with the per-subject style (intensity, asymmetry) of `style`; pass the
-  // same subject twice for the ground truth. [V, 3] float32 mm.
+  // same subject twice for the ground truth. [V, 3] float32 mm. Clean: the
+  // scan noise (options.noise_mm) is added by GenerateIctCoupled.
   Positions Expression(const SubjectParams& shape, const SubjectParams& style,
                        int expression) const;
 
  private:
   IctSynth() = default;
+  // The linear part d with the style's weights, [V, 3] mm.
+  Eigen::MatrixXd LinearOffsets(const SubjectParams& style,
+                                int expression) const;
+  // The main law: size, orientation, jaw hinge.
+  Positions CoupledA(const Positions& x, const Eigen::MatrixXd& d, float jaw_w,
+                     const SubjectParams& shape) const;
   IctModel model_;
   SynthOptions options_;
   std::vector<ExpressionRecipe> recipes_;
@@ -119,13 +179,21 @@ class IctSynth {
   Eigen::Vector3d pivot_;                     // template jaw pivot, mm
   double theta_max_ = 0;                      // radians at jawOpen weight 1
   std::vector<Eigen::Vector3d> pivot_basis_;  // [10] mm per identity coeff
+  std::shared_ptr<const ict::LawB> law_b_;    // CouplingLaw::kIctCoupledB
 };
+
+// The scan noise of SynthOptions::noise_mm.
+ScanNoiseOptions IctScanNoise(const SynthOptions& options);
 
 // Generates options.subjects subjects in FaceScape layout under out_dir:
 // <out>/subject_NNN/models_reg/<k>_<name>.obj, and <out>/metadata.json with
 // the seed, options, recipes and every subject's parameters (enough to
-// regenerate the ground truth). Returns the dataset as generated (float32
-// positions as written, after OBJ rounding to 9 digits, i.e. exact).
+// regenerate the ground truth). With options.noise_mm > 0 every mesh, the
+// ground truth included, gets its own scan noise (seed ScanNoiseSeed(seed,
+// subject, expression)), and metadata.json records the law and the noise
+// when they are not the defaults (absent: ict-coupled, clean). Returns the
+// dataset as generated (float32 positions as written, after OBJ rounding to
+// 9 digits, i.e. exact).
 absl::StatusOr<Dataset> GenerateIctCoupled(const IctSynth& synth,
                                            const std::string& out_dir);
 

@@ -14,3 +14,8 @@ add_test(NAME trainer.crash_resume
   COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
     bash ${CMAKE_CURRENT_SOURCE_DIR}/trainer_crash_test.sh $<TARGET_FILE:facetune-train>)
 set_tests_properties(trainer.crash_resume PROPERTIES TIMEOUT 300)
+
+# synth's benchmark variants: --law, --noise-mm, --sigma, --seed.
+add_test(NAME trainer.synth_variants
+  COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/synth_variants_test.sh $<TARGET_FILE:facetune-train>)
