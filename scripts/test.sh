@@ -5,7 +5,7 @@
 #
 #   bash scripts/test.sh              # release build in build/release
 #   PRESET=asan bash scripts/test.sh  # AddressSanitizer + UBSan build
-#   FACETUNE_FUZZ_SECONDS=30 bash scripts/test.sh   # also a bounded fuzz run
+#   FACETUNE_FUZZ_SECONDS=30 bash scripts/test.sh   # longer fuzz runs (default 3 s)
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -25,6 +25,11 @@ cmake --preset "$preset" -DFACETUNE_DATA_DIR="$FACETUNE_DATA_DIR"
 cmake --build --preset "$preset"
 ctest --preset "$preset" -j2
 
-if [ -n "${FACETUNE_FUZZ_SECONDS:-}" ]; then
-  bash scripts/fuzz-smoke.sh "$FACETUNE_FUZZ_SECONDS"
+# A short libFuzzer run of every fuzz target (clang, ASan + UBSan, preset
+# "fuzz"; ~4 min to build cold): 3 s per RPC and for the Draco decoder by
+# default; FACETUNE_FUZZ_SECONDS=0 skips it, longer runs are
+# docs/fuzzing.md's.
+fuzz_seconds="${FACETUNE_FUZZ_SECONDS:-3}"
+if [ "$fuzz_seconds" != 0 ]; then
+  bash scripts/fuzz-smoke.sh "$fuzz_seconds"
 fi
