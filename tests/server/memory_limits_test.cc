@@ -1,11 +1,12 @@
 // Memory limits: the real facetune-server binary at its default limits
 // (memory budget 384 MiB, gRPC quota 128 MiB, 16 in flight) under a burst of
 // maximum-size requests (64 MiB meshes) and of batches at and beyond the
-// batch limit, from 8 connections at once. Every call ends INVALID_ARGUMENT,
-// RESOURCE_EXHAUSTED (the budget, or gRPC's quota refusing a stream),
-// UNAVAILABLE (gRPC's quota closing a connection with GOAWAY) or OK; the
-// server's peak RSS (VmHWM) grows by less than what a 1 GiB container leaves
-// beside a served model, and the server still answers afterwards.
+// batch limit (32, 33 and 128 faces), from 8 connections at once. Every call
+// ends INVALID_ARGUMENT, RESOURCE_EXHAUSTED (the budget, or gRPC's quota
+// refusing a stream), UNAVAILABLE (gRPC's quota closing a connection with
+// GOAWAY) or OK; the server's peak RSS (VmHWM) grows by less than what a 1 GiB
+// container leaves beside a served model, and the server still answers
+// afterwards.
 #include <grpcpp/grpcpp.h>
 
 #include <chrono>
@@ -84,11 +85,12 @@ TEST(ServerMemoryLimitsTest, BurstOfLargeCallsStaysBoundedAndAnswered) {
   const double rss_before = ProcStatusMiB(pid, "VmRSS");
   ASSERT_GT(rss_before, 0);
 
-  // Per connection: max-size requests, a batch beyond the limit and one at
-  // it.
+  // Per connection: max-size requests and a batch just beyond the limit, at
+  // it, or four times it (128 faces: ~700 MiB of working memory alone
+  // without the limit).
   const std::vector<v1::TransferRequest> requests = {
       MaxSizeRequest(), BatchRequest(kMaxBatchFaces + 1),
-      BatchRequest(kMaxBatchFaces)};
+      BatchRequest(kMaxBatchFaces), BatchRequest(4 * kMaxBatchFaces)};
   testing::CallCodes codes;
   std::vector<std::thread> threads;
   for (int c = 0; c < kConnections; ++c) {
@@ -98,7 +100,7 @@ TEST(ServerMemoryLimitsTest, BurstOfLargeCallsStaysBoundedAndAnswered) {
       for (int i = 0; i < kCallsPerConnection; ++i) {
         calls.emplace_back([&, i] {
           const v1::TransferRequest& req =
-              requests[(c + i) % 4 == 3 ? 1 + (c % 2) : 0];
+              requests[(c + i) % 4 == 3 ? 1 + (c % 3) : 0];
           grpc::ClientContext ctx;
           ctx.set_deadline(std::chrono::system_clock::now() + kCallDeadline);
           v1::TransferResponse r;
