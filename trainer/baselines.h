@@ -19,6 +19,15 @@ TransferFn DeformationTransferFn(const Dataset& dataset);
 inline constexpr char kClassMeanOffsetTransfer[] =
     "class-mean offset (target + the class's mean training offset)";
 
+// What each kind of method is given besides the target's neutral face
+// (MethodReport::inputs).
+inline constexpr char kInputsMeshAlone[] = "the source's expression mesh alone";
+inline constexpr char kInputsMeshAndNeutral[] =
+    "the source's expression mesh and the source's neutral mesh";
+inline constexpr char kInputsClassName[] = "the class name (no source face)";
+inline constexpr char kInputsClassAndTraining[] =
+    "the class name and the training subjects' offsets of that class";
+
 }  // namespace facetune::trainer
 
 #endif  // FACETUNE_TRAINER_BASELINES_H_

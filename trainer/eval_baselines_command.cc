@@ -28,6 +28,7 @@ struct Method {
   std::string name;
   std::string label;  // for the error maps
   TransferFn fn;
+  std::string inputs;  // MethodReport::inputs
 };
 
 // The transfer methods' reports, printed as they are scored.
@@ -35,10 +36,11 @@ absl::StatusOr<std::vector<MethodReport>> ScoreTransfers(
     const Dataset& ds, const std::vector<Triplet>& triplets,
     const std::vector<Method>& fns) {
   std::vector<MethodReport> methods;
-  for (const auto& [name, label, fn] : fns) {
+  for (const auto& [name, label, fn, inputs] : fns) {
     const auto t0 = std::chrono::steady_clock::now();
     MethodReport m;
     m.name = name;
+    m.inputs = inputs;
     ASSIGN_OR_RETURN(m.transfer, EvaluateTransfer(ds, triplets, fn));
     std::cout << absl::StrFormat("%s: E_transfer %.4f mm (%.1f s)\n", name,
                                  m.transfer.overall, Seconds(t0));
@@ -110,15 +112,17 @@ absl::Status RunEvalBaselines(const EvalBaselinesOptions& options) {
       "scoring the %s split: %d subjects, dataset fingerprint %s\n",
       SplitPartName(options.part), scored.size(), DatasetFingerprint(ds));
 
-  std::vector<Method> fns = {{"offset copy", "offset", OffsetCopy()}};
+  std::vector<Method> fns = {
+      {"offset copy", "offset", OffsetCopy(), kInputsMeshAndNeutral}};
   if (options.deformation_transfer) {
-    fns.push_back({"deformation transfer", "DT", DeformationTransferFn(ds)});
+    fns.push_back({"deformation transfer", "DT", DeformationTransferFn(ds),
+                   kInputsMeshAndNeutral});
   }
   // The inputs of transfer by class name: the target and the class.
   ASSIGN_OR_RETURN(TransferFn class_mean,
                    ClassMeanOffsetTransfer(ds, held_out.split.train_subjects));
-  fns.push_back(
-      {kClassMeanOffsetTransfer, "class-mean", std::move(class_mean)});
+  fns.push_back({kClassMeanOffsetTransfer, "class-mean", std::move(class_mean),
+                 kInputsClassAndTraining});
   ASSIGN_OR_RETURN(const std::vector<MethodReport> methods,
                    ScoreTransfers(ds, held_out.triplets, fns));
   // Neutralization baseline: subtract the training class-mean offset.

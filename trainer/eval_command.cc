@@ -90,6 +90,7 @@ absl::StatusOr<MethodReport> ScoreModel(const Evaluation& e) {
   };
   MethodReport net;
   net.name = absl::StrFormat("%s v%d", model.name(), model.version());
+  net.inputs = kInputsMeshAlone;
   ASSIGN_OR_RETURN(net.transfer, EvaluateTransfer(ds, e.held_out.triplets,
                                                   FaceModelTransfer(e.model),
                                                   &net.transfer_still));
@@ -107,6 +108,7 @@ absl::StatusOr<MethodReport> ScoreOffset(const Evaluation& e) {
   const Dataset& ds = e.dataset;
   MethodReport offset;
   offset.name = "offset copy / class-mean offset";
+  offset.inputs = kInputsMeshAndNeutral;
   ASSIGN_OR_RETURN(offset.transfer,
                    EvaluateTransfer(ds, e.held_out.triplets, OffsetCopy(),
                                     &offset.transfer_still));
@@ -126,10 +128,11 @@ absl::StatusOr<std::vector<MethodReport>> ScoreModes(
   const FaceModel& model = *e.model;
   const Dataset& ds = e.dataset;
   std::vector<MethodReport> methods;
-  auto score = [&](const std::string& mode,
+  auto score = [&](const std::string& mode, const char* inputs,
                    const TransferFn& fn) -> absl::Status {
     MethodReport r;
     r.name = absl::StrCat(net.name, ", ", mode);
+    r.inputs = inputs;
     ASSIGN_OR_RETURN(r.transfer, EvaluateTransfer(ds, e.held_out.triplets, fn,
                                                   &r.transfer_still));
     r.has_transfer_still = true;
@@ -142,7 +145,7 @@ absl::StatusOr<std::vector<MethodReport>> ScoreModes(
   // The same model given the style subject's neutral too, as offset copy is
   // (Transfer with StyleFromChange, support off).
   RETURN_IF_ERROR(
-      score("relative to the source's neutral",
+      score("relative to the source's neutral", kInputsMeshAndNeutral,
             [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
               return One(model.Transfer(
                   {{*in.content_neutral},
@@ -154,6 +157,7 @@ absl::StatusOr<std::vector<MethodReport>> ScoreModes(
     RETURN_IF_ERROR(score(
         absl::StrFormat("relative with the source's support (%g mm)",
                         support_mm),
+        kInputsMeshAndNeutral,
         [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
           return One(
               model.Transfer({{*in.content_neutral},
@@ -165,6 +169,7 @@ absl::StatusOr<std::vector<MethodReport>> ScoreModes(
     RETURN_IF_ERROR(score(
         absl::StrFormat("from a mesh, support of its neutralization (%g mm)",
                         support_mm),
+        kInputsMeshAlone,
         [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
           ASSIGN_OR_RETURN(const Positions rest,
                            One(model.Neutralize({{*in.style_face}})));
@@ -187,7 +192,7 @@ absl::StatusOr<std::vector<MethodReport>> ScoreModes(
   }
   if (classes_known) {
     RETURN_IF_ERROR(score(
-        "by class name",
+        "by class name", kInputsClassName,
         [&](const TransferInputs& in) -> absl::StatusOr<Positions> {
           return One(
               model.Transfer({{*in.content_neutral},
@@ -195,6 +200,19 @@ absl::StatusOr<std::vector<MethodReport>> ScoreModes(
         }));
   }
   return methods;
+}
+
+// The training preset the bundle's training config names; "unknown" for a
+// config without one.
+std::string PresetName(const BundleContents& bundle) {
+  const auto config =
+      nlohmann::json::parse(bundle.training_config_json, nullptr,
+                            /*allow_exceptions=*/false);
+  if (config.is_object() && config.contains("preset") &&
+      config["preset"].is_string()) {
+    return config["preset"].get<std::string>();
+  }
+  return "unknown";
 }
 
 // The expressions the bundle's training held out (its training config's
@@ -232,7 +250,9 @@ absl::Status WriteReports(const EvalCommandOptions& options,
   for (size_t i = 0; i < e.scored.warnings.size(); ++i) {
     ctx.extra[absl::StrCat("warning ", i + 1)] = e.scored.warnings[i];
   }
-  ctx.extra["model"] = options.model_path;
+  ctx.extra["model"] =
+      absl::StrCat(options.model_path, " (", e.bundle.name, " v",
+                   e.bundle.version, ", preset ", PresetName(e.bundle), ")");
   if (!unseen_line.empty()) ctx.extra["unseen styles"] = unseen_line;
   RETURN_IF_ERROR(
       WriteFileAtomically(options.report_dir + "/report.md",
@@ -273,6 +293,7 @@ absl::Status RunEval(const EvalCommandOptions& options) {
     // The baseline with the inputs of transfer by class name.
     MethodReport class_mean;
     class_mean.name = kClassMeanOffsetTransfer;
+    class_mean.inputs = kInputsClassAndTraining;
     ASSIGN_OR_RETURN(
         const TransferFn fn,
         ClassMeanOffsetTransfer(ds, e.held_out.split.train_subjects));
@@ -287,6 +308,7 @@ absl::Status RunEval(const EvalCommandOptions& options) {
   if (options.deformation_transfer) {
     MethodReport dt;
     dt.name = "deformation transfer";
+    dt.inputs = kInputsMeshAndNeutral;
     ASSIGN_OR_RETURN(dt.transfer, EvaluateTransfer(ds, e.held_out.triplets,
                                                    DeformationTransferFn(ds)));
     std::cout << absl::StrFormat("deformation transfer: E_transfer %.4f mm\n",

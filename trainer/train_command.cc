@@ -17,6 +17,7 @@
 #include "core/model/face_model.h"
 #include "core/util/file.h"
 #include "core/util/status_macros.h"
+#include "trainer/baselines.h"
 #include "trainer/eval_split.h"
 #include "trainer/model_bundle.h"
 #include "trainer/run_files.h"
@@ -239,7 +240,9 @@ absl::StatusOr<FinalEvaluation> Evaluate(const TrainingRun& run,
   ASSIGN_OR_RETURN(const std::shared_ptr<const FaceModel> model,
                    FaceModel::Create(bundle));
   e.net.name = "FaceTuneGAN";
+  e.net.inputs = kInputsMeshAlone;
   e.offset.name = "offset copy";
+  e.offset.inputs = kInputsMeshAndNeutral;
   ASSIGN_OR_RETURN(e.net.transfer,
                    EvaluateTransfer(ds, triplets, FaceModelTransfer(model)));
   ASSIGN_OR_RETURN(e.offset.transfer,

@@ -125,6 +125,17 @@ std::string ReportMarkdown(const std::vector<std::string>& expressions,
   if (!context.command.empty()) {
     absl::StrAppend(&md, "- command: `", context.command, "`\n");
   }
+  bool any_inputs = false;
+  for (const MethodReport& m : methods) any_inputs |= !m.inputs.empty();
+  if (any_inputs) {
+    absl::StrAppend(&md,
+                    "\n## Methods and their inputs (besides the target's "
+                    "neutral face)\n\n| method | inputs |\n| --- | --- |\n");
+    for (const MethodReport& m : methods) {
+      if (!m.inputs.empty())
+        absl::StrAppend(&md, "| ", m.name, " | ", m.inputs, " |\n");
+    }
+  }
   absl::StrAppend(&md, "\n## E_transfer (mm, lower is better)\n\n");
   std::vector<const ErrorSummary*> cols;
   std::vector<std::string> names;
@@ -188,6 +199,7 @@ std::string ReportJson(const std::vector<std::string>& expressions,
   for (const MethodReport& m : methods) {
     nlohmann::json mj;
     mj["name"] = m.name;
+    if (!m.inputs.empty()) mj["inputs"] = m.inputs;
     mj["e_transfer"] = SummaryJson(m.transfer, expressions);
     if (m.has_transfer_still) {
       mj["e_transfer_still_part"] = SummaryJson(m.transfer_still, expressions);

@@ -14,6 +14,10 @@ namespace facetune {
 
 struct MethodReport {
   std::string name;
+  // What the method is given besides the target's neutral face, e.g. "the
+  // source's expression mesh alone", "the class name"; reports list it
+  // beside the name. Empty: not said.
+  std::string inputs;
   ErrorSummary transfer;  // E_transfer (Eq. 14)
   // Its part on the vertices the truth leaves still (EvaluateTransfer).
   bool has_transfer_still = false;
@@ -44,9 +48,9 @@ struct ReportContext {
   std::map<std::string, std::string> extra;  // more key/value facts
 };
 
-// Markdown: a facts list, then the E_transfer table (expressions x methods,
-// best per row in bold, the first method's ratio to each other method), then
-// E_neu / E_id_decomp / E_rec where present.
+// Markdown: a facts list, the methods' inputs (where said), then the E_transfer
+// table (expressions x methods, best per row in bold, the first method's ratio
+// to each other method), then E_neu / E_id_decomp / E_rec where present.
 std::string ReportMarkdown(const std::vector<std::string>& expressions,
                            const std::vector<MethodReport>& methods,
                            const ReportContext& context);

@@ -73,6 +73,14 @@ fp=$(echo "$out" | sed -n 's/^scored the test split: 3 subjects, .* dataset fing
 grep -q "^- scored split: test, 3 subjects" "$tmp/eval/report.md" || fail "report.md split"
 grep -q "^- dataset fingerprint: \`$fp\`" "$tmp/eval/report.md" || fail "report.md fingerprint"
 grep -q "\"split\": \"test\"" "$tmp/eval/report.json" || fail "report.json split"
+# Every method says what it is given, and the report names bundle and preset.
+for row in "| offset copy / class-mean offset | the source's expression mesh and the source's neutral mesh |" \
+           "by class name | the class name (no source face) |" \
+           "training offset) | the class name and the training subjects' offsets of that class |"; do
+  grep -qF "$row" "$tmp/eval/report.md" || fail "report.md lacks the inputs row: $row"
+done
+grep -q "^- model: .*preset smoke)" "$tmp/eval/report.md" || fail "report.md: no bundle and preset"
+grep -q '"inputs": "the source' "$tmp/eval/report.json" || fail "report.json: no inputs"
 grep -q "\"dataset_fingerprint\": \"$fp\"" "$tmp/eval/report.json" || fail "report.json fingerprint"
 grep -q "\"test_subjects\": 3" "$tmp/eval/report.json" || fail "report.json subjects"
 grep -aq "$fp" "$tmp/model/model.ftb" || fail "the bundle does not store the fingerprint"
