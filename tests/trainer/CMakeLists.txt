@@ -19,3 +19,10 @@ set_tests_properties(trainer.crash_resume PROPERTIES TIMEOUT 300)
 add_test(NAME trainer.synth_variants
   COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
     bash ${CMAKE_CURRENT_SOURCE_DIR}/synth_variants_test.sh $<TARGET_FILE:facetune-train>)
+
+# A 500-step quick-objective bundle beats offset copy on the test split
+# (~4 min).
+add_test(NAME trainer.quality_beats_offset_copy
+  COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/quality_check_test.sh $<TARGET_FILE:facetune-train>)
+set_tests_properties(trainer.quality_beats_offset_copy PROPERTIES TIMEOUT 900)
