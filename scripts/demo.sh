@@ -399,7 +399,8 @@ if cfg:
               f"{cfg.get('steps', '?')} steps, {cfg.get('train_seconds', 0):.0f} s")
 if ev:
     by = {m["name"]: m["e_transfer"]["overall_mm"] for m in ev["methods"]}
-    line = "- E_transfer on the held-out split of its training data (the bundle's own report"
+    part = ev.get("split", "held-out")
+    line = f"- E_transfer on the {part} split of its training data (the bundle's own report"
     line += f", {ev.get('test_subjects', '?')} subjects, {ev.get('triplets', '?')} triplets): "
     line += ", ".join(f"{k} **{v:.3f} mm**" for k, v in by.items())
     md.append(line)
