@@ -90,6 +90,9 @@ void AddWorkloadFlags(CLI::App& app, LoadGenOptions& o) {
                  "target class (default: the first that is not neutral)");
   app.add_option("--style-mesh", o.style_mesh,
                  "target style from this face instead of a class");
+  app.add_option("--style-neutral", o.style_neutral,
+                 "with --style-mesh: that person's neutral face; the request "
+                 "sends the change from it (Style.change, support 0.2 mm)");
   app.add_option("--input-bits", o.input_bits,
                  "request position quantization (bits)")
       ->check(CLI::Range(0, 30))

@@ -15,6 +15,9 @@ namespace facetune::bench {
 namespace {
 
 StyleSource StyleOf(const Workload& w) {
+  if (w.style_neutral.has_value()) {
+    return StyleFromChange{*w.style_face, *w.style_neutral};
+  }
   if (w.style_face.has_value()) return StyleFromMesh{*w.style_face};
   return StyleFromClass{w.request.style().expression()};
 }

@@ -38,6 +38,9 @@ struct LoadGenOptions {
   // or with --style-mesh a face whose style is used.
   std::string expression;
   std::string style_mesh;
+  // With style_mesh: that face's neutral, so that the request sends the
+  // change from it (Style.change, the source's support at its default).
+  std::string style_neutral;
   // Request quantization, bits: the facetune CLI's default.
   int input_bits = client::ClientOptions().input_position_bits;
   // OutputOptions.position_bits of the request; unset: the server's

@@ -95,7 +95,24 @@ absl::StatusOr<Workload> MakeWorkload(const LoadGenOptions& o,
   // What the server computes on: the positions after quantization.
   ASSIGN_OR_RETURN(Mesh decoded, DecodeDraco(r.contents(0).draco()));
   w.content = std::move(decoded.positions);
-  if (!o.style_mesh.empty()) {
+  if (!o.style_neutral.empty() && o.style_mesh.empty()) {
+    return absl::InvalidArgumentError("--style-neutral needs --style-mesh");
+  }
+  if (!o.style_mesh.empty() && !o.style_neutral.empty()) {
+    ASSIGN_OR_RETURN(const Positions face, ReadFace(o.style_mesh, v));
+    ASSIGN_OR_RETURN(const Positions neutral, ReadFace(o.style_neutral, v));
+    v1::StyleChange& change = *r.mutable_style()->mutable_change();
+    ASSIGN_OR_RETURN(*change.mutable_face()->mutable_draco(),
+                     EncodeFace(face, o.input_bits, o.compact));
+    ASSIGN_OR_RETURN(*change.mutable_neutral()->mutable_draco(),
+                     EncodeFace(neutral, o.input_bits, o.compact));
+    ASSIGN_OR_RETURN(Mesh df, DecodeDraco(change.face().draco()));
+    ASSIGN_OR_RETURN(Mesh dn, DecodeDraco(change.neutral().draco()));
+    w.style_face = std::move(df.positions);
+    w.style_neutral = std::move(dn.positions);
+    w.style_label =
+        absl::StrCat("change ", o.style_mesh, " from ", o.style_neutral);
+  } else if (!o.style_mesh.empty()) {
     ASSIGN_OR_RETURN(const Positions face, ReadFace(o.style_mesh, v));
     ASSIGN_OR_RETURN(*r.mutable_style()->mutable_mesh()->mutable_draco(),
                      EncodeFace(face, o.input_bits, o.compact));

@@ -29,7 +29,10 @@ struct Workload {
   v1::TransferRequest request;
   Positions content;                    // as the server decodes it
   std::optional<Positions> style_face;  // ditto, with --style-mesh
-  std::string style_label;              // "class smile" / "mesh FILE"
+  // Ditto, with --style-neutral (the request sends Style.change).
+  std::optional<Positions> style_neutral;
+  // "class smile" / "mesh FILE" / "change FILE from NEUTRAL"
+  std::string style_label;
 };
 
 // The model to load: waits until the server lists one (or `name`, and
@@ -40,7 +43,8 @@ absl::StatusOr<v1::ModelInfo> WaitForModel(v1::FaceTune::Stub& stub,
                                            testing::ServerProcess* server,
                                            double timeout_s);
 
-// The request for `info` from o.content, o.expression or o.style_mesh,
+// The request for `info` from o.content, o.expression or o.style_mesh (and
+// o.style_neutral),
 // o.input_bits, o.output_bits and o.compact.
 absl::StatusOr<Workload> MakeWorkload(const LoadGenOptions& o,
                                       v1::ModelInfo info);

@@ -42,4 +42,23 @@ assert r["server"]["exit_code"] == 0, r["server"]
 assert r["workload"]["vertices"] == 6706
 print("json ok:", ok["count"], "OK calls, p50", round(ok["p50_ms"], 2), "ms")
 PY
+
+# As a change (Style.change: a face and that person's neutral), both ways.
+style="$FACETUNE_DATA_DIR/expression/jawOpen.obj"
+out=$("$loadgen" --server-binary "$server_bin" --model-repository "$tmp/models" \
+  --threads 1 --concurrency 1 --duration 1 --warmup 0.2 --model-seconds 0.3 \
+  --style-mesh "$style" --style-neutral "$FACETUNE_DATA_DIR/neutral.obj" \
+  --min-ok 1 --json "$tmp/change.json") || fail "loadgen (change) exit code: $out"
+python3 - "$tmp/change.json" <<'PY' || fail "JSON report (change)"
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["workload"]["style"].startswith("change "), r["workload"]["style"]
+assert r["levels"][0]["codes"]["OK"]["count"] > 0, r["levels"][0]["codes"]
+assert r["in_process"]["model"]["count"] > 0
+print("change ok:", r["workload"]["style"])
+PY
+"$loadgen" --server-binary "$server_bin" --model-repository "$tmp/models" \
+  --style-neutral "$FACETUNE_DATA_DIR/neutral.obj" --duration 1 > "$tmp/bad.txt" 2>&1 \
+  && fail "--style-neutral without --style-mesh was accepted"
+grep -q "needs --style-mesh" "$tmp/bad.txt" || fail "no reason given: $(cat "$tmp/bad.txt")"
 echo "loadgen smoke: all checks passed"

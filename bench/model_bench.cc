@@ -11,6 +11,10 @@
 //                        the benchmark reports an error without it); R = 1
 //                        as trained (residual translation when the bundle
 //                        has it), R = 0 the same weights decoding plainly
+//   BM_BundleTransferMode/mode:M  FaceModel::Transfer of one template face
+//                        on $FACETUNE_BENCH_BUNDLE as trained, the style
+//                        by class name (M = 0), from a face's mesh (1) or as
+//                        the change from that face's neutral (2)
 //   BM_BundleTransferOnWorker/I  BM_BundleTransfer/1/1 (on the test bundle
 //                        without $FACETUNE_BENCH_BUNDLE) run on one persistent
 //                        std::thread, as the server's worker pool runs it
@@ -154,6 +158,41 @@ void BM_BundleTransfer(benchmark::State& state) {
 }
 BENCHMARK(BM_BundleTransfer)
     ->ArgsProduct({{1, 8}, {1, 0}})
+    ->Unit(benchmark::kMillisecond);
+
+// The three ways a caller names the target expression (docs/benchmarks.md
+// "Per request type"): 0 by class name, 1 from a face's mesh, 2 as a change
+// (a face and that person's neutral, support at its default).
+TransferRequest ModeRequest(const FaceModel& m, int64_t mode) {
+  const Positions& base = m.template_mesh().positions;
+  // A face making an expression: the template with every vertex moved by a
+  // deterministic amount of up to 2 mm (the cost does not depend on values).
+  Positions face = base;
+  for (int64_t i = 0; i < face.rows(); ++i) {
+    face.row(i).array() += 2.0f * static_cast<float>((i * 7919) % 101) / 101;
+  }
+  StyleSource style = StyleFromClass{m.expressions().back()};
+  if (mode == 1) style = StyleFromMesh{face};
+  if (mode == 2) style = StyleFromChange{face, base};
+  return TransferRequest{{base}, std::move(style)};
+}
+
+void BM_BundleTransferMode(benchmark::State& state) {
+  const FaceModel* m = BenchBundle().trained.get();
+  if (m == nullptr) {
+    state.SkipWithError(BenchBundle().error.c_str());
+    return;
+  }
+  const TransferRequest request = ModeRequest(*m, state.range(0));
+  for (auto _ : state) {
+    auto out = m->Transfer(request);
+    if (!out.ok()) state.SkipWithError("Transfer failed");
+    benchmark::DoNotOptimize(out->faces.data());
+  }
+}
+BENCHMARK(BM_BundleTransferMode)
+    ->ArgName("mode")
+    ->DenseRange(0, 2)
     ->Unit(benchmark::kMillisecond);
 
 // Runs one function at a time on a persistent std::thread and returns the
