@@ -16,6 +16,7 @@ packages=(
   libdraco-dev
   libopenmesh-dev
   libeigen3-dev
+  libtinygltf-dev                     # glTF rigs (core/mesh/gltf_rig.h)
   libgoogle-glog-dev
   libtorch-dev
   # libtorch's BLAS must resolve to OpenBLAS, not reference BLAS (30x slower).

@@ -1,4 +1,5 @@
-add_library(facetune_data dataset.cc ict_geometry.cc ict_law_b.cc ict_synth.cc
+add_library(facetune_data arkit_names.cc dataset.cc ict_geometry.cc ict_law_b.cc
+  ict_synth.cc
   scan_noise.cc)
 target_include_directories(facetune_data PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_data

@@ -1,5 +1,6 @@
 #include "core/mesh/mesh.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -26,6 +27,33 @@ double MaxVertexDistance(const Positions& a, const Positions& b) {
                       static_cast<double>((a.row(i) - b.row(i)).squaredNorm()));
   }
   return std::sqrt(max_sq);
+}
+
+Positions VertexNormals(const Mesh& mesh) {
+  Positions normals = Positions::Zero(mesh.num_vertices(), 3);
+  for (int64_t f = 0; f < mesh.num_faces(); ++f) {
+    bool valid = true;
+    for (int k = 0; k < 3; ++k) {
+      const int32_t v = mesh.triangles(f, k);
+      valid &= v >= 0 && v < mesh.num_vertices();
+    }
+    if (!valid) continue;
+    const Eigen::RowVector3f a = mesh.positions.row(mesh.triangles(f, 0));
+    const Eigen::RowVector3f b = mesh.positions.row(mesh.triangles(f, 1));
+    const Eigen::RowVector3f c = mesh.positions.row(mesh.triangles(f, 2));
+    const Eigen::RowVector3f n = (b - a).cross(c - a);  // |n| = 2 * area
+    if (!n.allFinite()) continue;
+    for (int k = 0; k < 3; ++k) normals.row(mesh.triangles(f, k)) += n;
+  }
+  for (int64_t v = 0; v < normals.rows(); ++v) {
+    const float len = normals.row(v).norm();
+    if (len > 0) {
+      normals.row(v) /= len;
+    } else {
+      normals.row(v).setZero();
+    }
+  }
+  return normals;
 }
 
 double BoundingBoxDiagonal(const Positions& positions) {

@@ -11,6 +11,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <string>
 
 namespace facetune {
 
@@ -28,6 +29,12 @@ struct Mesh {
   int64_t num_faces() const { return triangles.rows(); }
 };
 
+// One blendshape of a rig: its name and the whole face making it.
+struct RigShape {
+  std::string name;     // unique within a rig, non-empty
+  Positions positions;  // [V, 3] float32, the rig's topology
+};
+
 // Exact equality of positions (bitwise float compare) and triangles.
 bool MeshesEqual(const Mesh& a, const Mesh& b);
 
@@ -37,6 +44,11 @@ double MaxVertexDistance(const Positions& a, const Positions& b);
 
 // Axis-aligned bounding box diagonal length; 0 for an empty mesh.
 double BoundingBoxDiagonal(const Positions& positions);
+
+// Area-weighted per-vertex normals (sum of the unnormalised face normals of
+// the triangles around each vertex, normalised); zero for vertices in no
+// non-degenerate triangle. Out-of-range triangles are skipped. [V, 3].
+Positions VertexNormals(const Mesh& mesh);
 
 // One step of 1-to-4 midpoint subdivision: every edge gets a new vertex at its
 // midpoint (appended after the original vertices, in order of first

@@ -209,28 +209,6 @@ void DrawTriangle(const Scene& scene, int64_t f, std::vector<float>* depth,
 
 }  // namespace
 
-Positions VertexNormals(const Mesh& mesh) {
-  Positions normals = Positions::Zero(mesh.num_vertices(), 3);
-  for (int64_t f = 0; f < mesh.num_faces(); ++f) {
-    if (!ValidTriangle(mesh, f)) continue;
-    const Eigen::RowVector3f a = mesh.positions.row(mesh.triangles(f, 0));
-    const Eigen::RowVector3f b = mesh.positions.row(mesh.triangles(f, 1));
-    const Eigen::RowVector3f c = mesh.positions.row(mesh.triangles(f, 2));
-    const Eigen::RowVector3f n = (b - a).cross(c - a);  // |n| = 2 * area
-    if (!n.allFinite()) continue;
-    for (int k = 0; k < 3; ++k) normals.row(mesh.triangles(f, k)) += n;
-  }
-  for (int64_t v = 0; v < normals.rows(); ++v) {
-    const float len = normals.row(v).norm();
-    if (len > 0) {
-      normals.row(v) /= len;
-    } else {
-      normals.row(v).setZero();
-    }
-  }
-  return normals;
-}
-
 Image RenderMesh(const Mesh& mesh,
                  const std::vector<Eigen::Vector3f>* vertex_colors,
                  const RenderOptions& options) {

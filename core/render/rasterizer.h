@@ -70,11 +70,6 @@ absl::StatusOr<Image> RenderMeshChecked(
     const Mesh& mesh, const std::vector<Eigen::Vector3f>* vertex_colors,
     const RenderOptions& options = {});
 
-// Area-weighted per-vertex normals (sum of the unnormalised face normals of
-// the triangles around each vertex, normalised); zero for vertices in no
-// non-degenerate triangle. Out-of-range triangles are skipped. [V, 3].
-Positions VertexNormals(const Mesh& mesh);
-
 }  // namespace facetune
 
 #endif  // FACETUNE_CORE_RENDER_RASTERIZER_H_

@@ -52,5 +52,27 @@ TEST(MeshTest, MaxVertexDistanceAndEquality) {
   EXPECT_NEAR(BoundingBoxDiagonal(a.positions), std::sqrt(2.0), 1e-6);
 }
 
+TEST(MeshTest, VertexNormalsPointOutOfTheFace) {
+  const Mesh& mesh = testing::IctNeutral();
+  const Positions normals = VertexNormals(mesh);
+  ASSERT_EQ(normals.rows(), mesh.num_vertices());
+  // The vertex nearest the camera (nose tip) faces +z.
+  Eigen::Index tip = 0;
+  mesh.positions.col(2).maxCoeff(&tip);
+  EXPECT_GT(normals(tip, 2), 0.7f);
+  EXPECT_NEAR(normals.row(tip).norm(), 1.0f, 1e-5f);
+}
+
+TEST(MeshTest, VertexNormalsSkipBadTrianglesAndZeroLoneVertices) {
+  Mesh mesh;
+  mesh.positions.resize(4, 3);
+  mesh.positions << 0, 0, 0, 1, 0, 0, 0, 1, 0, 5, 5, 5;
+  mesh.triangles.resize(2, 3);
+  mesh.triangles << 0, 1, 2, 0, 1, 9;  // the second is out of range
+  const Positions n = VertexNormals(mesh);
+  for (int v = 0; v < 3; ++v) EXPECT_FLOAT_EQ(n(v, 2), 1.0f) << v;
+  EXPECT_EQ(n.row(3).norm(), 0.0f);
+}
+
 }  // namespace
 }  // namespace facetune

@@ -154,16 +154,5 @@ TEST(RasterizerTest, FramingSharesScaleAcrossMeshes) {
   EXPECT_NEAR(static_cast<double>(half) / full, 0.25, 0.03);
 }
 
-TEST(RasterizerTest, VertexNormalsPointOutOfTheFace) {
-  const Mesh& mesh = testing::IctNeutral();
-  const Positions normals = VertexNormals(mesh);
-  ASSERT_EQ(normals.rows(), mesh.num_vertices());
-  // The vertex nearest the camera (nose tip) faces +z.
-  Eigen::Index tip = 0;
-  mesh.positions.col(2).maxCoeff(&tip);
-  EXPECT_GT(normals(tip, 2), 0.7f);
-  EXPECT_NEAR(normals.row(tip).norm(), 1.0f, 1e-5f);
-}
-
 }  // namespace
 }  // namespace facetune

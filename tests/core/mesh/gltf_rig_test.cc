@@ -1,0 +1,152 @@
+#include "core/mesh/gltf_rig.h"
+
+#include <string>
+#include <vector>
+
+#include "core/data/arkit_names.h"
+#include "core/mesh/mesh_io.h"
+#include "gtest/gtest.h"
+#include "tests/testing/test_data.h"
+
+namespace facetune {
+namespace {
+
+// ICT's own shapes: a rig as offset copy makes one, with real supports.
+std::vector<RigShape> IctShapes(const std::vector<std::string>& names) {
+  std::vector<RigShape> shapes;
+  for (const std::string& n : names) {
+    auto m = ReadMesh(testing::IctDataDir() + "/expression/" + n + ".obj");
+    EXPECT_TRUE(m.ok()) << m.status();
+    shapes.push_back({n, m->positions});
+  }
+  return shapes;
+}
+
+const std::vector<std::string> kNames = {"eyeBlink_L", "jawOpen",
+                                         "mouthSmile_R"};
+
+void ExpectSameRig(const DecodedRig& rig, const Mesh& base,
+                   const std::vector<RigShape>& shapes, double tol_mm) {
+  ASSERT_EQ(rig.shapes.size(), shapes.size());
+  EXPECT_LE(MaxVertexDistance(rig.base.positions, base.positions), tol_mm);
+  EXPECT_EQ(rig.base.triangles, base.triangles);
+  for (size_t i = 0; i < shapes.size(); ++i) {
+    EXPECT_EQ(rig.shapes[i].name, shapes[i].name);
+    EXPECT_LE(MaxVertexDistance(rig.shapes[i].positions, shapes[i].positions),
+              tol_mm)
+        << shapes[i].name;
+  }
+}
+
+TEST(GltfRigTest, RoundTripsInFloat) {
+  const Mesh& base = testing::IctNeutral();
+  const std::vector<RigShape> shapes = IctShapes(kNames);
+  auto glb = EncodeRigGlb(base, shapes);
+  ASSERT_TRUE(glb.ok()) << glb.status();
+  EXPECT_EQ(glb->substr(0, 4), "glTF");
+  auto rig = DecodeRigGlb(*glb);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  // Deltas under 1 um are written as 0; float metres add ~1e-5 mm.
+  ExpectSameRig(*rig, base, shapes, 0.0011);
+  EXPECT_TRUE(rig->extensions_required.empty());
+  ASSERT_EQ(rig->base_normals.rows(), base.num_vertices());
+  EXPECT_NEAR(rig->base_normals.row(100).norm(), 1.0, 1e-5);
+}
+
+TEST(GltfRigTest, QuantizedStaysWithinAHundredthOfAMillimetre) {
+  const Mesh& base = testing::IctNeutral();
+  const std::vector<RigShape> shapes = IctShapes(kNames);
+  GlbRigOptions o;
+  o.quantize = true;
+  auto glb = EncodeRigGlb(base, shapes, o);
+  ASSERT_TRUE(glb.ok()) << glb.status();
+  auto rig = DecodeRigGlb(*glb);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  ExpectSameRig(*rig, base, shapes, 0.01);
+  EXPECT_EQ(rig->extensions_required,
+            std::vector<std::string>{"KHR_mesh_quantization"});
+  auto plain = EncodeRigGlb(base, shapes);
+  ASSERT_TRUE(plain.ok());
+  EXPECT_LT(glb->size(), plain->size());
+}
+
+TEST(GltfRigTest, SparseTargetsAreSmallerForLocalShapes) {
+  const Mesh& base = testing::IctNeutral();
+  // An eye blink moves ~15% of the face: sparse pays.
+  const std::vector<RigShape> shapes = IctShapes({"eyeBlink_L"});
+  GlbRigOptions dense;
+  dense.sparse = false;
+  auto a = EncodeRigGlb(base, shapes);
+  auto b = EncodeRigGlb(base, shapes, dense);
+  ASSERT_TRUE(a.ok() && b.ok());
+  EXPECT_LT(a->size(), b->size() * 0.8) << a->size() << " vs " << b->size();
+  auto rig = DecodeRigGlb(*a);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  ExpectSameRig(*rig, base, shapes, 0.0011);
+}
+
+TEST(GltfRigTest, KeepsOmittedNamesAndAShapeThatMovesNothing) {
+  const Mesh& base = testing::IctNeutral();
+  std::vector<RigShape> shapes = {{"still", base.positions}};
+  GlbRigOptions o;
+  o.omitted_names = {"tongueOut"};
+  auto glb = EncodeRigGlb(base, shapes, o);
+  ASSERT_TRUE(glb.ok()) << glb.status();
+  auto rig = DecodeRigGlb(*glb);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  EXPECT_EQ(rig->omitted_names, std::vector<std::string>{"tongueOut"});
+  ExpectSameRig(*rig, base, shapes, 1e-4);
+}
+
+// ICT's 53 shapes as ARKit's 51 over 6,706 vertices, the size an avatar
+// platform downloads: within 4 MB quantized and sparse, normals included.
+TEST(GltfRigTest, ArkitRigOfIctsShapesFitsInFourMegabytes) {
+  const Mesh& base = testing::IctNeutral();
+  auto arkit = IctRigToArkit(base.positions, IctShapes(IctExpressionNames()));
+  ASSERT_TRUE(arkit.ok()) << arkit.status();
+  GlbRigOptions o;
+  o.quantize = true;
+  auto glb = EncodeRigGlb(base, *arkit, o);
+  ASSERT_TRUE(glb.ok()) << glb.status();
+  EXPECT_LE(glb->size(), 4u << 20);
+  auto rig = DecodeRigGlb(*glb);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  ExpectSameRig(*rig, base, *arkit, 0.01);
+}
+
+TEST(GltfRigTest, RejectsBadRigsWithReasons) {
+  const Mesh& base = testing::IctNeutral();
+  std::vector<RigShape> shapes = IctShapes({"jawOpen"});
+  Mesh no_faces;
+  no_faces.positions = base.positions;
+  EXPECT_EQ(EncodeRigGlb(no_faces, shapes).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  std::vector<RigShape> twice = {shapes[0], shapes[0]};
+  auto repeated = EncodeRigGlb(base, twice);
+  EXPECT_EQ(repeated.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(repeated.status().message().find("repeated"), std::string::npos);
+  std::vector<RigShape> short_shape = {{"x", base.positions.topRows(10)}};
+  auto count = EncodeRigGlb(base, short_shape);
+  EXPECT_NE(count.status().message().find("10 vertices"), std::string::npos)
+      << count.status();
+  std::vector<RigShape> nan = shapes;
+  nan[0].positions(3, 1) = std::nanf("");
+  EXPECT_EQ(EncodeRigGlb(base, nan).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(GltfRigTest, RejectsCorruptFiles) {
+  auto glb = EncodeRigGlb(testing::IctNeutral(), IctShapes({"jawOpen"}));
+  ASSERT_TRUE(glb.ok());
+  EXPECT_EQ(DecodeRigGlb("").status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(DecodeRigGlb(glb->substr(0, glb->size() / 2)).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  std::string flipped = *glb;
+  flipped[0] = 'x';  // the magic
+  EXPECT_EQ(DecodeRigGlb(flipped).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+}  // namespace
+}  // namespace facetune
