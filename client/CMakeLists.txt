@@ -10,13 +10,14 @@ add_library(facetune_client_lib
   glob.cc
   progress.cc
   batch.cc
-  channel.cc)
+  channel.cc
+  rig_glb.cc)
 target_include_directories(facetune_client_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_client_lib
   PUBLIC facetune_mesh facetune_render facetune_proto gRPC::grpc++ absl::status absl::statusor
     absl::synchronization
-  PRIVATE facetune_util nlohmann_json::nlohmann_json absl::strings
-    facetune_warnings)
+  PRIVATE facetune_util facetune_gltf facetune_data nlohmann_json::nlohmann_json
+    absl::strings facetune_warnings)
 
 # The command line: main() and one Add*Command per subcommand
 # (cli_commands.h); CLI11 stays out of facetune_client_lib.

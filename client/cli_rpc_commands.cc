@@ -217,11 +217,13 @@ void AddRigCommand(CLI::App& app, int* exit_code) {
   CLI::App* cmd = app.add_subcommand(
       "rig",
       "A blendshape rig for a face (GenerateRig): OUT_DIR/<expression>.EXT "
-      "per class, then OUT_DIR/rig.json");
+      "per class, then OUT_DIR/rig.json; or, for an output ending in .glb, "
+      "one binary glTF with a morph target per shape (docs/gltf-rigs.md)");
   AddConnectionFlags(cmd, &s->conn);
   AddModelFlags(cmd, &s->conn, /*with_bits=*/true);
   cmd->add_option("input", s->rig.input, "the avatar's face")->required();
-  cmd->add_option("output_dir", s->rig.output_dir, "directory to write")
+  cmd->add_option("output", s->rig.output_dir,
+                  "directory to write, or a .glb file")
       ->required();
   cmd->add_option("-e,--expressions", s->rig.expressions,
                   "classes to generate (default: every class)")
@@ -233,6 +235,14 @@ void AddRigCommand(CLI::App& app, int* exit_code) {
                   "output extension: obj ply off stl drc")
       ->check(CLI::IsMember({"obj", "ply", "off", "stl", "drc"}))
       ->capture_default_str();
+  cmd->add_option("--names", s->rig.names,
+                  ".glb: target names, model (the model's classes) or arkit "
+                  "(ICT-FaceKit's 53 shapes as ARKit's 51)")
+      ->check(CLI::IsMember({"model", "arkit"}))
+      ->capture_default_str();
+  cmd->add_flag("!--no-quantize", s->rig.quantize,
+                ".glb: float positions instead of KHR_mesh_quantization "
+                "(int16, within 0.005 mm)");
   cmd->callback([s, alpha_opt, exit_code] {
     *exit_code = RunWithClient("rig", &s->conn, [&](FaceTuneClient& client) {
       s->rig.model = s->conn.model;

@@ -3,6 +3,7 @@
 #include <google/protobuf/message.h>
 #include <google/protobuf/util/json_util.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -12,6 +13,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "client/rig_glb.h"
 #include "core/mesh/draco_codec.h"
 #include "core/mesh/mesh_io.h"
 #include "core/util/file.h"
@@ -461,19 +463,27 @@ absl::Status RunRig(FaceTuneClient& client, const RigCommand& command) {
       *request.mutable_face()->mutable_draco(),
       client.ReadWireMesh(command.input, request.model(), &triangles));
   for (const std::string& e : command.expressions) request.add_expressions(e);
+  const bool glb = IsGlbPath(command.output_dir);
+  // A .glb's base is the neutral shape.
+  if (glb && !command.expressions.empty() &&
+      std::find(command.expressions.begin(), command.expressions.end(),
+                "neutral") == command.expressions.end()) {
+    request.add_expressions("neutral");
+  }
   if (command.alpha.has_value()) request.set_alpha(*command.alpha);
   if (!command.neutral.face.empty() || !command.neutral.code.empty()) {
     RETURN_IF_ERROR(SetNeutral(client, request.model(), command.neutral,
                                request.mutable_neutral()));
   }
   SetOutput(command.output_options, request.mutable_output());
-  RETURN_IF_ERROR(MakeDirectory(command.output_dir));
+  if (!glb) RETURN_IF_ERROR(MakeDirectory(command.output_dir));
   ASSIGN_OR_RETURN(const v1::GenerateRigResponse response,
                    client.GenerateRig(request));
   if (!command.expressions.empty()) {
     RETURN_IF_ERROR(CheckCount("GenerateRig", response.shapes_size(),
-                               static_cast<int>(command.expressions.size())));
+                               request.expressions_size()));
   }
+  if (glb) return WriteRigGlb(client, response, triangles, command);
   json shapes = json::array();
   std::string base;
   for (const v1::RigShape& shape : response.shapes()) {

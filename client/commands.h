@@ -169,6 +169,9 @@ absl::Status RunInterpolate(FaceTuneClient& client,
 // means the rig is complete):
 //   {"model": {...}, "base": "neutral.obj",
 //    "shapes": [{"expression": "neutral", "file": "neutral.obj"}, ...]}
+// An output ending in .glb is one binary glTF file instead (written
+// atomically; client/rig_glb.h): the neutral shape as base, one morph target
+// per other shape.
 
 struct RigCommand {
   ModelSelection model;
@@ -179,6 +182,11 @@ struct RigCommand {
   NeutralSelection neutral;
   std::string format = "obj";
   OutputSelection output_options;
+  // .glb only: the targets' names, "model" (the model's classes) or "arkit"
+  // (a model of ICT's 53 shapes as ARKit's 51, core/data/arkit_names.h); and
+  // KHR_mesh_quantization (positions within 0.005 mm, ~30% smaller).
+  std::string names = "model";
+  bool quantize = true;
 };
 
 inline constexpr char kRigManifest[] = "rig.json";

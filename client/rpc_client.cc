@@ -243,10 +243,9 @@ absl::StatusOr<std::string> FaceTuneClient::ReadWireMesh(
   return bytes;
 }
 
-absl::Status FaceTuneClient::WriteWireMesh(const v1::Mesh& mesh,
-                                           const v1::ModelRef& model,
-                                           const std::string& path,
-                                           const Triangles& triangles) {
+absl::StatusOr<Mesh> FaceTuneClient::DecodeWireMesh(
+    const v1::Mesh& mesh, const v1::ModelRef& model, const std::string& what,
+    const Triangles& triangles) {
   ASSIGN_OR_RETURN(const std::shared_ptr<const ModelTemplate> t,
                    Template(model));
   DracoDecodeOptions decode;
@@ -254,11 +253,19 @@ absl::Status FaceTuneClient::WriteWireMesh(const v1::Mesh& mesh,
   auto decoded = DecodeDracoWithTopology(mesh.draco(), t->mesh, decode);
   if (!decoded.ok()) {
     return absl::Status(decoded.status().code(),
-                        absl::StrCat("response mesh for ", path, ": ",
+                        absl::StrCat("response mesh for ", what, ": ",
                                      decoded.status().message()));
   }
   if (triangles.rows() > 0) decoded->triangles = triangles;
-  return WriteMesh(path, *decoded);
+  return decoded;
+}
+
+absl::Status FaceTuneClient::WriteWireMesh(const v1::Mesh& mesh,
+                                           const v1::ModelRef& model,
+                                           const std::string& path,
+                                           const Triangles& triangles) {
+  ASSIGN_OR_RETURN(const Mesh m, DecodeWireMesh(mesh, model, path, triangles));
+  return WriteMesh(path, m);
 }
 
 }  // namespace facetune::client

@@ -143,6 +143,11 @@ class FaceTuneClient {
   absl::Status WriteWireMesh(const v1::Mesh& mesh, const v1::ModelRef& model,
                              const std::string& path,
                              const Triangles& triangles = Triangles());
+  // The mesh WriteWireMesh writes (`what` names it in errors).
+  absl::StatusOr<Mesh> DecodeWireMesh(const v1::Mesh& mesh,
+                                      const v1::ModelRef& model,
+                                      const std::string& what,
+                                      const Triangles& triangles = Triangles());
 
   // Attempts made so far (first tries and retries), for tests and reports.
   int64_t attempts() const { return attempts_.load(); }

@@ -70,4 +70,19 @@ for lib in libblas.so.3 liblapack.so.3 libopenblas.so.0; do
     fi
   fi
 done
+# The JavaScript tools of the glTF rig tests (tests/js/package.json, pinned
+# in its package-lock.json): the Khronos glTF-Validator and three.js.
+js_missing=()
+command -v node >/dev/null || js_missing+=(nodejs)
+command -v npm >/dev/null || js_missing+=(npm)
+if [[ ${#js_missing[@]} -gt 0 ]]; then
+  export DEBIAN_FRONTEND=noninteractive
+  $SUDO apt-get install -y -qq --no-install-recommends "${js_missing[@]}"
+fi
+js="$(cd "$(dirname "$0")/.." && pwd)/tests/js"
+if ! cmp -s "$js/package-lock.json" "$js/node_modules/.facetune-lock-stamp" 2>/dev/null; then
+  (cd "$js" && npm ci --no-audit --no-fund --ignore-scripts --loglevel=error)
+  cp "$js/package-lock.json" "$js/node_modules/.facetune-lock-stamp"
+  echo "install-deps: npm ci in tests/js"
+fi
 echo "install-deps: done"

@@ -64,3 +64,11 @@ add_test(NAME client.tls_tests_fail_without_openssl
   COMMAND bash ${PROJECT_SOURCE_DIR}/tests/testing/fails_without_openssl.sh
     "openssl is not on PATH" $<TARGET_FILE:client_connection_test>
     --gtest_filter=*Tls*:-*TlsFilesAreCheckedAndNamed)
+# `facetune rig FACE OUT.glb` and ICT's ARKit rig through the Khronos
+# glTF-Validator and three.js (tests/js, installed by scripts/install-deps.sh).
+add_test(NAME client.rig_glb_e2e
+  COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/rig_glb_e2e_test.sh
+      $<TARGET_FILE:facetune> $<TARGET_FILE:facetune-server>
+      $<TARGET_FILE:write_test_bundle> $<TARGET_FILE:write_ict_arkit_glb>)
+set_tests_properties(client.rig_glb_e2e PROPERTIES TIMEOUT 120)

@@ -1,0 +1,120 @@
+// Loads a .glb rig with three.js's GLTFLoader in Node, as a web avatar
+// platform does, and checks it against meshes of the same rig:
+//   --names a,b,...       morphTargetDictionary holds exactly these names
+//   --base FILE.obj       every weight 0 gives this mesh
+//   --shape NAME=FILE.obj weight 1 on NAME (0 elsewhere) gives this mesh
+//   --left NAME           NAME moves the subject's left side (+x) ...
+//   --right NAME          ... or right side (-x) (a left/right swap check;
+//                         both may repeat)
+//   --tolerance-mm T      largest vertex distance allowed (default 0.01)
+// Meshes are compared in millimetres (OBJ files in mm, glTF in metres), with
+// the node's transform applied (KHR_mesh_quantization's dequantization).
+//
+//   node tests/js/three_rig.mjs RIG.glb [checks...]
+import { readFileSync } from 'node:fs';
+import * as THREE from 'three';
+import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+
+function fail(msg) {
+  console.error(`FAIL: ${msg}`);
+  process.exit(1);
+}
+
+function readObj(path) {
+  const v = [];
+  for (const line of readFileSync(path, 'utf8').split('\n')) {
+    if (line.startsWith('v ')) v.push(line.split(/\s+/).slice(1, 4).map(Number));
+  }
+  return v;
+}
+
+const args = process.argv.slice(2);
+const file = args.shift();
+const checks = { shapes: [], sides: [], tolerance: 0.01 };
+while (args.length > 0) {
+  const flag = args.shift();
+  const value = args.shift();
+  if (value === undefined) fail(`${flag} needs a value`);
+  if (flag === '--names') checks.names = value.split(',');
+  else if (flag === '--base') checks.base = value;
+  else if (flag === '--shape') checks.shapes.push(value.split('='));
+  else if (flag === '--left') checks.sides.push(['left', value, 1]);
+  else if (flag === '--right') checks.sides.push(['right', value, -1]);
+  else if (flag === '--tolerance-mm') checks.tolerance = Number(value);
+  else fail(`unknown flag ${flag}`);
+}
+
+const bytes = readFileSync(file);
+const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
+const gltf = await new Promise((resolve, reject) =>
+  new GLTFLoader().parse(buffer, '', resolve, reject)).catch((e) => fail(`GLTFLoader: ${e}`));
+let mesh = null;
+gltf.scene.traverse((o) => { if (o.isMesh) mesh = o; });
+if (!mesh) fail('no mesh in the scene');
+gltf.scene.updateMatrixWorld(true);
+const dict = mesh.morphTargetDictionary ?? {};
+const names = Object.keys(dict);
+console.log(`${file}: ${mesh.geometry.attributes.position.count} vertices, ` +
+            `${names.length} morph targets`);
+
+// Vertex positions in mm with weight 1 on `name` (none: the base).
+function positions(name) {
+  mesh.morphTargetInfluences.fill(0);
+  if (name !== undefined) mesh.morphTargetInfluences[dict[name]] = 1;
+  const n = mesh.geometry.attributes.position.count;
+  const out = new Array(n);
+  const v = new THREE.Vector3();
+  for (let i = 0; i < n; i++) {
+    mesh.getVertexPosition(i, v);
+    v.applyMatrix4(mesh.matrixWorld);
+    out[i] = [v.x * 1000, v.y * 1000, v.z * 1000];
+  }
+  return out;
+}
+
+function maxDistance(a, b, what) {
+  if (a.length !== b.length) fail(`${what}: ${a.length} vertices vs ${b.length}`);
+  let m = 0;
+  for (let i = 0; i < a.length; i++) {
+    m = Math.max(m, Math.hypot(a[i][0] - b[i][0], a[i][1] - b[i][1], a[i][2] - b[i][2]));
+  }
+  return m;
+}
+
+if (checks.names) {
+  const want = [...checks.names].sort().join(',');
+  if ([...names].sort().join(',') !== want) {
+    fail(`morphTargetDictionary ${names.join(',')} is not ${checks.names.join(',')}`);
+  }
+  console.log(`  names: all ${names.length} present`);
+}
+const base = positions();
+if (checks.base) {
+  const d = maxDistance(base, readObj(checks.base), 'base');
+  console.log(`  base: max distance ${d.toFixed(5)} mm`);
+  if (d > checks.tolerance) fail(`base is ${d} mm from ${checks.base}`);
+}
+for (const [name, obj] of checks.shapes) {
+  if (!(name in dict)) fail(`no morph target ${name}`);
+  const d = maxDistance(positions(name), readObj(obj), name);
+  console.log(`  ${name} = 1: max distance ${d.toFixed(5)} mm`);
+  if (d > checks.tolerance) fail(`${name} at weight 1 is ${d} mm from ${obj}`);
+}
+// Motion-weighted mean x (mm) of what a target moves by more than 0.1 mm.
+function motionX(name) {
+  const p = positions(name);
+  let sum = 0, weight = 0;
+  for (let i = 0; i < p.length; i++) {
+    const d = Math.hypot(p[i][0] - base[i][0], p[i][1] - base[i][1], p[i][2] - base[i][2]);
+    if (d > 0.1) { sum += base[i][0] * d; weight += d; }
+  }
+  if (weight === 0) fail(`${name} moves nothing`);
+  return sum / weight;
+}
+for (const [side, name, sign] of checks.sides) {
+  if (!(name in dict)) fail(`no morph target ${name}`);
+  const x = motionX(name);
+  console.log(`  ${name} moves around x = ${x.toFixed(1)} mm (the subject's ${side}: ${sign > 0 ? '+' : '-'}x)`);
+  if (x * sign < 5) fail(`${name} does not move the subject's ${side} side (x = ${x} mm)`);
+}
+console.log('three.js: all checks passed');
