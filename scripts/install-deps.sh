@@ -32,6 +32,8 @@ packages=(
   python3 python3-grpcio python3-grpc-tools openssl
   # `ss`, which the idle-connection test counts connections with.
   iproute2
+  # The rig viewer's test: headless Chromium with SwiftShader.
+  chromium
 )
 
 SUDO=""

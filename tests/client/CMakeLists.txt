@@ -72,3 +72,11 @@ add_test(NAME client.rig_glb_e2e
       $<TARGET_FILE:facetune> $<TARGET_FILE:facetune-server>
       $<TARGET_FILE:write_test_bundle> $<TARGET_FILE:write_ict_arkit_glb>)
 set_tests_properties(client.rig_glb_e2e PROPERTIES TIMEOUT 120)
+# The three.js rig viewer in headless Chromium (SwiftShader): screenshots in
+# the build tree's rig_viewer_screenshots/.
+add_test(NAME client.rig_viewer
+  COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/rig_viewer_test.sh
+      $<TARGET_FILE:write_ict_arkit_glb>
+      ${CMAKE_CURRENT_BINARY_DIR}/rig_viewer_screenshots)
+set_tests_properties(client.rig_viewer PROPERTIES TIMEOUT 180)

@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# The rig viewer (client/viewer, served by scripts/view-rig.py) in headless
+# Chromium with software GL (SwiftShader), on ICT's ARKit rig: one screenshot
+# per state, kept in OUT_DIR. A weight must change the pixels where its shape
+# moves and nowhere else: eyeBlinkLeft the image's right upper part (the
+# subject's left eye faces the camera), eyeBlinkRight the left, jawOpen the
+# lower half; the same state rendered twice is pixel-identical.
+#
+#   rig_viewer_test.sh WRITE_ICT_ARKIT_GLB OUT_DIR
+set -euo pipefail
+write_arkit="$1"
+out="$2"
+root="$(cd "$(dirname "$0")/../.." && pwd)"
+browser=""
+for b in chromium chromium-browser; do
+  command -v "$b" > /dev/null 2>&1 && { browser="$b"; break; }
+done
+[ -n "$browser" ] || { echo "FAIL: chromium is not installed (scripts/install-deps.sh installs it)" >&2; exit 1; }
+tmp=$(mktemp -d)
+pid=""
+cleanup() {
+  [ -n "$pid" ] && { kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; }
+  rm -rf "$tmp"
+}
+trap cleanup EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+mkdir -p "$out"
+"$write_arkit" "$tmp/rig.glb" > /dev/null || fail "write_ict_arkit_glb"
+python3 "$root/scripts/view-rig.py" "$tmp/rig.glb" --port 0 > "$tmp/serve.log" 2>&1 &
+pid=$!
+url=""
+for _ in $(seq 1 50); do
+  url=$(grep -o 'http://[^ ]*' "$tmp/serve.log" || true)
+  [ -n "$url" ] && break
+  kill -0 "$pid" 2>/dev/null || fail "view-rig.py exited: $(cat "$tmp/serve.log")"
+  sleep 0.1
+done
+[ -n "$url" ] || fail "view-rig.py printed no address"
+shot() {  # NAME WEIGHTS
+  rm -f "$out/$1.png"
+  "$browser" --headless=new --no-sandbox --use-angle=swiftshader \
+    --enable-unsafe-swiftshader --window-size=320,320 --virtual-time-budget=10000 \
+    --screenshot="$out/$1.png" "${url}?ui=0&weights=$2" > "$tmp/$1.log" 2>&1 ||
+    fail "chromium ($1): $(tail -3 "$tmp/$1.log")"
+  [ -s "$out/$1.png" ] || fail "no screenshot for $1"
+}
+shot base ""
+shot base-again ""
+shot eyeBlinkLeft "eyeBlinkLeft:1"
+shot eyeBlinkRight "eyeBlinkRight:1"
+shot jawOpen "jawOpen:1"
+"$browser" --headless=new --no-sandbox --use-angle=swiftshader --enable-unsafe-swiftshader \
+  --window-size=800,600 --virtual-time-budget=10000 --screenshot="$out/sliders.png" \
+  "${url}?weights=jawOpen:0.6,mouthSmileLeft:1,mouthSmileRight:1,eyeBlinkLeft:1" \
+  > "$tmp/sliders.log" 2>&1 || fail "chromium (sliders)"
+for s in base-again eyeBlinkLeft eyeBlinkRight jawOpen; do
+  python3 "$root/tests/testing/png_diff.py" "$out/base.png" "$out/$s.png" > "$tmp/$s.json"
+  echo "$s vs base: $(cat "$tmp/$s.json")"
+done
+python3 - "$tmp" <<'PY' || fail "the pixels a weight changes"
+import json, sys
+d = {s: json.load(open(f"{sys.argv[1]}/{s}.json"))
+     for s in ("base-again", "eyeBlinkLeft", "eyeBlinkRight", "jawOpen")}
+assert d["base-again"]["changed"] == 0, "the same state rendered twice differs"
+for name, side in (("eyeBlinkLeft", 1), ("eyeBlinkRight", -1)):
+    r = d[name]
+    assert r["changed"] >= 100, (name, "changes too few pixels", r)
+    assert (r["centroid"][0] - 0.5) * side > 0.05, (name, "not on its side", r)
+    assert sum(r["rows"][5:]) == 0, (name, "changes the lower half", r)
+    assert sum(r["rows"][:4]) >= 0.9 * r["changed"], (name, "not at the eyes", r)
+j = d["jawOpen"]
+assert j["changed"] >= 1000 and j["centroid"][1] > 0.55, ("jawOpen", j)
+assert sum(j["rows"][:3]) <= 0.05 * j["changed"], ("jawOpen moves the eyes", j)
+print("pixels: every weight changes its own region only")
+PY
+echo "rig viewer: all checks passed (screenshots in $out)"
