@@ -15,6 +15,7 @@
 #include "CLI/CLI.hpp"
 #include "absl/strings/str_join.h"
 #include "core/mesh/mesh_io.h"
+#include "trainer/compact_command.h"
 #include "trainer/eval_baselines_command.h"
 #include "trainer/eval_command.h"
 #include "trainer/synth_command.h"
@@ -298,19 +299,47 @@ CLI::App* AddEval(CLI::App& app, EvalCommandOptions* eval, bool* no_dt) {
   return cmd;
 }
 
+CLI::App* AddCompact(CLI::App& app, CompactCommandOptions* o) {
+  CLI::App* cmd = app.add_subcommand(
+      "compact",
+      "Write a bundle with the generator's large tensors in float16 (about "
+      "half the bytes), only if its Transfer outputs stay within "
+      "--max-change-mm of the original's");
+  cmd->add_option("--model", o->model_path, "Model bundle (model.ftb)")
+      ->required();
+  cmd->add_option("--out", o->out_path, "Compact bundle to write")->required();
+  cmd->add_option("--data", o->data_dir,
+                  "Dataset whose test subjects the change is measured on "
+                  "(default: the template alone)");
+  cmd->add_option("--max-change-mm", o->max_change_mm,
+                  "Largest output change allowed (mm)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--min-elements", o->min_elements,
+                  "Tensors with fewer elements stay float32")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--faces", o->max_faces, "Faces measured, at most")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--threads", o->threads, "Threads")->capture_default_str();
+  return cmd;
+}
+
 // The subcommands' options, filled by the command line.
 struct Commands {
   SynthCommandOptions synth;
   EvalBaselinesOptions eval_baselines;
   TrainCommandOptions train;
   EvalCommandOptions eval;
+  CompactCommandOptions compact;
   bool eval_baselines_no_dt = false;
   bool eval_no_dt = false;
 };
 
 absl::Status Run(CLI::App* synth_cmd, CLI::App* train_cmd, CLI::App* eval_cmd,
-                 CLI::App* eval_baselines_cmd, const std::string& command_line,
-                 Commands& c) {
+                 CLI::App* eval_baselines_cmd, CLI::App* compact_cmd,
+                 const std::string& command_line, Commands& c) {
   QuietMeshIoInfoLog();
   // glibc maps every tensor over 32 MiB afresh; the page faults made gather +
   // linear 5-6x slower. Keep them in the heap.
@@ -331,6 +360,10 @@ absl::Status Run(CLI::App* synth_cmd, CLI::App* train_cmd, CLI::App* eval_cmd,
     c.eval.val_fraction_given = eval_cmd->count("--val-fraction") > 0;
     c.eval.split_seed_given = eval_cmd->count("--split-seed") > 0;
     return RunEval(c.eval);
+  }
+  if (*compact_cmd) {
+    at::set_num_threads(c.compact.threads);
+    return RunCompact(c.compact);
   }
   if (*eval_baselines_cmd) {
     c.eval_baselines.deformation_transfer = !c.eval_baselines_no_dt;
@@ -358,9 +391,11 @@ int main(int argc, char** argv) {
       ft::AddEvalBaselines(app, &c.eval_baselines, &c.eval_baselines_no_dt);
   CLI::App* train_cmd = ft::AddTrain(app, &c.train);
   CLI::App* eval_cmd = ft::AddEval(app, &c.eval, &c.eval_no_dt);
+  CLI::App* compact_cmd = ft::AddCompact(app, &c.compact);
   CLI11_PARSE(app, argc, argv);
-  const absl::Status status = ft::Run(synth_cmd, train_cmd, eval_cmd,
-                                      eval_baselines_cmd, command_line, c);
+  const absl::Status status =
+      ft::Run(synth_cmd, train_cmd, eval_cmd, eval_baselines_cmd, compact_cmd,
+              command_line, c);
   if (!status.ok()) {
     std::cerr << "facetune-train: " << status.message() << "\n";
     return 1;

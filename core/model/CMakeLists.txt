@@ -35,7 +35,7 @@ target_link_libraries(facetune_bundle
     facetune_warnings)
 
 add_library(facetune_model face_model.cc generator_loading.cc model_tensors.cc
-  request_checks.cc architecture.cc)
+  request_checks.cc architecture.cc weight_precision.cc)
 target_include_directories(facetune_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_model
   PUBLIC facetune_bundle facetune_mesh absl::status absl::statusor

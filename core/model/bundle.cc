@@ -92,6 +92,7 @@ void ToProto(const BundleContents& c, pb::ModelBundle* b) {
     b->add_class_styles()->mutable_values()->Add(s.begin(), s.end());
   }
   b->set_generator_weights(c.generator_weights);
+  for (const std::string& t : c.float16_tensors) b->add_float16_tensors(t);
   b->set_training_config_json(c.training_config_json);
   b->set_evaluation_json(c.evaluation_json);
   if (c.split) {
@@ -166,6 +167,8 @@ absl::Status FromProto(pb::ModelBundle* b, BundleContents* c) {
     c->class_styles.emplace_back(s.values().begin(), s.values().end());
   }
   c->generator_weights = std::move(*b->mutable_generator_weights());
+  c->float16_tensors.assign(b->float16_tensors().begin(),
+                            b->float16_tensors().end());
   c->training_config_json = std::move(*b->mutable_training_config_json());
   c->evaluation_json = std::move(*b->mutable_evaluation_json());
   c->split = FromProto(*b);
@@ -327,6 +330,12 @@ absl::Status WithPath(const std::string& path, const absl::Status& s) {
   return absl::Status(s.code(), absl::StrCat(path, ": ", s.message()));
 }
 
+// The frame's format version of `c`.
+uint32_t FormatVersion(const BundleContents& c) {
+  return c.float16_tensors.empty() ? kBundleFormatVersion
+                                   : kBundleFormatVersionHalfWeights;
+}
+
 }  // namespace
 
 absl::Status ValidateBundle(const BundleContents& contents) {
@@ -345,7 +354,7 @@ absl::StatusOr<std::string> SerializeBundle(const BundleContents& contents) {
   std::string out;
   out.reserve(kHeaderBytes + payload + kTrailerBytes);
   out.append(kMagic, sizeof(kMagic));
-  PutLe(kBundleFormatVersion, 4, &out);
+  PutLe(FormatVersion(contents), 4, &out);
   PutLe(payload, 8, &out);
   out.resize(kHeaderBytes + payload);
   if (!message.SerializeToArray(&out[kHeaderBytes],
@@ -390,10 +399,12 @@ absl::StatusOr<BundleContents> ParseBundle(const std::string& bytes) {
         absl::StrCat("corrupt bundle: checksum mismatch (stored CRC-32 ",
                      stored, ", computed ", actual, ")"));
   }
-  if (format != kBundleFormatVersion) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "unsupported bundle format version ", format,
-        "; this build reads version ", kBundleFormatVersion, " only"));
+  if (format != kBundleFormatVersion &&
+      format != kBundleFormatVersionHalfWeights) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("unsupported bundle format version ", format,
+                     "; this build reads versions ", kBundleFormatVersion,
+                     " and ", kBundleFormatVersionHalfWeights));
   }
   if (payload > kMaxPayloadBytes) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -408,6 +419,11 @@ absl::StatusOr<BundleContents> ParseBundle(const std::string& bytes) {
   }
   BundleContents contents;
   RETURN_IF_ERROR(FromProto(&message, &contents));
+  if (FormatVersion(contents) != format) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "bundle format version ", format, " does not match its weights (",
+        contents.float16_tensors.size(), " float16 tensors)"));
+  }
   RETURN_IF_ERROR(ValidateContents(contents));
   return contents;
 }

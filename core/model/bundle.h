@@ -24,6 +24,11 @@
 namespace facetune {
 
 inline constexpr uint32_t kBundleFormatVersion = 1;
+// The format version of bundles whose generator weights hold float16
+// tensors (BundleContents::float16_tensors): a reader that did not know it
+// would load them into float32 tensors and fail at inference. This build
+// reads both.
+inline constexpr uint32_t kBundleFormatVersionHalfWeights = 2;
 
 // Architecture of the generator, enough to rebuild it before loading weights.
 struct BundleArchitecture {
@@ -67,7 +72,12 @@ struct BundleContents {
   std::vector<std::string> expressions;  // class names; [neutral] is neutral
   int32_t neutral_expression = 0;
   std::vector<std::vector<float>> class_styles;  // [classes][style_dim]
-  std::string generator_weights;     // torch::save of the Generator module
+  std::string generator_weights;  // torch::save of the Generator module
+  // Names (named_parameters, named_buffers) of the generator tensors stored as
+  // float16 in generator_weights, the rest float32; FaceModel::Create turns
+  // them back into float32. Empty: all float32 (core/model/weight_precision.h
+  // makes such bundles).
+  std::vector<std::string> float16_tensors;
   std::string training_config_json;  // the config the model was trained with
   std::string evaluation_json;       // evaluation summary (report.json)
   // The training split; none in bundles written before it was stored.

@@ -10,6 +10,7 @@
 #include "absl/strings/str_join.h"
 #include "core/model/architecture.h"
 #include "core/topology/serialize.h"
+#include "core/util/status_macros.h"
 
 namespace facetune::internal {
 namespace {
@@ -76,6 +77,49 @@ absl::StatusOr<std::shared_ptr<const NetTopology>> LoadTopology(
   return MakeNetTopology(*h, spirals);
 }
 
+// torch::load swaps each tensor's storage for the archive's without
+// changing its dtype, so a float16 tensor must be float16 in the module
+// before loading: the bundle's float16_tensors are made so first, and
+// turned back into float32 after. A tensor whose storage is then too small
+// for its elements was stored in another precision than the bundle says.
+absl::Status SetFloat16(Generator& g, const std::vector<std::string>& names,
+                        bool half) {
+  torch::NoGradGuard no_grad;
+  auto params = g->named_parameters(/*recurse=*/true);
+  auto buffers = g->named_buffers(/*recurse=*/true);
+  for (const std::string& name : names) {
+    at::Tensor* t = params.find(name);
+    if (t == nullptr) t = buffers.find(name);
+    if (t == nullptr) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "bundle float16 tensor ", name, " is not in the generator"));
+    }
+    t->set_data(t->to(half ? at::kHalf : at::kFloat));
+  }
+  return absl::OkStatus();
+}
+
+absl::Status CheckStorage(Generator& g) {
+  std::vector<std::pair<std::string, at::Tensor>> all;
+  for (const auto& p : g->named_parameters(/*recurse=*/true)) {
+    all.emplace_back(p.key(), p.value());
+  }
+  for (const auto& b : g->named_buffers(/*recurse=*/true)) {
+    all.emplace_back(b.key(), b.value());
+  }
+  for (const auto& [name, t] : all) {
+    if (t.storage().nbytes() <
+        static_cast<size_t>(t.storage_offset() + t.numel()) *
+            t.element_size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("bundle generator weights: ", name,
+                       " is stored in another precision than the bundle's "
+                       "float16_tensors say"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 // Builds the Generator of the bundle's architecture and loads its weights.
 // torch::load replaces each tensor by the archive's (Tensor::set_) without
 // comparing shapes, so the shapes are compared here.
@@ -87,8 +131,11 @@ absl::StatusOr<Generator> LoadGenerator(
         Generator g(std::move(topology),
                     GeneratorOptionsFrom(bundle.architecture));
         const auto expected = Shapes(*g);
+        RETURN_IF_ERROR(SetFloat16(g, bundle.float16_tensors, true));
         std::istringstream in(bundle.generator_weights);
         torch::load(g, in);
+        RETURN_IF_ERROR(CheckStorage(g));
+        RETURN_IF_ERROR(SetFloat16(g, bundle.float16_tensors, false));
         const auto loaded = Shapes(*g);
         for (size_t i = 0; i < expected.size(); ++i) {
           if (loaded[i] != expected[i]) {

@@ -26,3 +26,11 @@ add_test(NAME trainer.quality_beats_offset_copy
   COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
     bash ${CMAKE_CURRENT_SOURCE_DIR}/quality_check_test.sh $<TARGET_FILE:facetune-train>)
 set_tests_properties(trainer.quality_beats_offset_copy PROPERTIES TIMEOUT 900)
+
+# facetune-train compact (float16 weights) and the server serving the result.
+add_test(NAME trainer.compact
+  COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/compact_test.sh $<TARGET_FILE:facetune-train>
+      $<TARGET_FILE:write_test_bundle> $<TARGET_FILE:facetune>
+      $<TARGET_FILE:facetune-server>)
+set_tests_properties(trainer.compact PROPERTIES TIMEOUT 120)

@@ -6,6 +6,6 @@ target_link_libraries(facetune_model_testing
   PRIVATE facetune_model facetune_topology facetune_warnings)
 
 facetune_test(model_test
-  SOURCES bundle_test.cc face_model_test.cc
+  SOURCES bundle_test.cc face_model_test.cc weight_precision_test.cc
   LIBS facetune_model facetune_model_testing facetune_bundle_proto facetune_util
     ZLIB::ZLIB)

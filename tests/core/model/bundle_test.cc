@@ -110,6 +110,27 @@ TEST(BundleTest, LayoutIsAsDocumented) {
   EXPECT_EQ(message.template_mesh().positions().xyz_size(), 6706 * 3);
 }
 
+// Bundles with float16 tensors are framed as version 2, and a frame whose
+// version disagrees with its payload is refused (the weights check in
+// FaceModel::Create is weight_precision_test.cc's).
+TEST(BundleTest, Float16TensorsNeedFormatVersion2) {
+  BundleContents c = IctTestModel().contents;
+  c.float16_tensors = {"decoder.linear"};
+  auto bytes = SerializeBundle(c);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  EXPECT_EQ(Frame(PayloadOf(*bytes), kBundleFormatVersionHalfWeights), *bytes);
+  auto parsed = ParseBundle(*bytes);
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  EXPECT_EQ(parsed->float16_tensors, c.float16_tensors);
+  auto v1 = ParseBundle(Frame(PayloadOf(*bytes), kBundleFormatVersion));
+  EXPECT_EQ(v1.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(v1.status().message().find("does not match"), std::string::npos)
+      << v1.status();
+  auto v2 = ParseBundle(
+      Frame(PayloadOf(Serialized()), kBundleFormatVersionHalfWeights));
+  EXPECT_EQ(v2.status().code(), absl::StatusCode::kInvalidArgument);
+}
+
 TEST(BundleTest, RoundTripKeepsEveryField) {
   const BundleContents& c = IctTestModel().contents;
   auto parsed = ParseBundle(Serialized());
@@ -282,12 +303,13 @@ TEST(BundleTest, WrongMagicIsNotABundle) {
 }
 
 TEST(BundleTest, FutureFormatVersionIsRejected) {
-  const std::string b = Frame(PayloadOf(Serialized()), 2);
+  const std::string b = Frame(PayloadOf(Serialized()), 3);
   auto r = ParseBundle(b);
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(r.status().message().find("format version 2"), std::string::npos)
+  EXPECT_NE(r.status().message().find("format version 3"), std::string::npos)
       << r.status();
-  EXPECT_NE(r.status().message().find("reads version 1"), std::string::npos)
+  EXPECT_NE(r.status().message().find("reads versions 1 and 2"),
+            std::string::npos)
       << r.status();
 }
 

@@ -1,0 +1,52 @@
+#!/usr/bin/env bash
+# facetune-train compact on the test bundle (every tensor of 1,000 elements
+# or more to float16): the compact bundle is smaller, framed as format
+# version 2, within --max-change-mm and served by facetune-server; a limit it
+# cannot meet writes nothing and exits 1 with the measured change.
+#
+#   compact_test.sh FACETUNE_TRAIN WRITE_TEST_BUNDLE FACETUNE FACETUNE_SERVER
+set -euo pipefail
+train="$1"
+write_bundle="$2"
+cli="$3"
+server_bin="$4"
+tmp=$(mktemp -d)
+pid=""
+cleanup() {
+  [ -n "$pid" ] && { kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; }
+  rm -rf "$tmp"
+}
+trap cleanup EXIT
+fail() { echo "FAIL: $*" >&2; exit 1; }
+"$write_bundle" "$tmp/models" ict 1 > /dev/null
+in="$tmp/models/ict/1/model.ftb"
+mkdir -p "$tmp/models/ict/2"
+"$train" compact --model "$in" --out "$tmp/models/ict/2/model.ftb" --min-elements 1000 \
+  --max-change-mm 0.01 --threads 1 | tee "$tmp/out.txt" || fail "compact"
+grep -q "output change over 1 faces" "$tmp/out.txt" || fail "no change figure"
+a=$(stat -c %s "$in")
+b=$(stat -c %s "$tmp/models/ict/2/model.ftb")
+[ "$b" -lt $((a * 8 / 10)) ] || fail "compact bundle $b bytes, original $a"
+version=$(python3 -c 'import sys; d=open(sys.argv[1],"rb").read(12); print(int.from_bytes(d[8:12],"little"))' "$tmp/models/ict/2/model.ftb")
+[ "$version" = 2 ] || fail "format version $version, not 2"
+set +e
+"$train" compact --model "$in" --out "$tmp/never.ftb" --min-elements 1000 \
+  --max-change-mm 0.0000001 --threads 1 > "$tmp/bad.txt" 2>&1
+rc=$?
+set -e
+[ "$rc" -eq 1 ] || fail "an unmet --max-change-mm exits $rc"
+grep -q "over --max-change-mm" "$tmp/bad.txt" || fail "no reason: $(cat "$tmp/bad.txt")"
+[ ! -e "$tmp/never.ftb" ] || fail "a refused bundle was written"
+port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+"$server_bin" --model-repository "$tmp/models" --host 127.0.0.1 --port "$port" \
+  --health-port 0 --metrics-port 0 --threads 1 --reload-seconds 0 > "$tmp/server.log" 2>&1 &
+pid=$!
+for _ in $(seq 1 100); do
+  "$cli" models --target "127.0.0.1:$port" > "$tmp/models.txt" 2>&1 && break
+  sleep 0.1
+done
+grep -q "ict" "$tmp/models.txt" || fail "no models listed: $(cat "$tmp/models.txt"; tail "$tmp/server.log")"
+"$cli" transfer --target "127.0.0.1:$port" --version 2 "${FACETUNE_DATA_DIR:?}/neutral.obj" \
+  "$tmp/out.obj" --expression smile || fail "Transfer on the compact bundle"
+[ -s "$tmp/out.obj" ] || fail "no output"
+echo "compact: all checks passed"

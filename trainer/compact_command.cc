@@ -1,0 +1,123 @@
+#include "trainer/compact_command.h"
+
+#include <algorithm>
+#include <iomanip>
+#include <iostream>
+#include <set>
+#include <utility>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "core/data/dataset.h"
+#include "core/model/bundle.h"
+#include "core/model/face_model.h"
+#include "core/util/limits.h"
+#include "core/util/status_macros.h"
+
+namespace facetune::trainer {
+namespace {
+
+// The faces the change is measured on: up to `max` samples of the bundle's
+// test subjects in `data_dir` (every subject when it stores no split),
+// evenly spaced; the template without data.
+absl::StatusOr<std::vector<Positions>> ScoredFaces(
+    const CompactCommandOptions& o, const BundleContents& bundle,
+    const FaceModel& model) {
+  if (o.data_dir.empty())
+    return std::vector<Positions>{model.template_mesh().positions};
+  FaceScapeOptions load;
+  load.threads = o.threads;
+  load.topology = &model.template_mesh();
+  ASSIGN_OR_RETURN(const Dataset ds, LoadFaceScape(o.data_dir, load));
+  std::set<std::string> test;
+  if (bundle.split) {
+    test.insert(bundle.split->test_subjects.begin(),
+                bundle.split->test_subjects.end());
+  }
+  std::vector<const FaceSample*> pool;
+  for (const FaceSample& s : ds.samples) {
+    if (test.empty() || test.count(ds.subjects[s.subject])) pool.push_back(&s);
+  }
+  if (pool.empty()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(o.data_dir, " holds none of the bundle's test subjects"));
+  }
+  std::vector<Positions> faces;
+  const size_t n = std::min<size_t>(pool.size(), std::max(1, o.max_faces));
+  for (size_t i = 0; i < n; ++i) {
+    faces.push_back(pool[i * pool.size() / n]->positions);
+  }
+  return faces;
+}
+
+struct Change {
+  double max_mm = 0, sum_mm = 0;
+  int64_t vertices = 0;
+};
+
+absl::Status AddChange(const FaceModel& a, const FaceModel& b,
+                       const TransferRequest& request, Change& c) {
+  ASSIGN_OR_RETURN(const TransferResult x, a.Transfer(request));
+  ASSIGN_OR_RETURN(const TransferResult y, b.Transfer(request));
+  for (size_t i = 0; i < x.faces.size(); ++i) {
+    for (int64_t v = 0; v < x.faces[i].rows(); ++v) {
+      const double d = (x.faces[i].row(v) - y.faces[i].row(v)).norm();
+      c.max_mm = std::max(c.max_mm, d);
+      c.sum_mm += d;
+      ++c.vertices;
+    }
+  }
+  return absl::OkStatus();
+}
+
+// The largest and mean output change over `faces`, in batches.
+absl::StatusOr<Change> MeasureChange(const FaceModel& a, const FaceModel& b,
+                                     const std::vector<Positions>& faces) {
+  Change c;
+  for (size_t start = 0; start < faces.size(); start += kMaxBatchFaces) {
+    const std::vector<Positions> batch(
+        faces.begin() + start,
+        faces.begin() + std::min(faces.size(), start + kMaxBatchFaces));
+    for (const std::string& e : a.expressions()) {
+      RETURN_IF_ERROR(AddChange(a, b, {batch, StyleFromClass{e}}, c));
+    }
+    for (const Positions& style : faces) {
+      RETURN_IF_ERROR(AddChange(a, b, {batch, StyleFromMesh{style}}, c));
+    }
+  }
+  return c;
+}
+
+}  // namespace
+
+absl::Status RunCompact(const CompactCommandOptions& o) {
+  ASSIGN_OR_RETURN(const BundleContents bundle, ReadBundle(o.model_path));
+  ASSIGN_OR_RETURN(const BundleContents compact,
+                   WithHalfPrecisionWeights(bundle, o.min_elements));
+  ASSIGN_OR_RETURN(const auto original, FaceModel::Create(bundle));
+  ASSIGN_OR_RETURN(const auto rounded, FaceModel::Create(compact));
+  ASSIGN_OR_RETURN(const std::vector<Positions> faces,
+                   ScoredFaces(o, bundle, *original));
+  ASSIGN_OR_RETURN(const Change c, MeasureChange(*original, *rounded, faces));
+  ASSIGN_OR_RETURN(const std::string before, SerializeBundle(bundle));
+  ASSIGN_OR_RETURN(const std::string after, SerializeBundle(compact));
+  std::cout << std::fixed << std::setprecision(5)
+            << "float16 tensors: " << compact.float16_tensors.size()
+            << "; bundle " << before.size() << " -> " << after.size()
+            << " bytes\n"
+            << "output change over " << faces.size() << " faces x "
+            << original->expressions().size() + faces.size()
+            << " styles (Transfer by class and from each face's mesh): max "
+            << c.max_mm << " mm, mean "
+            << c.sum_mm / std::max<int64_t>(1, c.vertices) << " mm\n";
+  if (!(c.max_mm <= o.max_change_mm)) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "float16 weights move an output vertex by ", c.max_mm,
+        " mm, over --max-change-mm ", o.max_change_mm, "; nothing written"));
+  }
+  RETURN_IF_ERROR(WriteBundle(o.out_path, compact));
+  std::cout << "wrote " << o.out_path << "\n";
+  return absl::OkStatus();
+}
+
+}  // namespace facetune::trainer

@@ -1,0 +1,35 @@
+// `facetune-train compact`: a bundle made compact for shipping (float16 for
+// the generator's large tensors, core/model/weight_precision.h), written
+// only when its outputs stay within --max-change-mm of the original's.
+//
+// The change is measured on Transfer: every face scored (the dataset's test
+// subjects when --data is given, at most max_faces of them; else the
+// template) is given every class's style and, in turn, the style of each
+// other scored face; the largest vertex distance between the two bundles'
+// outputs is the figure compared with max_change_mm.
+#ifndef FACETUNE_TRAINER_COMPACT_COMMAND_H_
+#define FACETUNE_TRAINER_COMPACT_COMMAND_H_
+
+#include <cstdint>
+#include <string>
+
+#include "absl/status/status.h"
+#include "core/model/weight_precision.h"
+
+namespace facetune::trainer {
+
+struct CompactCommandOptions {
+  std::string model_path;  // the bundle to compact
+  std::string out_path;    // the compact bundle
+  std::string data_dir;    // optional: faces of its test subjects
+  double max_change_mm = 0.01;
+  int64_t min_elements = kHalfPrecisionMinElements;
+  int max_faces = 32;
+  int threads = 2;
+};
+
+absl::Status RunCompact(const CompactCommandOptions& options);
+
+}  // namespace facetune::trainer
+
+#endif  // FACETUNE_TRAINER_COMPACT_COMMAND_H_
