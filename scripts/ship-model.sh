@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Ships a trained bundle under models/ (the server's repository layout): the
+# compact form (facetune-train compact, float16 weights, output change
+# <= 0.01 mm on the test subjects), scored on its test split, with a model
+# card (models/NAME/card.json, read by the shipped-models test, and
+# models/NAME/MODEL_CARD.md).
+#
+#   bash scripts/ship-model.sh BUNDLE NAME VERSION DATA_DIR "SYNTH ARGS" "TRAIN COMMAND"
+#
+# DATA_DIR is the dataset the bundle was trained on, made by
+# `facetune-train synth --out DATA_DIR SYNTH ARGS`; the test recreates it.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bundle=$1 name=$2 version=$3 data=$4 synth_args=$5 train_command=$6
+bin=${FACETUNE_TRAIN:-build/release/trainer/facetune-train}
+dir="models/$name/$version"
+mkdir -p "$dir"
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+OMP_WAIT_POLICY=PASSIVE "$bin" compact --model "$bundle" --out "$dir/model.ftb" \
+  --data "$data" --max-change-mm 0.01 | tee "$tmp/compact.txt"
+OMP_WAIT_POLICY=PASSIVE "$bin" eval --model "$dir/model.ftb" --data "$data" \
+  --report "$tmp/report" --no-deformation-transfer --threads 2 | tee "$tmp/eval.txt"
+python3 scripts/write-model-card.py "models/$name" "$version" "$tmp/report/report.json" \
+  "$tmp/compact.txt" "$synth_args" "$train_command"
+echo "ship-model: $dir/model.ftb and models/$name/card.json, MODEL_CARD.md"

@@ -1,0 +1,90 @@
+#!/usr/bin/env python3
+"""Writes models/NAME/card.json and MODEL_CARD.md for a shipped bundle
+(scripts/ship-model.sh calls it).
+
+    write-model-card.py MODEL_DIR VERSION REPORT.json COMPACT_LOG SYNTH_ARGS TRAIN_COMMAND
+"""
+import hashlib
+import json
+import os
+import re
+import sys
+
+model_dir, version, report_path, compact_log, synth_args, train_command = sys.argv[1:7]
+bundle = os.path.join(model_dir, version, "model.ftb")
+report = json.load(open(report_path))
+data = open(bundle, "rb").read()
+change = re.search(r"max ([0-9.]+) mm, mean ([0-9.]+) mm", open(compact_log).read())
+figures = {}
+for m in report["methods"]:
+    if "e_transfer" not in m:
+        continue
+    n, v = m["name"], m["e_transfer"]["overall_mm"]
+    if n == "offset copy / class-mean offset":
+        figures["offset_copy_mm"] = v
+    elif n.startswith("class-mean offset"):
+        figures["class_mean_offset_mm"] = v
+    elif ", by class name" in n:
+        figures["by_class_mm"] = v
+    elif "relative with the source's support" in n:
+        figures["change_with_support_mm"] = v
+    elif "relative to the source's neutral" in n:
+        figures["change_mm"] = v
+    elif "support of its neutralization" in n:
+        continue
+    elif n != "deformation transfer":
+        figures["from_mesh_mm"] = v
+        figures["e_neu_mm"] = m["e_neu"]["overall_mm"] if "e_neu" in m else None
+name = os.path.basename(model_dir.rstrip("/"))
+card = {
+    "name": name,
+    "version": int(version),
+    "bundle": f"{version}/model.ftb",
+    "sha256": hashlib.sha256(data).hexdigest(),
+    "bytes": len(data),
+    "synth_args": synth_args.split(),
+    "train_command": train_command,
+    "eval": "facetune-train eval --model MODEL --data DATA --split test "
+            "--no-deformation-transfer (50 triplets per expression, seed 2021)",
+    "test_subjects": len(report.get("test_subjects", [])),
+    "triplets": report.get("triplets"),
+    "test_e_transfer": figures,
+    "float16_change_mm": {"max": float(change.group(1)), "mean": float(change.group(2))}
+    if change else None,
+}
+json.dump(card, open(os.path.join(model_dir, "card.json"), "w"), indent=1)
+open(os.path.join(model_dir, "card.json"), "a").write("\n")
+f = figures
+o = f["offset_copy_mm"]
+md = f"""# Model card: {name} v{version}
+
+FaceTuneGAN (the paper's network with facetune's default preset) trained on
+the ict-coupled benchmark; the server serves it as `{name}` version
+{version} from this repository (`facetune-server --model-repository
+models`). Written by `scripts/ship-model.sh`; checked by the
+`models.shipped` test (SHA-256, and the test figure below recomputed on
+regenerated data within 1e-4 mm).
+
+| | |
+| --- | --- |
+| file | `{version}/model.ftb`, {len(data):,} bytes, SHA-256 `{card['sha256']}` |
+| weights | float16 for the large tensors (`facetune-train compact`): output change on the test subjects max {card['float16_change_mm']['max'] if change else '?'} mm, mean {card['float16_change_mm']['mean'] if change else '?'} mm |
+| data | `facetune-train synth --out DATA {synth_args}` (330 subjects, seed 1) |
+| split | by subject: test 0.1, validation 0.1, seed 7 (stored in the bundle with the dataset's fingerprint); training saw only the training subjects |
+| training | `{train_command}` |
+| classes | the 20 FaceScape expressions (neutral included) |
+
+Test split ({card['test_subjects']} subjects, {card['triplets']} triplets), E_transfer in mm:
+
+| mode (inputs besides the target face) | E_transfer | / offset copy |
+| --- | ---: | ---: |
+| from the source's mesh alone | {f['from_mesh_mm']:.4f} | {f['from_mesh_mm'] / o:.3f} |
+| the source's change from its neutral (`Style.change`, support off) | {f.get('change_mm', float('nan')):.4f} | {f.get('change_mm', float('nan')) / o:.3f} |
+| the change, keeping the source's support (0.2 mm) | {f.get('change_with_support_mm', float('nan')):.4f} | {f.get('change_with_support_mm', float('nan')) / o:.3f} |
+| by class name | {f['by_class_mm']:.4f} | {f['by_class_mm'] / o:.3f} |
+| offset copy (source mesh and its neutral) | {o:.4f} | 1 |
+| class-mean training offset (class name) | {f.get('class_mean_offset_mm', float('nan')):.4f} | {f.get('class_mean_offset_mm', float('nan')) / o:.3f} |
+
+Per expression and on the variant sets: [docs/results.md](../../docs/results.md).
+"""
+open(os.path.join(model_dir, "MODEL_CARD.md"), "w").write(md)
