@@ -2,8 +2,8 @@
 # facetune-train CLIs, built from this tree.
 #
 #   podman build -t facetune .          # or docker build; scripts/test-image.sh
-#   podman run --rm -p 8080:8080 -p 8081:8081 -p 9090:9090 \
-#     -v "$PWD/models:/models:ro" facetune
+#   podman run --rm -p 8080:8080 -p 8081:8081 -p 9090:9090 facetune
+#     (serves the shipped models/; -v DIR:/models:ro serves another repository)
 #
 # Stage 1 builds on debian:bookworm with scripts/install-deps.sh, the same
 # install script CI runs, and the release preset (tests and benchmarks off).
@@ -59,6 +59,8 @@ RUN groupadd --system --gid 10001 facetune \
  && mkdir -p /models
 
 COPY --from=build /out/bin/ /usr/local/bin/
+# The shipped models (models/*/MODEL_CARD.md); a mount at /models replaces them.
+COPY --chown=10001:10001 models/ /models/
 
 # Flag defaults the server reads from the environment (deploy/README.md).
 ENV FACETUNE_MODEL_REPOSITORY=/models

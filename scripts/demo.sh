@@ -5,17 +5,20 @@
 #   3. generates the ict-coupled benchmark (kept when it is already there
 #      with the same subject count), renders its contact sheet and scores
 #      offset copy and deformation transfer on its held-out subjects;
-#   4. trains FaceTuneGAN with the quick preset (~13 min on 2 cores), or
-#      reuses a bundle: $FACETUNE_BUNDLE, else <out>/model/model.ftb from a
-#      previous run of the same settings (an interrupted training resumes
-#      from its checkpoint);
+#   4. serves the shipped model (models/ict-coupled/1, the default preset
+#      trained under the evaluation protocol; models/ict-coupled/MODEL_CARD.md),
+#      or $FACETUNE_BUNDLE; with DEMO_TRAIN=1 (or DEMO_QUICK=1) it trains
+#      FaceTuneGAN with the quick preset (~13 min on 2 cores) instead, reusing
+#      <out>/model/model.ftb from a previous run of the same settings (an
+#      interrupted training resumes from its checkpoint);
 #   5. lays out a model repository <out>/models/ict-coupled/1/model.ftb and
 #      starts facetune-server on a free loopback port (stopped on exit);
 #   6. generates held-out faces (new identities, another generator seed:
 #      in no training set made with the default seed) and, with the facetune
 #      CLI: lists the model, runs a batch job transferring expressions onto
 #      them (by class, and one copied from another face's expression), and
-#      builds a blendshape rig for one of them;
+#      builds a blendshape rig for one of them, as OBJ files and as one
+#      binary glTF (rig.glb, docs/gltf-rigs.md);
 #   7. renders PNGs of the inputs, outputs and ground truth (facetune render),
 #      scores the outputs against the generator's ground truth, scrapes the
 #      server's /metrics, round-trips faces through the mesh formats and the
@@ -25,9 +28,10 @@
 #   SUBJECTS=330 bash scripts/demo.sh     # the full benchmark (default 100)
 #   DEMO_QUICK=1 bash scripts/demo.sh     # fast functional run: 20 subjects,
 #                                         # smoke preset, out/demo-quick
-#   FACETUNE_BUNDLE=path/model.ftb bash scripts/demo.sh   # no training
+#   FACETUNE_BUNDLE=path/model.ftb bash scripts/demo.sh   # another bundle
+#   DEMO_TRAIN=1 bash scripts/demo.sh     # train a quick-preset bundle
 #
-# Environment: SUBJECTS, PRESET (quick; smoke|quick|default), DEMO_QUICK,
+# Environment: SUBJECTS, PRESET (quick; smoke|quick|default), DEMO_QUICK, DEMO_TRAIN,
 # FACETUNE_BUNDLE, BUILD_DIR (build/release), JOBS (build jobs, 2), THREADS
 # (training and server threads, 2), FACETUNE_DATA_DIR (../shared/data/ict-face),
 # EXPRESSIONS (classes for the batch, comma-separated), HELDOUT (held-out faces,
@@ -62,6 +66,10 @@ threads="${THREADS:-2}"
 heldout_n="${HELDOUT:-4}"
 expressions="${EXPRESSIONS:-smile,mouth_stretch,jaw_left,anger,lip_puckerer}"
 bundle_env="${FACETUNE_BUNDLE:-}"
+shipped="$root/models/ict-coupled/1/model.ftb"
+if [[ -z "$bundle_env" && -z "${DEMO_TRAIN:-}" && -z "$quick" && -f "$shipped" ]]; then
+  bundle_env="$shipped"
+fi
 model_name=ict-coupled
 heldout_seed=1001
 py=/usr/bin/python3
@@ -267,6 +275,7 @@ mkdir -p "$out/transfer"
 
 step "facetune rig: every class for ${faces[0]}"
 "$cli" rig "${conn[@]}" "$heldout/${faces[0]}/models_reg/1_neutral.obj" "$out/rig"
+"$cli" rig "${conn[@]}" "$heldout/${faces[0]}/models_reg/1_neutral.obj" "$out/rig.glb"
 
 # --- 7. renders, scores, metrics, mesh formats, report ------------------------------------
 step "renders (facetune render)"
@@ -444,7 +453,10 @@ md += ["", "![copied grin](renders/copied_grin.png)", ""]
 rig = json.load(open(os.path.join(out, "rig", "rig.json")))
 md += ["## A rig", ""]
 md.append(f"`facetune rig` (GenerateRig) for {first}: {len(rig['shapes'])} shapes in "
-          "[rig/](rig/) with [rig/rig.json](rig/rig.json); "
+          "[rig/](rig/) with [rig/rig.json](rig/rig.json), and the same rig as one "
+          "binary glTF with a morph target per shape, [rig.glb](rig.glb) "
+          f"({os.path.getsize(os.path.join(out, 'rig.glb')):,} bytes; "
+          "`python3 scripts/view-rig.py rig.glb` shows it with sliders); "
           "[renders/rig.png](renders/rig.png):")
 md += ["", "![rig](renders/rig.png)", ""]
 

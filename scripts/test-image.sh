@@ -23,8 +23,8 @@
 # Environment:
 #   FACETUNE_IMAGE            image tag to build (facetune:test)
 #   FACETUNE_TEST_MODELS      host model repository <dir>/<name>/<version>/ to
-#                             mount (default out/models); without it the
-#                             Transfer check is skipped and says so
+#                             mount at /models; without it the image's own
+#                             /models (the shipped models/) are served
 #   FACETUNE_TEST_PORT        host ports: PORT (gRPC), PORT+1 (health),
 #                             PORT+2 (metrics); default 18080
 #   FACETUNE_STORAGE_DRIVER   podman storage driver (default: overlay if it
@@ -37,7 +37,7 @@ set -euo pipefail
 
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 image=${FACETUNE_IMAGE:-facetune:test}
-models=${FACETUNE_TEST_MODELS:-$root/out/models}
+models=${FACETUNE_TEST_MODELS:-}
 port=${FACETUNE_TEST_PORT:-18080}
 health_port=$((port + 1))
 metrics_port=$((port + 2))
@@ -190,8 +190,12 @@ fi
 # --- 5. run the server --------------------------------------------------------
 mounts=()
 have_models=0
-if [[ -d "$models" ]] && [[ -n "$(ls -A "$models")" ]]; then
+if [[ -n "$models" ]]; then
+  [[ -d "$models" && -n "$(ls -A "$models")" ]] || fail "FACETUNE_TEST_MODELS=$models is empty"
   mounts=(-v "$models:/models:ro")
+  have_models=1
+elif compgen -G "$root/models/*/card.json" > /dev/null; then
+  models="the image's /models (models/ of the tree)"
   have_models=1
 fi
 t0=$(now)

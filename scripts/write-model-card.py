@@ -14,7 +14,8 @@ model_dir, version, report_path, compact_log, synth_args, train_command = sys.ar
 bundle = os.path.join(model_dir, version, "model.ftb")
 report = json.load(open(report_path))
 data = open(bundle, "rb").read()
-change = re.search(r"max ([0-9.]+) mm, mean ([0-9.]+) mm", open(compact_log).read())
+change = re.search(r"output change over .*: max ([0-9.]+) mm, mean ([0-9.]+) mm",
+                   open(compact_log).read())
 figures = {}
 for m in report["methods"]:
     if "e_transfer" not in m:
@@ -46,7 +47,7 @@ card = {
     "train_command": train_command,
     "eval": "facetune-train eval --model MODEL --data DATA --split test "
             "--no-deformation-transfer (50 triplets per expression, seed 2021)",
-    "test_subjects": len(report.get("test_subjects", [])),
+    "test_subjects": report.get("test_subjects"),
     "triplets": report.get("triplets"),
     "test_e_transfer": figures,
     "float16_change_mm": {"max": float(change.group(1)), "mean": float(change.group(2))}

@@ -33,3 +33,11 @@ add_subdirectory(python)
 add_test(NAME style.check_function_size
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/scripts/check_function_size_test.sh
     ${PROJECT_SOURCE_DIR}/scripts/check-function-size.py)
+
+# The bundles shipped under models/: SHA-256, served, test figures recomputed.
+add_test(NAME models.shipped
+  COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/models/shipped_models_test.sh
+      $<TARGET_FILE:facetune-train> $<TARGET_FILE:facetune-server>
+      $<TARGET_FILE:facetune>)
+set_tests_properties(models.shipped PROPERTIES TIMEOUT 900)
