@@ -120,12 +120,22 @@ absl::StatusOr<TransferResult> Finite(TransferResult r, const char* inputs) {
 
 }  // namespace
 
+float SourceNoiseMm(const Eigen::ArrayXf& moved) {
+  if (moved.size() == 0) return 0;
+  std::vector<float> d(moved.data(), moved.data() + moved.size());
+  const size_t k = static_cast<size_t>(kSupportNoiseQuantile * (d.size() - 1));
+  std::nth_element(d.begin(), d.begin() + k, d.end());
+  return kSupportNoiseFactor * d[k];
+}
+
 Positions KeepSourceSupport(const Positions& x, const Positions& y,
                             const Positions& source, const Positions& neutral,
                             float support_mm) {
-  // [V] float32: how much of the translation's change each vertex keeps.
-  const Eigen::ArrayXf keep =
-      ((source - neutral).rowwise().norm().array() / support_mm).min(1.0f);
+  // [V] float32 mm: how far the source moved each vertex.
+  const Eigen::ArrayXf moved = (source - neutral).rowwise().norm().array();
+  const float threshold = std::max(support_mm, SourceNoiseMm(moved));
+  // [V]: how much of the translation's change each vertex keeps.
+  const Eigen::ArrayXf keep = (moved / threshold).min(1.0f);
   return x + ((y - x).array().colwise() * keep).matrix();
 }
 

@@ -28,12 +28,23 @@ struct FaceModelState;
 }  // namespace internal
 
 // The support rule of StyleFromChange: x + w_v (y_v - x_v) for each vertex
-// v, w_v = min(1, |source_v - neutral_v| / support_mm), i.e. the
-// translation y of face x moving each vertex only as much as the source's
-// change moved it. All [V, 3] mm; support_mm > 0.
+// v, w_v = min(1, |source_v - neutral_v| / T), i.e. the translation y of
+// face x moving each vertex only as much as the source's change moved it.
+// T = max(support_mm, SourceNoiseMm): on a noisy source (a scan) its still
+// vertices move by the noise of two meshes, which would otherwise count as
+// motion. All [V, 3] mm; support_mm > 0.
 Positions KeepSourceSupport(const Positions& x, const Positions& y,
                             const Positions& source, const Positions& neutral,
                             float support_mm);
+
+// The source's noise as the support rule sees it: kSupportNoiseFactor times
+// the kSupportNoiseQuantile quantile of how far the source moved each vertex
+// (`moved`, [V] mm). An expression leaves far more than that fraction of a
+// face still, so on a clean source it is ~0 and T is support_mm; chosen on
+// the noisy validation subjects (docs/results.md).
+inline constexpr float kSupportNoiseQuantile = 0.02f;
+inline constexpr float kSupportNoiseFactor = 8.0f;
+float SourceNoiseMm(const Eigen::ArrayXf& moved);
 
 class FaceModel {
  public:

@@ -54,11 +54,11 @@ inline constexpr float kDefaultSupportMm = 0.2f;
 // (what the style encoder still carries of the source's identity cancels in
 // the difference), translates, and keeps the source's support: each output
 // vertex v moves from its content face by w_v times the translation's change,
-// w_v = min(1, |face_v - neutral_v| / support_mm) (KeepSourceSupport), so
-// that what the source expression leaves still stays still on every target.
-// Same topology means the same vertex is the same anatomical point; choose
-// support_mm above the source's registration noise. Transfer's `neutral` is
-// not used.
+// w_v = min(1, |face_v - neutral_v| / T) (KeepSourceSupport; T is support_mm
+// or, on a noisy source, its estimated noise), so that what the source
+// expression leaves still stays still on every target. Same topology means
+// the same vertex is the same anatomical point. Transfer's `neutral` is not
+// used.
 struct StyleFromChange {
   Positions face;                        // [V, 3] mm
   Positions neutral;                     // [V, 3] mm

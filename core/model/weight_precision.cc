@@ -13,46 +13,83 @@
 #include "core/util/status_macros.h"
 
 namespace facetune {
+namespace {
 
-absl::StatusOr<BundleContents> WithHalfPrecisionWeights(
-    const BundleContents& bundle, int64_t min_elements) {
+// The generator's floating-point tensors by name: parameters, and buffers
+// (the linear path's dense maps); index buffers (spirals, sampling) are
+// integers and not listed.
+std::vector<std::pair<std::string, at::Tensor>> FloatTensors(Generator& g) {
+  std::vector<std::pair<std::string, at::Tensor>> out;
+  auto add = [&](const std::string& name, const at::Tensor& t) {
+    if (t.scalar_type() == at::kFloat || t.scalar_type() == at::kHalf) {
+      out.emplace_back(name, t);
+    }
+  };
+  for (auto& p : g->named_parameters(/*recurse=*/true)) add(p.key(), p.value());
+  for (auto& b : g->named_buffers(/*recurse=*/true)) add(b.key(), b.value());
+  return out;
+}
+
+absl::StatusOr<Generator> Load(const BundleContents& bundle) {
   ASSIGN_OR_RETURN(auto topology, internal::LoadTopology(bundle));
-  ASSIGN_OR_RETURN(Generator g, internal::LoadGenerator(bundle, topology));
+  return internal::LoadGenerator(bundle, topology);
+}
+
+}  // namespace
+
+absl::StatusOr<std::vector<std::string>> Float16Candidates(
+    const BundleContents& bundle, int64_t min_elements) {
+  ASSIGN_OR_RETURN(Generator g, Load(bundle));
+  std::vector<std::string> names;
+  for (const auto& [name, t] : FloatTensors(g)) {
+    if (t.numel() >= min_elements) names.push_back(name);
+  }
+  return names;
+}
+
+absl::StatusOr<BundleContents> WithFloat16Tensors(
+    const BundleContents& bundle, const std::vector<std::string>& names) {
+  ASSIGN_OR_RETURN(Generator g, Load(bundle));
   return internal::Guarded(
       absl::StatusCode::kInvalidArgument, "float16 weights",
       [&]() -> absl::StatusOr<BundleContents> {
         torch::NoGradGuard no_grad;
-        std::vector<std::string> names = bundle.float16_tensors;
-        // The linear path's dense maps are buffers, the rest parameters.
-        std::vector<std::pair<std::string, at::Tensor>> tensors;
-        for (auto& p : g->named_parameters(/*recurse=*/true)) {
-          tensors.emplace_back(p.key(), p.value());
-        }
-        for (auto& b : g->named_buffers(/*recurse=*/true)) {
-          tensors.emplace_back(b.key(), b.value());
-        }
-        for (auto& [key, t] : tensors) {
-          const bool listed =
-              std::find(names.begin(), names.end(), key) != names.end();
-          // Index buffers (spirals, sampling) are integers and stay so.
-          if (t.scalar_type() != at::kFloat && t.scalar_type() != at::kHalf) {
-            continue;
+        std::vector<std::string> listed = bundle.float16_tensors;
+        for (const std::string& n : names) {
+          if (std::find(listed.begin(), listed.end(), n) == listed.end()) {
+            listed.push_back(n);
           }
-          if (!listed && t.numel() < min_elements) continue;
+        }
+        std::vector<std::pair<std::string, at::Tensor>> tensors =
+            FloatTensors(g);
+        for (const std::string& n : listed) {
+          auto it = std::find_if(tensors.begin(), tensors.end(),
+                                 [&](const auto& t) { return t.first == n; });
+          if (it == tensors.end()) {
+            return absl::InvalidArgumentError(absl::StrCat(
+                n, " is not a floating-point tensor of the generator"));
+          }
+          at::Tensor& t = it->second;
           if (t.abs().max().item<float>() > 65504.0f) {
             return absl::InvalidArgumentError(
-                absl::StrCat(key, " holds a value outside float16's range"));
+                absl::StrCat(n, " holds a value outside float16's range"));
           }
           t.set_data(t.to(at::kHalf));
-          if (!listed) names.push_back(key);
         }
         std::ostringstream out;
         torch::save(g, out);
         BundleContents half = bundle;
         half.generator_weights = out.str();
-        half.float16_tensors = std::move(names);
+        half.float16_tensors = std::move(listed);
         return half;
       });
+}
+
+absl::StatusOr<BundleContents> WithHalfPrecisionWeights(
+    const BundleContents& bundle, int64_t min_elements) {
+  ASSIGN_OR_RETURN(const std::vector<std::string> names,
+                   Float16Candidates(bundle, min_elements));
+  return WithFloat16Tensors(bundle, names);
 }
 
 }  // namespace facetune

@@ -8,6 +8,8 @@
 #define FACETUNE_CORE_MODEL_WEIGHT_PRECISION_H_
 
 #include <cstdint>
+#include <string>
+#include <vector>
 
 #include "absl/status/statusor.h"
 #include "core/model/bundle.h"
@@ -17,6 +19,19 @@ namespace facetune {
 // Tensors with fewer elements stay float32: they are a small part of the
 // bytes (the spiral convolutions, norms, the MLPs).
 inline constexpr int64_t kHalfPrecisionMinElements = 65536;
+
+// The floating-point generator tensors (parameters and buffers) of at least
+// `min_elements` elements, by name: what WithHalfPrecisionWeights rounds.
+absl::StatusOr<std::vector<std::string>> Float16Candidates(
+    const BundleContents& bundle,
+    int64_t min_elements = kHalfPrecisionMinElements);
+
+// `bundle` with the named tensors (and those already listed) stored as
+// float16 and listed in float16_tensors. InvalidArgument for a name that is
+// not a floating-point tensor of the generator, a value outside float16's
+// range (|x| > 65504), or a network that cannot be built.
+absl::StatusOr<BundleContents> WithFloat16Tensors(
+    const BundleContents& bundle, const std::vector<std::string>& names);
 
 // `bundle` with every generator parameter of at least `min_elements`
 // elements rounded to float16 and named in float16_tensors; everything else

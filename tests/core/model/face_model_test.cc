@@ -762,3 +762,35 @@ TEST_F(FaceModelTest, TransferOfAChangeKeepsTheSourcesSupport) {
 
 }  // namespace
 }  // namespace facetune
+
+namespace facetune {
+namespace {
+
+// The support rule adapts to a noisy source: still vertices that moved by
+// the noise of two scans keep little of the change; a clean source keeps
+// support_mm as its threshold.
+TEST(KeepSourceSupportTest, ThresholdRisesWithTheSourcesNoise) {
+  const int64_t v = 1000;
+  const Positions x = Positions::Zero(v, 3);
+  const Positions y = Positions::Constant(v, 3, 1.0f);
+  const Positions neutral = Positions::Zero(v, 3);
+  Positions clean = Positions::Zero(v, 3);
+  clean.topRows(100).col(0).setConstant(5.0f);  // 10% of the face moves 5 mm
+  Eigen::ArrayXf moved = (clean - neutral).rowwise().norm().array();
+  EXPECT_EQ(SourceNoiseMm(moved), 0.0f);
+  const Positions a = KeepSourceSupport(x, y, clean, neutral, 0.2f);
+  EXPECT_FLOAT_EQ(a(0, 0), 1.0f);    // moving: keeps the whole change
+  EXPECT_FLOAT_EQ(a(500, 0), 0.0f);  // still: none
+  // The same with 0.3 mm of noise on every vertex (a deterministic pattern).
+  Positions noisy = clean;
+  for (int64_t i = 0; i < v; ++i) noisy(i, 1) += 0.25f + 0.1f * (i % 3);
+  moved = (noisy - neutral).rowwise().norm().array();
+  EXPECT_NEAR(SourceNoiseMm(moved), kSupportNoiseFactor * 0.25f, 1e-4);
+  const Positions b = KeepSourceSupport(x, y, noisy, neutral, 0.2f);
+  EXPECT_FLOAT_EQ(b(0, 0), 1.0f);
+  // Fixed at 0.2 mm the noise alone would keep all of it (0.25 / 0.2 > 1).
+  EXPECT_LT(b(501, 0), 0.2f);
+}
+
+}  // namespace
+}  // namespace facetune
