@@ -88,33 +88,88 @@ absl::StatusOr<Change> MeasureChange(const FaceModel& a, const FaceModel& b,
   return c;
 }
 
+// The change of `bundle` with `names` in float16, against `original`.
+absl::StatusOr<Change> ChangeWith(const BundleContents& bundle,
+                                  const std::vector<std::string>& names,
+                                  const FaceModel& original,
+                                  const std::vector<Positions>& faces) {
+  ASSIGN_OR_RETURN(const BundleContents half,
+                   WithFloat16Tensors(bundle, names));
+  ASSIGN_OR_RETURN(const auto rounded, FaceModel::Create(half));
+  return MeasureChange(original, *rounded, faces);
+}
+
+void Print(const std::string& what, const Change& c) {
+  std::cout << std::fixed << std::setprecision(5) << what << ": max "
+            << c.max_mm << " mm, mean "
+            << c.sum_mm / std::max<int64_t>(1, c.vertices) << " mm\n";
+}
+
+// Every candidate when they all fit the limit; else, those each moving the
+// outputs least, added one at a time while the whole set stays within it.
+absl::StatusOr<std::vector<std::string>> Choose(
+    const CompactCommandOptions& o, const BundleContents& bundle,
+    const FaceModel& original, const std::vector<Positions>& faces,
+    Change& chosen_change) {
+  ASSIGN_OR_RETURN(const std::vector<std::string> candidates,
+                   Float16Candidates(bundle, o.min_elements));
+  ASSIGN_OR_RETURN(chosen_change,
+                   ChangeWith(bundle, candidates, original, faces));
+  Print(absl::StrCat("all ", candidates.size(),
+                     " tensors of >= ", o.min_elements, " elements"),
+        chosen_change);
+  if (chosen_change.max_mm <= o.max_change_mm) return candidates;
+  std::vector<std::pair<double, std::string>> alone;
+  for (const std::string& n : candidates) {
+    ASSIGN_OR_RETURN(const Change c, ChangeWith(bundle, {n}, original, faces));
+    Print(absl::StrCat("  ", n, " alone"), c);
+    alone.emplace_back(c.max_mm, n);
+  }
+  std::sort(alone.begin(), alone.end());
+  std::vector<std::string> chosen;
+  chosen_change = Change();
+  for (const auto& [max_mm, n] : alone) {
+    if (max_mm > o.max_change_mm) break;
+    std::vector<std::string> trial = chosen;
+    trial.push_back(n);
+    ASSIGN_OR_RETURN(const Change c,
+                     ChangeWith(bundle, trial, original, faces));
+    Print(absl::StrCat("  with ", n), c);
+    if (c.max_mm <= o.max_change_mm) {
+      chosen = std::move(trial);
+      chosen_change = c;
+    }
+  }
+  if (chosen.empty()) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        "every float16 tensor alone moves an output vertex by more than "
+        "--max-change-mm ",
+        o.max_change_mm, "; nothing written"));
+  }
+  return chosen;
+}
+
 }  // namespace
 
 absl::Status RunCompact(const CompactCommandOptions& o) {
   ASSIGN_OR_RETURN(const BundleContents bundle, ReadBundle(o.model_path));
-  ASSIGN_OR_RETURN(const BundleContents compact,
-                   WithHalfPrecisionWeights(bundle, o.min_elements));
   ASSIGN_OR_RETURN(const auto original, FaceModel::Create(bundle));
-  ASSIGN_OR_RETURN(const auto rounded, FaceModel::Create(compact));
   ASSIGN_OR_RETURN(const std::vector<Positions> faces,
                    ScoredFaces(o, bundle, *original));
-  ASSIGN_OR_RETURN(const Change c, MeasureChange(*original, *rounded, faces));
+  std::cout << "measuring on " << faces.size() << " faces x "
+            << original->expressions().size() + faces.size()
+            << " styles (Transfer by class and from each face's mesh)\n";
+  Change c;
+  ASSIGN_OR_RETURN(const std::vector<std::string> chosen,
+                   Choose(o, bundle, *original, faces, c));
+  ASSIGN_OR_RETURN(const BundleContents compact,
+                   WithFloat16Tensors(bundle, chosen));
   ASSIGN_OR_RETURN(const std::string before, SerializeBundle(bundle));
   ASSIGN_OR_RETURN(const std::string after, SerializeBundle(compact));
-  std::cout << std::fixed << std::setprecision(5)
-            << "float16 tensors: " << compact.float16_tensors.size()
+  std::cout << "float16 tensors: " << compact.float16_tensors.size()
             << "; bundle " << before.size() << " -> " << after.size()
-            << " bytes\n"
-            << "output change over " << faces.size() << " faces x "
-            << original->expressions().size() + faces.size()
-            << " styles (Transfer by class and from each face's mesh): max "
-            << c.max_mm << " mm, mean "
-            << c.sum_mm / std::max<int64_t>(1, c.vertices) << " mm\n";
-  if (!(c.max_mm <= o.max_change_mm)) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "float16 weights move an output vertex by ", c.max_mm,
-        " mm, over --max-change-mm ", o.max_change_mm, "; nothing written"));
-  }
+            << " bytes\n";
+  Print(absl::StrCat("output change over ", faces.size(), " faces"), c);
   RETURN_IF_ERROR(WriteBundle(o.out_path, compact));
   std::cout << "wrote " << o.out_path << "\n";
   return absl::OkStatus();

@@ -1,6 +1,8 @@
 // `facetune-train compact`: a bundle made compact for shipping (float16 for
 // the generator's large tensors, core/model/weight_precision.h), written
-// only when its outputs stay within --max-change-mm of the original's.
+// only when its outputs stay within --max-change-mm of the original's: every
+// tensor of at least min_elements when that fits, else the tensors that move
+// the outputs least, added one at a time while the whole set fits.
 //
 // The change is measured on Transfer: every face scored (the dataset's test
 // subjects when --data is given, at most max_faces of them; else the

@@ -35,7 +35,7 @@ set +e
 rc=$?
 set -e
 [ "$rc" -eq 1 ] || fail "an unmet --max-change-mm exits $rc"
-grep -q "over --max-change-mm" "$tmp/bad.txt" || fail "no reason: $(cat "$tmp/bad.txt")"
+grep -q "more than --max-change-mm" "$tmp/bad.txt" || fail "no reason: $(cat "$tmp/bad.txt")"
 [ ! -e "$tmp/never.ftb" ] || fail "a refused bundle was written"
 port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
 "$server_bin" --model-repository "$tmp/models" --host 127.0.0.1 --port "$port" \
