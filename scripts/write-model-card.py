@@ -81,7 +81,7 @@ Test split ({card['test_subjects']} subjects, {card['triplets']} triplets), E_tr
 | --- | ---: | ---: |
 | from the source's mesh alone | {f['from_mesh_mm']:.4f} | {f['from_mesh_mm'] / o:.3f} |
 | the source's change from its neutral (`Style.change`, support off) | {f.get('change_mm', float('nan')):.4f} | {f.get('change_mm', float('nan')) / o:.3f} |
-| the change, keeping the source's support (0.2 mm) | {f.get('change_with_support_mm', float('nan')):.4f} | {f.get('change_with_support_mm', float('nan')) / o:.3f} |
+| the change, keeping the source's support (0.2 mm, adapting to its noise) | {f.get('change_with_support_mm', float('nan')):.4f} | {f.get('change_with_support_mm', float('nan')) / o:.3f} |
 | by class name | {f['by_class_mm']:.4f} | {f['by_class_mm'] / o:.3f} |
 | offset copy (source mesh and its neutral) | {o:.4f} | 1 |
 | class-mean training offset (class name) | {f.get('class_mean_offset_mm', float('nan')):.4f} | {f.get('class_mean_offset_mm', float('nan')) / o:.3f} |
