@@ -54,7 +54,7 @@ train "$work/run-quick-unseen" "$main" --preset quick --steps 1500 \
 
 # Choices on validation subjects: the support threshold, on the clean main
 # set and on the noisy set (each report has every mode; 0 = support off).
-for t in 0.1 0.2 0.5 1.0; do
+for t in 0.1 0.2 0.5 1.0 2.0; do
   evaluate "$work/eval-val/main-support-$t" "$work/run-default-v/model.ftb" \
     "$main" --split val --support-mm "$t" --no-deformation-transfer
   evaluate "$work/eval-val/noisy-support-$t" "$work/run-quick-noisy/model.ftb" \
@@ -64,9 +64,12 @@ done
 # The test split, scored once per bundle and set.
 evaluate "$out/main-default" "$work/run-default-v/model.ftb" "$main"
 evaluate "$out/sigma15-default" "$work/run-default-v/model.ftb" "$wide"
-evaluate "$out/noisy-default" "$work/run-default-v/model.ftb" "$noisy"
-evaluate "$out/coupled-b-default" "$work/run-default-v/model.ftb" "$lawb"
-evaluate "$out/noisy-quick" "$work/run-quick-noisy/model.ftb" "$noisy"
-evaluate "$out/coupled-b-quick" "$work/run-quick-lawb/model.ftb" "$lawb"
-evaluate "$out/unseen-quick" "$work/run-quick-unseen/model.ftb" "$main"
+for r in noisy-default:run-default-v:"$noisy" coupled-b-default:run-default-v:"$lawb" \
+  noisy-quick:run-quick-noisy:"$noisy" coupled-b-quick:run-quick-lawb:"$lawb" \
+  unseen-quick:run-quick-unseen:"$main"; do
+  IFS=: read -r report run data <<< "$r"
+  evaluate "$out/$report" "$work/$run/model.ftb" "$data" --no-deformation-transfer
+done
+# Error maps are checked in for the main report only.
+rm -f "$out"/{noisy,sigma15,coupled-b,unseen}-*/error_maps.png
 echo "protocol-results: reports in $out"
