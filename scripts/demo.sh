@@ -159,7 +159,11 @@ if [[ -n "$bundle_env" ]]; then
   step "model: the given bundle"
   [[ -f "$bundle_env" ]] || die "FACETUNE_BUNDLE=$bundle_env: no such file"
   bundle="$(cd "$(dirname "$bundle_env")" && pwd)/$(basename "$bundle_env")"
-  bundle_source="FACETUNE_BUNDLE=$bundle_env"
+  if [[ "$bundle_env" == "$shipped" ]]; then
+    bundle_source="the shipped model (models/ict-coupled/1, models/ict-coupled/MODEL_CARD.md)"
+  else
+    bundle_source="FACETUNE_BUNDLE=$bundle_env"
+  fi
   echo "using $bundle (no training)"
   end_step "FACETUNE_BUNDLE"
 else
