@@ -28,7 +28,8 @@ void AddModelsCommand(CLI::App& app, int* exit_code) {
                   "with --model: the version (0 = newest)")
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--template", s->models.template_output,
-                  "with --model: write the template mesh here");
+                  "with --model: write the template mesh here (any mesh "
+                  "format; .glb for stock glTF loaders, in template order)");
   cmd->add_flag("--json", s->models.json, "print JSON");
   cmd->callback([s, exit_code] {
     *exit_code = RunWithClient("models", &s->conn, [&](FaceTuneClient& client) {

@@ -250,7 +250,9 @@ absl::Status RunGetModel(FaceTuneClient& client, const ModelsCommand& command,
                    client.GetModel(request));
   if (!command.template_output.empty()) {
     ASSIGN_OR_RETURN(const Mesh mesh, DecodeTemplate(response));
-    RETURN_IF_ERROR(WriteMesh(command.template_output, mesh));
+    RETURN_IF_ERROR(IsGlbPath(command.template_output)
+                        ? WriteTemplateGlb(command.template_output, mesh)
+                        : WriteMesh(command.template_output, mesh));
   }
   const v1::ModelInfo& m = response.info();
   if (command.json) return PrintJson(m, "GetModel", out);

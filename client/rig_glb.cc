@@ -58,4 +58,13 @@ absl::Status WriteRigGlb(FaceTuneClient& client,
   return WriteFileAtomically(path, glb);
 }
 
+absl::Status WriteTemplateGlb(const std::string& path,
+                              const Mesh& template_mesh) {
+  GlbRigOptions options;
+  options.quantize = false;  // exact template positions, as float32 metres
+  ASSIGN_OR_RETURN(const std::string glb,
+                   EncodeRigGlb(template_mesh, {}, options));
+  return WriteFileAtomically(path, glb);
+}
+
 }  // namespace facetune::client

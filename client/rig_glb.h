@@ -26,6 +26,13 @@ absl::Status WriteRigGlb(FaceTuneClient& client,
                          const v1::GenerateRigResponse& response,
                          const Triangles& triangles, const RigCommand& command);
 
+// Writes `template_mesh` (mm) as a .glb without morph targets, in template
+// vertex order with positions in metres, atomically: what stock glTF
+// loaders read in the model's own order (GetModel's Draco template reaches
+// them in edgebreaker order without facetune's index attribute).
+absl::Status WriteTemplateGlb(const std::string& path,
+                              const Mesh& template_mesh);
+
 }  // namespace facetune::client
 
 #endif  // FACETUNE_CLIENT_RIG_GLB_H_

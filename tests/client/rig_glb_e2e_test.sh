@@ -64,6 +64,15 @@ set -e
 grep -q "INVALID_ARGUMENT.*53 shapes" "$tmp/err.txt" || fail "no reason: $(cat "$tmp/err.txt")"
 [ ! -e "$tmp/arkit.glb" ] || fail "a failed rig left a file"
 
+# The template as .glb: stock glTF loaders get it in template vertex order.
+"$cli" models --target "$target" --model ict --template "$tmp/template.glb" > /dev/null ||
+  fail "models --template .glb"
+"$cli" models --target "$target" --model ict --template "$tmp/template.obj" > /dev/null ||
+  fail "models --template .obj"
+node "$js/validate_glb.mjs" "$tmp/template.glb" || fail "glTF-Validator (template)"
+node "$js/three_rig.mjs" "$tmp/template.glb" --names "" --base "$tmp/template.obj" \
+  --tolerance-mm 0.0001 || fail "three.js (template)"
+
 # ICT's shapes as ARKit's 51: validator, names, shapes, sides.
 "$write_arkit" "$tmp/ict-arkit.glb" || fail "write_ict_arkit_glb"
 "$write_arkit" "$tmp/ict-arkit-float.glb" --float || fail "write_ict_arkit_glb --float"

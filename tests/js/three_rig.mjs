@@ -35,7 +35,7 @@ while (args.length > 0) {
   const flag = args.shift();
   const value = args.shift();
   if (value === undefined) fail(`${flag} needs a value`);
-  if (flag === '--names') checks.names = value.split(',');
+  if (flag === '--names') checks.names = value.split(',').filter(Boolean);
   else if (flag === '--base') checks.base = value;
   else if (flag === '--shape') checks.shapes.push(value.split('='));
   else if (flag === '--left') checks.sides.push(['left', value, 1]);
@@ -59,7 +59,7 @@ console.log(`${file}: ${mesh.geometry.attributes.position.count} vertices, ` +
 
 // Vertex positions in mm with weight 1 on `name` (none: the base).
 function positions(name) {
-  mesh.morphTargetInfluences.fill(0);
+  mesh.morphTargetInfluences?.fill(0);  // undefined without targets
   if (name !== undefined) mesh.morphTargetInfluences[dict[name]] = 1;
   const n = mesh.geometry.attributes.position.count;
   const out = new Array(n);
