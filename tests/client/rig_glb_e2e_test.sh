@@ -19,25 +19,9 @@ for tool in node "$js/node_modules/gltf-validator" "$js/node_modules/three"; do
     exit 1
   fi
 done
-tmp=$(mktemp -d)
-pid=""
-cleanup() {
-  [ -n "$pid" ] && { kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; }
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-fail() {
-  echo "FAIL: $*" >&2
-  [ -f "$tmp/server.log" ] && { echo "--- server log" >&2; tail -20 "$tmp/server.log" >&2; }
-  exit 1
-}
-port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
+source "$(dirname "$0")/../testing/e2e.sh"
 "$write_bundle" "$tmp/models" ict 1 > /dev/null
-"$server_bin" --model-repository "$tmp/models" --host 127.0.0.1 --port "$port" \
-  --health-port 0 --metrics-port 0 --threads 1 --reload-seconds 0 \
-  > "$tmp/server.log" 2>&1 &
-pid=$!
-target="127.0.0.1:$port"
+start_server "$server_bin" "$tmp/models"
 for _ in $(seq 1 100); do
   "$cli" models --target "$target" > /dev/null 2>&1 && break
   kill -0 "$pid" 2>/dev/null || fail "the server exited"

@@ -16,14 +16,7 @@ for b in chromium chromium-browser; do
   command -v "$b" > /dev/null 2>&1 && { browser="$b"; break; }
 done
 [ -n "$browser" ] || { echo "FAIL: chromium is not installed (scripts/install-deps.sh installs it)" >&2; exit 1; }
-tmp=$(mktemp -d)
-pid=""
-cleanup() {
-  [ -n "$pid" ] && { kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; }
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$(dirname "$0")/../testing/e2e.sh"
 mkdir -p "$out"
 "$write_arkit" "$tmp/rig.glb" > /dev/null || fail "write_ict_arkit_glb"
 python3 "$root/scripts/view-rig.py" "$tmp/rig.glb" --port 0 > "$tmp/serve.log" 2>&1 &

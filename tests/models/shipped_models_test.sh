@@ -10,21 +10,11 @@ train="$1"
 server_bin="$2"
 cli="$3"
 root="$(cd "$(dirname "$0")/../.." && pwd)"
-tmp=$(mktemp -d)
-pid=""
-cleanup() {
-  [ -n "$pid" ] && { kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; }
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; [ -f "$tmp/server.log" ] && tail -20 "$tmp/server.log" >&2; exit 1; }
+source "$(dirname "$0")/../testing/e2e.sh"
 cards=("$root"/models/*/card.json)
 [ -f "${cards[0]}" ] || fail "no models/*/card.json"
 export OMP_WAIT_POLICY=PASSIVE
-port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
-"$server_bin" --model-repository "$root/models" --host 127.0.0.1 --port "$port" \
-  --health-port 0 --metrics-port 0 --threads 1 --reload-seconds 0 > "$tmp/server.log" 2>&1 &
-pid=$!
+start_server "$server_bin" "$root/models"
 for card in "${cards[@]}"; do
   dir=$(dirname "$card")
   read -r name version bundle sha bytes < <(python3 -c '
@@ -37,7 +27,7 @@ print(c["name"], c["version"], c["bundle"], c["sha256"], c["bytes"])' "$card")
   [ "$(sha256sum "$file" | cut -d' ' -f1)" = "$sha" ] || fail "$file: SHA-256 differs from $card"
   echo "$name v$version: $bytes bytes, SHA-256 as the card says"
   for _ in $(seq 1 300); do
-    "$cli" models --target "127.0.0.1:$port" > "$tmp/models.txt" 2>&1 && grep -q "$name" "$tmp/models.txt" && break
+    "$cli" models --target "$target" > "$tmp/models.txt" 2>&1 && grep -q "$name" "$tmp/models.txt" && break
     kill -0 "$pid" 2>/dev/null || fail "the server exited"
     sleep 0.1
   done

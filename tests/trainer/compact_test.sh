@@ -10,14 +10,7 @@ train="$1"
 write_bundle="$2"
 cli="$3"
 server_bin="$4"
-tmp=$(mktemp -d)
-pid=""
-cleanup() {
-  [ -n "$pid" ] && { kill "$pid" 2>/dev/null || true; wait "$pid" 2>/dev/null || true; }
-  rm -rf "$tmp"
-}
-trap cleanup EXIT
-fail() { echo "FAIL: $*" >&2; exit 1; }
+source "$(dirname "$0")/../testing/e2e.sh"
 "$write_bundle" "$tmp/models" ict 1 > /dev/null
 in="$tmp/models/ict/1/model.ftb"
 mkdir -p "$tmp/models/ict/2"
@@ -37,16 +30,13 @@ set -e
 [ "$rc" -eq 1 ] || fail "an unmet --max-change-mm exits $rc"
 grep -q "more than --max-change-mm" "$tmp/bad.txt" || fail "no reason: $(cat "$tmp/bad.txt")"
 [ ! -e "$tmp/never.ftb" ] || fail "a refused bundle was written"
-port=$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')
-"$server_bin" --model-repository "$tmp/models" --host 127.0.0.1 --port "$port" \
-  --health-port 0 --metrics-port 0 --threads 1 --reload-seconds 0 > "$tmp/server.log" 2>&1 &
-pid=$!
+start_server "$server_bin" "$tmp/models"
 for _ in $(seq 1 100); do
-  "$cli" models --target "127.0.0.1:$port" > "$tmp/models.txt" 2>&1 && break
+  "$cli" models --target "$target" > "$tmp/models.txt" 2>&1 && break
   sleep 0.1
 done
 grep -q "ict" "$tmp/models.txt" || fail "no models listed: $(cat "$tmp/models.txt"; tail "$tmp/server.log")"
-"$cli" transfer --target "127.0.0.1:$port" --version 2 "${FACETUNE_DATA_DIR:?}/neutral.obj" \
+"$cli" transfer --target "$target" --version 2 "${FACETUNE_DATA_DIR:?}/neutral.obj" \
   "$tmp/out.obj" --expression smile || fail "Transfer on the compact bundle"
 [ -s "$tmp/out.obj" ] || fail "no output"
 echo "compact: all checks passed"
