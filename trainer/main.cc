@@ -70,6 +70,12 @@ CLI::App* AddSynth(CLI::App& app, SynthCommandOptions* synth) {
                   "Coupling of expression and morphology (docs/dataset.md)")
       ->check(CLI::IsMember({"ict-coupled", "ict-coupled-b"}))
       ->capture_default_str();
+  cmd->add_option("--expressions", synth->expressions,
+                  "Expression set: FaceScape's 20 classes, or every ICT "
+                  "blendshape alone (54 classes with neutral: an ARKit-style "
+                  "rig's shapes)")
+      ->check(CLI::IsMember({"facescape", "ict"}))
+      ->capture_default_str();
   cmd->add_option("--noise-mm", synth->synth.noise_mm,
                   "Scan-like noise on every mesh: sd M of the per-coordinate "
                   "part (plus a 30 mm-wave field of sd 2M); absent: clean, "

@@ -110,6 +110,15 @@ absl::StatusOr<TrainOptions> PresetOptions(const std::string& preset) {
   return o;
 }
 
+bool SizeStyleCode(int num_classes, const TrainOverrides& overrides,
+                   TrainOptions* options) {
+  if (!options->class_expression_basis || overrides.style_dim) return false;
+  const int64_t wanted = num_classes - 1 + kStyleFreeModes;
+  if (options->generator.style_dim >= wanted) return false;
+  options->generator.style_dim = (wanted + 7) / 8 * 8;
+  return true;
+}
+
 absl::Status ApplyOverrides(const TrainOverrides& o, TrainOptions* options) {
   RETURN_IF_ERROR(CheckOverrides(o));
   TrainOptions t = *options;

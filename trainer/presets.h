@@ -43,6 +43,16 @@ struct TrainOverrides {
 absl::Status ApplyOverrides(const TrainOverrides& overrides,
                             TrainOptions* options);
 
+// With the local class basis (class_expression_basis) the style code holds
+// each expression class's mean offset, then kStyleFreeModes or more free
+// modes. For data with more classes than that fits and no --style-dim,
+// style_dim grows to 8 * ceil((classes - 1 + kStyleFreeModes) / 8):
+// FaceScape's 20 classes keep the presets' 32, the ICT shape set's 54 get
+// 64. Returns whether it changed style_dim.
+inline constexpr int64_t kStyleFreeModes = 8;
+bool SizeStyleCode(int num_classes, const TrainOverrides& overrides,
+                   TrainOptions* options);
+
 }  // namespace facetune::trainer
 
 #endif  // FACETUNE_TRAINER_PRESETS_H_

@@ -61,6 +61,8 @@ absl::Status RunSynth(const SynthCommandOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   SynthOptions synth_options = options.synth;
   ASSIGN_OR_RETURN(synth_options.law, ParseCouplingLaw(options.law));
+  ASSIGN_OR_RETURN(synth_options.expressions,
+                   ParseExpressionSet(options.expressions));
   ASSIGN_OR_RETURN(IctModel model,
                    LoadIctModel(options.ict_dir, options.synth.threads));
   ASSIGN_OR_RETURN(const IctSynth synth,
@@ -107,6 +109,7 @@ absl::Status RunSynth(const SynthCommandOptions& options) {
   j["style_floor_mm"] = floor.overall;
   j["ratio"] = ratio;
   j["law"] = options.law;
+  j["expressions"] = options.expressions;
   j["identity_sigma"] = synth_options.identity_sigma;
   j["seed"] = synth_options.seed;
   j["noise_mm"] = synth_options.noise_mm;

@@ -19,8 +19,10 @@ struct SynthCommandOptions {
   std::string out_dir;  // dataset root (FaceScape layout)
   SynthOptions synth;
   std::string law = "ict-coupled";  // sets synth.law (ParseCouplingLaw)
-  SplitOptions split;               // held-out subjects for the measurement
-  std::string contact_sheet;        // PNG path; empty: none
+  // Sets synth.expressions (ParseExpressionSet).
+  std::string expressions = "facescape";
+  SplitOptions split;         // held-out subjects for the measurement
+  std::string contact_sheet;  // PNG path; empty: none
 };
 
 // Generates, measures, writes <out>/benchmark.json, prints a summary.

@@ -93,6 +93,16 @@ absl::Status CheckDevice(const std::string& device) {
 absl::StatusOr<TrainOptions> RunOptions(const TrainCommandOptions& options) {
   ASSIGN_OR_RETURN(TrainOptions train, PresetOptions(options.preset));
   RETURN_IF_ERROR(ApplyOverrides(options.overrides, &train));
+  ASSIGN_OR_RETURN(const std::vector<std::string> classes,
+                   ListFaceScapeClasses(options.data_dir));
+  if (SizeStyleCode(static_cast<int>(classes.size()), options.overrides,
+                    &train)) {
+    std::cout << absl::StrFormat(
+        "style code: %d dimensions for %d classes (the local class basis "
+        "and %d free modes; --style-dim overrides)\n",
+        train.generator.style_dim, static_cast<int>(classes.size()),
+        kStyleFreeModes);
+  }
   train.seed = options.seed;
   std::error_code ec;
   std::filesystem::create_directories(options.out_dir, ec);

@@ -188,26 +188,72 @@ std::vector<int> Dataset::SamplesOf(const std::vector<int>& subject_ids) const {
   return out;
 }
 
-absl::StatusOr<Dataset> LoadFaceScape(const std::string& root,
-                                      const FaceScapeOptions& options) {
-  const WarningCallback warn = options.warn ? options.warn : DefaultWarn;
+absl::StatusOr<std::vector<std::string>> ListFaceScapeClasses(
+    const std::string& root) {
   if (!fs::is_directory(root)) {
     return absl::NotFoundError(
         absl::StrCat("no such dataset directory: ", root));
   }
+  std::map<int, std::string> classes;  // 1-based file number -> name
+  bool any_subject = false;
+  for (const std::string& subject : SortedSubdirectories(root)) {
+    const fs::path reg = fs::path(root) / subject / "models_reg";
+    if (!fs::is_directory(reg)) continue;
+    any_subject = true;
+    std::error_code ec;
+    for (const auto& e : fs::directory_iterator(reg, ec)) {
+      if (e.path().extension() != ".obj") continue;
+      const std::string stem = e.path().stem().string();
+      const size_t cut = stem.find('_');
+      int k = 0;
+      if (cut == std::string::npos || cut + 1 == stem.size() ||
+          !absl::SimpleAtoi(stem.substr(0, cut), &k) || k < 1) {
+        continue;  // not <k>_<name>.obj
+      }
+      const std::string name = stem.substr(cut + 1);
+      auto [it, added] = classes.emplace(k, name);
+      if (!added && it->second != name) {
+        return absl::InvalidArgumentError(
+            absl::StrCat(e.path().string(), ": class ", k, " is \"", it->second,
+                         "\" in other subjects"));
+      }
+    }
+  }
+  if (!any_subject || classes.empty()) {
+    return absl::NotFoundError(absl::StrCat(
+        "no FaceScape subjects under ", root,
+        " (expected <root>/<subject>/models_reg/<k>_<expression>.obj)"));
+  }
+  std::vector<std::string> names;
+  for (const auto& [k, name] : classes) {
+    if (k != static_cast<int>(names.size()) + 1) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(root, ": no subject has class ", names.size() + 1,
+                       " (files <k>_<name>.obj number the classes 1, 2, ...)"));
+    }
+    names.push_back(name);
+  }
+  if (names.front() != "neutral") {
+    return absl::InvalidArgumentError(absl::StrCat(
+        root, ": class 1 is \"", names.front(), "\", not \"neutral\""));
+  }
+  return names;
+}
+
+absl::StatusOr<Dataset> LoadFaceScape(const std::string& root,
+                                      const FaceScapeOptions& options) {
+  const WarningCallback warn = options.warn ? options.warn : DefaultWarn;
   Dataset ds;
-  for (std::string_view e : kFaceScapeExpressions)
-    ds.expressions.emplace_back(e);
+  ASSIGN_OR_RETURN(ds.expressions, ListFaceScapeClasses(root));
   std::vector<Job> jobs;
   for (const std::string& subject : SortedSubdirectories(root)) {
     const fs::path reg = fs::path(root) / subject / "models_reg";
     if (!fs::is_directory(reg)) continue;
     std::vector<Job> mine;
     const int id = static_cast<int>(ds.subjects.size());
-    for (size_t k = 0; k < kFaceScapeExpressions.size(); ++k) {
+    for (size_t k = 0; k < ds.expressions.size(); ++k) {
       const fs::path file =
-          reg / absl::StrCat(k + 1, "_", std::string(kFaceScapeExpressions[k]),
-                             ".obj");
+          reg / absl::StrCat(k + 1, "_", ds.expressions[k], ".obj");
       if (!fs::exists(file)) {
         warn(absl::StrCat("missing ", file.string(), ": skipped"));
         continue;
@@ -222,9 +268,8 @@ absl::StatusOr<Dataset> LoadFaceScape(const std::string& root,
     jobs.insert(jobs.end(), mine.begin(), mine.end());
   }
   if (ds.subjects.empty()) {
-    return absl::NotFoundError(absl::StrCat(
-        "no FaceScape subjects under ", root,
-        " (expected <root>/<subject>/models_reg/<k>_<expression>.obj)"));
+    return absl::NotFoundError(
+        absl::StrCat("no FaceScape subjects with a neutral under ", root));
   }
   ASSIGN_OR_RETURN(ds.samples, ReadJobs(jobs, options.topology, options.threads,
                                         &ds.topology));

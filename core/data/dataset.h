@@ -58,11 +58,22 @@ struct FaceScapeOptions {
   WarningCallback warn;  // default: print to stderr
 };
 
-// Reads <root>/<subject>/models_reg/<k>_<expression>.obj for the 20 FaceScape
-// expressions. Missing files are skipped with a warning; a subject without a
-// neutral is skipped with a warning. NotFound if root has no subject with a
-// models_reg folder; InvalidArgument (naming the file) for a mesh that does
-// not parse or has another topology.
+// The classes of a dataset in FaceScape layout, read from its file names
+// <root>/<subject>/models_reg/<k>_<name>.obj (k = 1, 2, ...; FaceScape's own
+// 20 are kFaceScapeExpressions, the ICT shape set's 54 are "neutral" and
+// ICT's 53 blendshape names): names[k - 1] is class k. Other files are
+// ignored. NotFound without subjects; InvalidArgument when two subjects
+// name a class differently, a number has no file in any subject, or class 1
+// is not "neutral".
+absl::StatusOr<std::vector<std::string>> ListFaceScapeClasses(
+    const std::string& root);
+
+// Reads <root>/<subject>/models_reg/<k>_<expression>.obj for the classes of
+// ListFaceScapeClasses(root). Missing files are skipped with a warning; a
+// subject without a neutral is skipped with a warning. NotFound if root has
+// no subject with a models_reg folder; InvalidArgument (naming the file) for
+// a mesh that does not parse or has another topology, and for the class
+// list's errors.
 absl::StatusOr<Dataset> LoadFaceScape(const std::string& root,
                                       const FaceScapeOptions& options = {});
 

@@ -166,6 +166,27 @@ std::vector<ExpressionRecipe> FaceScapeRecipes() {
   };
 }
 
+std::vector<ExpressionRecipe> IctShapeRecipes(const IctModel& model) {
+  std::vector<ExpressionRecipe> recipes = {{"neutral", {}}};
+  for (const std::string& name : model.blendshape_names) {
+    recipes.push_back({name, {{name, 1.0f}}});
+  }
+  return recipes;
+}
+
+absl::StatusOr<ExpressionSet> ParseExpressionSet(const std::string& name) {
+  for (ExpressionSet set :
+       {ExpressionSet::kFaceScape, ExpressionSet::kIctShapes}) {
+    if (name == ExpressionSetName(set)) return set;
+  }
+  return absl::InvalidArgumentError(
+      absl::StrCat("unknown expression set \"", name, "\" (facescape, ict)"));
+}
+
+std::string ExpressionSetName(ExpressionSet set) {
+  return set == ExpressionSet::kIctShapes ? "ict" : "facescape";
+}
+
 namespace {
 
 absl::Status CheckSynthInputs(const IctModel& model,
@@ -202,7 +223,9 @@ absl::StatusOr<IctSynth> IctSynth::Create(IctModel model,
   RETURN_IF_ERROR(CheckSynthInputs(model, options));
   IctSynth s;
   s.options_ = options;
-  s.recipes_ = FaceScapeRecipes();
+  s.recipes_ = options.expressions == ExpressionSet::kIctShapes
+                   ? IctShapeRecipes(model)
+                   : FaceScapeRecipes();
   std::map<std::string, int> index;
   for (size_t i = 0; i < model.blendshape_names.size(); ++i) {
     index[model.blendshape_names[i]] = static_cast<int>(i);
@@ -417,6 +440,9 @@ nlohmann::json Metadata(const IctSynth& synth, const Dataset& ds,
                      {"hinge_gain", b.hinge_gain},
                      {"axis_tilt_gain", b.axis_tilt_gain},
                      {"max_axis_tilt_deg", b.max_axis_tilt_deg}};
+  }
+  if (opt.expressions != ExpressionSet::kFaceScape) {
+    meta["expression_set"] = ExpressionSetName(opt.expressions);
   }
   if (opt.noise_mm > 0) {
     const ScanNoiseOptions n = IctScanNoise(opt);

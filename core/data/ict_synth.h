@@ -56,6 +56,16 @@ struct ExpressionRecipe {
 };
 // The 20 FaceScape expressions, in kFaceScapeExpressions order.
 std::vector<ExpressionRecipe> FaceScapeRecipes();
+// The ICT shape set: "neutral", then each of the model's blendshapes alone at
+// weight 1, named as the blendshape (ICT's ARKit-style names, sorted: 54
+// classes for ICT-FaceKit's 53 shapes). The classes of an ARKit-style rig.
+std::vector<ExpressionRecipe> IctShapeRecipes(const IctModel& model);
+
+// Which expressions a synthetic dataset holds: FaceScape's 20 ("facescape",
+// the main benchmark) or every ICT blendshape on its own ("ict").
+enum class ExpressionSet { kFaceScape, kIctShapes };
+absl::StatusOr<ExpressionSet> ParseExpressionSet(const std::string& name);
+std::string ExpressionSetName(ExpressionSet set);
 
 // The identity-dependent coupling of expression and morphology
 // (docs/dataset.md): the main benchmark's law (above), or the second law of
@@ -114,6 +124,7 @@ struct SynthOptions {
   // Per-subject style: the part no transfer method can know (the floor).
   double intensity_sigma = 0.08;  // log-normal sd of expression intensity
   double asymmetry_sigma = 0.05;  // sd of left/right weight asymmetry
+  ExpressionSet expressions = ExpressionSet::kFaceScape;
   CouplingLaw law = CouplingLaw::kIctCoupled;
   LawBOptions law_b;  // used by CouplingLaw::kIctCoupledB only
   // Scan-like noise on every written mesh (core/data/scan_noise.h): sd of the

@@ -71,6 +71,23 @@ absl::StatusOr<TransferFn> ServedTransfer(Trainer& t) {
   return TrainedTransfer(t, *topology, Data().expressions, "test");
 }
 
+TEST(PresetsTest, StyleCodeGrowsForManyClasses) {
+  TrainOptions o = PresetOptions("default").value();
+  ASSERT_EQ(o.generator.style_dim, 32);
+  EXPECT_FALSE(SizeStyleCode(20, {}, &o));  // FaceScape's 20 fit
+  EXPECT_EQ(o.generator.style_dim, 32);
+  EXPECT_TRUE(SizeStyleCode(54, {}, &o));  // the ICT shape set
+  EXPECT_EQ(o.generator.style_dim, 64);
+  TrainOptions given = PresetOptions("default").value();
+  TrainOverrides style;
+  style.style_dim = 40;
+  ASSERT_TRUE(ApplyOverrides(style, &given).ok());
+  EXPECT_FALSE(SizeStyleCode(54, style, &given));  // --style-dim wins
+  EXPECT_EQ(given.generator.style_dim, 40);
+  TrainOptions paper = PresetOptions("paper").value();
+  EXPECT_FALSE(SizeStyleCode(54, {}, &paper));  // no class basis
+}
+
 TEST(TrainerTest, LossesFallAndStayFinite) {
   std::unique_ptr<Trainer> t = MakeTrainer(60);
   std::vector<LossReport> logged;

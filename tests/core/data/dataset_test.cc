@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <filesystem>
 #include <set>
+#include <string>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
@@ -107,6 +109,57 @@ TEST(FaceScapeTest, EmptyOrMissingRoot) {
             absl::StatusCode::kNotFound);
   EXPECT_EQ(LoadFaceScape(NewDir("fs-empty")).status().code(),
             absl::StatusCode::kNotFound);
+}
+
+// Writes subject `subject`'s file <k>_<name>.obj for each name (k from 1).
+void WriteClasses(const std::string& root, const std::string& subject,
+                  const std::vector<std::string>& names) {
+  const std::string dir = root + "/" + subject + "/models_reg";
+  fs::create_directories(dir);
+  for (size_t k = 0; k < names.size(); ++k) {
+    ASSERT_TRUE(
+        WriteMesh(absl::StrCat(dir, "/", k + 1, "_", names[k], ".obj"), Tetra())
+            .ok());
+  }
+}
+
+TEST(FaceScapeTest, ClassesComeFromTheFileNames) {
+  const std::string root = NewDir("fs-classes");
+  WriteClasses(root, "a", {"neutral", "eyeBlink_L", "jaw_open_wide"});
+  WriteClasses(root, "b", {"neutral", "eyeBlink_L"});  // class 3 missing
+  FaceScapeOptions opt;
+  opt.warn = [](const std::string&) {};
+  auto ds = LoadFaceScape(root, opt);
+  ASSERT_TRUE(ds.ok()) << ds.status();
+  EXPECT_EQ(ds->expressions, (std::vector<std::string>{"neutral", "eyeBlink_L",
+                                                       "jaw_open_wide"}));
+  EXPECT_EQ(ds->samples.size(), 5u);
+  EXPECT_EQ(ds->Find(1, 2), -1);
+}
+
+TEST(FaceScapeTest, RejectsAnInconsistentClassList) {
+  std::string root = NewDir("fs-conflict");
+  WriteClasses(root, "a", {"neutral", "smile"});
+  WriteClasses(root, "b", {"neutral", "grin"});
+  auto names = ListFaceScapeClasses(root);
+  EXPECT_EQ(names.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(names.status().message()),
+              HasSubstr("class 2 is \"smile\" in other subjects"));
+
+  root = NewDir("fs-gap");
+  WriteClasses(root, "a", {"neutral"});
+  ASSERT_TRUE(WriteMesh(root + "/a/models_reg/3_smile.obj", Tetra()).ok());
+  names = ListFaceScapeClasses(root);
+  EXPECT_EQ(names.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(names.status().message()),
+              HasSubstr("no subject has class 2"));
+
+  root = NewDir("fs-first");
+  WriteClasses(root, "a", {"smile", "neutral"});
+  names = ListFaceScapeClasses(root);
+  EXPECT_EQ(names.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(names.status().message()),
+              HasSubstr("class 1 is \"smile\""));
 }
 
 TEST(ComaTest, PaperFrameSelection) {

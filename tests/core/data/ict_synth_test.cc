@@ -117,5 +117,33 @@ TEST(IctSynthTest, GeneratesFaceScapeLayoutThatLoadsBack) {
       ds->samples[2 * 20 + 7].positions, 1e-6f));
 }
 
+TEST(IctSynthTest, IctShapeSetHasEveryBlendshapeAlone) {
+  auto model = LoadIctModel(testing::IctDataDir());
+  ASSERT_TRUE(model.ok()) << model.status();
+  SynthOptions opt;
+  opt.subjects = 2;
+  opt.expressions = ExpressionSet::kIctShapes;
+  auto s = IctSynth::Create(*std::move(model), opt);
+  ASSERT_TRUE(s.ok()) << s.status();
+  const auto& r = s->recipes();
+  ASSERT_EQ(r.size(), 54u);
+  EXPECT_EQ(r[0].name, "neutral");
+  const IctModel& m = s->model();
+  SubjectParams plain;  // the template face, intensity 1, symmetric
+  plain.identity.assign(100, 0.0);
+  for (size_t k = 0; k < m.blendshape_names.size(); ++k) {
+    ASSERT_EQ(r[k + 1].name, m.blendshape_names[k]);
+    ASSERT_EQ(r[k + 1].terms.size(), 1u);
+    if (m.blendshape_names[k] == "jawOpen") continue;  // the hinge
+    // On the template itself the coupling is the identity: ICT's own shape.
+    const Positions got = s->Expression(plain, plain, static_cast<int>(k) + 1);
+    EXPECT_LT(Avd(got, m.neutral.positions + m.blendshapes[k]), 1e-3)
+        << r[k + 1].name;
+  }
+  EXPECT_EQ(ParseExpressionSet("ict").value(), ExpressionSet::kIctShapes);
+  EXPECT_EQ(ParseExpressionSet("arkit").status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 }  // namespace
 }  // namespace facetune
