@@ -4,6 +4,7 @@
 //   facetune-train eval-baselines --data DIR --report OUT
 //   facetune-train train --data DIR --out DIR [--preset smoke|quick|default]
 //   facetune-train eval --model model.ftb --data DIR --report OUT
+//   facetune-train eval-rig --model model.ftb --data DIR --report OUT
 #include <ATen/Parallel.h>
 #include <malloc.h>
 
@@ -18,6 +19,7 @@
 #include "trainer/compact_command.h"
 #include "trainer/eval_baselines_command.h"
 #include "trainer/eval_command.h"
+#include "trainer/eval_rig_command.h"
 #include "trainer/synth_command.h"
 #include "trainer/train_command.h"
 
@@ -305,6 +307,44 @@ CLI::App* AddEval(CLI::App& app, EvalCommandOptions* eval, bool* no_dt) {
   return cmd;
 }
 
+CLI::App* AddEvalRig(CLI::App& app, EvalRigOptions* o) {
+  CLI::App* cmd = app.add_subcommand(
+      "eval-rig",
+      "Score a bundle's rigs for held-out faces of an ICT shape set (synth "
+      "--expressions ict), each shape on its own support, against ICT's "
+      "shapes offset-copied and deformation-transferred, and random sparse "
+      "weight combinations; write report.md and report.json");
+  cmd->add_option("--model", o->model_path, "Model bundle (.ftb)")->required();
+  cmd->add_option("--data", o->data_dir,
+                  "ICT shape-set dataset with its metadata.json")
+      ->required();
+  cmd->add_option("--ict", o->ict_dir,
+                  "ICT-FaceKit data directory (env FACETUNE_DATA_DIR)")
+      ->capture_default_str();
+  cmd->add_option("--report", o->report_dir, "Report directory")->required();
+  AddSplitPart(cmd, &o->part);
+  cmd->add_option("--combinations", o->combinations,
+                  "Random sparse weight combinations scored")
+      ->check(CLI::Range(0, 100000))
+      ->capture_default_str();
+  cmd->add_option("--max-active", o->max_active,
+                  "Shapes per combination, at most (uniform from 1)")
+      ->check(CLI::Range(1, 53))
+      ->capture_default_str();
+  cmd->add_option("--combination-seed", o->combination_seed,
+                  "Seed of the combinations")
+      ->capture_default_str();
+  cmd->add_option("--support-mm", o->support_mm,
+                  "A shape's support: the vertices its true shape moves by "
+                  "more than this, mm")
+      ->check(CLI::Range(0.0, 100.0))
+      ->capture_default_str();
+  cmd->add_option("--threads", o->threads, "Threads")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  return cmd;
+}
+
 CLI::App* AddCompact(CLI::App& app, CompactCommandOptions* o) {
   CLI::App* cmd = app.add_subcommand(
       "compact",
@@ -339,6 +379,8 @@ struct Commands {
   TrainCommandOptions train;
   EvalCommandOptions eval;
   CompactCommandOptions compact;
+  EvalRigOptions eval_rig;
+  CLI::App* eval_rig_cmd = nullptr;
   bool eval_baselines_no_dt = false;
   bool eval_no_dt = false;
 };
@@ -366,6 +408,11 @@ absl::Status Run(CLI::App* synth_cmd, CLI::App* train_cmd, CLI::App* eval_cmd,
     c.eval.val_fraction_given = eval_cmd->count("--val-fraction") > 0;
     c.eval.split_seed_given = eval_cmd->count("--split-seed") > 0;
     return RunEval(c.eval);
+  }
+  if (c.eval_rig_cmd != nullptr && *c.eval_rig_cmd) {
+    at::set_num_threads(c.eval_rig.threads);
+    c.eval_rig.command_line = command_line;
+    return RunEvalRig(c.eval_rig);
   }
   if (*compact_cmd) {
     at::set_num_threads(c.compact.threads);
@@ -398,6 +445,8 @@ int main(int argc, char** argv) {
   CLI::App* train_cmd = ft::AddTrain(app, &c.train);
   CLI::App* eval_cmd = ft::AddEval(app, &c.eval, &c.eval_no_dt);
   CLI::App* compact_cmd = ft::AddCompact(app, &c.compact);
+  c.eval_rig.ict_dir = ft::DefaultIctDir();
+  c.eval_rig_cmd = ft::AddEvalRig(app, &c.eval_rig);
   CLI11_PARSE(app, argc, argv);
   const absl::Status status =
       ft::Run(synth_cmd, train_cmd, eval_cmd, eval_baselines_cmd, compact_cmd,

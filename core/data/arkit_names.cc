@@ -1,5 +1,6 @@
 #include "core/data/arkit_names.h"
 
+#include <algorithm>
 #include <map>
 #include <utility>
 
@@ -54,6 +55,17 @@ const std::vector<std::string>& ArkitBlendshapeNames() {
       "cheekSquintRight",  "noseSneerLeft",      "noseSneerRight",
       "tongueOut"};
   return *names;
+}
+
+std::string ArkitNameOfIct(const std::string& ict) {
+  const std::vector<std::string>& known = IctExpressionNames();
+  if (std::find(known.begin(), known.end(), ict) == known.end()) return "";
+  for (const std::string& arkit : ArkitBlendshapeNames()) {
+    for (const std::string& source : IctSources(arkit)) {
+      if (source == ict) return arkit;
+    }
+  }
+  return "";
 }
 
 const std::vector<std::string>& ArkitNamesWithoutIctShape() {

@@ -24,6 +24,11 @@ const std::vector<std::string>& ArkitBlendshapeNames();
 // ICT-FaceKit's 53 expression names (the files of the data's expression/).
 const std::vector<std::string>& IctExpressionNames();
 
+// The ARKit shape an ICT shape is (part of): "eyeBlink_L" -> "eyeBlinkLeft",
+// "browInnerUp_R" -> "browInnerUp" (summed with its _L); "" for a name that
+// is not one of IctExpressionNames().
+std::string ArkitNameOfIct(const std::string& ict);
+
 // ARKit's names ICT has no shape for: {"tongueOut"}.
 const std::vector<std::string>& ArkitNamesWithoutIctShape();
 

@@ -235,6 +235,7 @@ absl::StatusOr<IctSynth> IctSynth::Create(IctModel model,
     return absl::InvalidArgumentError(
         "the ICT model has no jawOpen blendshape");
   }
+  s.jaw_blendshape_ = jaw_it->second;
   for (const ExpressionRecipe& r : s.recipes_) {
     std::vector<Term> terms;
     float jaw = 0;
@@ -318,32 +319,57 @@ Positions IctSynth::Identity(const SubjectParams& subject) const {
   return x;
 }
 
-Eigen::MatrixXd IctSynth::LinearOffsets(const SubjectParams& style,
-                                        int expression) const {
+Positions IctSynth::Apply(const SubjectParams& shape,
+                          const SubjectParams& style,
+                          const std::vector<Term>& terms,
+                          float jaw_weight) const {
+  const Positions x = Identity(shape);
+  const float jaw_w = jaw_weight * static_cast<float>(style.intensity);
+  if (terms.empty() && jaw_w == 0) return x;
+  // Linear part, with the subject's style weights.
   Eigen::MatrixXd d = Eigen::MatrixXd::Zero(model_.neutral.num_vertices(), 3);
-  for (const Term& t : terms_[expression]) {
+  for (const Term& t : terms) {
     const double w = t.weight * style.intensity *
                      (1.0 + (t.side < 0   ? style.asymmetry
                              : t.side > 0 ? -style.asymmetry
                                           : 0.0));
     d += w * model_.blendshapes[t.blendshape].cast<double>();
   }
-  return d;
+  if (options_.law == CouplingLaw::kIctCoupledB) {
+    return law_b_->Apply(x, d, static_cast<double>(jaw_w));
+  }
+  return CoupledA(x, d, jaw_w, shape);
 }
 
 Positions IctSynth::Expression(const SubjectParams& shape,
                                const SubjectParams& style,
                                int expression) const {
-  const Positions x = Identity(shape);
-  const float jaw_w =
-      jaw_weight_[expression] * static_cast<float>(style.intensity);
-  if (terms_[expression].empty() && jaw_w == 0) return x;
-  // Linear part, with the subject's style weights.
-  const Eigen::MatrixXd d = LinearOffsets(style, expression);
-  if (options_.law == CouplingLaw::kIctCoupledB) {
-    return law_b_->Apply(x, d, static_cast<double>(jaw_w));
+  return Apply(shape, style, terms_[expression], jaw_weight_[expression]);
+}
+
+absl::StatusOr<Positions> IctSynth::Blend(
+    const SubjectParams& shape, const SubjectParams& style,
+    const std::vector<float>& weights) const {
+  if (weights.size() != model_.blendshapes.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("a blend needs ", model_.blendshapes.size(),
+                     " weights, got ", weights.size()));
   }
-  return CoupledA(x, d, jaw_w, shape);
+  std::vector<Term> terms;
+  float jaw = 0;
+  for (size_t k = 0; k < weights.size(); ++k) {
+    if (weights[k] == 0) continue;
+    if (static_cast<int>(k) == jaw_blendshape_) {
+      jaw = weights[k];
+      continue;
+    }
+    const std::string& name = model_.blendshape_names[k];
+    const int side = absl::EndsWith(name, "_L")   ? -1
+                     : absl::EndsWith(name, "_R") ? 1
+                                                  : 0;
+    terms.push_back({static_cast<int>(k), weights[k], side});
+  }
+  return Apply(shape, style, terms, jaw);
 }
 
 Positions IctSynth::CoupledA(const Positions& x, const Eigen::MatrixXd& d,
@@ -520,6 +546,79 @@ absl::StatusOr<Dataset> GenerateIctCoupled(const IctSynth& synth,
   RETURN_IF_ERROR(
       WriteFileAtomically(out_dir + "/metadata.json", meta.dump(1)));
   return ds;
+}
+
+absl::StatusOr<SynthOptions> SynthOptionsFromMetadata(
+    const std::string& json_text) {
+  const nlohmann::json meta =
+      nlohmann::json::parse(json_text, nullptr, /*allow_exceptions=*/false);
+  if (meta.is_discarded() || !meta.is_object()) {
+    return absl::InvalidArgumentError("metadata.json is not a JSON object");
+  }
+  if (meta.value("generator", "") != "facetune ict-coupled") {
+    return absl::InvalidArgumentError(
+        "metadata.json: \"generator\" is not \"facetune ict-coupled\"");
+  }
+  SynthOptions o;
+  std::string missing;
+  // Reads meta[section][key] into *field when present with the right type.
+  const auto read = [&](const nlohmann::json& section, const char* key,
+                        auto* field) {
+    const auto it = section.find(key);
+    if (it == section.end() || !(it->is_number() || it->is_boolean())) {
+      if (missing.empty()) missing = key;
+      return;
+    }
+    *field = it->get<std::decay_t<decltype(*field)>>();
+  };
+  read(meta, "seed", &o.seed);
+  const nlohmann::json& opt =
+      meta.contains("options") ? meta["options"] : nlohmann::json::object();
+  read(opt, "subjects", &o.subjects);
+  read(opt, "identity_sigma", &o.identity_sigma);
+  read(opt, "scale_gain", &o.scale_gain);
+  read(opt, "scale_exponent", &o.scale_exponent);
+  read(opt, "rotation_gain", &o.rotation_gain);
+  read(opt, "smoothing_iterations", &o.smoothing_iterations);
+  read(opt, "min_scale", &o.min_scale);
+  read(opt, "max_scale", &o.max_scale);
+  read(opt, "max_rotation_deg", &o.max_rotation_deg);
+  read(opt, "pivot_shift_mm", &o.pivot_shift_mm);
+  read(opt, "intensity_sigma", &o.intensity_sigma);
+  read(opt, "asymmetry_sigma", &o.asymmetry_sigma);
+  if (meta.contains("law")) {
+    ASSIGN_OR_RETURN(o.law, ParseCouplingLaw(meta.value("law", "")));
+    const nlohmann::json& b =
+        meta.contains("law_b") ? meta["law_b"] : nlohmann::json::object();
+    LawBOptions& l = o.law_b;
+    read(b, "warp_degree", &l.warp_degree);
+    read(b, "stretch_exponent", &l.stretch_exponent);
+    read(b, "min_stretch", &l.min_stretch);
+    read(b, "max_stretch", &l.max_stretch);
+    read(b, "warp_rotation_gain", &l.warp_rotation_gain);
+    read(b, "max_warp_rotation_deg", &l.max_warp_rotation_deg);
+    read(b, "tissue_mm", &l.tissue_mm);
+    read(b, "tissue_gain", &l.tissue_gain);
+    read(b, "min_tissue_mm", &l.min_tissue_mm);
+    read(b, "max_tissue_mm", &l.max_tissue_mm);
+    read(b, "max_bulge_mm", &l.max_bulge_mm);
+    read(b, "max_thinning_mm", &l.max_thinning_mm);
+    read(b, "hinge_gain", &l.hinge_gain);
+    read(b, "axis_tilt_gain", &l.axis_tilt_gain);
+    read(b, "max_axis_tilt_deg", &l.max_axis_tilt_deg);
+  }
+  if (meta.contains("expression_set")) {
+    ASSIGN_OR_RETURN(o.expressions,
+                     ParseExpressionSet(meta.value("expression_set", "")));
+  }
+  if (meta.contains("scan_noise")) {
+    read(meta["scan_noise"], "sigma_mm", &o.noise_mm);
+  }
+  if (!missing.empty()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "metadata.json: missing or non-numeric \"", missing, "\""));
+  }
+  return o;
 }
 
 }  // namespace facetune

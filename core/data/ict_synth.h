@@ -165,12 +165,21 @@ class IctSynth {
   // scan noise (options.noise_mm) is added by GenerateIctCoupled.
   Positions Expression(const SubjectParams& shape, const SubjectParams& style,
                        int expression) const;
+  // A blend of blendshapes with the same coupling (what a rig's weights
+  // stand for): as Expression, for the recipe that weighs blendshape
+  // model().blendshape_names[k] by weights[k] ([53], any real weights; 0:
+  // unused). InvalidArgument for another size.
+  absl::StatusOr<Positions> Blend(const SubjectParams& shape,
+                                  const SubjectParams& style,
+                                  const std::vector<float>& weights) const;
 
  private:
   IctSynth() = default;
-  // The linear part d with the style's weights, [V, 3] mm.
-  Eigen::MatrixXd LinearOffsets(const SubjectParams& style,
-                                int expression) const;
+  struct Term;
+  // A recipe's face: the linear part d with the style's weights ([V, 3] mm),
+  // coupled to the shape's morphology by the law, and the jaw hinge.
+  Positions Apply(const SubjectParams& shape, const SubjectParams& style,
+                  const std::vector<Term>& terms, float jaw_weight) const;
   // The main law: size, orientation, jaw hinge.
   Positions CoupledA(const Positions& x, const Eigen::MatrixXd& d, float jaw_w,
                      const SubjectParams& shape) const;
@@ -184,6 +193,7 @@ class IctSynth {
     int side;  // -1 left (_L), +1 right (_R), 0 none
   };
   std::vector<std::vector<Term>> terms_;
+  int jaw_blendshape_ = -1;                   // index of jawOpen
   std::vector<float> jaw_weight_;             // per recipe, jawOpen weight
   std::vector<std::vector<int>> neighbours_;  // 1-ring per vertex
   std::vector<float> jaw_mask_;               // [V] in [0, 1]
@@ -207,6 +217,15 @@ ScanNoiseOptions IctScanNoise(const SynthOptions& options);
 // 9 digits, i.e. exact).
 absl::StatusOr<Dataset> GenerateIctCoupled(const IctSynth& synth,
                                            const std::string& out_dir);
+
+// The options that generated a dataset, read back from the text of its
+// metadata.json (as GenerateIctCoupled writes it): the seed, the subject
+// count, the coupling options, the law and its constants, the expression
+// set and the scan noise. With them IctSynth regenerates every subject and
+// any blend of its blendshapes (threads: 2). InvalidArgument naming the key
+// for a file that is not such metadata.
+absl::StatusOr<SynthOptions> SynthOptionsFromMetadata(
+    const std::string& json_text);
 
 }  // namespace facetune
 

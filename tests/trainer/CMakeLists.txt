@@ -34,3 +34,10 @@ add_test(NAME trainer.compact
       $<TARGET_FILE:write_test_bundle> $<TARGET_FILE:facetune>
       $<TARGET_FILE:facetune-server>)
 set_tests_properties(trainer.compact PROPERTIES TIMEOUT 120)
+
+# The ICT shape set (synth --expressions ict), a smoke bundle on it and
+# eval-rig's per-shape and combination scores.
+add_test(NAME trainer.eval_rig
+  COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/eval_rig_test.sh $<TARGET_FILE:facetune-train>)
+set_tests_properties(trainer.eval_rig PROPERTIES TIMEOUT 300)

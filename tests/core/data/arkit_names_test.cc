@@ -74,6 +74,18 @@ TEST(ArkitNamesTest, MapsIctsRigTo51ShapesWithSidesFromTheSubject) {
   }
 }
 
+TEST(ArkitNamesTest, EachIctShapeHasItsArkitName) {
+  EXPECT_EQ(ArkitNameOfIct("eyeBlink_L"), "eyeBlinkLeft");
+  EXPECT_EQ(ArkitNameOfIct("mouthSmile_R"), "mouthSmileRight");
+  EXPECT_EQ(ArkitNameOfIct("browInnerUp_R"), "browInnerUp");
+  EXPECT_EQ(ArkitNameOfIct("jawLeft"), "jawLeft");
+  EXPECT_EQ(ArkitNameOfIct("tongueOut"), "");
+  EXPECT_EQ(ArkitNameOfIct("smile"), "");
+  for (const std::string& ict : IctExpressionNames()) {
+    EXPECT_NE(ArkitNameOfIct(ict), "") << ict;
+  }
+}
+
 TEST(ArkitNamesTest, NamesWhatIsMissing) {
   std::vector<RigShape> ict = IctRig();
   ict.erase(ict.begin() + 3);

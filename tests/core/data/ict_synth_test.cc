@@ -2,7 +2,10 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
 
 #include "core/eval/metrics.h"
 #include "gmock/gmock.h"
@@ -115,6 +118,41 @@ TEST(IctSynthTest, GeneratesFaceScapeLayoutThatLoadsBack) {
   p.pivot_shift = Eigen::Vector3d(ps[0], ps[1], ps[2]);
   EXPECT_TRUE(Synth().Expression(p, p, 7).isApprox(
       ds->samples[2 * 20 + 7].positions, 1e-6f));
+  // And so do the options read back from it.
+  std::ifstream again(out + "/metadata.json");
+  const std::string text((std::istreambuf_iterator<char>(again)),
+                         std::istreambuf_iterator<char>());
+  auto options = SynthOptionsFromMetadata(text);
+  ASSERT_TRUE(options.ok()) << options.status();
+  EXPECT_EQ(options->seed, Synth().options().seed);
+  EXPECT_EQ(options->subjects, 4);
+  EXPECT_EQ(options->scale_gain, Synth().options().scale_gain);
+  EXPECT_EQ(options->law, CouplingLaw::kIctCoupled);
+  EXPECT_EQ(options->expressions, ExpressionSet::kFaceScape);
+  EXPECT_EQ(SynthOptionsFromMetadata("{\"generator\": \"x\"}").status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(SynthOptionsFromMetadata("not json").status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(IctSynthTest, BlendOfOneShapeIsThatExpression) {
+  auto model = LoadIctModel(testing::IctDataDir());
+  ASSERT_TRUE(model.ok()) << model.status();
+  SynthOptions opt;
+  opt.expressions = ExpressionSet::kIctShapes;
+  auto s = IctSynth::Create(*std::move(model), opt);
+  ASSERT_TRUE(s.ok()) << s.status();
+  const SubjectParams a = s->DrawSubject(1);
+  const size_t shapes = s->model().blendshapes.size();
+  for (int k : {0, 26, 45}) {  // browDown_L, jawOpen, mouthSmile_L
+    std::vector<float> w(shapes, 0.0f);
+    w[k] = 1.0f;
+    auto blend = s->Blend(a, a, w);
+    ASSERT_TRUE(blend.ok()) << blend.status();
+    EXPECT_EQ(*blend, s->Expression(a, a, k + 1)) << s->recipes()[k + 1].name;
+  }
+  EXPECT_EQ(s->Blend(a, a, {1.0f}).status().code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(IctSynthTest, IctShapeSetHasEveryBlendshapeAlone) {

@@ -1,0 +1,53 @@
+#!/usr/bin/env bash
+# The ICT shape set end to end: synth --expressions ict writes 54 classes
+# that the loader reads from the file names, a smoke bundle trains on them
+# (the style code sized for the classes), and eval-rig scores its rigs per
+# shape on the shape's support and on random weight combinations, next to
+# ICT's shapes offset-copied and deformation-transferred. A FaceScape-set
+# dataset is refused with the reason.
+#
+#   eval_rig_test.sh FACETUNE_TRAIN
+set -euo pipefail
+train="$1"
+source "$(dirname "$0")/../testing/e2e.sh"
+"$train" synth --out "$tmp/shapes" --expressions ict --subjects 12 --threads 2 \
+  > "$tmp/synth.txt" || fail "synth --expressions ict"
+grep -q "12 subjects x 54 expressions" "$tmp/synth.txt" || fail "$(cat "$tmp/synth.txt")"
+[ -f "$tmp/shapes/subject_003/models_reg/28_jawOpen.obj" ] || fail "no 28_jawOpen.obj"
+"$train" train --data "$tmp/shapes" --out "$tmp/run" --preset smoke --steps 20 \
+  --style-dim 8 --threads 2 > "$tmp/train.txt" || fail "train: $(tail "$tmp/train.txt")"
+"$train" eval-rig --model "$tmp/run/model.ftb" --data "$tmp/shapes" \
+  --report "$tmp/report" --combinations 20 --threads 2 > "$tmp/eval.txt" \
+  || fail "eval-rig: $(cat "$tmp/eval.txt")"
+python3 - "$tmp/report/report.json" <<'PY' || fail "report.json"
+import json, sys
+j = json.load(open(sys.argv[1]))
+methods = ["rig", "rig_deltas_on_neutral", "rig_deltas_masked",
+           "ict_offset_copy", "ict_deformation_transfer"]
+assert sorted(j["overall"]) == sorted(methods), j["overall"]
+assert len(j["per_shape"]) == 53, len(j["per_shape"])
+blink = j["per_shape"]["eyeBlink_L"]
+assert blink["arkit"] == "eyeBlinkLeft", blink
+assert blink["support_vertices"] > 10, blink
+assert j["per_shape"]["browInnerUp_R"]["arkit"] == "browInnerUp"
+assert j["combinations"]["count"] == 20, j["combinations"]
+for m in methods:
+    assert 0 < j["overall"][m] < 20, (m, j["overall"][m])
+    assert 0 < j["combinations"]["on_support"][m] < 20
+# On the support a shape's error is not diluted by the still face: offset
+# copy's error there exceeds its whole-face combination error.
+assert j["combinations"]["on_support"]["ict_offset_copy"] > \
+       j["combinations"]["whole_face"]["ict_offset_copy"]
+assert j["subjects"] == 1 and j["split"] == "test", (j["subjects"], j["split"])
+PY
+grep -q "| eyeBlink_L | eyeBlinkLeft |" "$tmp/report/report.md" || fail "report.md table"
+# A FaceScape-set dataset is not an ICT shape set.
+"$train" synth --out "$tmp/facescape" --subjects 3 --threads 2 > /dev/null
+set +e
+"$train" eval-rig --model "$tmp/run/model.ftb" --data "$tmp/facescape" \
+  --report "$tmp/bad" > "$tmp/bad.txt" 2>&1
+rc=$?
+set -e
+[ "$rc" -ne 0 ] || fail "eval-rig accepted the FaceScape set"
+grep -q "expression classes differ from the model's" "$tmp/bad.txt" || fail "reason: $(cat "$tmp/bad.txt")"
+echo "eval-rig e2e ok"
