@@ -466,12 +466,7 @@ absl::Status RunRig(FaceTuneClient& client, const RigCommand& command) {
       client.ReadWireMesh(command.input, request.model(), &triangles));
   for (const std::string& e : command.expressions) request.add_expressions(e);
   const bool glb = IsGlbPath(command.output_dir);
-  // A .glb's base is the neutral shape.
-  if (glb && !command.expressions.empty() &&
-      std::find(command.expressions.begin(), command.expressions.end(),
-                "neutral") == command.expressions.end()) {
-    request.add_expressions("neutral");
-  }
+  if (glb) RETURN_IF_ERROR(SetGlbOptions(command, request.mutable_glb()));
   if (command.alpha.has_value()) request.set_alpha(*command.alpha);
   if (!command.neutral.face.empty() || !command.neutral.code.empty()) {
     RETURN_IF_ERROR(SetNeutral(client, request.model(), command.neutral,
@@ -481,11 +476,16 @@ absl::Status RunRig(FaceTuneClient& client, const RigCommand& command) {
   if (!glb) RETURN_IF_ERROR(MakeDirectory(command.output_dir));
   ASSIGN_OR_RETURN(const v1::GenerateRigResponse response,
                    client.GenerateRig(request));
+  if (glb) {
+    if (response.glb().empty()) {
+      return absl::InternalError("GenerateRig answered no .glb");
+    }
+    return WriteFileAtomically(command.output_dir, response.glb());
+  }
   if (!command.expressions.empty()) {
     RETURN_IF_ERROR(CheckCount("GenerateRig", response.shapes_size(),
                                request.expressions_size()));
   }
-  if (glb) return WriteRigGlb(client, response, triangles, command);
   json shapes = json::array();
   std::string base;
   for (const v1::RigShape& shape : response.shapes()) {

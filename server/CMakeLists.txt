@@ -14,7 +14,8 @@ add_library(facetune_server_lib
   worker_pool.cc)
 target_include_directories(facetune_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_server_lib
-  PUBLIC facetune_model facetune_proto gRPC::grpc++ gRPC::grpc++_reflection
+  PUBLIC facetune_model facetune_rig_export facetune_proto gRPC::grpc++
+    gRPC::grpc++_reflection
     absl::status
     absl::statusor
     absl::strings

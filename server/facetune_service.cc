@@ -302,10 +302,17 @@ grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
             const std::vector<Positions> out,
             TimedModelCall(call, [&] { return m->model->GenerateRig(req); }));
         SetRef(*m, response->mutable_model());
-        google::protobuf::RepeatedPtrField<v1::Mesh> meshes;
-        RETURN_IF_ERROR(EncodeMeshes(*m, out, output, &meshes, call));
         const std::vector<std::string>& names =
             req.expressions.empty() ? m->model->expressions() : req.expressions;
+        if (request->has_glb()) {
+          ASSIGN_OR_RETURN(
+              *response->mutable_glb(),
+              ExportRigGlb(names, out, m->model->template_mesh().triangles,
+                           ParseGlbOptions(request->glb())));
+          return absl::OkStatus();
+        }
+        google::protobuf::RepeatedPtrField<v1::Mesh> meshes;
+        RETURN_IF_ERROR(EncodeMeshes(*m, out, output, &meshes, call));
         for (int i = 0; i < meshes.size(); ++i) {
           v1::RigShape* shape = response->add_shapes();
           shape->set_expression(names[i]);

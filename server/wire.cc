@@ -1,5 +1,6 @@
 #include "server/wire.h"
 
+#include <algorithm>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -218,8 +219,22 @@ absl::StatusOr<GenerateRigRequest> ParseGenerateRig(
   ASSIGN_OR_RETURN(r.face, DecodeMesh(m, request.face(), "face", call));
   r.expressions.assign(request.expressions().begin(),
                        request.expressions().end());
+  // A .glb's base is the neutral shape.
+  if (request.has_glb() && !r.expressions.empty() &&
+      std::find(r.expressions.begin(), r.expressions.end(), "neutral") ==
+          r.expressions.end()) {
+    r.expressions.push_back("neutral");
+  }
   ASSIGN_OR_RETURN(r.neutral,
                    ParseNeutral(m, request.neutral(), r.alpha != 1.0f, call));
+  return r;
+}
+
+RigExportOptions ParseGlbOptions(const v1::GlbOptions& o) {
+  RigExportOptions r;
+  r.names = o.names() == v1::GlbOptions::NAMES_ARKIT ? RigNames::kArkit
+                                                     : RigNames::kModel;
+  r.quantize = !o.float_positions();
   return r;
 }
 

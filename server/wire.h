@@ -20,6 +20,7 @@
 
 #include "absl/status/statusor.h"
 #include "absl/strings/string_view.h"
+#include "core/data/rig_export.h"
 #include "core/mesh/draco_codec.h"
 #include "core/model/face_model.h"
 #include "facetune/v1/facetune.pb.h"
@@ -89,6 +90,9 @@ absl::StatusOr<InterpolateRequest> ParseInterpolate(
 absl::StatusOr<GenerateRigRequest> ParseGenerateRig(
     const LoadedModel& m, const v1::GenerateRigRequest& request,
     CallContext& call);
+
+// GenerateRigRequest.glb as the export's options (every value is valid).
+RigExportOptions ParseGlbOptions(const v1::GlbOptions& options);
 
 // Validated output options, before any heavy work.
 absl::StatusOr<DracoEncodeOptions> ParseOutputOptions(

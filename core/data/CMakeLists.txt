@@ -1,6 +1,13 @@
 add_library(facetune_data arkit_names.cc dataset.cc ict_geometry.cc ict_law_b.cc
   ict_synth.cc
   scan_noise.cc)
+
+# Rigs as glTF for platforms (rig_export.h), shared by server and client.
+add_library(facetune_rig_export rig_export.cc)
+target_include_directories(facetune_rig_export PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facetune_rig_export
+  PUBLIC facetune_mesh absl::statusor
+  PRIVATE facetune_data facetune_gltf facetune_warnings)
 target_include_directories(facetune_data PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_data
   PUBLIC facetune_mesh Threads::Threads

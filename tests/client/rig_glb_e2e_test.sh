@@ -45,7 +45,7 @@ set +e
 rc=$?
 set -e
 [ "$rc" -ne 0 ] || fail "--names arkit on a 3-class model succeeded"
-grep -q "INVALID_ARGUMENT.*53 shapes" "$tmp/err.txt" || fail "no reason: $(cat "$tmp/err.txt")"
+grep -q "FAILED_PRECONDITION.*53 shapes" "$tmp/err.txt" || fail "no reason: $(cat "$tmp/err.txt")"
 [ ! -e "$tmp/arkit.glb" ] || fail "a failed rig left a file"
 
 # The template as .glb: stock glTF loaders get it in template vertex order.

@@ -21,7 +21,7 @@ facetune_test(server_model_repository_test
 facetune_test(server_service_test
   SOURCES facetune_service_test.cc
   LIBS facetune_server_testing facetune_server_lib facetune_model_testing
-    facetune_bundle facetune_mesh GTest::gmock)
+    facetune_bundle facetune_mesh facetune_gltf GTest::gmock)
 
 # A test of the real facetune-server binary, which it starts (posix_spawn)
 # on free loopback ports.
@@ -46,7 +46,7 @@ facetune_server_binary_test(server_drain_test drain_test.cc)
 facetune_test(server_telemetry_test
   SOURCES prometheus_telemetry_test.cc
   LIBS facetune_server_testing facetune_server_lib facetune_model_testing
-    facetune_bundle facetune_mesh GTest::gmock)
+    facetune_bundle facetune_mesh facetune_gltf GTest::gmock)
 
 facetune_test(server_auth_tls_test
   SOURCES auth_tls_test.cc

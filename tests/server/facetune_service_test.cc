@@ -22,6 +22,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/mesh/draco_codec.h"
+#include "core/mesh/gltf_rig.h"
 #include "facetune/v1/facetune.grpc.pb.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -609,6 +610,40 @@ TEST_F(ServiceTest, GenerateRig) {
   req.set_alpha(1.0f);
   EXPECT_CODE(stub().GenerateRig(Ctx().get(), req, &r), INVALID_ARGUMENT,
               "face is required");
+}
+
+TEST_F(ServiceTest, GenerateRigAsGlb) {
+  v1::GenerateRigRequest req;
+  SetModel(req.mutable_model());
+  *req.mutable_face() = WireMesh(Faces()[2]);
+  req.add_expressions("jaw_open");  // the base is added
+  req.mutable_glb()->set_float_positions(true);
+  v1::GenerateRigResponse r;
+  ASSERT_TRUE(stub().GenerateRig(Ctx().get(), req, &r).ok());
+  EXPECT_EQ(r.shapes_size(), 0);
+  auto rig = DecodeRigGlb(r.glb());
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  auto want =
+      model().GenerateRig({Received(Faces()[2]), {"jaw_open", "neutral"}});
+  ASSERT_TRUE(want.ok());
+  ASSERT_EQ(rig->shapes.size(), 1u);
+  EXPECT_EQ(rig->shapes[0].name, "jaw_open");
+  // Float positions in metres, read back in mm: only float rounding.
+  EXPECT_LE(MaxDiff(rig->base.positions, (*want)[1]), 1e-4);
+  EXPECT_LE(MaxDiff(rig->shapes[0].positions, (*want)[0]), 1e-3);
+  EXPECT_EQ(rig->base.triangles, model().template_mesh().triangles);
+  EXPECT_TRUE(rig->extensions_required.empty());
+  // Quantized by default.
+  req.mutable_glb()->set_float_positions(false);
+  ASSERT_TRUE(stub().GenerateRig(Ctx().get(), req, &r).ok());
+  rig = DecodeRigGlb(r.glb());
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  EXPECT_EQ(rig->extensions_required,
+            std::vector<std::string>{"KHR_mesh_quantization"});
+  // ARKit names need ICT's 53 shapes.
+  req.mutable_glb()->set_names(v1::GlbOptions::NAMES_ARKIT);
+  EXPECT_CODE(stub().GenerateRig(Ctx().get(), req, &r), FAILED_PRECONDITION,
+              "ARKit names need a model of ICT-FaceKit's 53 shapes");
 }
 
 TEST_F(ServiceTest, ExpiredAndCancelledCalls) {
