@@ -2,7 +2,10 @@
 """Writes models/NAME/card.json and MODEL_CARD.md for a shipped bundle
 (scripts/ship-model.sh calls it).
 
-    write-model-card.py MODEL_DIR VERSION REPORT.json COMPACT_LOG SYNTH_ARGS TRAIN_COMMAND
+    write-model-card.py MODEL_DIR VERSION REPORT.json COMPACT_LOG SYNTH_ARGS TRAIN_COMMAND [RIG_REPORT.json]
+
+RIG_REPORT.json (facetune-train eval-rig's, for a model of ICT's 53 shapes)
+adds the rig's figures (test_rig) to the card.
 """
 import hashlib
 import json
@@ -10,32 +13,17 @@ import os
 import re
 import sys
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import model_card  # noqa: E402
+
 model_dir, version, report_path, compact_log, synth_args, train_command = sys.argv[1:7]
+rig_report = json.load(open(sys.argv[7])) if len(sys.argv) > 7 else None
 bundle = os.path.join(model_dir, version, "model.ftb")
 report = json.load(open(report_path))
 data = open(bundle, "rb").read()
 change = re.search(r"output change over .*: max ([0-9.]+) mm, mean ([0-9.]+) mm",
                    open(compact_log).read())
-figures = {}
-for m in report["methods"]:
-    if "e_transfer" not in m:
-        continue
-    n, v = m["name"], m["e_transfer"]["overall_mm"]
-    if n == "offset copy / class-mean offset":
-        figures["offset_copy_mm"] = v
-    elif n.startswith("class-mean offset"):
-        figures["class_mean_offset_mm"] = v
-    elif ", by class name" in n:
-        figures["by_class_mm"] = v
-    elif "relative with the source's support" in n:
-        figures["change_with_support_mm"] = v
-    elif "relative to the source's neutral" in n:
-        figures["change_mm"] = v
-    elif "support of its neutralization" in n:
-        continue
-    elif n != "deformation transfer":
-        figures["from_mesh_mm"] = v
-        figures["e_neu_mm"] = m["e_neu"]["overall_mm"] if "e_neu" in m else None
+figures = model_card.transfer_figures(report)
 name = os.path.basename(model_dir.rstrip("/"))
 card = {
     "name": name,
@@ -53,6 +41,12 @@ card = {
     "float16_change_mm": {"max": float(change.group(1)), "mean": float(change.group(2))}
     if change else None,
 }
+if rig_report is not None:
+    card["rig_eval"] = ("facetune-train eval-rig --model MODEL --data DATA --split test "
+                        f"(support > {rig_report['support_mm']} mm, "
+                        f"{rig_report['combinations']['count']} combinations, "
+                        f"seed {rig_report['combinations']['seed']})")
+    card["test_rig"] = model_card.rig_figures(rig_report)
 json.dump(card, open(os.path.join(model_dir, "card.json"), "w"), indent=1)
 open(os.path.join(model_dir, "card.json"), "a").write("\n")
 f = figures
@@ -73,7 +67,7 @@ regenerated data within 1e-4 mm).
 | data | `facetune-train synth --out DATA {synth_args}` (330 subjects, seed 1) |
 | split | by subject: test 0.1, validation 0.1, seed 7 (stored in the bundle with the dataset's fingerprint); training saw only the training subjects |
 | training | `{train_command}` |
-| classes | the 20 FaceScape expressions (neutral included) |
+| classes | {"neutral and ICT-FaceKit's 53 blendshapes, each on its own (an ARKit-style rig: GenerateRig with ARKit names gives ARKit's 51)" if rig_report else "the 20 FaceScape expressions (neutral included)"} |
 
 Test split ({card['test_subjects']} subjects, {card['triplets']} triplets), E_transfer in mm:
 
@@ -88,4 +82,28 @@ Test split ({card['test_subjects']} subjects, {card['triplets']} triplets), E_tr
 
 Per expression and on the variant sets: [docs/results.md](../../docs/results.md).
 """
+if rig_report is not None:
+    r = card["test_rig"]
+    shapes = r["shapes_on_support_mm"]
+    combos = r["combinations_on_support_mm"]
+    below = r["shapes_below_offset_copy"]
+    off = shapes["ict_offset_copy"]
+    rows = [("the rig as generated (the .glb's base and deltas)", "rig"),
+            ("the rig's deltas on the face's own neutral", "rig_deltas_on_neutral"),
+            ("the same, masked by the training support", "rig_deltas_masked"),
+            ("offset copy of ICT's shapes (what platforms do today)", "ict_offset_copy"),
+            ("deformation transfer of ICT's shapes", "ict_deformation_transfer")]
+    md += f"""
+## The rig (`facetune-train eval-rig`, test split)
+
+Each of the 53 shapes scored on its own support (vertices its true shape
+moves by more than {rig_report['support_mm']} mm), mean over shapes, mm; and
+{r['combinations']} random sparse weight combinations (1-6 shapes) applied
+linearly, on their support:
+
+| rig | shapes | / offset copy | shapes below offset copy | combinations |
+| --- | ---: | ---: | ---: | ---: |
+""" + "".join(
+        f"| {label} | {shapes[k]:.4f} | {shapes[k] / off:.3f} | {below[k]} / 53 | {combos[k]:.4f} |\n"
+        for label, k in rows)
 open(os.path.join(model_dir, "MODEL_CARD.md"), "w").write(md)

@@ -2,7 +2,9 @@
 # Every bundle shipped under models/ (each models/NAME/card.json): its file
 # matches the card's SHA-256 and size, facetune-server serves it, and
 # `facetune-train eval` on its recreated dataset (synth with the card's
-# arguments) scores the card's test figures within 1e-4 mm.
+# arguments) scores the card's test figures within 1e-4 mm; a card with rig
+# figures (a model of ICT's 53 shapes) has `eval-rig` recompute them too, and
+# its ARKit .glb from the server passes the glTF-Validator.
 #
 #   shipped_models_test.sh FACETUNE_TRAIN FACETUNE_SERVER FACETUNE
 set -euo pipefail
@@ -37,25 +39,32 @@ print(c["name"], c["version"], c["bundle"], c["sha256"], c["bytes"])' "$card")
   "$train" synth --out "$data" "${synth_args[@]}" > "$tmp/synth.txt" || fail "synth: $(tail -3 "$tmp/synth.txt")"
   "$train" eval --model "$file" --data "$data" --report "$tmp/report-$name" \
     --no-deformation-transfer --threads 2 > "$tmp/eval.txt" || fail "eval: $(tail -5 "$tmp/eval.txt")"
-  python3 - "$card" "$tmp/report-$name/report.json" <<'PY' || fail "$name: test figures differ from its card"
+  python3 - "$root/scripts" "$card" "$tmp/report-$name/report.json" <<'PY' || fail "$name: test figures differ from its card"
 import json, sys
-card = json.load(open(sys.argv[1]))["test_e_transfer"]
-methods = json.load(open(sys.argv[2]))["methods"]
-got = {}
-for m in methods:
-    if "e_transfer" not in m:
-        continue
-    n, v = m["name"], m["e_transfer"]["overall_mm"]
-    if n == "offset copy / class-mean offset": got["offset_copy_mm"] = v
-    elif ", by class name" in n: got["by_class_mm"] = v
-    elif "relative with the source's support" in n: got["change_with_support_mm"] = v
-    elif "relative to the source's neutral" in n: got["change_mm"] = v
-    elif n.startswith("class-mean offset") or "support of its neutralization" in n: pass
-    else: got["from_mesh_mm"] = v
-for k in ("from_mesh_mm", "change_mm", "change_with_support_mm", "by_class_mm", "offset_copy_mm"):
-    d = abs(got[k] - card[k])
-    print(f"  {k}: card {card[k]:.6f}, now {got[k]:.6f} (|diff| {d:.1e} mm)")
-    assert d <= 1e-4, k
+sys.path.insert(0, sys.argv[1])
+import model_card
+card = json.load(open(sys.argv[2]))["test_e_transfer"]
+lines, ok = model_card.compare(card, model_card.transfer_figures(json.load(open(sys.argv[3]))), 1e-4)
+print("\n".join(lines))
+assert ok
 PY
+  if python3 -c 'import json,sys; sys.exit("test_rig" not in json.load(open(sys.argv[1])))' "$card"; then
+    "$train" eval-rig --model "$file" --data "$data" --report "$tmp/rig-$name" \
+      --threads 2 > "$tmp/eval-rig.txt" || fail "eval-rig: $(tail -5 "$tmp/eval-rig.txt")"
+    python3 - "$root/scripts" "$card" "$tmp/rig-$name/report.json" <<'PY' || fail "$name: rig figures differ from its card"
+import json, sys
+sys.path.insert(0, sys.argv[1])
+import model_card
+card = json.load(open(sys.argv[2]))["test_rig"]
+lines, ok = model_card.compare(card, model_card.rig_figures(json.load(open(sys.argv[3]))), 1e-4)
+print("\n".join(lines))
+assert ok
+PY
+    # Its ARKit rig from the server, as a platform loads it.
+    "$cli" rig --target "$target" --model "$name" "$data/subject_000/models_reg/1_neutral.obj" \
+      "$tmp/$name-arkit.glb" --names arkit || fail "$name: rig --names arkit"
+    node "$root/tests/js/validate_glb.mjs" "$tmp/$name-arkit.glb" || fail "$name: glTF-Validator"
+  fi
+  rm -rf "$data"
 done
 echo "shipped models: all checks passed"
