@@ -245,14 +245,20 @@ absl::Status RunGetModel(FaceTuneClient& client, const ModelsCommand& command,
   v1::GetModelRequest request;
   request.mutable_model()->set_name(command.name);
   request.mutable_model()->set_version(command.version);
-  request.set_omit_template(command.template_output.empty());
+  const bool glb = IsGlbPath(command.template_output);
+  request.set_omit_template(command.template_output.empty() || glb);
+  request.set_template_glb(glb);
   ASSIGN_OR_RETURN(const v1::GetModelResponse response,
                    client.GetModel(request));
-  if (!command.template_output.empty()) {
+  if (glb) {
+    if (response.template_glb().empty()) {
+      return absl::InternalError("GetModel answered no template_glb");
+    }
+    RETURN_IF_ERROR(
+        WriteFileAtomically(command.template_output, response.template_glb()));
+  } else if (!command.template_output.empty()) {
     ASSIGN_OR_RETURN(const Mesh mesh, DecodeTemplate(response));
-    RETURN_IF_ERROR(IsGlbPath(command.template_output)
-                        ? WriteTemplateGlb(command.template_output, mesh)
-                        : WriteMesh(command.template_output, mesh));
+    RETURN_IF_ERROR(WriteMesh(command.template_output, mesh));
   }
   const v1::ModelInfo& m = response.info();
   if (command.json) return PrintJson(m, "GetModel", out);

@@ -1,14 +1,8 @@
 #include "client/rig_glb.h"
 
-#include <utility>
-#include <vector>
-
 #include "absl/strings/ascii.h"
 #include "absl/strings/match.h"
 #include "absl/strings/str_cat.h"
-#include "core/mesh/gltf_rig.h"
-#include "core/util/file.h"
-#include "core/util/status_macros.h"
 
 namespace facetune::client {
 
@@ -25,15 +19,6 @@ absl::Status SetGlbOptions(const RigCommand& command, v1::GlbOptions* glb) {
   }
   glb->set_float_positions(!command.quantize);
   return absl::OkStatus();
-}
-
-absl::Status WriteTemplateGlb(const std::string& path,
-                              const Mesh& template_mesh) {
-  GlbRigOptions options;
-  options.quantize = false;  // exact template positions, as float32 metres
-  ASSIGN_OR_RETURN(const std::string glb,
-                   EncodeRigGlb(template_mesh, {}, options));
-  return WriteFileAtomically(path, glb);
 }
 
 }  // namespace facetune::client

@@ -1,6 +1,7 @@
 // `facetune rig FACE OUT.glb` and `facetune models --template T.glb`: rigs
-// and the template as binary glTF. The server writes a rig's .glb
-// (GenerateRigRequest.glb): the rig's neutral shape as the base
+// and the template as binary glTF, which the server writes
+// (GenerateRigRequest.glb, GetModelRequest.template_glb). A rig's .glb has
+// the rig's neutral shape as the base
 // (GenerateRig's reconstruction of the face, so that every target shares its
 // error), one morph target per other shape, positions in metres.
 #ifndef FACETUNE_CLIENT_RIG_GLB_H_
@@ -21,13 +22,6 @@ bool IsGlbPath(const std::string& path);
 // InvalidArgument otherwise) and quantization: the server writes the .glb
 // (core/data/rig_export.h).
 absl::Status SetGlbOptions(const RigCommand& command, v1::GlbOptions* glb);
-
-// Writes `template_mesh` (mm) as a .glb without morph targets, in template
-// vertex order with positions in metres, atomically: what stock glTF
-// loaders read in the model's own order (GetModel's Draco template reaches
-// them in edgebreaker order without facetune's index attribute).
-absl::Status WriteTemplateGlb(const std::string& path,
-                              const Mesh& template_mesh);
 
 }  // namespace facetune::client
 

@@ -354,6 +354,10 @@ grpc::ServerUnaryReactor* FaceTuneService::GetModel(
           response->mutable_template_mesh()->set_draco(m->template_draco);
           call.bytes_out += static_cast<int64_t>(m->template_draco.size());
         }
+        if (request->template_glb()) {
+          response->set_template_glb(m->template_glb);
+          call.bytes_out += static_cast<int64_t>(m->template_glb.size());
+        }
         return absl::OkStatus();
       });
 }

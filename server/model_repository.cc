@@ -9,6 +9,7 @@
 #include "absl/strings/numbers.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/data/rig_export.h"
 #include "core/mesh/draco_codec.h"
 #include "core/model/bundle.h"
 
@@ -63,8 +64,18 @@ absl::StatusOr<std::shared_ptr<const LoadedModel>> LoadOne(
     return absl::InvalidArgumentError(absl::StrCat(
         "encoding the template: ", template_draco.status().message()));
   }
+  RigExportOptions glb_options;
+  glb_options.quantize = false;  // the template's positions exactly
+  absl::StatusOr<std::string> template_glb =
+      ExportRigGlb({"neutral"}, {(*model)->template_mesh().positions},
+                   (*model)->template_mesh().triangles, glb_options);
+  if (!template_glb.ok()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the template as glTF: ", template_glb.status().message()));
+  }
   auto loaded = std::make_shared<LoadedModel>();
   loaded->template_draco = *std::move(template_draco);
+  loaded->template_glb = *std::move(template_glb);
   loaded->name = name;
   loaded->version = version;
   loaded->path = path;

@@ -80,6 +80,9 @@ struct LoadedModel {
   // The template as GetModel returns it: a full Draco mesh (edgebreaker +
   // vertex-index attribute, 15 bits, with trailer), encoded once at load.
   std::string template_draco;
+  // The template as GetModel's template_glb: binary glTF in template vertex
+  // order, float32 metres (core/data/rig_export.h), encoded once at load.
+  std::string template_glb;
   double load_seconds = 0;  // read + FaceModel::Create + template encoding
   // File identity when loaded; a change triggers a rebuild on Reload().
   FileIdentity file;

@@ -54,8 +54,12 @@ grep -q "FAILED_PRECONDITION.*53 shapes" "$tmp/err.txt" || fail "no reason: $(ca
 "$cli" models --target "$target" --model ict --template "$tmp/template.obj" > /dev/null ||
   fail "models --template .obj"
 node "$js/validate_glb.mjs" "$tmp/template.glb" || fail "glTF-Validator (template)"
+# The server's template_glb holds the exact template (the test bundle's is
+# ICT's neutral), in its vertex order; the Draco template is 15-bit.
+node "$js/three_rig.mjs" "$tmp/template.glb" --names "" --base "${FACETUNE_DATA_DIR:?}/neutral.obj" \
+  --tolerance-mm 0.0001 || fail "three.js (template, exact)"
 node "$js/three_rig.mjs" "$tmp/template.glb" --names "" --base "$tmp/template.obj" \
-  --tolerance-mm 0.0001 || fail "three.js (template)"
+  --tolerance-mm 0.006 || fail "three.js (template, against the Draco template)"
 
 # ICT's shapes as ARKit's 51: validator, names, shapes, sides.
 "$write_arkit" "$tmp/ict-arkit.glb" || fail "write_ict_arkit_glb"
