@@ -18,7 +18,9 @@
 #      CLI: lists the model, runs a batch job transferring expressions onto
 #      them (by class, and one copied from another face's expression), and
 #      builds a blendshape rig for one of them, as OBJ files and as one
-#      binary glTF (rig.glb, docs/gltf-rigs.md);
+#      binary glTF (rig.glb, docs/gltf-rigs.md); with the shipped ARKit model
+#      (models/ict-arkit) also its ARKit rig as arkit-rig.glb (51 ARKit-named
+#      morph targets) and pictures of ten of its shapes;
 #   7. renders PNGs of the inputs, outputs and ground truth (facetune render),
 #      scores the outputs against the generator's ground truth, scrapes the
 #      server's /metrics, round-trips faces through the mesh formats and the
@@ -35,7 +37,8 @@
 # FACETUNE_BUNDLE, BUILD_DIR (build/release), JOBS (build jobs, 2), THREADS
 # (training and server threads, 2), FACETUNE_DATA_DIR (../shared/data/ict-face),
 # EXPRESSIONS (classes for the batch, comma-separated), HELDOUT (held-out faces,
-# 4), FACETUNE_SKIP_APT_UPDATE (passed to install-deps.sh).
+# 4), DEMO_ARKIT (0: leave out the ARKit model), FACETUNE_SKIP_APT_UPDATE
+# (passed to install-deps.sh).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$root"
@@ -71,6 +74,11 @@ if [[ -z "$bundle_env" && -z "${DEMO_TRAIN:-}" && -z "$quick" && -f "$shipped" ]
   bundle_env="$shipped"
 fi
 model_name=ict-coupled
+# The shipped ARKit model (models/ict-arkit): served beside the main model for
+# the ARKit rig of step 6 (DEMO_ARKIT=0 leaves it out).
+arkit_shipped="$root/models/ict-arkit/1/model.ftb"
+arkit=""
+if [[ "${DEMO_ARKIT:-1}" != 0 && -f "$arkit_shipped" ]]; then arkit=ict-arkit; fi
 heldout_seed=1001
 py=/usr/bin/python3
 [[ -x "$py" ]] || py=python3
@@ -201,6 +209,10 @@ repo="$out/models"
 rm -rf "$repo"
 mkdir -p "$repo/$model_name/1"
 cp "$bundle" "$repo/$model_name/1/model.ftb"
+if [[ -n "$arkit" ]]; then
+  mkdir -p "$repo/$arkit/1"
+  cp "$arkit_shipped" "$repo/$arkit/1/model.ftb"
+fi
 free_port() {
   "$py" -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])'
 }
@@ -280,6 +292,18 @@ mkdir -p "$out/transfer"
 step "facetune rig: every class for ${faces[0]}"
 "$cli" rig "${conn[@]}" "$heldout/${faces[0]}/models_reg/1_neutral.obj" "$out/rig"
 "$cli" rig "${conn[@]}" "$heldout/${faces[0]}/models_reg/1_neutral.obj" "$out/rig.glb"
+arkit_shapes=eyeBlink_L,eyeBlink_R,jawOpen,mouthSmile_L,mouthFunnel,browInnerUp_L,browDown_R,cheekPuff_L,mouthLeft,noseSneer_L
+if [[ -n "$arkit" ]]; then
+  step "ARKit rig (models/$arkit): ${faces[0]} as .glb with ARKit's 51 names"
+  "$cli" rig --server "$target" --model "$arkit" "$heldout/${faces[0]}/models_reg/1_neutral.obj" \
+    "$out/arkit-rig.glb" --names arkit
+  "$cli" rig --server "$target" --model "$arkit" "$heldout/${faces[0]}/models_reg/1_neutral.obj" \
+    "$out/arkit-rig" -e "neutral,$arkit_shapes"
+  node_validator="$root/tests/js/validate_glb.mjs"
+  if command -v node >/dev/null && [[ -d "$root/tests/js/node_modules/gltf-validator" ]]; then
+    node "$node_validator" "$out/arkit-rig.glb" | tee "$out/arkit-rig.validator.txt"
+  fi
+fi
 
 # --- 7. renders, scores, metrics, mesh formats, report ------------------------------------
 step "renders (facetune render)"
@@ -317,6 +341,13 @@ for r in "${rig_files[@]}"; do
 done
 "$cli" render "${rig_paths[@]}" -o "$out/renders/rig.png" --columns 5 \
   --labels "$(IFS=,; echo "${rig_labels[*]}")" --reference "$out/rig/neutral.obj"
+if [[ -n "$arkit" ]]; then
+  arkit_paths=()
+  IFS=, read -ra arkit_list <<<"$arkit_shapes"
+  for r in "${arkit_list[@]}"; do arkit_paths+=("$out/arkit-rig/$r.obj"); done
+  "$cli" render "${arkit_paths[@]}" -o "$out/renders/arkit-rig.png" --columns 5 \
+    --labels "$arkit_shapes" --reference "$out/arkit-rig/neutral.obj"
+fi
 
 step "scores against the ground truth, /metrics"
 "$py" - "$jobs_csv" "$out/transfer/scores.json" <<'EOF'
@@ -463,6 +494,20 @@ md.append(f"`facetune rig` (GenerateRig) for {first}: {len(rig['shapes'])} shape
           "`python3 scripts/view-rig.py rig.glb` shows it with sliders); "
           "[renders/rig.png](renders/rig.png):")
 md += ["", "![rig](renders/rig.png)", ""]
+if os.path.exists(os.path.join(out, "arkit-rig.glb")):
+    validator = os.path.join(out, "arkit-rig.validator.txt")
+    md += ["## An ARKit rig", ""]
+    md.append(f"The shipped ARKit model (`models/ict-arkit`, trained on ICT-FaceKit's 53 "
+              f"shapes; its card: models/ict-arkit/MODEL_CARD.md) for {first}: "
+              "GenerateRig with ARKit names answers one .glb with ARKit's 51 morph "
+              f"targets, [arkit-rig.glb](arkit-rig.glb) "
+              f"({os.path.getsize(os.path.join(out, 'arkit-rig.glb')):,} bytes"
+              + ("; glTF-Validator: " + open(validator).read().strip().splitlines()[0].split(": ", 1)[1]
+                 if os.path.exists(validator) else "") +
+              "); ten of its shapes as meshes in [arkit-rig/](arkit-rig/), "
+              "[renders/arkit-rig.png](renders/arkit-rig.png), coloured by the distance to the "
+              "rig's neutral:")
+    md += ["", "![ARKit rig](renders/arkit-rig.png)", ""]
 
 md += ["## The server", ""]
 md.append("`facetune-server` on loopback ([server.log](server.log)), `/metrics` after the "
