@@ -15,6 +15,10 @@
 //                        on $FACETUNE_BENCH_BUNDLE as trained, the style
 //                        by class name (M = 0), from a face's mesh (1) or as
 //                        the change from that face's neutral (2)
+//   BM_BundleGenerateRig  FaceModel::GenerateRig of the template, every
+//                        class, on $FACETUNE_BENCH_BUNDLE (the rig a
+//                        platform asks for once per avatar; counter
+//                        "shapes")
 //   BM_BundleTransferOnWorker/I  BM_BundleTransfer/1/1 (on the test bundle
 //                        without $FACETUNE_BENCH_BUNDLE) run on one persistent
 //                        std::thread, as the server's worker pool runs it
@@ -194,6 +198,23 @@ BENCHMARK(BM_BundleTransferMode)
     ->ArgName("mode")
     ->DenseRange(0, 2)
     ->Unit(benchmark::kMillisecond);
+
+void BM_BundleGenerateRig(benchmark::State& state) {
+  const FaceModel* m = BenchBundle().trained.get();
+  if (m == nullptr) {
+    state.SkipWithError(BenchBundle().error.c_str());
+    return;
+  }
+  GenerateRigRequest request;
+  request.face = m->template_mesh().positions;
+  for (auto _ : state) {
+    auto out = m->GenerateRig(request);
+    if (!out.ok()) state.SkipWithError("GenerateRig failed");
+    benchmark::DoNotOptimize(out->data());
+  }
+  state.counters["shapes"] = static_cast<double>(m->expressions().size());
+}
+BENCHMARK(BM_BundleGenerateRig)->Unit(benchmark::kMillisecond);
 
 // Runs one function at a time on a persistent std::thread and returns the
 // seconds it took there.

@@ -2,7 +2,7 @@
 # Transfer latency per request type on one bundle, for docs/performance.md
 # "Per request type": by class name, from a face's mesh, and as a change (a
 # face and that person's neutral, Style.change) — in process
-# (model_bench's BM_BundleTransferMode, one thread, medians of 5) and through
+# (model_bench's BM_BundleTransferMode, one thread, medians of 5; with BM_BundleGenerateRig, the whole rig of the template) and through
 # the service at concurrency 1 (facetune-loadgen starting facetune-server
 # with one intra-op thread on loopback; its p50 against its own in-process
 # call on the same decoded input).
@@ -20,7 +20,7 @@ mkdir -p "$out/models/bench/1"
 ln -sf "$bundle" "$out/models/bench/1/model.ftb"
 export OMP_WAIT_POLICY=PASSIVE
 FACETUNE_BENCH_BUNDLE="$bundle" "$build/bench/model_bench" \
-  --benchmark_filter='BM_BundleTransferMode' --benchmark_repetitions=5 \
+  --benchmark_filter='BM_BundleTransferMode|BM_BundleGenerateRig' --benchmark_repetitions=5 \
   --benchmark_report_aggregates_only=true | tee "$out/model_bench.txt"
 face="$data/expression/jawOpen.obj"
 neutral="$data/neutral.obj"
