@@ -43,7 +43,7 @@ card = {
 }
 if rig_report is not None:
     card["rig_eval"] = ("facetune-train eval-rig --model MODEL --data DATA --split test "
-                        f"(support > {rig_report['support_mm']} mm, "
+                        f"(support > {rig_report['support_mm']:g} mm, "
                         f"{rig_report['combinations']['count']} combinations, "
                         f"seed {rig_report['combinations']['seed']})")
     card["test_rig"] = model_card.rig_figures(rig_report)
@@ -97,13 +97,13 @@ if rig_report is not None:
 ## The rig (`facetune-train eval-rig`, test split)
 
 Each of the 53 shapes scored on its own support (vertices its true shape
-moves by more than {rig_report['support_mm']} mm), mean over shapes, mm; and
-{r['combinations']} random sparse weight combinations (1-6 shapes) applied
+moves by more than {rig_report['support_mm']:g} mm), mean over shapes, mm; and
+{r['combinations']} random sparse weight combinations (1-{rig_report['combinations']['max_active']} shapes) applied
 linearly, on their support:
 
 | rig | shapes | / offset copy | shapes below offset copy | combinations |
 | --- | ---: | ---: | ---: | ---: |
 """ + "".join(
-        f"| {label} | {shapes[k]:.4f} | {shapes[k] / off:.3f} | {below[k]} / 53 | {combos[k]:.4f} |\n"
+        f"| {label} | {shapes[k]:.4f} | {shapes[k] / off:.3f} | {below[k]} / {len(rig_report['per_shape'])} | {combos[k]:.4f} |\n"
         for label, k in rows)
 open(os.path.join(model_dir, "MODEL_CARD.md"), "w").write(md)

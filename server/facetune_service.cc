@@ -309,6 +309,7 @@ grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
               *response->mutable_glb(),
               ExportRigGlb(names, out, m->model->template_mesh().triangles,
                            ParseGlbOptions(request->glb())));
+          call.bytes_out += static_cast<int64_t>(response->glb().size());
           return absl::OkStatus();
         }
         google::protobuf::RepeatedPtrField<v1::Mesh> meshes;

@@ -356,10 +356,16 @@ absl::StatusOr<int64_t> BatchFaces(const v1::InterpolateRequest& r) {
 
 absl::StatusOr<int64_t> BatchFaces(const LoadedModel& m,
                                    const v1::GenerateRigRequest& r) {
-  RETURN_IF_ERROR(CheckRigShapes(r.expressions_size()));
-  return r.expressions_size() > 0
-             ? r.expressions_size()
-             : static_cast<int64_t>(m.model->expressions().size());
+  // A .glb's base, "neutral", is generated whether listed or not
+  // (ParseGenerateRig adds it); count it at most once more.
+  const int64_t listed = r.expressions_size();
+  const bool adds_neutral =
+      r.has_glb() && listed > 0 &&
+      std::find(r.expressions().begin(), r.expressions().end(), "neutral") ==
+          r.expressions().end();
+  RETURN_IF_ERROR(CheckRigShapes(static_cast<int>(listed + adds_neutral)));
+  return listed > 0 ? listed + adds_neutral
+                    : static_cast<int64_t>(m.model->expressions().size());
 }
 
 absl::Status ReserveWorkingMemory(const LoadedModel& m, int64_t faces,

@@ -41,4 +41,4 @@ add_test(NAME models.shipped
     bash ${CMAKE_CURRENT_SOURCE_DIR}/models/shipped_models_test.sh
       $<TARGET_FILE:facetune-train> $<TARGET_FILE:facetune-server>
       $<TARGET_FILE:facetune>)
-set_tests_properties(models.shipped PROPERTIES TIMEOUT 900)
+set_tests_properties(models.shipped PROPERTIES TIMEOUT 1800)

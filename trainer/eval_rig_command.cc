@@ -67,6 +67,12 @@ absl::Status Load(const EvalRigOptions& options, RigEvaluation* e) {
         options.data_dir,
         " is not an ICT shape set (facetune-train synth --expressions ict)"));
   }
+  if (synth_options.noise_mm > 0) {
+    // Supports and blends are defined on clean shapes.
+    return absl::InvalidArgumentError(absl::StrCat(
+        options.data_dir, " has scan noise (", synth_options.noise_mm,
+        " mm): eval-rig scores clean ICT shape sets"));
+  }
   synth_options.threads = options.threads;
   ASSIGN_OR_RETURN(IctModel ict,
                    LoadIctModel(options.ict_dir, options.threads));
@@ -374,8 +380,9 @@ absl::Status RunEvalRig(const EvalRigOptions& options) {
   const auto t0 = std::chrono::steady_clock::now();
   RigEvaluation e;
   RETURN_IF_ERROR(Load(options, &e));
-  const std::vector<Eigen::ArrayXf> support = TrainingSupport(
-      e.dataset, e.scored.split.train_subjects, options.support_mm);
+  const float support_mm = static_cast<float>(options.support_mm);
+  const std::vector<Eigen::ArrayXf> support =
+      TrainingSupport(e.dataset, e.scored.split.train_subjects, support_mm);
   const std::vector<WeightCombination> combos = DrawWeightCombinations(
       options.combinations, static_cast<int>(e.dataset.expressions.size()) - 1,
       options.max_active, options.combination_seed);
@@ -385,7 +392,7 @@ absl::Status RunEvalRig(const EvalRigOptions& options) {
     ASSIGN_OR_RETURN(SubjectScores s,
                      ScoreSubject(e, subjects[i], static_cast<int>(i),
                                   static_cast<int>(subjects.size()), support,
-                                  combos, options.support_mm));
+                                  combos, support_mm));
     scores.push_back(std::move(s));
   }
   const RigReport r = Aggregate(e.dataset, scores);

@@ -27,7 +27,7 @@ struct EvalRigOptions {
   int combinations = 200;             // random sparse weight combinations
   int max_active = 6;                 // shapes per combination, at most
   uint64_t combination_seed = 11;
-  float support_mm = kRigSupportMm;
+  double support_mm = kRigSupportMm;  // > 0
   int threads = 2;
   std::string command_line;  // recorded in the report
 };

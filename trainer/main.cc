@@ -337,7 +337,7 @@ CLI::App* AddEvalRig(CLI::App& app, EvalRigOptions* o) {
   cmd->add_option("--support-mm", o->support_mm,
                   "A shape's support: the vertices its true shape moves by "
                   "more than this, mm")
-      ->check(CLI::Range(0.0, 100.0))
+      ->check(CLI::Range(1e-6, 100.0))
       ->capture_default_str();
   cmd->add_option("--threads", o->threads, "Threads")
       ->check(CLI::Range(1, 256))

@@ -17,7 +17,12 @@ absl::StatusOr<SynthOptions> SynthOptionsFromMetadata(
   if (meta.is_discarded() || !meta.is_object()) {
     return absl::InvalidArgumentError("metadata.json is not a JSON object");
   }
-  if (meta.value("generator", "") != "facetune ict-coupled") {
+  // The string at meta[key], or "" when absent or not a string.
+  const auto text = [&](const char* key) -> std::string {
+    const auto it = meta.find(key);
+    return it != meta.end() && it->is_string() ? it->get<std::string>() : "";
+  };
+  if (text("generator") != "facetune ict-coupled") {
     return absl::InvalidArgumentError(
         "metadata.json: \"generator\" is not \"facetune ict-coupled\"");
   }
@@ -49,7 +54,7 @@ absl::StatusOr<SynthOptions> SynthOptionsFromMetadata(
   read(opt, "intensity_sigma", &o.intensity_sigma);
   read(opt, "asymmetry_sigma", &o.asymmetry_sigma);
   if (meta.contains("law")) {
-    ASSIGN_OR_RETURN(o.law, ParseCouplingLaw(meta.value("law", "")));
+    ASSIGN_OR_RETURN(o.law, ParseCouplingLaw(text("law")));
     const nlohmann::json& b =
         meta.contains("law_b") ? meta["law_b"] : nlohmann::json::object();
     LawBOptions& l = o.law_b;
@@ -70,8 +75,7 @@ absl::StatusOr<SynthOptions> SynthOptionsFromMetadata(
     read(b, "max_axis_tilt_deg", &l.max_axis_tilt_deg);
   }
   if (meta.contains("expression_set")) {
-    ASSIGN_OR_RETURN(o.expressions,
-                     ParseExpressionSet(meta.value("expression_set", "")));
+    ASSIGN_OR_RETURN(o.expressions, ParseExpressionSet(text("expression_set")));
   }
   if (meta.contains("scan_noise")) {
     read(meta["scan_noise"], "sigma_mm", &o.noise_mm);

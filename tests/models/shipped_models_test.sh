@@ -49,6 +49,10 @@ print("\n".join(lines))
 assert ok
 PY
   if python3 -c 'import json,sys; sys.exit("test_rig" not in json.load(open(sys.argv[1])))' "$card"; then
+    for tool in node "$root/tests/js/node_modules/gltf-validator"; do
+      [ -e "$tool" ] || command -v "$tool" > /dev/null ||
+        fail "$tool is missing (scripts/install-deps.sh installs it)"
+    done
     "$train" eval-rig --model "$file" --data "$data" --report "$tmp/rig-$name" \
       --threads 2 > "$tmp/eval-rig.txt" || fail "eval-rig: $(tail -5 "$tmp/eval-rig.txt")"
     python3 - "$root/scripts" "$card" "$tmp/rig-$name/report.json" <<'PY' || fail "$name: rig figures differ from its card"
