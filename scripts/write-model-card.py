@@ -90,7 +90,7 @@ if rig_report is not None:
     off = shapes["ict_offset_copy"]
     rows = [("the rig as generated (the .glb's base and deltas)", "rig"),
             ("the rig's deltas on the face's own neutral", "rig_deltas_on_neutral"),
-            ("the same, masked by the training support", "rig_deltas_masked"),
+            ("the rig without its class support (the network's shapes)", "rig_without_class_support"),
             ("offset copy of ICT's shapes (what platforms do today)", "ict_offset_copy"),
             ("deformation transfer of ICT's shapes", "ict_deformation_transfer")]
     md += f"""

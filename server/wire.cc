@@ -219,6 +219,7 @@ absl::StatusOr<GenerateRigRequest> ParseGenerateRig(
   ASSIGN_OR_RETURN(r.face, DecodeMesh(m, request.face(), "face", call));
   r.expressions.assign(request.expressions().begin(),
                        request.expressions().end());
+  r.class_support = !request.ignore_class_support();
   // A .glb's base is the neutral shape.
   if (request.has_glb() && !r.expressions.empty() &&
       std::find(r.expressions.begin(), r.expressions.end(), "neutral") ==
@@ -320,6 +321,7 @@ void FillInfo(const LoadedModel& m, v1::ModelInfo* info) {
   // How Transfer, Neutralize and GenerateRig treat the input face
   // (FaceModel::residual): "residual" keeps it and adds the change.
   md["translation"] = m.model->residual() ? "residual" : "decode";
+  if (m.model->has_class_support()) md["class_support"] = "GenerateRig";
 }
 
 void FillFailure(const ModelLoadFailure& f, v1::ModelLoadFailure* out) {

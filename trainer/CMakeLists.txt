@@ -28,6 +28,7 @@ add_library(facetune_train_command
   eval_split.cc
   compact_command.cc
   eval_rig_command.cc
+  class_support_command.cc
   model_bundle.cc)
 target_include_directories(facetune_train_command PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_train_command

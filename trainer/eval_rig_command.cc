@@ -28,14 +28,22 @@ namespace facetune::trainer {
 namespace {
 
 // The rigs compared, in report order.
-enum Method { kDelivered, kOnNeutral, kMasked, kIctOffset, kIctDt, kMethods };
+enum Method {
+  kDelivered,
+  kOnNeutral,
+  kNoSupport,
+  kIctOffset,
+  kIctDt,
+  kMethods
+};
 constexpr std::array<const char*, kMethods> kMethodKeys = {
-    "rig", "rig_deltas_on_neutral", "rig_deltas_masked", "ict_offset_copy",
-    "ict_deformation_transfer"};
+    "rig", "rig_deltas_on_neutral", "rig_without_class_support",
+    "ict_offset_copy", "ict_deformation_transfer"};
 constexpr std::array<const char*, kMethods> kMethodNames = {
     "model rig as generated (its neutral reconstruction + deltas)",
     "model rig's deltas on the face's own neutral",
-    "model rig's deltas on the neutral, masked by the training support",
+    "model rig as generated without its class support (the network's "
+    "shapes as they are)",
     "offset copy of ICT's shapes onto the face",
     "deformation transfer of ICT's shapes onto the face"};
 
@@ -103,35 +111,6 @@ absl::Status Load(const EvalRigOptions& options, RigEvaluation* e) {
   return absl::OkStatus();
 }
 
-// Per class k >= 1, per vertex: min(1, m_kv / support_mm), m_kv the mean
-// over the training subjects of how far class k moves vertex v from the
-// subject's neutral. [classes][V]; class 0 empty.
-std::vector<Eigen::ArrayXf> TrainingSupport(const Dataset& ds,
-                                            const std::vector<int>& train,
-                                            float support_mm) {
-  const int64_t v = ds.topology.num_vertices();
-  std::vector<Eigen::ArrayXf> m(ds.expressions.size());
-  std::vector<int> n(ds.expressions.size(), 0);
-  for (size_t k = 1; k < m.size(); ++k) m[k] = Eigen::ArrayXf::Zero(v);
-  for (int s : train) {
-    const int neutral = ds.Find(s, 0);
-    if (neutral < 0) continue;
-    for (size_t k = 1; k < m.size(); ++k) {
-      const int i = ds.Find(s, static_cast<int>(k));
-      if (i < 0) continue;
-      m[k] += (ds.samples[i].positions - ds.samples[neutral].positions)
-                  .rowwise()
-                  .norm()
-                  .array();
-      n[k] += 1;
-    }
-  }
-  for (size_t k = 1; k < m.size(); ++k) {
-    m[k] = (m[k] / std::max(1, n[k]) / support_mm).min(1.0f);
-  }
-  return m;
-}
-
 // The errors of one subject's rigs: per shape [53][kMethods] on the
 // shape's support, and per combination on its support and the whole face.
 struct SubjectScores {
@@ -149,7 +128,8 @@ struct Rigs {
   Positions Apply(int method,
                   const std::vector<std::pair<int, float>>& w) const {
     const std::vector<Positions>& s = shapes[method];
-    const Positions& base = method == kDelivered ? s[0] : neutral;
+    const Positions& base =
+        method == kOnNeutral || method >= kIctOffset ? neutral : s[0];
     // Combination shape j is class j + 1.
     std::vector<std::pair<int, float>> cls;
     for (const auto& [j, x] : w) cls.emplace_back(j + 1, x);
@@ -157,8 +137,7 @@ struct Rigs {
   }
 };
 
-absl::StatusOr<Rigs> MakeRigs(const RigEvaluation& e, int subject,
-                              const std::vector<Eigen::ArrayXf>& support) {
+absl::StatusOr<Rigs> MakeRigs(const RigEvaluation& e, int subject) {
   const Dataset& ds = e.dataset;
   const IctModel& ict = e.synth->model();
   Rigs r;
@@ -166,19 +145,18 @@ absl::StatusOr<Rigs> MakeRigs(const RigEvaluation& e, int subject,
   GenerateRigRequest request;
   request.face = r.neutral;
   ASSIGN_OR_RETURN(r.shapes[kDelivered], e.model->GenerateRig(request));
+  request.class_support = false;
+  ASSIGN_OR_RETURN(r.shapes[kNoSupport], e.model->GenerateRig(request));
   const std::vector<Positions>& rig = r.shapes[kDelivered];
   ASSIGN_OR_RETURN(
       const DeformationTransfer dt,
       DeformationTransfer::Create(Mesh{r.neutral, ict.neutral.triangles}));
-  for (int m : {kOnNeutral, kMasked, kIctOffset, kIctDt}) {
+  for (int m : {kOnNeutral, kIctOffset, kIctDt}) {
     r.shapes[m].push_back(r.neutral);
   }
   for (size_t k = 1; k < rig.size(); ++k) {
     const Positions delta = rig[k] - rig[0];
     r.shapes[kOnNeutral].push_back(r.neutral + delta);
-    r.shapes[kMasked].push_back(
-        r.neutral +
-        Positions((delta.array().colwise() * support[k].array()).matrix()));
     const Positions& e_k = ict.blendshapes[k - 1];
     r.shapes[kIctOffset].push_back(r.neutral + e_k);
     ASSIGN_OR_RETURN(Positions moved, dt.Transfer(ict.neutral.positions,
@@ -217,10 +195,9 @@ absl::Status ScoreCombinations(const RigEvaluation& e, const Rigs& rigs,
 
 absl::StatusOr<SubjectScores> ScoreSubject(
     const RigEvaluation& e, int subject, int slot, int n,
-    const std::vector<Eigen::ArrayXf>& support,
     const std::vector<WeightCombination>& combos, float support_mm) {
   const Dataset& ds = e.dataset;
-  ASSIGN_OR_RETURN(const Rigs rigs, MakeRigs(e, subject, support));
+  ASSIGN_OR_RETURN(const Rigs rigs, MakeRigs(e, subject));
   const SubjectParams p = e.synth->DrawSubject(subject);
   SubjectScores out;
   for (size_t k = 1; k < ds.expressions.size(); ++k) {
@@ -381,18 +358,16 @@ absl::Status RunEvalRig(const EvalRigOptions& options) {
   RigEvaluation e;
   RETURN_IF_ERROR(Load(options, &e));
   const float support_mm = static_cast<float>(options.support_mm);
-  const std::vector<Eigen::ArrayXf> support =
-      TrainingSupport(e.dataset, e.scored.split.train_subjects, support_mm);
   const std::vector<WeightCombination> combos = DrawWeightCombinations(
       options.combinations, static_cast<int>(e.dataset.expressions.size()) - 1,
       options.max_active, options.combination_seed);
   const std::vector<int>& subjects = e.scored.subjects;
   std::vector<SubjectScores> scores;
   for (size_t i = 0; i < subjects.size(); ++i) {
-    ASSIGN_OR_RETURN(SubjectScores s,
-                     ScoreSubject(e, subjects[i], static_cast<int>(i),
-                                  static_cast<int>(subjects.size()), support,
-                                  combos, support_mm));
+    ASSIGN_OR_RETURN(
+        SubjectScores s,
+        ScoreSubject(e, subjects[i], static_cast<int>(i),
+                     static_cast<int>(subjects.size()), combos, support_mm));
     scores.push_back(std::move(s));
   }
   const RigReport r = Aggregate(e.dataset, scores);

@@ -5,6 +5,7 @@
 //   facetune-train train --data DIR --out DIR [--preset smoke|quick|default]
 //   facetune-train eval --model model.ftb --data DIR --report OUT
 //   facetune-train eval-rig --model model.ftb --data DIR --report OUT
+//   facetune-train class-support --model IN.ftb --data DIR --out OUT.ftb
 #include <ATen/Parallel.h>
 #include <malloc.h>
 
@@ -16,6 +17,7 @@
 #include "CLI/CLI.hpp"
 #include "absl/strings/str_join.h"
 #include "core/mesh/mesh_io.h"
+#include "trainer/class_support_command.h"
 #include "trainer/compact_command.h"
 #include "trainer/eval_baselines_command.h"
 #include "trainer/eval_command.h"
@@ -345,6 +347,22 @@ CLI::App* AddEvalRig(CLI::App& app, EvalRigOptions* o) {
   return cmd;
 }
 
+CLI::App* AddClassSupport(CLI::App& app, ClassSupportCommandOptions* o) {
+  CLI::App* cmd = app.add_subcommand(
+      "class-support",
+      "Add GenerateRig's class support (where each class moves the face in "
+      "training) to a bundle trained without it, from its stored split's "
+      "training subjects");
+  cmd->add_option("--model", o->model_path, "Model bundle (.ftb)")->required();
+  cmd->add_option("--data", o->data_dir, "The dataset it was trained on")
+      ->required();
+  cmd->add_option("--out", o->out_path, "The bundle to write")->required();
+  cmd->add_option("--threads", o->threads, "Reader threads")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  return cmd;
+}
+
 CLI::App* AddCompact(CLI::App& app, CompactCommandOptions* o) {
   CLI::App* cmd = app.add_subcommand(
       "compact",
@@ -381,6 +399,8 @@ struct Commands {
   CompactCommandOptions compact;
   EvalRigOptions eval_rig;
   CLI::App* eval_rig_cmd = nullptr;
+  ClassSupportCommandOptions class_support;
+  CLI::App* class_support_cmd = nullptr;
   bool eval_baselines_no_dt = false;
   bool eval_no_dt = false;
 };
@@ -408,6 +428,9 @@ absl::Status Run(CLI::App* synth_cmd, CLI::App* train_cmd, CLI::App* eval_cmd,
     c.eval.val_fraction_given = eval_cmd->count("--val-fraction") > 0;
     c.eval.split_seed_given = eval_cmd->count("--split-seed") > 0;
     return RunEval(c.eval);
+  }
+  if (c.class_support_cmd != nullptr && *c.class_support_cmd) {
+    return RunClassSupport(c.class_support);
   }
   if (c.eval_rig_cmd != nullptr && *c.eval_rig_cmd) {
     at::set_num_threads(c.eval_rig.threads);
@@ -447,6 +470,7 @@ int main(int argc, char** argv) {
   CLI::App* compact_cmd = ft::AddCompact(app, &c.compact);
   c.eval_rig.ict_dir = ft::DefaultIctDir();
   c.eval_rig_cmd = ft::AddEvalRig(app, &c.eval_rig);
+  c.class_support_cmd = ft::AddClassSupport(app, &c.class_support);
   CLI11_PARSE(app, argc, argv);
   const absl::Status status =
       ft::Run(synth_cmd, train_cmd, eval_cmd, eval_baselines_cmd, compact_cmd,

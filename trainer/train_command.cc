@@ -368,6 +368,8 @@ absl::Status RunTrain(const TrainCommandOptions& options) {
   ASSIGN_OR_RETURN(const double train_seconds, Train(options, run));
   BundleContents bundle = MakeBundle(
       *run.trainer, run.topology, run.dataset.expressions, options.model_name);
+  bundle.class_support =
+      ClassSupportWeights(run.dataset, run.held_out.split.train_subjects);
   ASSIGN_OR_RETURN(const FinalEvaluation evaluation, Evaluate(run, bundle));
   return WriteOutputs(options, run, train_seconds, evaluation,
                       std::move(bundle));

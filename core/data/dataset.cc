@@ -441,4 +441,39 @@ absl::StatusOr<VertexStats> ComputeVertexStats(const Dataset& dataset,
   return stats;
 }
 
+std::vector<uint8_t> ClassSupportWeights(const Dataset& ds,
+                                         const std::vector<int>& subjects,
+                                         float support_mm) {
+  const size_t classes = ds.expressions.size();
+  const int64_t v = ds.topology.num_vertices();
+  std::vector<Eigen::ArrayXf> motion(classes, Eigen::ArrayXf::Zero(v));
+  std::vector<int> count(classes, 0);
+  for (int s : subjects) {
+    const int neutral = ds.Find(s, 0);
+    if (neutral < 0) continue;
+    for (size_t k = 1; k < classes; ++k) {
+      const int i = ds.Find(s, static_cast<int>(k));
+      if (i < 0) continue;
+      motion[k] += (ds.samples[i].positions - ds.samples[neutral].positions)
+                       .rowwise()
+                       .norm()
+                       .array();
+      count[k] += 1;
+    }
+  }
+  if (std::all_of(count.begin(), count.end(), [](int n) { return n == 0; })) {
+    return {};
+  }
+  std::vector<uint8_t> out(classes * static_cast<size_t>(v), 255);
+  for (size_t k = 1; k < classes; ++k) {
+    if (count[k] == 0) continue;
+    const Eigen::ArrayXf w =
+        (motion[k] / static_cast<float>(count[k]) / support_mm).min(1.0f);
+    for (int64_t j = 0; j < v; ++j) {
+      out[k * v + j] = static_cast<uint8_t>(std::lround(255.0f * w[j]));
+    }
+  }
+  return out;
+}
+
 }  // namespace facetune

@@ -138,6 +138,23 @@ absl::StatusOr<VertexStats> ComputeVertexStats(const Dataset& dataset,
                                                const std::vector<int>& subjects,
                                                float min_std = 1e-4f);
 
+// The threshold of ClassSupportWeights: the rig benchmark's support (a
+// shape's support is where it moves a vertex by more than 0.1 mm).
+inline constexpr float kClassSupportMm = 0.1f;
+
+// Where each class moves the face, as the per-vertex weights a generated rig
+// keeps of that class's change (FaceModel::GenerateRig): w_kv = min(1, m_kv
+// / support_mm), m_kv the mean over `subjects` (those with a neutral and a
+// sample of class k; each subject's first sample of k) of |x_k,v - x_n,v|,
+// stored as round(255 w), [classes * V] row-major in class order. The
+// neutral class, and a class no subject has, keep everything (255). So
+// vertices a class never moves in training stay exactly still in its rig
+// shape, instead of carrying the network's small changes everywhere.
+// Empty for a dataset without neutral samples among `subjects`.
+std::vector<uint8_t> ClassSupportWeights(const Dataset& dataset,
+                                         const std::vector<int>& subjects,
+                                         float support_mm = kClassSupportMm);
+
 }  // namespace facetune
 
 #endif  // FACETUNE_CORE_DATA_DATASET_H_

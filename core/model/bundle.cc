@@ -93,6 +93,8 @@ void ToProto(const BundleContents& c, pb::ModelBundle* b) {
   }
   b->set_generator_weights(c.generator_weights);
   for (const std::string& t : c.float16_tensors) b->add_float16_tensors(t);
+  b->set_class_support(
+      std::string(c.class_support.begin(), c.class_support.end()));
   b->set_training_config_json(c.training_config_json);
   b->set_evaluation_json(c.evaluation_json);
   if (c.split) {
@@ -169,6 +171,7 @@ absl::Status FromProto(pb::ModelBundle* b, BundleContents* c) {
   c->generator_weights = std::move(*b->mutable_generator_weights());
   c->float16_tensors.assign(b->float16_tensors().begin(),
                             b->float16_tensors().end());
+  c->class_support.assign(b->class_support().begin(), b->class_support().end());
   c->training_config_json = std::move(*b->mutable_training_config_json());
   c->evaluation_json = std::move(*b->mutable_evaluation_json());
   c->split = FromProto(*b);
@@ -313,6 +316,15 @@ absl::Status ValidateContents(const BundleContents& c) {
                                          "\" is not finite"));
       }
     }
+  }
+  if (!c.class_support.empty() &&
+      c.class_support.size() !=
+          c.expressions.size() *
+              static_cast<size_t>(c.template_mesh.num_vertices())) {
+    return Inconsistent(
+        absl::StrCat("class_support holds ", c.class_support.size(),
+                     " weights for ", c.expressions.size(), " classes x ",
+                     c.template_mesh.num_vertices(), " vertices"));
   }
   if (c.neutral_expression < 0 ||
       c.neutral_expression >= static_cast<int32_t>(c.expressions.size())) {

@@ -78,6 +78,10 @@ struct BundleContents {
   // them back into float32. Empty: all float32 (core/model/weight_precision.h
   // makes such bundles).
   std::vector<std::string> float16_tensors;
+  // GenerateRig's per-class support: round(255 w) with w in [0, 1] the part
+  // of class k's change kept at vertex v, [classes * V] row-major
+  // (ClassSupportWeights, core/data/dataset.h). Empty: keep everything.
+  std::vector<uint8_t> class_support;
   std::string training_config_json;  // the config the model was trained with
   std::string evaluation_json;       // evaluation summary (report.json)
   // The training split; none in bundles written before it was stored.

@@ -167,6 +167,16 @@ absl::StatusOr<std::shared_ptr<const FaceModel>> FaceModel::Create(
   s->mean = PositionsTensor(bundle.mean);
   s->std = PositionsTensor(bundle.std);
   s->class_styles = internal::CodesTensor(bundle.class_styles, s->style_dim);
+  if (!bundle.class_support.empty()) {
+    const int64_t v = s->template_mesh.num_vertices();
+    for (size_t k = 0; k < s->expressions.size(); ++k) {
+      const uint8_t* w = bundle.class_support.data() + k * v;
+      s->class_support.push_back(
+          Eigen::Map<const Eigen::Array<uint8_t, Eigen::Dynamic, 1>>(w, v)
+              .cast<float>() /
+          255.0f);
+    }
+  }
   return std::shared_ptr<const FaceModel>(new FaceModel(std::move(s)));
 }
 
@@ -180,6 +190,9 @@ int FaceModel::neutral_expression() const { return state_->neutral; }
 int64_t FaceModel::content_dim() const { return state_->content_dim; }
 int64_t FaceModel::style_dim() const { return state_->style_dim; }
 bool FaceModel::residual() const { return state_->residual; }
+bool FaceModel::has_class_support() const {
+  return !state_->class_support.empty();
+}
 const std::string& FaceModel::topology_name() const {
   return state_->topology_name;
 }
@@ -288,12 +301,36 @@ absl::StatusOr<std::vector<Positions>> FaceModel::Interpolate(
       });
 }
 
+namespace {
+
+// Each shape j of class classes[j] becomes base + w_k * (shape - base), the
+// base being the shape of the neutral class (classes[base_index]).
+void KeepClassSupport(const FaceModelState& s,
+                      const std::vector<int64_t>& classes, size_t base_index,
+                      std::vector<Positions>* shapes) {
+  const Positions base = (*shapes)[base_index];
+  for (size_t j = 0; j < classes.size(); ++j) {
+    if (j == base_index) continue;
+    Positions& shape = (*shapes)[j];
+    const Eigen::ArrayXf& w = s.class_support[classes[j]];
+    shape = base + Positions((shape - base).array().colwise() * w);
+  }
+}
+
+}  // namespace
+
 absl::StatusOr<std::vector<Positions>> FaceModel::GenerateRig(
     const GenerateRigRequest& request) const {
   const FaceModelState& s = *state_;
   ASSIGN_OR_RETURN(std::vector<int64_t> classes, CheckRequest(s, request));
+  const bool keep_support = request.class_support && !s.class_support.empty();
+  const auto neutral_at = std::find(classes.begin(), classes.end(), s.neutral);
+  const size_t base_index = static_cast<size_t>(neutral_at - classes.begin());
+  // The support is kept from the rig's neutral: decode it when not asked.
+  const bool add_neutral = keep_support && neutral_at == classes.end();
+  if (add_neutral) classes.push_back(s.neutral);
   const int64_t k = static_cast<int64_t>(classes.size());
-  return Guarded(
+  absl::StatusOr<std::vector<Positions>> shapes = Guarded(
       absl::StatusCode::kInternal, "GenerateRig",
       [&]() -> absl::StatusOr<std::vector<Positions>> {
         c10::InferenceMode guard;
@@ -319,6 +356,10 @@ absl::StatusOr<std::vector<Positions>> FaceModel::GenerateRig(
         }
         return Finite(std::move(shapes), "coordinates, codes or alpha");
       });
+  if (!shapes.ok() || !keep_support) return shapes;
+  KeepClassSupport(s, classes, base_index, &*shapes);
+  if (add_neutral) shapes->pop_back();
+  return shapes;
 }
 
 absl::StatusOr<std::vector<float>> FaceModel::ClassStyle(

@@ -73,6 +73,8 @@ class FaceModel {
   // change of expression, and translating a face to its own style returns it
   // unchanged. Decode and Interpolate always decode.
   bool residual() const;
+  // Whether the bundle has a class support for GenerateRig (below).
+  bool has_class_support() const;
 
   // "the template of model 'NAME' version N: V vertices, F triangles", as
   // errors about a face's topology name it.
@@ -105,6 +107,12 @@ class FaceModel {
       const InterpolateRequest& request) const;
   // One face per class, in the order of request.expressions (or
   // expressions()); at most kMaxRigShapes, decoded kMaxBatchFaces at a time.
+  // With the bundle's class support (BundleContents::class_support) and
+  // request.class_support, each shape keeps only its class's support: shape
+  // = neutral + w_k * (shape - neutral), the neutral being the rig's own
+  // neutral shape (decoded as well when not asked for), so a vertex the
+  // class never moved in training stays exactly where the rig's neutral has
+  // it, and the rig's morph targets are sparse.
   absl::StatusOr<std::vector<Positions>> GenerateRig(
       const GenerateRigRequest& request) const;
   // The expression class's mean style code ([style_dim]); NotFound for an

@@ -138,6 +138,9 @@ struct GenerateRigRequest {
   std::vector<std::string> expressions = {};  // empty: every class
   float alpha = 1.0f;                         // finite
   NeutralSource neutral = NeutralFromClass{};
+  // Keep each class's support when the bundle has one (FaceModel::
+  // GenerateRig); false: the network's shapes as they are.
+  bool class_support = true;
 };
 
 }  // namespace facetune

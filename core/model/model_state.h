@@ -36,6 +36,9 @@ struct FaceModelState {
   at::Tensor mean;              // [1, V, 3] float32 mm
   at::Tensor std;               // [1, V, 3] float32 mm
   at::Tensor class_styles;      // [classes, style_dim] float32
+  // GenerateRig's kept part of each class's change, [classes][V] in [0, 1]
+  // (BundleContents::class_support / 255); empty: keep everything.
+  std::vector<Eigen::ArrayXf> class_support;
   std::shared_ptr<const NetTopology> topology;
   // mutable: libtorch's forward methods are non-const, but they only read
   // parameters (InferenceMode, eval()), so concurrent const callers may share

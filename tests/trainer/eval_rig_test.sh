@@ -22,7 +22,7 @@ grep -q "12 subjects x 54 expressions" "$tmp/synth.txt" || fail "$(cat "$tmp/syn
 python3 - "$tmp/report/report.json" <<'PY' || fail "report.json"
 import json, sys
 j = json.load(open(sys.argv[1]))
-methods = ["rig", "rig_deltas_on_neutral", "rig_deltas_masked",
+methods = ["rig", "rig_deltas_on_neutral", "rig_without_class_support",
            "ict_offset_copy", "ict_deformation_transfer"]
 assert sorted(j["overall"]) == sorted(methods), j["overall"]
 assert len(j["per_shape"]) == 53, len(j["per_shape"])
@@ -39,8 +39,17 @@ for m in methods:
 assert j["combinations"]["on_support"]["ict_offset_copy"] > \
        j["combinations"]["whole_face"]["ict_offset_copy"]
 assert j["subjects"] == 1 and j["split"] == "test", (j["subjects"], j["split"])
+# train stores the class support: the rig keeps it, unlike the network's own
+# shapes.
+assert j["overall"]["rig"] != j["overall"]["rig_without_class_support"]
 PY
 grep -q "| eyeBlink_L | eyeBlinkLeft |" "$tmp/report/report.md" || fail "report.md table"
+# class-support adds it to a bundle (here: recomputes the one train stored).
+"$train" class-support --model "$tmp/run/model.ftb" --data "$tmp/shapes" \
+  --out "$tmp/again.ftb" > "$tmp/support.txt" || fail "class-support: $(cat "$tmp/support.txt")"
+grep -q "class support of 54 classes from 9 training subjects" "$tmp/support.txt" \
+  || fail "class-support: $(cat "$tmp/support.txt")"
+cmp -s "$tmp/run/model.ftb" "$tmp/again.ftb" || fail "class-support changed the bundle train wrote"
 # A FaceScape-set dataset is not an ICT shape set.
 "$train" synth --out "$tmp/facescape" --subjects 3 --threads 2 > /dev/null
 set +e

@@ -162,6 +162,44 @@ TEST(FaceScapeTest, RejectsAnInconsistentClassList) {
               HasSubstr("class 1 is \"smile\""));
 }
 
+TEST(ClassSupportTest, WeightsAreTheTrainingMotionOverTheThreshold) {
+  // Two vertices, classes neutral / a / b; subject 0 moves vertex 1 by 0.04
+  // mm in class a, subject 1 by 0.16 mm (mean 0.1: weight 1); class b moves
+  // vertex 0 by 0.02 mm in subject 0 only (b is missing in subject 1).
+  Dataset ds;
+  ds.topology.positions = Positions::Zero(2, 3);
+  ds.subjects = {"s0", "s1"};
+  ds.expressions = {"neutral", "a", "b"};
+  const auto add = [&](int s, int k, int v, float mm) {
+    FaceSample x;
+    x.subject = s;
+    x.expression = k;
+    x.positions = Positions::Zero(2, 3);
+    if (v >= 0) x.positions(v, 2) = mm;
+    ds.samples.push_back(x);
+  };
+  add(0, 0, -1, 0);
+  add(0, 1, 1, 0.04f);
+  add(0, 2, 0, 0.02f);
+  add(1, 0, -1, 0);
+  add(1, 1, 1, 0.16f);
+  const std::vector<uint8_t> w = ClassSupportWeights(ds, {0, 1});
+  ASSERT_EQ(w.size(), 6u);
+  EXPECT_EQ(w[0], 255);  // neutral keeps everything
+  EXPECT_EQ(w[1], 255);
+  EXPECT_EQ(w[2], 0);    // a never moves vertex 0
+  EXPECT_EQ(w[3], 255);  // a moves vertex 1 by 0.1 mm on average
+  EXPECT_EQ(w[4], 51);   // b: 0.02 / 0.1 of 255
+  EXPECT_EQ(w[5], 0);
+  // Only subject 0: a moves vertex 1 by 0.04 mm, 0.4 of the threshold.
+  EXPECT_EQ(ClassSupportWeights(ds, {0})[3], 102);
+  // No neutral among the subjects: none.
+  Dataset no_neutral = ds;
+  no_neutral.samples.erase(no_neutral.samples.begin());
+  no_neutral.samples.erase(no_neutral.samples.begin() + 2);
+  EXPECT_TRUE(ClassSupportWeights(no_neutral, {0, 1}).empty());
+}
+
 TEST(ComaTest, PaperFrameSelection) {
   const std::string root = NewDir("coma");
   // Two subjects, sequences "bareteeth" (apex at frame 30) and "eyebrow"

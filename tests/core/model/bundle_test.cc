@@ -156,6 +156,26 @@ TEST(BundleTest, RoundTripKeepsEveryField) {
   ExpectContentsEqual(ours, *back);
 }
 
+TEST(BundleTest, ClassSupportRoundTripsAndIsSizeChecked) {
+  BundleContents c = IctTestModel().contents;
+  EXPECT_TRUE(c.class_support.empty());  // as in bundles before it
+  const size_t v = static_cast<size_t>(c.template_mesh.num_vertices());
+  c.class_support.resize(c.expressions.size() * v);
+  for (size_t i = 0; i < c.class_support.size(); ++i) {
+    c.class_support[i] = static_cast<uint8_t>(i * 7 % 256);
+  }
+  auto bytes = SerializeBundle(c);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  auto back = ParseBundle(*bytes);
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->class_support, c.class_support);
+  c.class_support.pop_back();
+  EXPECT_EQ(SerializeBundle(c).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(std::string(SerializeBundle(c).status().message()),
+              ::testing::HasSubstr("class_support holds"));
+}
+
 TEST(BundleTest, SplitRoundTripsAndOldBundlesHaveNone) {
   // The test model, like every bundle written before the split was stored,
   // has none, and reads back without one.

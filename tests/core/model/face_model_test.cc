@@ -409,6 +409,43 @@ TEST_F(FaceModelTest, ResultsThatOverflowAreInvalidArgument) {
       invalid, "is not finite");
 }
 
+TEST_F(FaceModelTest, GenerateRigKeepsEachClassSupport) {
+  BundleContents c = IctTestModel().contents;
+  const int64_t v = c.template_mesh.num_vertices();
+  // Class 2 (jaw_open) keeps vertices < 100 whole, the rest not at all;
+  // class 1 (smile) keeps nothing.
+  c.class_support.assign(c.expressions.size() * v, 255);
+  for (int64_t j = 100; j < v; ++j) c.class_support[2 * v + j] = 0;
+  for (int64_t j = 0; j < v; ++j) c.class_support[1 * v + j] = 0;
+  auto m = FaceModel::Create(c);
+  ASSERT_TRUE(m.ok()) << m.status();
+  ASSERT_TRUE((*m)->has_class_support());
+  EXPECT_FALSE(model().has_class_support());
+  GenerateRigRequest r{faces()[3], {"jaw_open", "smile"}};
+  auto kept = (*m)->GenerateRig(r);  // the neutral is decoded, not returned
+  ASSERT_TRUE(kept.ok()) << kept.status();
+  ASSERT_EQ(kept->size(), 2u);
+  r.class_support = false;
+  auto plain = (*m)->GenerateRig(r);
+  ASSERT_TRUE(plain.ok());
+  auto neutral = (*m)->GenerateRig({faces()[3], {"neutral"}});
+  ASSERT_TRUE(neutral.ok());
+  const Positions& n = (*neutral)[0];
+  // Inside jaw_open's support the network's shape; outside, the neutral.
+  EXPECT_LT(((*kept)[0].topRows(100) - (*plain)[0].topRows(100))
+                .cwiseAbs()
+                .maxCoeff(),
+            1e-4f);
+  EXPECT_EQ((*kept)[0].bottomRows(v - 100), n.bottomRows(v - 100));
+  EXPECT_GT(((*plain)[0] - n).cwiseAbs().maxCoeff(), 0.0f);
+  // smile keeps nothing: its shape is the rig's neutral.
+  EXPECT_EQ((*kept)[1], n);
+  // The test bundle has none: its rig is the network's.
+  auto without = model().GenerateRig({faces()[3], {"jaw_open"}});
+  ASSERT_TRUE(without.ok());
+  EXPECT_EQ((*without)[0], (*plain)[0]);
+}
+
 TEST_F(FaceModelTest, CreateRejectsBundlesThatDoNotLoad) {
   BundleContents c = IctTestModel().contents;
   c.generator_weights = "not a torch archive";
