@@ -54,10 +54,10 @@ o = f["offset_copy_mm"]
 md = f"""# Model card: {name} v{version}
 
 FaceTuneGAN (the paper's network with facetune's default preset) trained on
-the ict-coupled benchmark; the server serves it as `{name}` version
+{"the ICT shape set (the ict-coupled subjects and coupling law, each of ICT-FaceKit's 53 blendshapes on its own: an ARKit-style rig)" if rig_report else "the ict-coupled benchmark"}; the server serves it as `{name}` version
 {version} from this repository (`facetune-server --model-repository
 models`). Written by `scripts/ship-model.sh`; checked by the
-`models.shipped` test (SHA-256, and the test figure below recomputed on
+`models.shipped` test (SHA-256, and the test figures below recomputed on
 regenerated data within 1e-4 mm).
 
 | | |
@@ -92,7 +92,8 @@ if rig_report is not None:
             ("the rig's deltas on the face's own neutral", "rig_deltas_on_neutral"),
             ("the rig without its class support (the network's shapes)", "rig_without_class_support"),
             ("offset copy of ICT's shapes (what platforms do today)", "ict_offset_copy"),
-            ("deformation transfer of ICT's shapes", "ict_deformation_transfer")]
+            ("deformation transfer of ICT's shapes", "ict_deformation_transfer"),
+            ("floor: the generator's shapes at the population's style (the person's own intensity and asymmetry unknown)", "floor_population_style")]
     md += f"""
 ## The rig (`facetune-train eval-rig`, test split)
 

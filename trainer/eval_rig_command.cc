@@ -34,18 +34,25 @@ enum Method {
   kNoSupport,
   kIctOffset,
   kIctDt,
+  kFloor,
   kMethods
 };
 constexpr std::array<const char*, kMethods> kMethodKeys = {
-    "rig", "rig_deltas_on_neutral", "rig_without_class_support",
-    "ict_offset_copy", "ict_deformation_transfer"};
+    "rig",
+    "rig_deltas_on_neutral",
+    "rig_without_class_support",
+    "ict_offset_copy",
+    "ict_deformation_transfer",
+    "floor_population_style"};
 constexpr std::array<const char*, kMethods> kMethodNames = {
     "model rig as generated (its neutral reconstruction + deltas)",
     "model rig's deltas on the face's own neutral",
     "model rig as generated without its class support (the network's "
     "shapes as they are)",
     "offset copy of ICT's shapes onto the face",
-    "deformation transfer of ICT's shapes onto the face"};
+    "deformation transfer of ICT's shapes onto the face",
+    "floor: the generator's shapes for the face at the population's style "
+    "(intensity 1, no asymmetry), what is left without the person's own"};
 
 // What eval-rig needs loaded: the model, the data and its generator.
 struct RigEvaluation {
@@ -121,7 +128,8 @@ struct SubjectScores {
 };
 
 // Every method's rig for one face: [kMethods][54] whole faces (index 0: the
-// rig's neutral), and the positions a weight vector gives.
+// rig's neutral), and the positions a weight vector gives (kFloor's are not
+// a linear rig: ScoreCombinations asks the generator).
 struct Rigs {
   std::array<std::vector<Positions>, kMethods> shapes;
   Positions neutral;  // the face's own
@@ -137,6 +145,15 @@ struct Rigs {
   }
 };
 
+// The subject with the population's expression style: intensity 1 (the
+// log-normal's median), no asymmetry.
+SubjectParams PopulationStyle(const SubjectParams& p) {
+  SubjectParams q = p;
+  q.intensity = 1.0;
+  q.asymmetry = 0.0;
+  return q;
+}
+
 absl::StatusOr<Rigs> MakeRigs(const RigEvaluation& e, int subject) {
   const Dataset& ds = e.dataset;
   const IctModel& ict = e.synth->model();
@@ -151,9 +168,11 @@ absl::StatusOr<Rigs> MakeRigs(const RigEvaluation& e, int subject) {
   ASSIGN_OR_RETURN(
       const DeformationTransfer dt,
       DeformationTransfer::Create(Mesh{r.neutral, ict.neutral.triangles}));
-  for (int m : {kOnNeutral, kIctOffset, kIctDt}) {
+  for (int m : {kOnNeutral, kIctOffset, kIctDt, kFloor}) {
     r.shapes[m].push_back(r.neutral);
   }
+  const SubjectParams face = e.synth->DrawSubject(subject);
+  const SubjectParams population = PopulationStyle(face);
   for (size_t k = 1; k < rig.size(); ++k) {
     const Positions delta = rig[k] - rig[0];
     r.shapes[kOnNeutral].push_back(r.neutral + delta);
@@ -162,6 +181,8 @@ absl::StatusOr<Rigs> MakeRigs(const RigEvaluation& e, int subject) {
     ASSIGN_OR_RETURN(Positions moved, dt.Transfer(ict.neutral.positions,
                                                   ict.neutral.positions + e_k));
     r.shapes[kIctDt].push_back(std::move(moved));
+    r.shapes[kFloor].push_back(
+        e.synth->Expression(face, population, static_cast<int>(k)));
   }
   return r;
 }
@@ -183,7 +204,12 @@ absl::Status ScoreCombinations(const RigEvaluation& e, const Rigs& rigs,
     for (size_t v = 0; v < all.size(); ++v) all[v] = static_cast<int>(v);
     std::array<double, kMethods> on_support{}, on_face{};
     for (int m = 0; m < kMethods; ++m) {
-      const Positions got = rigs.Apply(m, combos[i].weights);
+      Positions got;
+      if (m == kFloor) {
+        ASSIGN_OR_RETURN(got, e.synth->Blend(p, PopulationStyle(p), w));
+      } else {
+        got = rigs.Apply(m, combos[i].weights);
+      }
       on_support[m] = MeanDistanceOn(got, truth, support);
       on_face[m] = MeanDistanceOn(got, truth, all);
     }

@@ -23,7 +23,7 @@ python3 - "$tmp/report/report.json" <<'PY' || fail "report.json"
 import json, sys
 j = json.load(open(sys.argv[1]))
 methods = ["rig", "rig_deltas_on_neutral", "rig_without_class_support",
-           "ict_offset_copy", "ict_deformation_transfer"]
+           "ict_offset_copy", "ict_deformation_transfer", "floor_population_style"]
 assert sorted(j["overall"]) == sorted(methods), j["overall"]
 assert len(j["per_shape"]) == 53, len(j["per_shape"])
 blink = j["per_shape"]["eyeBlink_L"]
@@ -39,6 +39,10 @@ for m in methods:
 assert j["combinations"]["on_support"]["ict_offset_copy"] > \
        j["combinations"]["whole_face"]["ict_offset_copy"]
 assert j["subjects"] == 1 and j["split"] == "test", (j["subjects"], j["split"])
+# The floor (the generator's shapes at the population's style) is far below
+# a smoke bundle's rig, and below offset copy.
+assert j["overall"]["floor_population_style"] < j["overall"]["ict_offset_copy"]
+assert j["overall"]["floor_population_style"] < j["overall"]["rig"]
 # train stores the class support: the rig keeps it, unlike the network's own
 # shapes.
 assert j["overall"]["rig"] != j["overall"]["rig_without_class_support"]
