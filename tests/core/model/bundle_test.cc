@@ -10,6 +10,7 @@
 
 #include "core/model/bundle.pb.h"
 #include "core/util/file.h"
+#include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/core/model/test_model.h"
 #include "tests/testing/test_data.h"

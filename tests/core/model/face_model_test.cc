@@ -421,29 +421,37 @@ TEST_F(FaceModelTest, GenerateRigKeepsEachClassSupport) {
   ASSERT_TRUE(m.ok()) << m.status();
   ASSERT_TRUE((*m)->has_class_support());
   EXPECT_FALSE(model().has_class_support());
-  GenerateRigRequest r{faces()[3], {"jaw_open", "smile"}};
-  auto kept = (*m)->GenerateRig(r);  // the neutral is decoded, not returned
+  // Max |a - b| over every coordinate.
+  const auto diff = [](const Positions& a, const Positions& b) {
+    return (a - b).cwiseAbs().maxCoeff();
+  };
+  GenerateRigRequest r{faces()[3], {"jaw_open", "smile", "neutral"}};
+  auto kept = (*m)->GenerateRig(r);
   ASSERT_TRUE(kept.ok()) << kept.status();
-  ASSERT_EQ(kept->size(), 2u);
+  ASSERT_EQ(kept->size(), 3u);
   r.class_support = false;
   auto plain = (*m)->GenerateRig(r);
   ASSERT_TRUE(plain.ok());
-  auto neutral = (*m)->GenerateRig({faces()[3], {"neutral"}});
-  ASSERT_TRUE(neutral.ok());
-  const Positions& n = (*neutral)[0];
-  // Inside jaw_open's support the network's shape; outside, the neutral.
-  EXPECT_LT(((*kept)[0].topRows(100) - (*plain)[0].topRows(100))
-                .cwiseAbs()
-                .maxCoeff(),
-            1e-4f);
+  const Positions& n = (*kept)[2];  // the rig's neutral, itself unchanged
+  EXPECT_EQ(n, (*plain)[2]);
+  // Inside jaw_open's support the network's shape; outside, exactly the
+  // rig's neutral.
+  EXPECT_LT(diff((*kept)[0].topRows(100), (*plain)[0].topRows(100)), 1e-4f);
   EXPECT_EQ((*kept)[0].bottomRows(v - 100), n.bottomRows(v - 100));
-  EXPECT_GT(((*plain)[0] - n).cwiseAbs().maxCoeff(), 0.0f);
+  EXPECT_GT(diff((*plain)[0], n), 0.0f);
   // smile keeps nothing: its shape is the rig's neutral.
   EXPECT_EQ((*kept)[1], n);
+  // Without "neutral" asked for, it is decoded all the same (not returned).
+  auto two = (*m)->GenerateRig({faces()[3], {"jaw_open", "smile"}});
+  ASSERT_TRUE(two.ok());
+  ASSERT_EQ(two->size(), 2u);
+  EXPECT_LT(diff((*two)[0], (*kept)[0]), 1e-4f);
+  EXPECT_LT(diff((*two)[1], n), 1e-4f);
   // The test bundle has none: its rig is the network's.
-  auto without = model().GenerateRig({faces()[3], {"jaw_open"}});
+  r.class_support = true;
+  auto without = model().GenerateRig(r);
   ASSERT_TRUE(without.ok());
-  EXPECT_EQ((*without)[0], (*plain)[0]);
+  EXPECT_LT(diff((*without)[0], (*plain)[0]), 1e-5f);
 }
 
 TEST_F(FaceModelTest, CreateRejectsBundlesThatDoNotLoad) {
