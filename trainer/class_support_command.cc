@@ -18,14 +18,9 @@ absl::Status RunClassSupport(const ClassSupportCommandOptions& options) {
     return absl::FailedPreconditionError(
         "the bundle stores no split: its training subjects are unknown");
   }
-  FaceScapeOptions load;
-  load.threads = options.threads;
-  load.topology = &bundle.template_mesh;
-  ASSIGN_OR_RETURN(const Dataset ds, LoadFaceScape(options.data_dir, load));
-  if (ds.expressions != bundle.expressions) {
-    return absl::InvalidArgumentError(
-        "the dataset's expression classes differ from the bundle's");
-  }
+  ASSIGN_OR_RETURN(
+      const Dataset ds,
+      LoadDatasetForBundle(bundle, options.data_dir, options.threads));
   ASSIGN_OR_RETURN(const EvalSplit split,
                    ResolveEvalSplit(bundle.split, ds, EvalSplitRequest{}));
   if (!split.stored) {

@@ -48,14 +48,8 @@ struct Evaluation {
 absl::Status Load(const EvalCommandOptions& options, Evaluation* e) {
   ASSIGN_OR_RETURN(e->bundle, ReadBundle(options.model_path));
   ASSIGN_OR_RETURN(e->model, FaceModel::Create(e->bundle));
-  FaceScapeOptions load;
-  load.threads = options.threads;
-  load.topology = &e->model->template_mesh();
-  ASSIGN_OR_RETURN(e->dataset, LoadFaceScape(options.data_dir, load));
-  if (e->dataset.expressions != e->model->expressions()) {
-    return absl::InvalidArgumentError(
-        "the dataset's expression classes differ from the model's");
-  }
+  ASSIGN_OR_RETURN(e->dataset, LoadDatasetForBundle(e->bundle, options.data_dir,
+                                                    options.threads));
   EvalSplitRequest request;
   request.part = options.part;
   request.split = options.split;

@@ -178,4 +178,18 @@ BundleSplit ToBundleSplit(const Dataset& dataset, const SplitOptions& options,
   return s;
 }
 
+absl::StatusOr<Dataset> LoadDatasetForBundle(const BundleContents& bundle,
+                                             const std::string& data_dir,
+                                             int threads) {
+  FaceScapeOptions load;
+  load.threads = threads;
+  load.topology = &bundle.template_mesh;
+  ASSIGN_OR_RETURN(Dataset dataset, LoadFaceScape(data_dir, load));
+  if (dataset.expressions != bundle.expressions) {
+    return absl::InvalidArgumentError(
+        "the dataset's expression classes differ from the model's");
+  }
+  return dataset;
+}
+
 }  // namespace facetune::trainer

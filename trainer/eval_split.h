@@ -51,6 +51,13 @@ absl::StatusOr<EvalSplit> ResolveEvalSplit(
     const std::optional<BundleSplit>& stored, const Dataset& dataset,
     const EvalSplitRequest& request);
 
+// The dataset in FaceScape layout at data_dir, read in the topology of
+// `bundle`'s template (`threads` readers); InvalidArgument when its classes
+// are not the bundle's. What eval, eval-rig and class-support score or fit.
+absl::StatusOr<Dataset> LoadDatasetForBundle(const BundleContents& bundle,
+                                             const std::string& data_dir,
+                                             int threads);
+
 // The record of `split` of `dataset` (cut with `options`) a bundle stores.
 BundleSplit ToBundleSplit(const Dataset& dataset, const SplitOptions& options,
                           const Split& split);
