@@ -40,3 +40,11 @@ target_include_directories(facetune_model PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_model
   PUBLIC facetune_bundle facetune_mesh absl::status absl::statusor
   PRIVATE facetune_nn facetune_topology absl::strings facetune_warnings)
+
+# One performance retargeted onto one avatar (retarget_session.h): the state
+# of a Retarget stream, with its 1-euro smoothing.
+add_library(facetune_retarget retarget_session.cc one_euro_filter.cc)
+target_include_directories(facetune_retarget PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(facetune_retarget
+  PUBLIC facetune_model facetune_mesh absl::statusor
+  PRIVATE facetune_nn facetune_data absl::strings facetune_warnings)

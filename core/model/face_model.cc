@@ -31,21 +31,17 @@ at::Tensor PositionsTensor(const Positions& p) {
 
 // Translation of each content face to s = s_x + alpha * (style(face) -
 // style(neutral)) of a checked StyleFromChange, then the source's support.
+// Each role is encoded in its own batch (internal::FaceStyle).
 TransferResult TransferChange(const FaceModelState& s,
                               const std::vector<Positions>& content_faces,
                               const StyleFromChange& change, float alpha) {
-  const int64_t n = static_cast<int64_t>(content_faces.size());
-  std::vector<const Positions*> batch = internal::PointersTo(content_faces);
-  batch.push_back(&change.face);
-  batch.push_back(&change.neutral);
-  const at::Tensor x = internal::Normalize(s, batch);
-  const at::Tensor xc = x.narrow(0, 0, n);
+  const at::Tensor xc =
+      internal::Normalize(s, internal::PointersTo(content_faces));
   const at::Tensor content = s.generator->content(xc);
-  const at::Tensor styles = s.generator->style(x);  // [n + 2, S]
-  const at::Tensor delta =
-      (styles.narrow(0, n, 1) - styles.narrow(0, n + 1, 1)).mul_(alpha);
-  const at::Tensor own = styles.narrow(0, 0, n);
-  const at::Tensor code = (own + delta).contiguous();
+  const at::Tensor own = s.generator->style(xc);
+  const at::Tensor code =
+      internal::ChangeCode(own, internal::FaceStyle(s, change.face),
+                           internal::FaceStyle(s, change.neutral), alpha);
   TransferResult r;
   r.faces = internal::Translate(s, internal::PointersTo(content_faces), xc,
                                 content, code, own);

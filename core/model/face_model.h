@@ -26,6 +26,7 @@ namespace facetune {
 namespace internal {
 struct FaceModelState;
 }  // namespace internal
+class RetargetSession;
 
 // The support rule of StyleFromChange: x + w_v (y_v - x_v) for each vertex
 // v, w_v = min(1, |source_v - neutral_v| / T), i.e. the translation y of
@@ -121,6 +122,9 @@ class FaceModel {
       const std::string& expression) const;
 
  private:
+  // A stream's session computes the parts of Transfer that depend only on
+  // the avatar once (core/model/retarget_session.h).
+  friend class RetargetSession;
   explicit FaceModel(std::unique_ptr<const internal::FaceModelState> state);
   std::unique_ptr<const internal::FaceModelState> state_;
 };

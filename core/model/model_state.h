@@ -48,6 +48,11 @@ struct FaceModelState {
 
 // ---- Checks (request_checks.cc). Each names the request's field. ----
 
+// InvalidArgument naming `field` unless `face` has the template's vertex
+// count and finite coordinates.
+absl::Status CheckFace(const FaceModelState& s, const Positions& face,
+                       absl::string_view field);
+
 absl::Status CheckRequest(const FaceModelState& s, const EncodeRequest& r);
 absl::Status CheckRequest(const FaceModelState& s, const DecodeRequest& r);
 // The class index of a StyleFromClass target, -1 for the other styles.
@@ -88,6 +93,16 @@ at::Tensor Lerp(const at::Tensor& a, const at::Tensor& b, const at::Tensor& t);
 // class `class_index` for StyleFromClass).
 at::Tensor StyleTensor(const FaceModelState& s, const StyleSource& style,
                        int class_index);
+// [1, style_dim] style code of one face, encoded alone (a batch of one):
+// every role of a Transfer (content face, target, the change's face and
+// neutral) is encoded in its own batch, so a stream that encodes its
+// avatar once and each frame alone computes the same bits
+// (core/model/retarget_session.h).
+at::Tensor FaceStyle(const FaceModelState& s, const Positions& face);
+// A StyleFromChange's code: own + alpha * (to - from), own [n, S], to and
+// from [1, S].
+at::Tensor ChangeCode(const at::Tensor& own, const at::Tensor& to,
+                      const at::Tensor& from, float alpha);
 // [1, style_dim] code of a neutral reference.
 at::Tensor NeutralTensor(const FaceModelState& s, const NeutralSource& neutral);
 // Content [1, C] and style [1, S] of an interpolation endpoint.

@@ -100,8 +100,7 @@ namespace {
 template <typename Source>
 at::Tensor FaceOrCodeStyle(const FaceModelState& s, const Source& source) {
   if (const auto* m = std::get_if<StyleFromMesh>(&source)) {
-    return s.generator->style(
-        Normalize(s, std::vector<const Positions*>{&m->face}));
+    return FaceStyle(s, m->face);
   }
   if (const auto* c = std::get_if<StyleFromCode>(&source)) {
     return CodesTensor({c->code}, s.style_dim);
@@ -110,6 +109,15 @@ at::Tensor FaceOrCodeStyle(const FaceModelState& s, const Source& source) {
 }
 
 }  // namespace
+
+at::Tensor FaceStyle(const FaceModelState& s, const Positions& face) {
+  return s.generator->style(Normalize(s, std::vector<const Positions*>{&face}));
+}
+
+at::Tensor ChangeCode(const at::Tensor& own, const at::Tensor& to,
+                      const at::Tensor& from, float alpha) {
+  return (own + (to - from).mul_(alpha)).contiguous();
+}
 
 at::Tensor StyleTensor(const FaceModelState& s, const StyleSource& style,
                        int class_index) {

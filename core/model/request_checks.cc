@@ -36,7 +36,6 @@ absl::Status CheckRigShapes(int64_t n) {
 }  // namespace facetune
 
 namespace facetune::internal {
-namespace {
 
 absl::Status CheckFace(const FaceModelState& s, const Positions& face,
                        absl::string_view field) {
@@ -54,6 +53,8 @@ absl::Status CheckFace(const FaceModelState& s, const Positions& face,
   }
   return absl::OkStatus();
 }
+
+namespace {
 
 absl::Status CheckFaces(const FaceModelState& s,
                         const std::vector<Positions>& faces,

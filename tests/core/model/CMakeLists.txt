@@ -9,3 +9,7 @@ facetune_test(model_test
   SOURCES bundle_test.cc face_model_test.cc weight_precision_test.cc
   LIBS facetune_model facetune_model_testing facetune_bundle_proto facetune_util
     ZLIB::ZLIB)
+
+facetune_test(retarget_session_test
+  SOURCES retarget_session_test.cc
+  LIBS facetune_retarget facetune_model facetune_model_testing)
