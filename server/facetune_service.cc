@@ -14,22 +14,11 @@
 #include "core/mesh/draco_codec.h"
 #include "core/util/status_macros.h"
 #include "server/auth.h"
+#include "server/retarget_stream.h"
 #include "server/wire.h"
 
 namespace facetune::server {
 namespace {
-
-// The model of a ModelRef. While nothing is loaded the server is not ready:
-// UNAVAILABLE (retry elsewhere) rather than NOT_FOUND.
-absl::StatusOr<std::shared_ptr<const LoadedModel>> FindModel(
-    const ModelRepository& repository, const v1::ModelRef& ref) {
-  if (!ref.name().empty() && repository.size() == 0) {
-    return absl::UnavailableError(
-        "no model is loaded yet: the server is not ready; retry, preferably "
-        "on another replica");
-  }
-  return repository.Get(ref.name(), ref.version());
-}
 
 // Stops work for cancelled or expired calls.
 absl::Status CheckAlive(grpc::CallbackServerContext* context) {
@@ -69,33 +58,22 @@ grpc::Status ToGrpcStatus(const absl::Status& status) {
 class FaceTuneService::Admission {
  public:
   Admission(FaceTuneService* s, size_t request_bytes) : s_(s) {
-    if (s_->draining_.load()) {
-      status_ = absl::UnavailableError(
-          "the server is draining (shutting down); retry on another replica");
-      return;
-    }
-    if (s_->inflight_.fetch_add(1) + 1 > s_->options_.max_inflight) {
-      s_->inflight_.fetch_sub(1);
-      status_ = absl::ResourceExhaustedError(absl::StrCat(
-          "the server is at its in-flight limit (", s_->options_.max_inflight,
-          " calls); retry with backoff"));
+    if (!s_->TakeSlot()) {
+      status_ = s_->InflightLimitError();
       return;
     }
     absl::StatusOr<MemoryBudget::Reservation> memory =
         s_->budget_.Reserve(static_cast<int64_t>(request_bytes), "the request");
     if (!memory.ok()) {
-      s_->inflight_.fetch_sub(1);
+      s_->GiveSlot();
       status_ = memory.status();
       return;
     }
     memory_ = *std::move(memory);
     held_ = true;
-    s_->telemetry_->AddInflight(1);
   }
   ~Admission() {
-    if (!held_) return;
-    s_->inflight_.fetch_sub(1);
-    s_->telemetry_->AddInflight(-1);
+    if (held_) s_->GiveSlot();
   }
   const absl::Status& status() const { return status_; }
 
@@ -115,7 +93,83 @@ FaceTuneService::FaceTuneService(const ModelRepository* repository,
       budget_(options_.memory_budget_bytes),
       pool_(options_.workers, options_.worker_init) {}
 
-void FaceTuneService::StartDraining() { draining_.store(true); }
+bool FaceTuneService::TakeSlot() {
+  if (inflight_.fetch_add(1) + 1 > options_.max_inflight) {
+    inflight_.fetch_sub(1);
+    return false;
+  }
+  telemetry_->AddInflight(1);
+  return true;
+}
+
+void FaceTuneService::GiveSlot() {
+  inflight_.fetch_sub(1);
+  telemetry_->AddInflight(-1);
+}
+
+absl::Status FaceTuneService::InflightLimitError() const {
+  return absl::ResourceExhaustedError(
+      absl::StrCat("the server is at its in-flight limit (",
+                   options_.max_inflight, " calls); retry with backoff"));
+}
+
+void FaceTuneService::StartDraining() {
+  draining_.store(true);
+  std::vector<std::shared_ptr<RetargetStream>> open;
+  {
+    std::lock_guard<std::mutex> lock(streams_mu_);
+    for (const auto& [key, weak] : streams_) {
+      if (auto s = weak.lock()) open.push_back(std::move(s));
+    }
+  }
+  for (const auto& s : open) s->Drain();
+}
+
+int FaceTuneService::open_streams() const {
+  std::lock_guard<std::mutex> lock(streams_mu_);
+  return static_cast<int>(streams_.size());
+}
+
+void FaceTuneService::RegisterStream(
+    const std::shared_ptr<RetargetStream>& stream) {
+  std::lock_guard<std::mutex> lock(streams_mu_);
+  streams_[stream.get()] = stream;
+}
+
+void FaceTuneService::UnregisterStream(const RetargetStream* stream) {
+  std::lock_guard<std::mutex> lock(streams_mu_);
+  streams_.erase(stream);
+}
+
+absl::Status FaceTuneService::CheckCaller(
+    grpc::CallbackServerContext* context) const {
+  if (!options_.bearer_token.empty()) {
+    const auto& md = context->client_metadata();
+    const auto it = md.find("authorization");
+    RETURN_IF_ERROR(CheckBearerToken(
+        it == md.end()
+            ? absl::string_view()
+            : absl::string_view(it->second.data(), it->second.size()),
+        options_.bearer_token));
+  }
+  if (draining_.load()) {
+    return absl::UnavailableError(
+        "the server is draining (shutting down); retry on another replica");
+  }
+  return absl::OkStatus();
+}
+
+grpc::ServerBidiReactor<v1::RetargetRequest, v1::RetargetResponse>*
+FaceTuneService::Retarget(grpc::CallbackServerContext* context) {
+  calls_received_.fetch_add(1);
+  absl::Status rejected = CheckCaller(context);
+  if (rejected.ok() && open_streams() >= options_.max_streams) {
+    rejected = absl::ResourceExhaustedError(absl::StrCat(
+        "the server is at its open-stream limit (", options_.max_streams,
+        " Retarget streams); retry with backoff or on another replica"));
+  }
+  return RetargetStream::Start(this, context, std::move(rejected));
+}
 
 template <typename Body>
 grpc::ServerUnaryReactor* FaceTuneService::Run(
@@ -124,16 +178,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Run(
   const auto start = std::chrono::steady_clock::now();
   calls_received_.fetch_add(1);
   grpc::ServerUnaryReactor* reactor = context->DefaultReactor();
-  absl::Status rejected;
-  if (!options_.bearer_token.empty()) {
-    const auto& md = context->client_metadata();
-    const auto it = md.find("authorization");
-    rejected = CheckBearerToken(
-        it == md.end()
-            ? absl::string_view()
-            : absl::string_view(it->second.data(), it->second.size()),
-        options_.bearer_token);
-  }
+  absl::Status rejected = CheckCaller(context);
   std::shared_ptr<Admission> admission;
   if (rejected.ok()) {
     admission = std::make_shared<Admission>(this, request_bytes);

@@ -29,6 +29,9 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
 #include <string>
 
 #include "absl/status/status.h"
@@ -40,6 +43,8 @@
 #include "server/worker_pool.h"
 
 namespace facetune::server {
+
+class RetargetStream;
 
 struct FaceTuneServiceOptions {
   // FaceTune calls executing at once (every RPC counts, ListModels and
@@ -64,6 +69,13 @@ struct FaceTuneServiceOptions {
   // would otherwise use the default, and pins the worker to its CPUs
   // (--pin-workers, server/cpu_affinity.h).
   std::function<void(int worker)> worker_init;
+  // Retarget streams open at once, >= 0 (0 refuses every stream). Beyond
+  // it: RESOURCE_EXHAUSTED. An open stream holds its session (the avatar's
+  // codes, ~0.3 MB; its rig for weight frames, ~4.3 MB for the ICT
+  // template's 54 shapes) in the memory budget, and keeps its model version
+  // alive across reloads: at most max_streams versions beyond the
+  // repository's, each the size of its loaded bundle.
+  int max_streams = 64;
   // When not empty, every call must carry "authorization: Bearer <token>"
   // with this token, or it fails with UNAUTHENTICATED (server/auth.h).
   std::string bearer_token;
@@ -80,8 +92,11 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
                   Telemetry* telemetry = nullptr);
 
   // From now on every new call fails with UNAVAILABLE (calls already
-  // admitted finish). Idempotent.
+  // admitted finish); every open Retarget stream answers the frames it has
+  // received and ends UNAVAILABLE (RetargetStream::Drain). Idempotent.
   void StartDraining();
+  // Retarget streams open now.
+  int open_streams() const;
   bool draining() const { return draining_.load(); }
   // Calls admitted and not finished.
   int inflight() const { return inflight_.load(); }
@@ -118,9 +133,21 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
   grpc::ServerUnaryReactor* GetModel(grpc::CallbackServerContext* context,
                                      const v1::GetModelRequest* request,
                                      v1::GetModelResponse* response) override;
+  grpc::ServerBidiReactor<v1::RetargetRequest, v1::RetargetResponse>* Retarget(
+      grpc::CallbackServerContext* context) override;
 
  private:
   class Admission;
+  friend class RetargetStream;
+  // The in-flight slot of one stream frame: false at max_inflight.
+  bool TakeSlot();
+  void GiveSlot();
+  absl::Status InflightLimitError() const;
+  void RegisterStream(const std::shared_ptr<RetargetStream>& stream);
+  void UnregisterStream(const RetargetStream* stream);
+  // The rejection of a new call (token, drain), OK to admit it.
+  absl::Status CheckCaller(grpc::CallbackServerContext* context) const;
+
   // Admits the call (holding `request_bytes` of the budget), runs `body`
   // (absl::Status(CallContext&)) on the pool, finishes the reactor with its
   // status and reports the call as `rpc`.
@@ -137,6 +164,8 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
   std::atomic<bool> draining_{false};
   std::atomic<int64_t> calls_received_{0};
   MemoryBudget budget_;
+  mutable std::mutex streams_mu_;
+  std::map<const RetargetStream*, std::weak_ptr<RetargetStream>> streams_;
   WorkerPool pool_;  // last: joined first, while the rest is alive
 };
 

@@ -56,6 +56,7 @@ struct Flags {
   std::string model_repository = "/models";
   int threads = 0;
   int max_inflight = 16;
+  int max_streams = 64;
   int memory_budget_mib = 384;
   int grpc_memory_mib = 128;
   int drain_seconds = 25;
@@ -109,7 +110,8 @@ void DefinePortAndRepositoryFlags(CLI::App* app, Flags* f) {
       ->capture_default_str();
 }
 
-// --threads, --max-inflight, --drain-seconds, --reload-seconds, --workers,
+// --threads, --max-inflight, --max-streams, --drain-seconds, --reload-seconds,
+// --workers,
 // --pin-workers.
 void DefineExecutionFlags(CLI::App* app, Flags* f) {
   app->add_option("--threads", f->threads,
@@ -124,6 +126,13 @@ void DefineExecutionFlags(CLI::App* app, Flags* f) {
                   "RESOURCE_EXHAUSTED")
       ->envname("FACETUNE_MAX_INFLIGHT")
       ->check(CLI::Range(1, 100000))
+      ->capture_default_str();
+  app->add_option("--max-streams", f->max_streams,
+                  "Retarget streams open at once; more get "
+                  "RESOURCE_EXHAUSTED (each holds its session in the memory "
+                  "budget and its model version across reloads)")
+      ->envname("FACETUNE_MAX_STREAMS")
+      ->check(CLI::Range(0, 100000))
       ->capture_default_str();
   app->add_option("--drain-seconds", f->drain_seconds,
                   "after SIGTERM/SIGINT, seconds in-flight calls get before "
@@ -266,8 +275,9 @@ void LogStarting(const Flags& f, const CpuPlan& plan) {
             << (f.threads > 0 ? "" : " (default: max(1, CPUs / workers))")
             << ", " << plan.cpus << " CPUs in the affinity mask, --pin-workers "
             << f.pin_workers << ", max in-flight " << f.max_inflight
-            << ", memory budget " << f.memory_budget_mib << " MiB + gRPC "
-            << f.grpc_memory_mib << " MiB"
+            << ", max streams " << f.max_streams << ", memory budget "
+            << f.memory_budget_mib << " MiB + gRPC " << f.grpc_memory_mib
+            << " MiB"
             << ", drain " << f.drain_seconds << " s, reload every "
             << f.reload_seconds << " s";
 }
@@ -441,6 +451,7 @@ int main(int argc, char** argv) {
   }
   SetAddresses(f, &so);
   so.service.max_inflight = f.max_inflight;
+  so.service.max_streams = f.max_streams;
   so.service.memory_budget_bytes = int64_t{f.memory_budget_mib} << 20;
   so.transport_memory_bytes = int64_t{f.grpc_memory_mib} << 20;
   so.service.workers = plan.counts.workers;

@@ -106,8 +106,9 @@ absl::StatusOr<std::unique_ptr<Server>> Server::Start(
   grpc::ResourceQuota quota("facetune-server");
   quota.Resize(static_cast<size_t>(options.transport_memory_bytes));
   builder.SetResourceQuota(quota);
-  builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS,
-                             std::max(1, options.service.max_inflight));
+  builder.AddChannelArgument(
+      GRPC_ARG_MAX_CONCURRENT_STREAMS,
+      std::max(1, options.service.max_inflight + options.service.max_streams));
   builder.RegisterService(s->service_.get());
   s->server_ = builder.BuildAndStart();
   if (s->server_ == nullptr || s->port_ == 0) {
@@ -177,7 +178,8 @@ void Server::WaitUntilQuiet(std::chrono::system_clock::time_point deadline) {
   for (Clock::time_point now = quiet_since; now < deadline;
        now = Clock::now()) {
     const int64_t r = service_->calls_received();
-    if (r != received || service_->inflight() > 0) {
+    if (r != received || service_->inflight() > 0 ||
+        service_->open_streams() > 0) {
       received = r;
       quiet_since = now;
     } else if (now - quiet_since >= kQuietBeforeStop) {

@@ -78,9 +78,11 @@ class Server {
   // smaller than one message of max_message_bytes; Unavailable when a port
   // cannot be bound or the TLS material is rejected.
   //
-  // Each connection carries at most service.max_inflight calls at once
-  // (HTTP/2 MAX_CONCURRENT_STREAMS): a client's calls beyond it wait on the
-  // client's side instead of arriving as messages nothing can run yet.
+  // Each connection carries at most service.max_inflight calls plus
+  // service.max_streams Retarget streams at once (HTTP/2
+  // MAX_CONCURRENT_STREAMS; an open stream holds no in-flight slot between
+  // frames): a client's calls beyond it wait on the client's side instead
+  // of arriving as messages nothing can run yet.
   static absl::StatusOr<std::unique_ptr<Server>> Start(
       ModelRepository* repository, const ServerOptions& options,
       Telemetry* telemetry = nullptr);

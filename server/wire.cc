@@ -8,13 +8,17 @@
 #include "core/util/status_macros.h"
 
 namespace facetune::server {
-namespace {
 
-constexpr char kUnits[] = "mm";
+absl::StatusOr<std::shared_ptr<const LoadedModel>> FindModel(
+    const ModelRepository& repository, const v1::ModelRef& ref) {
+  if (!ref.name().empty() && repository.size() == 0) {
+    return absl::UnavailableError(
+        "no model is loaded yet: the server is not ready; retry, preferably "
+        "on another replica");
+  }
+  return repository.Get(ref.name(), ref.version());
+}
 
-// One Draco mesh of `m`'s topology. Any failure to decode is the client's:
-// INVALID_ARGUMENT (a checksum mismatch, DataLoss in the codec, included),
-// naming the field and the topology. FaceModel checks the coordinates.
 absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
                                      absl::string_view field,
                                      CallContext& call) {
@@ -38,6 +42,10 @@ absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
   }
   return decoded;
 }
+
+namespace {
+
+constexpr char kUnits[] = "mm";
 
 // Every mesh, named field[i] (an empty list is FaceModel's to reject).
 absl::StatusOr<std::vector<Positions>> DecodeMeshes(

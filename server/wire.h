@@ -74,6 +74,18 @@ auto TimedModelCall(CallContext& call, F&& model_call)
   return result;
 }
 
+// The model of a ModelRef (repository.Get). While nothing is loaded the
+// server is not ready: UNAVAILABLE (retry elsewhere) rather than NOT_FOUND.
+absl::StatusOr<std::shared_ptr<const LoadedModel>> FindModel(
+    const ModelRepository& repository, const v1::ModelRef& ref);
+
+// One Draco mesh of `m`'s topology. Any failure to decode is the client's:
+// INVALID_ARGUMENT (a checksum mismatch, DataLoss in the codec, included),
+// naming `field` and the topology. FaceModel checks the coordinates.
+absl::StatusOr<Positions> DecodeMesh(const LoadedModel& m, const v1::Mesh& mesh,
+                                     absl::string_view field,
+                                     CallContext& call);
+
 absl::StatusOr<EncodeRequest> ParseEncode(const LoadedModel& m,
                                           const v1::EncodeRequest& request,
                                           CallContext& call);

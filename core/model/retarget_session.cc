@@ -92,8 +92,9 @@ absl::StatusOr<std::vector<int>> DrivenClasses(
 }
 
 // The avatar's rig as a neutral and delta columns for the weight names.
-absl::Status BuildRig(const FaceModel& model, const Positions& avatar, const RetargetOptions& o,
-                      Eigen::VectorXf* neutral, Eigen::MatrixXf* deltas,
+absl::Status BuildRig(const FaceModel& model, const Positions& avatar,
+                      const RetargetOptions& o, Eigen::VectorXf* neutral,
+                      Eigen::MatrixXf* deltas,
                       std::vector<std::vector<int>>* drives,
                       std::vector<std::string>* unused) {
   const std::vector<std::string>& classes = model.expressions();
@@ -122,8 +123,7 @@ absl::Status BuildRig(const FaceModel& model, const Positions& avatar, const Ret
   GenerateRigRequest rig;
   rig.face = avatar;
   rig.alpha = o.alpha;
-  ASSIGN_OR_RETURN(const std::vector<Positions> shapes,
-                   model.GenerateRig(rig));
+  ASSIGN_OR_RETURN(const std::vector<Positions> shapes, model.GenerateRig(rig));
   const Positions& base = shapes[model.neutral_expression()];
   const int64_t n = base.size();
   *neutral = Eigen::Map<const Eigen::VectorXf>(base.data(), n);
@@ -156,13 +156,12 @@ absl::StatusOr<std::unique_ptr<RetargetSession>> RetargetSession::Create(
   const FaceModelState& s = *st->s;
   RETURN_IF_ERROR(internal::CheckFace(s, avatar, "avatar"));
   if (options.performer_neutral.has_value()) {
-    RETURN_IF_ERROR(
-        internal::CheckFace(s, *options.performer_neutral, "performer_neutral"));
+    RETURN_IF_ERROR(internal::CheckFace(s, *options.performer_neutral,
+                                        "performer_neutral"));
   }
   if (!options.weight_names.empty()) {
-    RETURN_IF_ERROR(BuildRig(*model, avatar, options,
-                             &st->rig_neutral, &st->rig_deltas, &st->drives,
-                             &st->unused_names));
+    RETURN_IF_ERROR(BuildRig(*model, avatar, options, &st->rig_neutral,
+                             &st->rig_deltas, &st->drives, &st->unused_names));
   }
   RETURN_IF_ERROR(internal::Guarded(
       absl::StatusCode::kInternal, "Retarget", [&]() -> absl::Status {
@@ -170,10 +169,9 @@ absl::StatusOr<std::unique_ptr<RetargetSession>> RetargetSession::Create(
         st->x = internal::Normalize(s, {&avatar});
         st->content = s.generator->content(st->x);
         st->own = s.generator->style(st->x);
-        st->reference =
-            options.performer_neutral.has_value()
-                ? internal::FaceStyle(s, *options.performer_neutral)
-                : internal::NeutralTensor(s, NeutralFromClass{});
+        st->reference = options.performer_neutral.has_value()
+                            ? internal::FaceStyle(s, *options.performer_neutral)
+                            : internal::NeutralTensor(s, NeutralFromClass{});
         return absl::OkStatus();
       }));
   st->avatar = avatar;
@@ -214,7 +212,8 @@ absl::StatusOr<Positions> RetargetSession::MeshFrame(int64_t index,
             const bool change = o.performer_neutral.has_value();
             at::Tensor code;
             if (change) {
-              code = internal::ChangeCode(st.own, target, st.reference, o.alpha);
+              code =
+                  internal::ChangeCode(st.own, target, st.reference, o.alpha);
             } else if (o.alpha != 1.0f) {
               code = internal::Lerp(st.reference, target,
                                     at::full({1, 1}, o.alpha, at::kFloat))
@@ -250,9 +249,10 @@ absl::StatusOr<Positions> RetargetSession::WeightFrame(
         "of the weights, e.g. ARKit's)");
   }
   if (weights.size() != st.drives.size()) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("weights: ", weights.size(), " values; the session's "
-                     "weight_names has ", st.drives.size()));
+    return absl::InvalidArgumentError(absl::StrCat("weights: ", weights.size(),
+                                                   " values; the session's "
+                                                   "weight_names has ",
+                                                   st.drives.size()));
   }
   for (size_t i = 0; i < weights.size(); ++i) {
     if (!std::isfinite(weights[i])) {

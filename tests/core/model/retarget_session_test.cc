@@ -76,8 +76,8 @@ TEST(RetargetSessionTest, WeightFramesBlendTheAvatarsRig) {
   auto rig = model->GenerateRig(GenerateRigRequest{avatar, {}});
   ASSERT_TRUE(rig.ok());
   const Positions& neutral = (*rig)[0];
-  const Positions expected = neutral + 0.5f * ((*rig)[1] - neutral) +
-                             0.25f * ((*rig)[2] - neutral);
+  const Positions expected =
+      neutral + 0.5f * ((*rig)[1] - neutral) + 0.25f * ((*rig)[2] - neutral);
   const std::vector<float> w = {0.5f, 0.25f};
   auto got = (*session)->WeightFrame(0, w);
   ASSERT_TRUE(got.ok()) << got.status();
@@ -140,8 +140,9 @@ TEST(RetargetSessionTest, BadOptionsAndFramesAreRejectedByName) {
   ASSERT_TRUE((*session)->MeshFrame(5, Faces()[2]).ok());
   EXPECT_THAT((*session)->MeshFrame(5, Faces()[2]).status().message(),
               HasSubstr("index 5 is not after the previous frame's (5)"));
-  EXPECT_THAT((*session)->MeshFrame(6, Positions::Zero(7, 3)).status().message(),
-              HasSubstr("face: 7 vertices"));
+  EXPECT_THAT(
+      (*session)->MeshFrame(6, Positions::Zero(7, 3)).status().message(),
+      HasSubstr("face: 7 vertices"));
   Positions nan = Faces()[2];
   nan(3, 1) = std::nanf("");
   EXPECT_THAT((*session)->MeshFrame(6, nan).status().message(),
