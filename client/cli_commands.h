@@ -38,6 +38,9 @@ void AddNeutralizeCommand(CLI::App& app, int* exit_code);
 void AddInterpolateCommand(CLI::App& app, int* exit_code);
 void AddRigCommand(CLI::App& app, int* exit_code);
 
+// A Retarget stream (client/cli_retarget_command.cc).
+void AddRetargetCommand(CLI::App& app, int* exit_code);
+
 // Many jobs of one RPC (client/cli_batch_command.cc).
 void AddBatchCommand(CLI::App& app, int* exit_code);
 

@@ -35,8 +35,9 @@ ConnectionFlags::ConnectionFlags() {
   client.retry.retries = 3;
 }
 
-void AddConnectionFlags(CLI::App* cmd, ConnectionFlags* f) {
-  cmd->add_option("--server,--target", f->channel.target,
+void AddConnectionFlags(CLI::App* cmd, ConnectionFlags* f, bool target_alias) {
+  cmd->add_option(target_alias ? "--server,--target" : "--server",
+                  f->channel.target,
                   "gRPC target: host:port, dns:///host:port (every address "
                   "of the name, round-robin), ipv4:a:p,b:p, unix:path")
       ->envname("FACETUNE_SERVER")

@@ -28,9 +28,12 @@ struct ConnectionFlags {
   OutputSelection output;
 };
 
-// The "Connection" group: --server, --lb, --deadline, --retries,
-// --retry-backoff, --token, --token-file and the --tls* options.
-void AddConnectionFlags(CLI::App* cmd, ConnectionFlags* f);
+// The "Connection" group: --server (alias --target unless
+// `target_alias` is false: `facetune retarget --target` names the avatar),
+// --lb, --deadline, --retries, --retry-backoff, --token, --token-file and
+// the --tls* options.
+void AddConnectionFlags(CLI::App* cmd, ConnectionFlags* f,
+                        bool target_alias = true);
 
 // --model, --version, --input-bits, --compact and, with `with_bits`, --bits
 // (the quantization of the meshes returned).

@@ -4,6 +4,9 @@
 //   facetune render MESH... -o OUT.png pictures of meshes (no server)
 //   facetune models|encode|decode|transfer|neutralize|interpolate|rig ...
 //                                      one RPC of facetune.v1.FaceTune
+//   facetune retarget --target AVATAR --frames DIR|--weights CSV --out OUT
+//                                      a performance through the Retarget
+//                                      stream
 //   facetune batch transfer|neutralize|rig|encode ...
 //                                      many jobs, concurrently, with retries
 //
@@ -34,6 +37,7 @@ int main(int argc, char** argv) {
   cli::AddNeutralizeCommand(app, &exit_code);
   cli::AddInterpolateCommand(app, &exit_code);
   cli::AddRigCommand(app, &exit_code);
+  cli::AddRetargetCommand(app, &exit_code);
   cli::AddBatchCommand(app, &exit_code);
 
   // Before parsing: the subcommand runs from its callback, inside parse().

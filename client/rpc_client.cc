@@ -72,6 +72,17 @@ absl::Status FaceTuneClient::Call(
   }
 }
 
+std::unique_ptr<grpc::ClientReaderWriterInterface<v1::RetargetRequest,
+                                                  v1::RetargetResponse>>
+FaceTuneClient::OpenRetarget(grpc::ClientContext* context) {
+  if (!options_.token.empty()) {
+    context->AddMetadata("authorization",
+                         absl::StrCat("Bearer ", options_.token));
+  }
+  attempts_.fetch_add(1);
+  return stub_->Retarget(context);
+}
+
 template <typename Request, typename Response>
 absl::StatusOr<Response> FaceTuneClient::Unary(
     const std::string& what,

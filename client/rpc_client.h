@@ -149,6 +149,16 @@ class FaceTuneClient {
                                       const std::string& what,
                                       const Triangles& triangles = Triangles());
 
+  // A Retarget stream on `context` (which must outlive it), with the token
+  // and no deadline: a stream lasts as long as its performance.
+  std::unique_ptr<grpc::ClientReaderWriterInterface<v1::RetargetRequest,
+                                                    v1::RetargetResponse>>
+  OpenRetarget(grpc::ClientContext* context);
+  // The backoff before retry `retry_index` (RetryOptions), seconds.
+  double RetryBackoffSeconds(int retry_index) {
+    return BackoffSeconds(retry_index);
+  }
+
   // Attempts made so far (first tries and retries), for tests and reports.
   int64_t attempts() const { return attempts_.load(); }
   // Retries made so far.

@@ -85,9 +85,8 @@ void RetargetStream::OnReadDone(bool ok) {
          std::nullopt);
     return;
   }
-  absl::StatusOr<MemoryBudget::Reservation> memory =
-      service_->budget_.Reserve(static_cast<int64_t>(in_.ByteSizeLong()),
-                                "a received frame");
+  absl::StatusOr<MemoryBudget::Reservation> memory = service_->budget_.Reserve(
+      static_cast<int64_t>(in_.ByteSizeLong()), "a received frame");
   if (!memory.ok()) {
     Fail(Prefixed(memory.status(),
                   absl::StrCat("frame ", in_.frame().index(), ": ")),

@@ -44,8 +44,7 @@ namespace facetune::server {
 class FaceTuneService;
 
 class RetargetStream final
-    : public grpc::ServerBidiReactor<v1::RetargetRequest,
-                                     v1::RetargetResponse>,
+    : public grpc::ServerBidiReactor<v1::RetargetRequest, v1::RetargetResponse>,
       public std::enable_shared_from_this<RetargetStream> {
  public:
   // Frames received and not yet being computed, at most.

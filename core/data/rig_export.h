@@ -17,8 +17,19 @@ namespace facetune {
 // for a model of ICT-FaceKit's 53 shapes (core/data/arkit_names.h).
 enum class RigNames { kModel, kArkit };
 
+// Weights over time to animate the rig with, by name: names[i] is one of
+// the file's target names (or the same with a leading capital, as Live Link
+// Face writes ARKit's); targets that no name drives stay at 0.
+struct RigAnimation {
+  std::vector<std::string> names;
+  std::vector<float> times;                 // [frames] seconds, increasing
+  std::vector<std::vector<float>> weights;  // [frames][names]
+};
+
 struct RigExportOptions {
   RigNames names = RigNames::kModel;
+  // Empty times: no animation.
+  RigAnimation animation;
   // KHR_mesh_quantization: int16 positions and deltas, within 0.005 mm of
   // float32 for a head, ~30% smaller. false: float32.
   bool quantize = true;
@@ -29,7 +40,9 @@ struct RigExportOptions {
 // neutral reconstruction); every other shape becomes a morph target, in
 // order. InvalidArgument without a "neutral" shape or for mismatched sizes;
 // FailedPrecondition, listing the missing shapes, for RigNames::kArkit when
-// the classes are not ICT's 53; EncodeRigGlb's errors otherwise.
+// the classes are not ICT's 53; InvalidArgument for an animation whose
+// names drive no target or name none of them; EncodeRigGlb's errors
+// otherwise.
 absl::StatusOr<std::string> ExportRigGlb(const std::vector<std::string>& names,
                                          const std::vector<Positions>& shapes,
                                          const Triangles& triangles,

@@ -218,7 +218,59 @@ absl::Status CheckRig(const Mesh& base, const std::vector<RigShape>& shapes,
           absl::StrCat("shape \"", s.name, "\" has a non-finite position"));
     }
   }
+  const GlbWeightAnimation& a = o.animation;
+  if (a.times.empty()) return absl::OkStatus();
+  if (a.weights.size() != a.times.size() * shapes.size()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("the animation has ", a.weights.size(), " weights; ",
+                     a.times.size(), " frames x ", shapes.size(),
+                     " targets need ", a.times.size() * shapes.size()));
+  }
+  for (size_t f = 0; f < a.times.size(); ++f) {
+    if (!std::isfinite(a.times[f]) || a.times[f] < 0 ||
+        (f > 0 && !(a.times[f] > a.times[f - 1]))) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "animation frame ", f, ": times must be finite, >= 0 and increase"));
+    }
+  }
+  for (const float w : a.weights) {
+    if (!std::isfinite(w)) {
+      return absl::InvalidArgumentError(
+          "the animation has a non-finite weight");
+    }
+  }
   return absl::OkStatus();
+}
+
+// The weight animation of node 0 (CheckRig checked it).
+void AddWeightAnimation(const GlbWeightAnimation& a, GlbBuilder& b) {
+  auto floats = [&b](const std::vector<float>& v, bool bounds) {
+    std::vector<unsigned char> bytes(v.size() * 4);
+    std::memcpy(bytes.data(), v.data(), bytes.size());
+    tinygltf::Accessor acc;
+    acc.bufferView = b.AddView(bytes, 0, 0);
+    acc.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    acc.type = TINYGLTF_TYPE_SCALAR;
+    acc.count = v.size();
+    if (bounds) {
+      acc.minValues = {*std::min_element(v.begin(), v.end())};
+      acc.maxValues = {*std::max_element(v.begin(), v.end())};
+    }
+    return b.AddAccessor(std::move(acc));
+  };
+  tinygltf::AnimationSampler sampler;
+  sampler.input = floats(a.times, /*bounds=*/true);  // glTF requires bounds
+  sampler.output = floats(a.weights, /*bounds=*/false);
+  sampler.interpolation = "LINEAR";
+  tinygltf::AnimationChannel channel;
+  channel.sampler = 0;
+  channel.target_node = 0;
+  channel.target_path = "weights";
+  tinygltf::Animation anim;
+  anim.name = a.name;
+  anim.samplers.push_back(std::move(sampler));
+  anim.channels.push_back(std::move(channel));
+  b.model().animations.push_back(std::move(anim));
 }
 
 // Rows shorter than `below` set to zero.
@@ -352,6 +404,9 @@ absl::StatusOr<std::string> EncodeRigGlb(const Mesh& base,
     m.extensionsRequired.push_back(kQuantization);
   }
   m.nodes.push_back(std::move(node));
+  if (!options.animation.times.empty()) {
+    AddWeightAnimation(options.animation, b);
+  }
   tinygltf::Scene scene;
   scene.nodes = {0};
   m.scenes.push_back(std::move(scene));

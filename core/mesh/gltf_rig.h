@@ -30,6 +30,15 @@
 
 namespace facetune {
 
+// A morph-target weight animation of the rig's node (glTF animation
+// channel path "weights", LINEAR): at times[f] seconds the targets' weights
+// are weights[f * targets .. f * targets + targets - 1], in target order.
+struct GlbWeightAnimation {
+  std::string name = "performance";
+  std::vector<float> times;    // [frames] seconds, >= 0, strictly increasing
+  std::vector<float> weights;  // [frames * targets], finite
+};
+
 struct GlbRigOptions {
   // NORMAL on the base and normal deltas on every target.
   bool normals = true;
@@ -46,13 +55,17 @@ struct GlbRigOptions {
   // Shape names a rig convention has and this rig lacks, written as
   // mesh.extras.omittedTargetNames (e.g. ARKit's tongueOut for ICT's rigs).
   std::vector<std::string> omitted_names;
+  // An animation of the targets' weights; empty times: none.
+  GlbWeightAnimation animation;
 };
 
 // The .glb of `base` (positions in mm and triangles; its vertex normals are
 // computed) with one morph target per shape. InvalidArgument for: no
 // vertices or no triangles, a triangle index out of range, a shape whose
 // vertex count differs from the base's, a non-finite position, an empty or
-// repeated name, a negative or non-finite threshold.
+// repeated name, a negative or non-finite threshold, an animation whose
+// times do not increase or whose weights are not frames x targets finite
+// values.
 absl::StatusOr<std::string> EncodeRigGlb(const Mesh& base,
                                          const std::vector<RigShape>& shapes,
                                          const GlbRigOptions& options = {});

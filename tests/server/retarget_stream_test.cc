@@ -87,7 +87,8 @@ OpenStream Open(v1::FaceTune::Stub& stub, const v1::RetargetRequest& session) {
 std::string Trailer(const grpc::ClientContext& c, const std::string& key) {
   const auto& md = c.GetServerTrailingMetadata();
   const auto it = md.find(key);
-  return it == md.end() ? "" : std::string(it->second.data(), it->second.size());
+  return it == md.end() ? ""
+                        : std::string(it->second.data(), it->second.size());
 }
 
 class RetargetStreamTest : public ::testing::Test {
@@ -214,9 +215,8 @@ TEST_F(RetargetStreamTest, ABadFrameEndsTheStreamNamingItsIndex) {
     while (stream->Read(&r)) {
     }
     const grpc::Status st2 = stream->Finish();
-    EXPECT_EQ(st2.error_code(), frame_first
-                                    ? grpc::StatusCode::INVALID_ARGUMENT
-                                    : grpc::StatusCode::NOT_FOUND)
+    EXPECT_EQ(st2.error_code(), frame_first ? grpc::StatusCode::INVALID_ARGUMENT
+                                            : grpc::StatusCode::NOT_FOUND)
         << st2.error_message();
   }
 }
