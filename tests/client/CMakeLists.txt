@@ -72,6 +72,15 @@ add_test(NAME client.rig_glb_e2e
       $<TARGET_FILE:facetune> $<TARGET_FILE:facetune-server>
       $<TARGET_FILE:write_test_bundle> $<TARGET_FILE:write_ict_arkit_glb>)
 set_tests_properties(client.rig_glb_e2e PROPERTIES TIMEOUT 120)
+# The Retarget stream through the real binaries: a hot reload and a SIGTERM
+# in the middle of a stream, resumed on a second server; a Live Link Face
+# CSV on the shipped ARKit model (sequence and animated .glb).
+add_test(NAME client.retarget_e2e
+  COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/retarget_e2e_test.sh
+      $<TARGET_FILE:facetune> $<TARGET_FILE:facetune-server>
+      $<TARGET_FILE:write_test_bundle> ${PROJECT_SOURCE_DIR}/models)
+set_tests_properties(client.retarget_e2e PROPERTIES TIMEOUT 180)
 # The three.js rig viewer in headless Chromium (SwiftShader): screenshots in
 # the build tree's rig_viewer_screenshots/.
 add_test(NAME client.rig_viewer
