@@ -47,10 +47,10 @@ absl::StatusOr<WeightTake> ReadLiveLinkCsv(const std::string& path) {
     if (name == "BlendShapeCount" || IsRotation(name)) continue;
     if (!name.empty()) name[0] = std::tolower(name[0]);
     if (std::find(arkit.begin(), arkit.end(), name) == arkit.end()) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          path, ":1: column ", c + 1, " '", header[c],
-          "' is not an ARKit blendshape name (nor Timecode, "
-          "BlendShapeCount or a head or eye rotation)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat(path, ":1: column ", c + 1, " '", header[c],
+                       "' is not an ARKit blendshape name (nor Timecode, "
+                       "BlendShapeCount or a head or eye rotation)"));
     }
     take.names.push_back(name);
     columns.push_back(c);
@@ -71,8 +71,8 @@ absl::StatusOr<WeightTake> ReadLiveLinkCsv(const std::string& path) {
       if (!absl::SimpleAtof(absl::StripAsciiWhitespace(cells[c]), &v) ||
           !std::isfinite(v)) {
         return absl::InvalidArgumentError(
-            absl::StrCat(path, ":", number, ": column ", c + 1, " (",
-                         header[c], "): '", cells[c], "' is not a number"));
+            absl::StrCat(path, ":", number, ": column ", c + 1, " (", header[c],
+                         "): '", cells[c], "' is not a number"));
       }
       w.push_back(v);
     }

@@ -19,8 +19,8 @@ struct WeightTake {
   // The blendshape columns' names as ARKit spells them (eyeBlinkLeft), in
   // file order; the rotation columns are not kept.
   std::vector<std::string> names;
-  std::vector<std::string> timecodes;          // one per frame
-  std::vector<std::vector<float>> weights;     // [frames][names]
+  std::vector<std::string> timecodes;       // one per frame
+  std::vector<std::vector<float>> weights;  // [frames][names]
 };
 
 // InvalidArgument naming the file and line for: no Timecode column, a

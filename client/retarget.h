@@ -34,11 +34,10 @@ struct RetargetCommand {
   float fps = 60.0f;              // of the frames (smoothing, .glb times)
   bool smoothing = false;         // the 1-euro filter at its defaults
   bool latest_only = false;
-  bool terminal = false;          // redraw the progress line in place
+  bool terminal = false;  // redraw the progress line in place
 };
 
-absl::Status RunRetarget(FaceTuneClient& client,
-                         const RetargetCommand& command,
+absl::Status RunRetarget(FaceTuneClient& client, const RetargetCommand& command,
                          std::ostream& progress);
 
 }  // namespace facetune::client

@@ -83,9 +83,9 @@ absl::Status RunRetargetStream(
     }
     writer.join();
     const grpc::Status st = stream->Finish();
-    stats->seconds = std::chrono::duration<double>(
-                         std::chrono::steady_clock::now() - start)
-                         .count();
+    stats->seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start)
+            .count();
     if (!failed.ok()) return failed;
     absl::Status status = FromGrpcStatus(st, "Retarget");
     if (status.ok() || next >= frames.size()) return absl::OkStatus();
