@@ -20,6 +20,7 @@ add_executable(facetune-loadgen
   load_gen_loop.cc
   load_gen_baseline.cc
   load_gen_report.cc
+  load_gen_stream.cc
   latency_stats.cc
   proc_stats.cc)
 target_link_libraries(facetune-loadgen PRIVATE facetune_model facetune_bundle

@@ -157,6 +157,23 @@ void AddReportFlags(CLI::App& app, LoadGenOptions& o) {
                "(the server idle in between)");
   app.add_flag("--codec-sweep", o.codec_sweep,
                "also time positions-only Draco at other bits and speeds");
+  app.add_option("--streams", o.streams,
+                 "streaming mode: Retarget streams open at once per level, "
+                 "e.g. 1,4 (no unary load, no in-process baseline)")
+      ->delimiter(',')
+      ->check(CLI::Range(1, 1024));
+  app.add_option("--fps", o.stream_fps,
+                 "streaming mode: frames per second per stream; 0 = as fast "
+                 "as flow control allows")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--frames", o.stream_frames,
+                 "streaming mode: mesh (the performer's face) or weights "
+                 "(blendshape weights of every class)")
+      ->check(CLI::IsMember({"mesh", "weights"}))
+      ->capture_default_str();
+  app.add_flag("--latest-only", o.latest_only,
+               "streaming mode: sessions skip stale queued frames");
   app.add_option("--min-ok", o.min_ok,
                  "exit 1 when a level gets fewer OK calls")
       ->capture_default_str();

@@ -66,6 +66,12 @@ struct LoadGenOptions {
   bool codec_sweep = false;
   // Alternate each in-process call with one Transfer over gRPC.
   bool paired = false;
+  // Streaming mode (bench/load_gen_stream.h): Retarget streams open at
+  // once, per level; empty: the unary Transfer load.
+  std::vector<int> streams;
+  double stream_fps = 60;              // frames per second; 0: full speed
+  std::string stream_frames = "mesh";  // or "weights"
+  bool latest_only = false;
 };
 
 }  // namespace facetune::bench

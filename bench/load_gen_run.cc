@@ -21,6 +21,7 @@
 #include "bench/load_gen_loop.h"
 #include "bench/load_gen_report.h"
 #include "bench/load_gen_server.h"
+#include "bench/load_gen_stream.h"
 #include "bench/load_gen_workload.h"
 #include "bench/proc_stats.h"
 #include "core/util/status_macros.h"
@@ -194,6 +195,19 @@ absl::Status Run(const LoadGenOptions& o) {
                    WaitForModel(*stub, o.model, o.version, server.get(), 120));
   ASSIGN_OR_RETURN(const Workload w, MakeWorkload(o, info));
   RETURN_IF_ERROR(CheckOneCall(*stub, w, o.deadline_s));
+  if (!o.streams.empty()) {
+    PrintBanner(o, address, w, threads);
+    absl::Status streamed = RunStreamLevels(o, *stub, w, json);
+    json["options"] = OptionsJson(o, threads);
+    json["workload"] = WorkloadJson(o, w);
+    if (server) {
+      stub.reset();
+      channel.reset();
+      json["server"]["exit_code"] = server->Stop();
+    }
+    if (!o.json_path.empty()) RETURN_IF_ERROR(WriteJson(o.json_path, json));
+    return streamed;
+  }
 
   BaselineModel baseline;
   if (o.model_baseline) {

@@ -9,7 +9,8 @@ add_subdirectory(eval)
 add_subdirectory(nn)
 
 # Evaluation protocol and baselines (metrics, offset copy, reports).
-add_library(facetune_eval eval/metrics.cc eval/report.cc eval/rig_metrics.cc)
+add_library(facetune_eval eval/metrics.cc eval/report.cc eval/rig_metrics.cc
+  eval/stream_metrics.cc)
 target_include_directories(facetune_eval PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_eval
   PUBLIC facetune_data facetune_mesh

@@ -28,11 +28,14 @@ add_library(facetune_train_command
   eval_split.cc
   compact_command.cc
   eval_rig_command.cc
+  eval_stream_command.cc
+  performance_frames.cc
   class_support_command.cc
   model_bundle.cc)
 target_include_directories(facetune_train_command PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_train_command
-  PUBLIC facetune_training facetune_model facetune_trainer_commands
+  PUBLIC facetune_training facetune_model facetune_retarget
+    facetune_trainer_commands
   PRIVATE facetune_topology nlohmann_json::nlohmann_json facetune_util
           facetune_warnings)
 

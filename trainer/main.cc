@@ -22,6 +22,7 @@
 #include "trainer/eval_baselines_command.h"
 #include "trainer/eval_command.h"
 #include "trainer/eval_rig_command.h"
+#include "trainer/eval_stream_command.h"
 #include "trainer/synth_command.h"
 #include "trainer/train_command.h"
 
@@ -309,6 +310,55 @@ CLI::App* AddEval(CLI::App& app, EvalCommandOptions* eval, bool* no_dt) {
   return cmd;
 }
 
+CLI::App* AddEvalStream(CLI::App& app, EvalStreamOptions* o,
+                        std::vector<float>* smoothing) {
+  CLI::App* cmd = app.add_subcommand(
+      "eval-stream",
+      "Score live retargeting (the Retarget stream) on synthetic "
+      "performances of held-out subjects: per-frame error and jitter of mesh "
+      "frames (clean and noisy; smoothing off and on) against offset copy, "
+      "and of ARKit weight frames against ICT's shapes offset-copied; write "
+      "report.md and report.json");
+  cmd->add_option("--model", o->model_path, "Model bundle (.ftb)")->required();
+  cmd->add_option("--data", o->data_dir,
+                  "The ict-coupled dataset it was trained on (metadata.json)")
+      ->required();
+  cmd->add_option("--ict", o->ict_dir,
+                  "ICT-FaceKit data directory (env FACETUNE_DATA_DIR)")
+      ->capture_default_str();
+  cmd->add_option("--report", o->report_dir, "Report directory")->required();
+  AddSplitPart(cmd, &o->part);
+  cmd->add_option("--avatars", o->avatars, "Held-out avatars")
+      ->check(CLI::Range(1, 1000))
+      ->capture_default_str();
+  cmd->add_option("--seconds", o->performance.seconds, "Performance length")
+      ->check(CLI::Range(0.1, 3600.0))
+      ->capture_default_str();
+  cmd->add_option("--fps", o->performance.fps, "Frames per second")
+      ->check(CLI::Range(1.0, 1000.0))
+      ->capture_default_str();
+  cmd->add_option("--seed", o->performance.seed, "Performance seed")
+      ->capture_default_str();
+  cmd->add_option("--noise-mm", o->noise_mm,
+                  "Scan noise of the noisy sequences (sd, mm)")
+      ->check(CLI::Range(0.0, 10.0))
+      ->capture_default_str();
+  cmd->add_option("--smoothing", *smoothing,
+                  "1-euro settings to score: MIN_CUTOFF_HZ,BETA pairs "
+                  "(default: the server's defaults)")
+      ->delimiter(',');
+  cmd->add_option("--write-sequences", o->sequences_dir,
+                  "Also write the frames, truth and take.csv here");
+  cmd->add_option("--sequence-format", o->sequence_format,
+                  "Mesh format of --write-sequences")
+      ->check(CLI::IsMember({"obj", "ply", "drc"}))
+      ->capture_default_str();
+  cmd->add_option("--threads", o->threads, "Threads")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  return cmd;
+}
+
 CLI::App* AddEvalRig(CLI::App& app, EvalRigOptions* o) {
   CLI::App* cmd = app.add_subcommand(
       "eval-rig",
@@ -399,6 +449,9 @@ struct Commands {
   CompactCommandOptions compact;
   EvalRigOptions eval_rig;
   CLI::App* eval_rig_cmd = nullptr;
+  EvalStreamOptions eval_stream;
+  std::vector<float> eval_stream_smoothing;  // (min_cutoff_hz, beta) pairs
+  CLI::App* eval_stream_cmd = nullptr;
   ClassSupportCommandOptions class_support;
   CLI::App* class_support_cmd = nullptr;
   bool eval_baselines_no_dt = false;
@@ -437,6 +490,18 @@ absl::Status Run(CLI::App* synth_cmd, CLI::App* train_cmd, CLI::App* eval_cmd,
     c.eval_rig.command_line = command_line;
     return RunEvalRig(c.eval_rig);
   }
+  if (c.eval_stream_cmd != nullptr && *c.eval_stream_cmd) {
+    at::set_num_threads(c.eval_stream.threads);
+    c.eval_stream.command_line = command_line;
+    const std::vector<float>& v = c.eval_stream_smoothing;
+    for (size_t i = 0; i + 1 < v.size(); i += 2) {
+      c.eval_stream.smoothing.push_back(OneEuroOptions{v[i], v[i + 1]});
+    }
+    if (c.eval_stream.smoothing.empty()) {
+      c.eval_stream.smoothing.push_back(OneEuroOptions());
+    }
+    return RunEvalStream(c.eval_stream);
+  }
   if (*compact_cmd) {
     at::set_num_threads(c.compact.threads);
     return RunCompact(c.compact);
@@ -471,6 +536,9 @@ int main(int argc, char** argv) {
   c.eval_rig.ict_dir = ft::DefaultIctDir();
   c.eval_rig_cmd = ft::AddEvalRig(app, &c.eval_rig);
   c.class_support_cmd = ft::AddClassSupport(app, &c.class_support);
+  c.eval_stream.ict_dir = ft::DefaultIctDir();
+  c.eval_stream_cmd =
+      ft::AddEvalStream(app, &c.eval_stream, &c.eval_stream_smoothing);
   CLI11_PARSE(app, argc, argv);
   const absl::Status status =
       ft::Run(synth_cmd, train_cmd, eval_cmd, eval_baselines_cmd, compact_cmd,

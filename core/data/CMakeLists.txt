@@ -1,6 +1,7 @@
 add_library(facetune_data arkit_names.cc dataset.cc ict_geometry.cc ict_law_b.cc
   ict_synth.cc
   ict_synth_metadata.cc
+  performance.cc
   scan_noise.cc)
 
 # Rigs as glTF for platforms (rig_export.h), shared by server and client.

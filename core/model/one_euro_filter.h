@@ -20,12 +20,16 @@
 
 namespace facetune {
 
+// The defaults were chosen for Retarget's style codes on the validation
+// subjects (`facetune-train eval-stream --split val`, docs/results.md
+// "Streams"): the lowest jitter on noisy sequences among the settings whose
+// per-frame error rises by at most 5% on clean and on noisy ones.
 struct OneEuroOptions {
   // Cutoff at rest, Hz (> 0): lower smooths more and lags more.
-  float min_cutoff_hz = 1.5f;
+  float min_cutoff_hz = 3.0f;
   // How fast the cutoff rises with speed, per unit of the signal per second
   // (>= 0): higher lags less on fast motion and smooths it less.
-  float beta = 0.3f;
+  float beta = 1.0f;
   // Cutoff of the speed estimate, Hz (> 0).
   float d_cutoff_hz = 1.0f;
 };

@@ -30,6 +30,13 @@ client_server_test(client_connection_test retry_test.cc balancing_test.cc)
 # Jobs files and the batch runner.
 client_server_test(client_batch_test batch_spec_test.cc batch_runner_test.cc)
 
+# The Live Link Face CSV reader of `facetune retarget --weights`.
+add_executable(client_live_link_csv_test live_link_csv_test.cc)
+target_link_libraries(client_live_link_csv_test PRIVATE facetune_client_lib
+  GTest::gmock GTest::gtest_main facetune_warnings)
+gtest_discover_tests(client_live_link_csv_test DISCOVERY_TIMEOUT 60
+  TEST_PREFIX "client.")
+
 # facetune render (client/render.h): sheets, framing, --reference, errors.
 add_executable(client_render_test render_test.cc)
 target_link_libraries(client_render_test PRIVATE facetune_client_lib facetune_render

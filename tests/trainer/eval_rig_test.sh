@@ -4,7 +4,9 @@
 # (the style code sized for the classes), and eval-rig scores its rigs per
 # shape on the shape's support and on random weight combinations, next to
 # ICT's shapes offset-copied and deformation-transferred. A FaceScape-set
-# dataset is refused with the reason.
+# dataset is refused with the reason. eval-stream scores a synthetic
+# performance of validation subjects as mesh frames (clean, noisy, smoothed)
+# and ARKit weight frames, and writes the sequences and a Live Link CSV.
 #
 #   eval_rig_test.sh FACETUNE_TRAIN
 set -euo pipefail
@@ -15,7 +17,8 @@ source "$(dirname "$0")/../testing/e2e.sh"
 grep -q "12 subjects x 54 expressions" "$tmp/synth.txt" || fail "$(cat "$tmp/synth.txt")"
 [ -f "$tmp/shapes/subject_003/models_reg/28_jawOpen.obj" ] || fail "no 28_jawOpen.obj"
 "$train" train --data "$tmp/shapes" --out "$tmp/run" --preset smoke --steps 20 \
-  --style-dim 8 --threads 2 > "$tmp/train.txt" || fail "train: $(tail "$tmp/train.txt")"
+  --style-dim 8 --val-fraction 0.25 --threads 2 > "$tmp/train.txt" \
+  || fail "train: $(tail "$tmp/train.txt")"
 "$train" eval-rig --model "$tmp/run/model.ftb" --data "$tmp/shapes" \
   --report "$tmp/report" --combinations 20 --threads 2 > "$tmp/eval.txt" \
   || fail "eval-rig: $(cat "$tmp/eval.txt")"
@@ -64,3 +67,28 @@ set -e
 [ "$rc" -ne 0 ] || fail "eval-rig accepted the FaceScape set"
 grep -q "expression classes differ from the model's" "$tmp/bad.txt" || fail "reason: $(cat "$tmp/bad.txt")"
 echo "eval-rig e2e ok"
+
+# Streams: a 1 s performance of the validation subjects.
+"$train" eval-stream --model "$tmp/run/model.ftb" --data "$tmp/shapes" \
+  --report "$tmp/stream" --split val --avatars 1 --seconds 1 --fps 30 \
+  --smoothing 3,1 --write-sequences "$tmp/seq" --sequence-format drc \
+  --threads 2 > "$tmp/stream.txt" || fail "eval-stream: $(cat "$tmp/stream.txt")"
+python3 - "$tmp/stream/report.json" <<'PY' || fail "eval-stream report.json"
+import json, sys
+j = json.load(open(sys.argv[1]))
+s = j["sequences"]
+assert sorted(s) == ["mesh_clean", "mesh_noisy", "weights_clean"], sorted(s)
+for seq in ("mesh_clean", "mesh_noisy"):
+    assert sorted(s[seq]) == ["model", "model_smoothed_mc3_b1", "offset_copy"], s[seq]
+    for m in s[seq].values():
+        assert m["frames"] == 30 and 0 < m["error_mm"] < 20 and m["jitter_mm"] >= 0, m
+# Scan noise makes offset copy jitter; a clean performance barely does.
+assert s["mesh_noisy"]["offset_copy"]["jitter_mm"] > 10 * s["mesh_clean"]["offset_copy"]["jitter_mm"]
+assert sorted(s["weights_clean"]) == ["ict_offset_copy_weights", "model_rig_weights"]
+assert j["part"] == "val" and len(j["avatars"]) == 1, j
+PY
+[ "$(ls "$tmp/seq/performer/noisy" | wc -l)" -eq 30 ] || fail "not 30 noisy frames"
+[ -f "$tmp/seq/performer/neutral.drc" ] || fail "no performer neutral"
+[ "$(wc -l < "$tmp/seq/take.csv")" -eq 31 ] || fail "take.csv: not a header and 30 rows"
+head -1 "$tmp/seq/take.csv" | grep -q "^Timecode,BlendShapeCount,EyeBlinkLeft," || fail "take.csv header"
+echo OK

@@ -3,3 +3,4 @@ facetune_test(ict_synth_test SOURCES ict_synth_test.cc LIBS facetune_data facetu
 facetune_test(ict_variants_test SOURCES ict_variants_test.cc
   LIBS facetune_data facetune_eval)
 facetune_test(arkit_names_test SOURCES arkit_names_test.cc LIBS facetune_data)
+facetune_test(performance_test SOURCES performance_test.cc LIBS facetune_data)

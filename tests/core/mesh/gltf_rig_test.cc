@@ -1,10 +1,14 @@
 #include "core/mesh/gltf_rig.h"
 
+#include <cstdint>
+#include <cstring>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "core/data/arkit_names.h"
 #include "core/mesh/mesh_io.h"
+#include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/testing/test_data.h"
 
@@ -51,6 +55,46 @@ TEST(GltfRigTest, RoundTripsInFloat) {
   EXPECT_TRUE(rig->extensions_required.empty());
   ASSERT_EQ(rig->base_normals.rows(), base.num_vertices());
   EXPECT_NEAR(rig->base_normals.row(100).norm(), 1.0, 1e-5);
+}
+
+// The glTF JSON chunk of a .glb (the 12-byte header, then the chunk).
+nlohmann::json GlbJson(const std::string& glb) {
+  uint32_t n = 0;
+  std::memcpy(&n, glb.data() + 12, 4);
+  return nlohmann::json::parse(glb.substr(20, n));
+}
+
+TEST(GltfRigTest, WritesAMorphWeightAnimation) {
+  const Mesh& base = testing::IctNeutral();
+  const std::vector<RigShape> shapes = IctShapes(kNames);
+  GlbRigOptions o;
+  o.animation.times = {0.0f, 0.5f, 1.0f};
+  o.animation.weights = {0, 0, 0, 1, 0.5f, 0, 0, 1, 1};
+  auto glb = EncodeRigGlb(base, shapes, o);
+  ASSERT_TRUE(glb.ok()) << glb.status();
+  const nlohmann::json j = GlbJson(*glb);
+  ASSERT_EQ(j["animations"].size(), 1u);
+  const nlohmann::json& a = j["animations"][0];
+  EXPECT_EQ(a["channels"][0]["target"]["path"], "weights");
+  EXPECT_EQ(a["channels"][0]["target"]["node"], 0);
+  EXPECT_EQ(a["samplers"][0]["interpolation"], "LINEAR");
+  const nlohmann::json& times =
+      j["accessors"][a["samplers"][0]["input"].get<int>()];
+  EXPECT_EQ(times["count"], 3);
+  EXPECT_EQ(times["max"][0], 1.0);
+  EXPECT_EQ(j["accessors"][a["samplers"][0]["output"].get<int>()]["count"], 9);
+  // The rig itself is unchanged.
+  auto rig = DecodeRigGlb(*glb);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  ExpectSameRig(*rig, base, shapes, 0.0011);
+
+  o.animation.weights.pop_back();
+  EXPECT_THAT(EncodeRigGlb(base, shapes, o).status().message(),
+              ::testing::HasSubstr("3 frames x 3 targets need 9"));
+  o.animation.weights.push_back(1);
+  o.animation.times = {0.0f, 0.5f, 0.5f};
+  EXPECT_THAT(EncodeRigGlb(base, shapes, o).status().message(),
+              ::testing::HasSubstr("animation frame 2: times must"));
 }
 
 TEST(GltfRigTest, QuantizedStaysWithinAHundredthOfAMillimetre) {
