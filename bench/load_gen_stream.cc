@@ -72,8 +72,7 @@ StreamResult RunOneStream(const LoadGenOptions& o, v1::FaceTune::Stub& stub,
   auto stream = stub.Retarget(&context);
   v1::RetargetRequest open;
   *open.mutable_session() = Session(o, w);
-  const std::vector<v1::RetargetFrame> frames =
-      Frames(o, w, open.session());
+  const std::vector<v1::RetargetFrame> frames = Frames(o, w, open.session());
   v1::RetargetResponse answer;
   if (!stream->Write(open) || !stream->Read(&answer) || !answer.has_opened()) {
     r.status = stream->Finish();
@@ -138,9 +137,9 @@ absl::Status RunStreamLevels(const LoadGenOptions& o, v1::FaceTune::Stub& stub,
       o.stream_frames.c_str(),
       o.stream_fps > 0 ? absl::StrCat(o.stream_fps, " fps").c_str()
                        : "full speed",
-      o.latest_only ? "latest-only" : "every frame", "streams", "round",
-      "sent", "answered", "fps/strm", "p50 ms", "p90 ms", "p99 ms", "lost",
-      "reordered", "drop");
+      o.latest_only ? "latest-only" : "every frame", "streams", "round", "sent",
+      "answered", "fps/strm", "p50 ms", "p90 ms", "p99 ms", "lost", "reordered",
+      "drop");
   Json levels = Json::array();
   absl::Status failed;
   std::mt19937 rng(1);
@@ -153,9 +152,8 @@ absl::Status RunStreamLevels(const LoadGenOptions& o, v1::FaceTune::Stub& stub,
       std::vector<std::thread> threads;
       for (int i = 0; i < n; ++i) {
         const double p = phase(rng);
-        threads.emplace_back([&, i, p] {
-          results[i] = RunOneStream(o, stub, w, p, start);
-        });
+        threads.emplace_back(
+            [&, i, p] { results[i] = RunOneStream(o, stub, w, p, start); });
       }
       for (std::thread& t : threads) t.join();
       StreamResult all;
@@ -175,14 +173,15 @@ absl::Status RunStreamLevels(const LoadGenOptions& o, v1::FaceTune::Stub& stub,
       const int64_t lost = all.sent - all.answered - all.dropped;
       const Summary s = Summarize(all.latency_ms);
       const double fps = all.answered / (o.duration_s * n);
-      std::printf("%8d %6d %10ld %10ld %9.1f %9.2f %9.2f %9.2f %6ld %9ld %6ld\n",
-                  n, round, all.sent, all.answered, fps, s.p50, s.p90, s.p99,
-                  lost, all.reordered, all.dropped);
+      std::printf(
+          "%8d %6d %10ld %10ld %9.1f %9.2f %9.2f %9.2f %6ld %9ld %6ld\n", n,
+          round, all.sent, all.answered, fps, s.p50, s.p90, s.p99, lost,
+          all.reordered, all.dropped);
       std::fflush(stdout);
       if ((lost != 0 || all.reordered != 0) && failed.ok()) {
         failed = absl::FailedPreconditionError(
-            absl::StrCat(n, " streams: ", lost, " frames lost, ",
-                         all.reordered, " reordered"));
+            absl::StrCat(n, " streams: ", lost, " frames lost, ", all.reordered,
+                         " reordered"));
       }
       levels.push_back(Json{{"streams", n},
                             {"round", round},

@@ -2,7 +2,8 @@
 # facetune-loadgen against the real facetune-server binary that it starts on
 # loopback: 2 s at concurrency 2 with the test bundle (tests/core/model's
 # untrained generator over the ICT template), the in-process baseline, the
-# JSON report. Checks plumbing, not speed.
+# JSON report; then the streaming mode (Retarget streams at 30 fps, mesh and
+# weight frames). Checks plumbing, not speed.
 #
 #   loadgen_smoke_test.sh FACETUNE_LOADGEN FACETUNE_SERVER WRITE_TEST_BUNDLE
 set -euo pipefail
@@ -61,4 +62,24 @@ PY
   --style-neutral "$FACETUNE_DATA_DIR/neutral.obj" --duration 1 > "$tmp/bad.txt" 2>&1 \
   && fail "--style-neutral without --style-mesh was accepted"
 grep -q "needs --style-mesh" "$tmp/bad.txt" || fail "no reason given: $(cat "$tmp/bad.txt")"
+# Streaming mode: Retarget streams at a frame rate (mesh and weight frames).
+for frames in mesh weights; do
+  out=$("$loadgen" --server-binary "$server_bin" --model-repository "$tmp/models" \
+    --threads 1 --streams 2 --fps 30 --frames "$frames" --duration 1 --warmup 0.2 \
+    --style-mesh "$style" --style-neutral "$FACETUNE_DATA_DIR/neutral.obj" \
+    --json "$tmp/streams-$frames.json") || fail "loadgen --streams ($frames): $out"
+  python3 - "$tmp/streams-$frames.json" "$frames" <<'PY' || fail "JSON report (streams, $frames)"
+import json, sys
+r = json.load(open(sys.argv[1]))
+s = r["streams"]
+assert s["frames"] == sys.argv[2] and s["fps"] == 30, s
+level = s["levels"][0]
+assert level["streams"] == 2 and level["lost"] == 0 and level["reordered"] == 0, level
+# 2 streams x 30 fps x 1 s, give or take a frame per stream.
+assert 56 <= level["sent"] <= 62 and level["answered"] == level["sent"], level
+assert level["latency"]["p50_ms"] > 0, level["latency"]
+print("streams ok:", sys.argv[2], level["answered"], "frames, p50",
+      round(level["latency"]["p50_ms"], 2), "ms")
+PY
+done
 echo "loadgen smoke: all checks passed"

@@ -41,7 +41,8 @@ absl::Status ScoreMeshFrames(const EvalStreamOptions& o,
                              std::map<std::string, SequenceMeter>* meters) {
   std::vector<std::pair<std::string, std::optional<OneEuroOptions>>> runs = {
       {"model", std::nullopt}};
-  for (const OneEuroOptions& s : o.smoothing) runs.emplace_back(SmoothingKey(s), s);
+  for (const OneEuroOptions& s : o.smoothing)
+    runs.emplace_back(SmoothingKey(s), s);
   for (const auto& [key, smoothing] : runs) {
     RetargetOptions ro;
     ro.performer_neutral = performer_neutral;
@@ -122,11 +123,10 @@ std::string MarkdownTable(const json& sequences) {
       "baseline |\n| --- | --- | --- | --- | --- | --- |\n";
   for (const auto& [sequence, methods] : sequences.items()) {
     for (const auto& [method, m] : methods.items()) {
-      md += absl::StrFormat("| %s | %s | %.4f | %.3fx | %.5f | %.3fx |\n",
-                            sequence, method, m["error_mm"].get<double>(),
-                            m.value("error_vs_baseline", 1.0),
-                            m["jitter_mm"].get<double>(),
-                            m.value("jitter_vs_baseline", 1.0));
+      md += absl::StrFormat(
+          "| %s | %s | %.4f | %.3fx | %.5f | %.3fx |\n", sequence, method,
+          m["error_mm"].get<double>(), m.value("error_vs_baseline", 1.0),
+          m["jitter_mm"].get<double>(), m.value("jitter_vs_baseline", 1.0));
     }
   }
   return md;
@@ -146,17 +146,18 @@ absl::Status RunEvalStream(const EvalStreamOptions& o) {
             << performance.fps << " fps, performer " << setup.performer.id
             << ", " << setup.avatars.size() << " avatars ("
             << SplitPartName(o.part) << " subjects)\n";
-  ASSIGN_OR_RETURN(const std::vector<Positions> clean,
-                   PerformFrames(*setup.synth, setup.performer.params,
-                                 setup.performer.params, performance,
-                                 o.threads));
+  ASSIGN_OR_RETURN(
+      const std::vector<Positions> clean,
+      PerformFrames(*setup.synth, setup.performer.params,
+                    setup.performer.params, performance, o.threads));
   const uint64_t seed = o.performance.seed;
   const std::vector<Positions> noisy = WithScanNoise(clean, o.noise_mm, seed);
   const Positions noisy_neutral =
       WithScanNoise({setup.performer.neutral}, o.noise_mm, seed + 1)[0];
   std::map<std::string, std::map<std::string, SequenceMeter>> meters;
-  SequenceFiles files{&performance, &model->template_mesh().triangles,
-                      &setup.performer, &clean, &noisy, &noisy_neutral};
+  SequenceFiles files{&performance,     &model->template_mesh().triangles,
+                      &setup.performer, &clean,
+                      &noisy,           &noisy_neutral};
   std::vector<std::vector<Positions>> truths;
   // Weight frames need ICT's shapes among the model's classes.
   const std::vector<std::string>& classes = model->expressions();
@@ -166,10 +167,10 @@ absl::Status RunEvalStream(const EvalStreamOptions& o) {
         return std::find(classes.begin(), classes.end(), n) != classes.end();
       });
   for (const SequenceSubject& avatar : setup.avatars) {
-    ASSIGN_OR_RETURN(const std::vector<Positions> truth,
-                     PerformFrames(*setup.synth, avatar.params,
-                                   setup.performer.params, performance,
-                                   o.threads));
+    ASSIGN_OR_RETURN(
+        const std::vector<Positions> truth,
+        PerformFrames(*setup.synth, avatar.params, setup.performer.params,
+                      performance, o.threads));
     RETURN_IF_ERROR(ScoreMeshFrames(o, model, avatar, clean,
                                     setup.performer.neutral, truth,
                                     &meters["mesh_clean"]));
@@ -188,8 +189,7 @@ absl::Status RunEvalStream(const EvalStreamOptions& o) {
       files.truth.emplace_back(setup.avatars[i].id, &truths[i]);
       files.avatars.push_back(&setup.avatars[i]);
     }
-    RETURN_IF_ERROR(
-        WriteSequences(files, o.sequences_dir, o.sequence_format));
+    RETURN_IF_ERROR(WriteSequences(files, o.sequences_dir, o.sequence_format));
     std::cout << "sequences written to " << o.sequences_dir << "\n";
   }
   json sequences = json::object();
@@ -201,22 +201,22 @@ absl::Status RunEvalStream(const EvalStreamOptions& o) {
                          {"beta", s.beta},
                          {"d_cutoff_hz", s.d_cutoff_hz}});
   }
-  json report{
-      {"model", o.model_path},
-      {"data", o.data_dir},
-      {"part", SplitPartName(o.part)},
-      {"performer", setup.performer.id},
-      {"avatars", json::array()},
-      {"performance",
-       {{"seconds", o.performance.seconds},
-        {"fps", o.performance.fps},
-        {"seed", o.performance.seed},
-        {"events_per_second", o.performance.events_per_second}}},
-      {"noise_mm", o.noise_mm},
-      {"smoothing", smoothing},
-      {"sequences", sequences},
-      {"command", o.command_line}};
-  for (const SequenceSubject& a : setup.avatars) report["avatars"].push_back(a.id);
+  json report{{"model", o.model_path},
+              {"data", o.data_dir},
+              {"part", SplitPartName(o.part)},
+              {"performer", setup.performer.id},
+              {"avatars", json::array()},
+              {"performance",
+               {{"seconds", o.performance.seconds},
+                {"fps", o.performance.fps},
+                {"seed", o.performance.seed},
+                {"events_per_second", o.performance.events_per_second}}},
+              {"noise_mm", o.noise_mm},
+              {"smoothing", smoothing},
+              {"sequences", sequences},
+              {"command", o.command_line}};
+  for (const SequenceSubject& a : setup.avatars)
+    report["avatars"].push_back(a.id);
   std::filesystem::create_directories(o.report_dir);
   const std::string md = MarkdownTable(sequences);
   std::cout << md;

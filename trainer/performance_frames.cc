@@ -11,8 +11,8 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
 #include "core/data/arkit_names.h"
-#include "core/mesh/mesh_io.h"
 #include "core/data/scan_noise.h"
+#include "core/mesh/mesh_io.h"
 #include "core/util/file.h"
 #include "core/util/status_macros.h"
 
@@ -43,10 +43,9 @@ absl::StatusOr<SequenceSetup> LoadSequenceSetup(const BundleContents& bundle,
                                             ? bundle.split->test_subjects
                                             : bundle.split->val_subjects;
   if (static_cast<int>(ids.size()) < avatars + 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("the split's part has ", ids.size(),
-                     " subjects; a performer and ", avatars, " avatars need ",
-                     avatars + 1));
+    return absl::InvalidArgumentError(absl::StrCat(
+        "the split's part has ", ids.size(), " subjects; a performer and ",
+        avatars, " avatars need ", avatars + 1));
   }
   ASSIGN_OR_RETURN(const std::string meta,
                    ReadFileToString(data_dir + "/metadata.json"));
@@ -129,9 +128,9 @@ std::string LiveLinkCsv(const Performance& p) {
   for (const std::string& n : ArkitBlendshapeNames()) {
     csv += absl::StrCat(",", std::string(1, std::toupper(n[0])), n.substr(1));
   }
-  for (const char* r : {"HeadYaw", "HeadPitch", "HeadRoll", "LeftEyeYaw",
-                        "LeftEyePitch", "LeftEyeRoll", "RightEyeYaw",
-                        "RightEyePitch", "RightEyeRoll"}) {
+  for (const char* r :
+       {"HeadYaw", "HeadPitch", "HeadRoll", "LeftEyeYaw", "LeftEyePitch",
+        "LeftEyeRoll", "RightEyeYaw", "RightEyePitch", "RightEyeRoll"}) {
     csv += absl::StrCat(",", r);
   }
   csv += "\n";
@@ -143,7 +142,8 @@ std::string LiveLinkCsv(const Performance& p) {
                            static_cast<int>(ArkitBlendshapeNames().size()));
     for (const std::string& n : ArkitBlendshapeNames()) {
       const auto it = std::find(p.names.begin(), p.names.end(), n);
-      const float w = it == p.names.end() ? 0.0f : p.weights[f][it - p.names.begin()];
+      const float w =
+          it == p.names.end() ? 0.0f : p.weights[f][it - p.names.begin()];
       csv += absl::StrFormat(",%.6f", w);
     }
     csv += ",0,0,0,0,0,0,0,0,0\n";

@@ -17,17 +17,20 @@ Performance DrawPerformance(const PerformanceOptions& o) {
       p.names.push_back(n);
     }
   }
-  const int frames = std::max(1, static_cast<int>(std::lround(o.seconds * o.fps)));
+  const int frames =
+      std::max(1, static_cast<int>(std::lround(o.seconds * o.fps)));
   p.weights.assign(frames, std::vector<float>(p.names.size(), 0.0f));
   std::mt19937_64 rng(o.seed);
-  std::uniform_int_distribution<int> shape(0, static_cast<int>(p.names.size()) - 1);
+  std::uniform_int_distribution<int> shape(
+      0, static_cast<int>(p.names.size()) - 1);
   std::uniform_real_distribution<double> unit(0.0, 1.0);
-  const int events =
-      std::max(1, static_cast<int>(std::lround(o.events_per_second * o.seconds)));
+  const int events = std::max(
+      1, static_cast<int>(std::lround(o.events_per_second * o.seconds)));
   for (int e = 0; e < events; ++e) {
     const int k = shape(rng);
     const double length =
-        o.min_event_seconds + unit(rng) * (o.max_event_seconds - o.min_event_seconds);
+        o.min_event_seconds +
+        unit(rng) * (o.max_event_seconds - o.min_event_seconds);
     const double start = unit(rng) * o.seconds - 0.5 * length;
     const double peak = o.min_peak + unit(rng) * (o.max_peak - o.min_peak);
     for (int f = 0; f < frames; ++f) {

@@ -9,8 +9,8 @@ namespace facetune {
 void SequenceMeter::Add(const Positions& out, const Positions& truth) {
   error_sum_ += Avd(out, truth);
   if (frames_ >= 2) {
-    const Positions d2 = (out - 2 * out_[0] + out_[1]) -
-                         (truth - 2 * truth_[0] + truth_[1]);
+    const Positions d2 =
+        (out - 2 * out_[0] + out_[1]) - (truth - 2 * truth_[0] + truth_[1]);
     jitter_sum_ += d2.rowwise().norm().mean();
     ++jitter_frames_;
   }

@@ -9,12 +9,14 @@
 #include "client/channel.h"
 #include "client/commands.h"
 #include "client/rpc_client.h"
+#include "core/mesh/draco_codec.h"
 #include "facetune/v1/facetune.grpc.pb.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "server/server.h"
 #include "tests/client/client_test_fixture.h"
 #include "tests/server/server_test_util.h"
+#include "tests/testing/test_data.h"
 
 namespace facetune::client {
 namespace {
@@ -72,6 +74,30 @@ TEST_F(ClientTest, RoundRobinSpreadsCallsOverEveryAddress) {
   EXPECT_GE(a.service.calls(), 5);
   EXPECT_GE(b.service.calls(), 5);
   EXPECT_EQ(a.service.calls() + b.service.calls(), 20);
+  // Retarget streams are calls too: round_robin spreads them the same way
+  // (the service keeps no state between calls).
+  v1::Mesh face;
+  {
+    Mesh m;
+    m.positions = ::facetune::testing::IctNeutral().positions;
+    DracoEncodeOptions e;
+    e.method = DracoMethod::kPositionsOnly;
+    face.set_draco(*EncodeDraco(m, e));
+  }
+  for (int i = 0; i < 10; ++i) {
+    grpc::ClientContext context;
+    auto s = client.OpenRetarget(&context);
+    v1::RetargetRequest open;
+    open.mutable_session()->mutable_model()->set_name("ict");
+    *open.mutable_session()->mutable_avatar() = face;
+    v1::RetargetResponse r;
+    ASSERT_TRUE(s->Write(open) && s->Read(&r) && r.has_opened());
+    s->WritesDone();
+    ASSERT_TRUE(s->Finish().ok());
+  }
+  EXPECT_GE(a.service.calls(), 5 + 3);
+  EXPECT_GE(b.service.calls(), 5 + 3);
+  EXPECT_EQ(a.service.calls() + b.service.calls(), 30);
 
   // pick_first: every call to one of them.
   Proxy c(backend_->target, 0), d(backend_->target, 0);

@@ -94,6 +94,24 @@ grpc::Status ProxyService::Before(grpc::ServerContext* context) {
   return grpc::Status::OK;
 }
 
+grpc::Status ProxyService::Retarget(
+    grpc::ServerContext* context,
+    grpc::ServerReaderWriter<v1::RetargetResponse, v1::RetargetRequest>*
+        stream) {
+  if (grpc::Status s = Before(context); !s.ok()) return s;
+  grpc::ClientContext forward;
+  auto backend = backend_->Retarget(&forward);
+  v1::RetargetRequest in;
+  v1::RetargetResponse out;
+  while (stream->Read(&in)) {
+    if (!backend->Write(in) || !backend->Read(&out)) break;
+    stream->Write(out);
+  }
+  backend->WritesDone();
+  while (backend->Read(&out)) stream->Write(out);
+  return backend->Finish();
+}
+
 Proxy::Proxy(const std::string& backend, int failures, grpc::StatusCode code)
     : service(backend, failures, code) {
   grpc::ServerBuilder b;

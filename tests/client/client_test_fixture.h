@@ -89,6 +89,11 @@ class ProxyService final : public v1::FaceTune::Service {
   FACETUNE_PROXY(ListModels)
   FACETUNE_PROXY(GetModel)
 #undef FACETUNE_PROXY
+  // Forwards a Retarget stream message by message (one frame in flight).
+  grpc::Status Retarget(
+      grpc::ServerContext* context,
+      grpc::ServerReaderWriter<v1::RetargetResponse, v1::RetargetRequest>*
+          stream) override;
 
  private:
   grpc::Status Before(grpc::ServerContext* context);

@@ -25,10 +25,10 @@ constexpr char kHeader[] =
     "LeftEyePitch\n";
 
 TEST(LiveLinkCsvTest, ReadsTheBlendshapeColumnsOfEachRow) {
-  const std::string path = WriteCsv(
-      "take_ok.csv", std::string(kHeader) +
-                         "10:00:00:00.000,3,0.5,0.25,0,0.1,0.2\n\n"
-                         "10:00:00:01.000,3,1,0,0.75,0.1,0.2\n");
+  const std::string path =
+      WriteCsv("take_ok.csv", std::string(kHeader) +
+                                  "10:00:00:00.000,3,0.5,0.25,0,0.1,0.2\n\n"
+                                  "10:00:00:01.000,3,1,0,0.75,0.1,0.2\n");
   auto take = ReadLiveLinkCsv(path);
   ASSERT_TRUE(take.ok()) << take.status();
   EXPECT_THAT(take->names, ElementsAre("eyeBlinkLeft", "jawOpen", "tongueOut"));
@@ -47,11 +47,11 @@ TEST(LiveLinkCsvTest, BadFilesNameTheLine) {
               HasSubstr(":1: the first column must be Timecode"));
   EXPECT_THAT(message("unknown.csv", "Timecode,BlendShapeCount,JawWide\n"),
               HasSubstr("'JawWide' is not an ARKit blendshape name"));
-  EXPECT_THAT(message("short.csv", std::string(kHeader) + "10:00:00:00.000,3\n"),
-              HasSubstr("short.csv:2: 2 columns; the header has 7"));
   EXPECT_THAT(
-      message("nan.csv", std::string(kHeader) + "t,3,0.5,x,0,0,0\n"),
-      HasSubstr("nan.csv:2: column 4 (JawOpen): 'x' is not a number"));
+      message("short.csv", std::string(kHeader) + "10:00:00:00.000,3\n"),
+      HasSubstr("short.csv:2: 2 columns; the header has 7"));
+  EXPECT_THAT(message("nan.csv", std::string(kHeader) + "t,3,0.5,x,0,0,0\n"),
+              HasSubstr("nan.csv:2: column 4 (JawOpen): 'x' is not a number"));
   EXPECT_THAT(message("empty.csv", kHeader), HasSubstr("no frames"));
   EXPECT_EQ(ReadLiveLinkCsv("/nonexistent/take.csv").status().code(),
             absl::StatusCode::kNotFound);

@@ -28,8 +28,8 @@ TEST(PerformanceTest, SmoothWeightsOfArkitsShapesThatIctHas) {
       EXPECT_LE(w, 1.0f);
       total += w;
       if (f > 0) {
-        largest_step = std::max<double>(largest_step,
-                                        std::abs(w - p.weights[f - 1][k]));
+        largest_step =
+            std::max<double>(largest_step, std::abs(w - p.weights[f - 1][k]));
       }
     }
   }
