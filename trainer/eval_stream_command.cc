@@ -132,6 +132,48 @@ std::string MarkdownTable(const json& sequences) {
   return md;
 }
 
+// report.json and report.md of one evaluation.
+absl::Status WriteReport(const EvalStreamOptions& o, const SequenceSetup& setup,
+                         const json& sequences) {
+  json smoothing = json::array();
+  for (const OneEuroOptions& s : o.smoothing) {
+    smoothing.push_back({{"key", SmoothingKey(s)},
+                         {"min_cutoff_hz", s.min_cutoff_hz},
+                         {"beta", s.beta},
+                         {"d_cutoff_hz", s.d_cutoff_hz}});
+  }
+  json report{{"model", o.model_path},
+              {"data", o.data_dir},
+              {"part", SplitPartName(o.part)},
+              {"performer", setup.performer.id},
+              {"avatars", json::array()},
+              {"performance",
+               {{"seconds", o.performance.seconds},
+                {"fps", o.performance.fps},
+                {"seed", o.performance.seed},
+                {"events_per_second", o.performance.events_per_second}}},
+              {"noise_mm", o.noise_mm},
+              {"smoothing", smoothing},
+              {"sequences", sequences},
+              {"command", o.command_line}};
+  for (const SequenceSubject& a : setup.avatars)
+    report["avatars"].push_back(a.id);
+  std::filesystem::create_directories(o.report_dir);
+  const std::string md = MarkdownTable(sequences);
+  std::cout << md;
+  RETURN_IF_ERROR(WriteFileAtomically(o.report_dir + "/report.json",
+                                      report.dump(1) + "\n"));
+  return WriteFileAtomically(
+      o.report_dir + "/report.md",
+      absl::StrCat("# Streams: ", o.model_path, " (", SplitPartName(o.part),
+                   " subjects)\n\n`", o.command_line,
+                   "`\n\nError: mean vertex distance per frame; jitter: mean "
+                   "|D2 out - D2 truth| per vertex and frame (mm). Baseline: "
+                   "offset copy (mesh frames), ICT's shapes offset-copied "
+                   "(weight frames).\n\n",
+                   md));
+}
+
 }  // namespace
 
 absl::Status RunEvalStream(const EvalStreamOptions& o) {
@@ -194,43 +236,7 @@ absl::Status RunEvalStream(const EvalStreamOptions& o) {
   }
   json sequences = json::object();
   for (const auto& [sequence, m] : meters) sequences[sequence] = MetersJson(m);
-  json smoothing = json::array();
-  for (const OneEuroOptions& s : o.smoothing) {
-    smoothing.push_back({{"key", SmoothingKey(s)},
-                         {"min_cutoff_hz", s.min_cutoff_hz},
-                         {"beta", s.beta},
-                         {"d_cutoff_hz", s.d_cutoff_hz}});
-  }
-  json report{{"model", o.model_path},
-              {"data", o.data_dir},
-              {"part", SplitPartName(o.part)},
-              {"performer", setup.performer.id},
-              {"avatars", json::array()},
-              {"performance",
-               {{"seconds", o.performance.seconds},
-                {"fps", o.performance.fps},
-                {"seed", o.performance.seed},
-                {"events_per_second", o.performance.events_per_second}}},
-              {"noise_mm", o.noise_mm},
-              {"smoothing", smoothing},
-              {"sequences", sequences},
-              {"command", o.command_line}};
-  for (const SequenceSubject& a : setup.avatars)
-    report["avatars"].push_back(a.id);
-  std::filesystem::create_directories(o.report_dir);
-  const std::string md = MarkdownTable(sequences);
-  std::cout << md;
-  RETURN_IF_ERROR(WriteFileAtomically(o.report_dir + "/report.json",
-                                      report.dump(1) + "\n"));
-  return WriteFileAtomically(
-      o.report_dir + "/report.md",
-      absl::StrCat("# Streams: ", o.model_path, " (", SplitPartName(o.part),
-                   " subjects)\n\n`", o.command_line,
-                   "`\n\nError: mean vertex distance per frame; jitter: mean "
-                   "|D2 out - D2 truth| per vertex and frame (mm). Baseline: "
-                   "offset copy (mesh frames), ICT's shapes offset-copied "
-                   "(weight frames).\n\n",
-                   md));
+  return WriteReport(o, setup, sequences);
 }
 
 }  // namespace facetune::trainer

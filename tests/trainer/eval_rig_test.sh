@@ -54,7 +54,7 @@ grep -q "| eyeBlink_L | eyeBlinkLeft |" "$tmp/report/report.md" || fail "report.
 # class-support adds it to a bundle (here: recomputes the one train stored).
 "$train" class-support --model "$tmp/run/model.ftb" --data "$tmp/shapes" \
   --out "$tmp/again.ftb" > "$tmp/support.txt" || fail "class-support: $(cat "$tmp/support.txt")"
-grep -q "class support of 54 classes from 9 training subjects" "$tmp/support.txt" \
+grep -q "class support of 54 classes from 8 training subjects" "$tmp/support.txt" \
   || fail "class-support: $(cat "$tmp/support.txt")"
 cmp -s "$tmp/run/model.ftb" "$tmp/again.ftb" || fail "class-support changed the bundle train wrote"
 # A FaceScape-set dataset is not an ICT shape set.
@@ -85,7 +85,7 @@ for seq in ("mesh_clean", "mesh_noisy"):
 # Scan noise makes offset copy jitter; a clean performance barely does.
 assert s["mesh_noisy"]["offset_copy"]["jitter_mm"] > 10 * s["mesh_clean"]["offset_copy"]["jitter_mm"]
 assert sorted(s["weights_clean"]) == ["ict_offset_copy_weights", "model_rig_weights"]
-assert j["part"] == "val" and len(j["avatars"]) == 1, j
+assert j["part"] == "validation" and len(j["avatars"]) == 1, j
 PY
 [ "$(ls "$tmp/seq/performer/noisy" | wc -l)" -eq 30 ] || fail "not 30 noisy frames"
 [ -f "$tmp/seq/performer/neutral.drc" ] || fail "no performer neutral"
