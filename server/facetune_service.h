@@ -74,7 +74,8 @@ struct FaceTuneServiceOptions {
   // codes, ~0.3 MB; its rig for weight frames, ~4.3 MB for the ICT
   // template's 54 shapes) in the memory budget, and keeps its model version
   // alive across reloads: at most max_streams versions beyond the
-  // repository's, each the size of its loaded bundle.
+  // repository's, each the memory of its loaded model (~53 MB for
+  // models/ict-arkit, server/README.md "Retarget streams").
   int max_streams = 64;
   // When not empty, every call must carry "authorization: Bearer <token>"
   // with this token, or it fails with UNAUTHENTICATED (server/auth.h).

@@ -1,4 +1,5 @@
-add_library(facetune_data arkit_names.cc dataset.cc ict_geometry.cc ict_law_b.cc
+add_library(facetune_data arkit_names.cc dataset.cc face_registration.cc
+  ict_geometry.cc ict_law_b.cc
   ict_synth.cc
   ict_synth_metadata.cc
   performance.cc
@@ -12,5 +13,5 @@ target_link_libraries(facetune_rig_export
   PRIVATE facetune_data facetune_gltf facetune_warnings)
 target_include_directories(facetune_data PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_data
-  PUBLIC facetune_mesh Threads::Threads
+  PUBLIC facetune_mesh facetune_topology Threads::Threads
   PRIVATE nlohmann_json::nlohmann_json facetune_warnings)

@@ -5,8 +5,10 @@ add_library(facetune_topology
   closest_point.cc
   hierarchy.cc
   laplacian.cc
+  nonrigid_icp.cc
   openmesh_internal.cc
   serialize.cc
+  similarity.cc
   sparse_op.cc
   spiral.cc)
 target_include_directories(facetune_topology PUBLIC ${PROJECT_SOURCE_DIR})

@@ -4,3 +4,5 @@ facetune_test(ict_variants_test SOURCES ict_variants_test.cc
   LIBS facetune_data facetune_eval)
 facetune_test(arkit_names_test SOURCES arkit_names_test.cc LIBS facetune_data)
 facetune_test(performance_test SOURCES performance_test.cc LIBS facetune_data)
+facetune_test(face_registration_test SOURCES face_registration_test.cc
+  LIBS facetune_data facetune_testing_data GTest::gmock)

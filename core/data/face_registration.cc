@@ -1,0 +1,298 @@
+#include "core/data/face_registration.h"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/util/status_macros.h"
+
+namespace facetune {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Since(Clock::time_point t) {
+  return std::chrono::duration<double>(Clock::now() - t).count();
+}
+
+Eigen::MatrixX3d ToDouble(const Positions& p) { return p.cast<double>(); }
+
+// Centroid, principal axes (columns, by decreasing variance) and RMS radius.
+struct Frame {
+  Eigen::Vector3d centre;
+  Eigen::Matrix3d axes;
+  double radius;
+};
+Frame PrincipalFrame(const Positions& p) {
+  const Eigen::MatrixX3d x = ToDouble(p);
+  Frame f;
+  f.centre = x.colwise().mean().transpose();
+  const Eigen::MatrixX3d c = x.rowwise() - f.centre.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(c.transpose() * c);
+  f.axes = eig.eigenvectors().rowwise().reverse();  // decreasing
+  f.radius = std::sqrt(c.rowwise().squaredNorm().mean());
+  return f;
+}
+
+// What a template-frame face matches on the user's surface (user frame).
+struct Fit {
+  Matches match;
+  double mean_mm = 0;  // over kept vertices, template mm
+  double inliers = 0;  // fraction kept
+};
+Fit MatchFace(const Positions& face, const Triangles& triangles,
+              const Similarity& s, const NicpTarget& user,
+              const NicpOptions& nicp_mm) {
+  NicpOptions o = nicp_mm;
+  o.max_distance = nicp_mm.max_distance * s.scale;  // user units
+  Positions normals = VertexNormals(Mesh{face, triangles});
+  normals = (normals.cast<double>() * s.rotation.transpose()).cast<float>();
+  Fit f;
+  f.match = MatchToTarget(s.Apply(face), normals, user, o);
+  double sum = 0;
+  for (int64_t i = 0; i < face.rows(); ++i) {
+    if (f.match.weight[i] > 0) {
+      sum += std::sqrt(f.match.points[i].squared_distance) / s.scale;
+    }
+  }
+  const double kept = f.match.weight.sum();
+  f.inliers = kept / face.rows();
+  f.mean_mm = kept > 0 ? sum / kept : INFINITY;
+  return f;
+}
+
+Eigen::MatrixX3d MatchedPoints(const Matches& m) {
+  Eigen::MatrixX3d p(m.points.size(), 3);
+  for (size_t i = 0; i < m.points.size(); ++i) {
+    p.row(i) = m.points[i].point.transpose();
+  }
+  return p;
+}
+
+// Scaled ICP of the template neutral from `s`.
+Similarity RefineSimilarity(const Mesh& neutral, Similarity s,
+                            const NicpTarget& user,
+                            const RegistrationOptions& o, Fit* fit) {
+  for (int it = 0; it < o.rigid_iterations; ++it) {
+    *fit = MatchFace(neutral.positions, neutral.triangles, s, user, o.nicp);
+    auto next = FitSimilarity(ToDouble(neutral.positions),
+                              MatchedPoints(fit->match), fit->match.weight);
+    if (!next.ok()) break;
+    s = *next;
+  }
+  *fit = MatchFace(neutral.positions, neutral.triangles, s, user, o.nicp);
+  return s;
+}
+
+absl::StatusOr<Similarity> InitialSimilarity(const IctModel& ict,
+                                             const Mesh& user,
+                                             const NicpTarget& target,
+                                             const RegistrationOptions& o) {
+  const Mesh& n = ict.neutral;
+  if (o.landmarks.rows() > 0) {
+    if (o.landmarks.rows() != static_cast<int64_t>(ict.landmarks.size())) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("landmarks: ", o.landmarks.rows(), " rows; ICT has ",
+                       ict.landmarks.size()));
+    }
+    Eigen::MatrixX3d from(o.landmarks.rows(), 3);
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(o.landmarks.rows());
+    for (int64_t k = 0; k < o.landmarks.rows(); ++k) {
+      const int v = ict.landmarks[k];
+      if (v < 0 || !o.landmarks.row(k).allFinite()) continue;
+      from.row(k) = n.positions.row(v).cast<double>();
+      w[k] = 1;
+    }
+    Eigen::MatrixX3d to = o.landmarks;
+    for (int64_t k = 0; k < to.rows(); ++k) {
+      if (w[k] == 0) to.row(k).setZero();
+    }
+    ASSIGN_OR_RETURN(Similarity s, FitSimilarity(from, to, w));
+    Fit fit;
+    return RefineSimilarity(n, s, target, o, &fit);
+  }
+  const Frame ft = PrincipalFrame(n.positions);
+  const Frame fu = PrincipalFrame(user.positions);
+  Similarity best;
+  double best_score = INFINITY;
+  for (int signs = 0; signs < 8; ++signs) {
+    const Eigen::Vector3d d(signs & 1 ? -1 : 1, signs & 2 ? -1 : 1,
+                            signs & 4 ? -1 : 1);
+    Similarity s;
+    s.rotation = fu.axes * d.asDiagonal() * ft.axes.transpose();
+    if (s.rotation.determinant() < 0) continue;
+    s.scale = fu.radius / ft.radius;
+    s.translation = fu.centre - s.scale * (s.rotation * ft.centre);
+    Fit fit;
+    s = RefineSimilarity(n, s, target, o, &fit);
+    const double score = fit.mean_mm / std::max(fit.inliers, 1e-3);
+    if (score < best_score) {
+      best_score = score;
+      best = s;
+    }
+  }
+  return best;
+}
+
+// One Gauss-Newton step of the identity coefficients and a small
+// similarity together, point to plane, in the template frame: each kept
+// vertex i contributes n_i . (x_i(a) + w x c_i + t + sigma c_i - q_i), with
+// x(a) = N + D a, c the current face, q_i its match and n_i the matched
+// triangle's normal (so that the fit is not held back by where along the
+// surface the closest point happens to be). Ridge on a only. Returns x(a)
+// and the small similarity (applied in the template frame).
+std::pair<Positions, Similarity> FitIdentityStep(
+    const IctModel& ict, const Eigen::MatrixXd& modes, const Positions& current,
+    const Eigen::MatrixX3d& targets, const Eigen::MatrixX3d& normals,
+    const Eigen::VectorXd& weight, double ridge) {
+  const int64_t v = ict.neutral.num_vertices();
+  const Eigen::MatrixX3d n = ToDouble(ict.neutral.positions);
+  const int64_t k = modes.cols();
+  const int64_t u = k + 7;  // a, w (3), t (3), sigma
+  Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(u, u);
+  ata.topLeftCorner(k, k) = ridge * Eigen::MatrixXd::Identity(k, k);
+  Eigen::VectorXd atb = Eigen::VectorXd::Zero(u);
+  Eigen::RowVectorXd row(u);
+  for (int64_t i = 0; i < v; ++i) {
+    if (weight[i] <= 0) continue;
+    const Eigen::Vector3d ni = normals.row(i).transpose();
+    const Eigen::Vector3d ci = current.row(i).transpose().cast<double>();
+    row.head(k) = ni.transpose() * modes.middleRows(3 * i, 3);
+    row.segment<3>(k) = ci.cross(ni).transpose();  // n . (w x c) = w . (c x n)
+    row.segment<3>(k + 3) = ni.transpose();
+    row[k + 6] = ni.dot(ci);
+    // The linearized model at a: x(a) replaces c in the translation terms.
+    const double b = ni.dot(targets.row(i).transpose() - n.row(i).transpose());
+    ata.noalias() += row.transpose() * row;
+    atb.noalias() += row.transpose() * b;
+  }
+  const Eigen::VectorXd z = ata.ldlt().solve(atb);
+  const Eigen::VectorXd x = modes * z.head(k);
+  Positions face(v, 3);
+  for (int64_t i = 0; i < v; ++i) {
+    face.row(i) = (n.row(i) + x.segment<3>(3 * i).transpose()).cast<float>();
+  }
+  Similarity step;
+  const Eigen::Vector3d w = z.segment<3>(k);
+  step.rotation = Eigen::AngleAxisd(w.norm(), w.norm() > 0
+                                                  ? Eigen::Vector3d(w.normalized())
+                                                  : Eigen::Vector3d::UnitX())
+                      .toRotationMatrix();
+  step.translation = z.segment<3>(k + 3);
+  step.scale = 1.0 + z[k + 6];
+  return {face, step};
+}
+
+absl::Status CheckUser(const Mesh& user) {
+  if (user.num_faces() == 0 || user.num_vertices() < 3) {
+    return absl::InvalidArgumentError(
+        "the user mesh needs triangles (a point cloud cannot be registered)");
+  }
+  if (!user.positions.allFinite()) {
+    return absl::InvalidArgumentError("the user mesh has a non-finite position");
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+absl::StatusOr<Registration> RegisterFace(const IctModel& ict,
+                                          const Mesh& user,
+                                          const RegistrationOptions& o) {
+  RETURN_IF_ERROR(CheckUser(user));
+  const Mesh& n = ict.neutral;
+  const int64_t v = n.num_vertices();
+  const int k = std::min<int>(o.identity_modes, ict.identity_modes.size());
+  Registration r;
+  auto t = Clock::now();
+  const NicpTarget user_target(user);
+  ASSIGN_OR_RETURN(Similarity s, InitialSimilarity(ict, user, user_target, o));
+  r.seconds_alignment = Since(t);
+
+  t = Clock::now();
+  Eigen::MatrixXd modes(3 * v, k);
+  for (int j = 0; j < k; ++j) {
+    modes.col(j) = Eigen::Map<const Eigen::VectorXf>(
+                       ict.identity_modes[j].data(), 3 * v)
+                       .cast<double>();
+  }
+  Positions face = n.positions;
+  for (int it = 0; it < o.identity_iterations; ++it) {
+    const Fit fit = MatchFace(face, n.triangles, s, user_target, o.nicp);
+    const Eigen::MatrixX3d p = MatchedPoints(fit.match);
+    // The matches and their normals in the template frame.
+    Eigen::MatrixX3d q(v, 3), qn(v, 3);
+    const Similarity inv = s.Inverse();
+    for (int64_t i = 0; i < v; ++i) {
+      q.row(i) = inv.Apply(Eigen::Vector3d(p.row(i).transpose())).transpose();
+      qn.row(i) = (inv.rotation *
+                   user_target.face_normals[fit.match.points[i].face])
+                      .transpose();
+    }
+    auto [next, step] = FitIdentityStep(ict, modes, face, q, qn,
+                                        fit.match.weight, o.identity_ridge);
+    // The step moves the face within the template frame; the frame follows
+    // so that the face stays in the template's place.
+    face = std::move(next);
+    s = s.Compose(step);
+  }
+  r.prior_residual_mm =
+      MatchFace(face, n.triangles, s, user_target, o.nicp).mean_mm;
+  r.seconds_identity = Since(t);
+  if (!(r.prior_residual_mm <= o.max_prior_residual_mm)) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "the mesh does not look like a face: the ICT identity model fits it "
+        "with a mean residual of %.2f mm (at most %.2f mm)",
+        r.prior_residual_mm, o.max_prior_residual_mm));
+  }
+
+  t = Clock::now();
+  Mesh user_t = user;
+  user_t.positions = s.Inverse().Apply(user.positions);
+  const NicpTarget target_t(user_t);
+  ASSIGN_OR_RETURN(r.face, NonRigidIcp(Mesh{face, n.triangles}, target_t,
+                                       o.nicp));
+  r.seconds_nicp = Since(t);
+
+  const Matches final_match =
+      MatchToTarget(r.face, VertexNormals(Mesh{r.face, n.triangles}), target_t,
+                    o.nicp);
+  std::vector<double> d;
+  for (int64_t i = 0; i < v; ++i) {
+    if (final_match.weight[i] > 0) {
+      d.push_back(std::sqrt(final_match.points[i].squared_distance));
+    }
+  }
+  r.to_user = s;
+  r.inlier_fraction = static_cast<double>(d.size()) / v;
+  if (!d.empty()) {
+    double sum = 0;
+    for (const double x : d) sum += x;
+    r.residual_mean_mm = sum / d.size();
+    std::nth_element(d.begin(), d.begin() + (d.size() * 95) / 100, d.end());
+    r.residual_p95_mm = d[(d.size() * 95) / 100];
+  }
+  if (r.inlier_fraction < o.min_inlier_fraction ||
+      r.residual_mean_mm > o.max_mean_residual_mm) {
+    return absl::FailedPreconditionError(absl::StrFormat(
+        "the template does not fit this mesh as a face: %.0f%% of its "
+        "vertices found the surface (at least %.0f%% needed), mean residual "
+        "%.3f mm (at most %.3f mm)",
+        100 * r.inlier_fraction, 100 * o.min_inlier_fraction,
+        r.residual_mean_mm, o.max_mean_residual_mm));
+  }
+  const TriangleTree registered(Mesh{r.face, n.triangles});
+  r.user_to_template.reserve(user.num_vertices());
+  for (int64_t i = 0; i < user.num_vertices(); ++i) {
+    r.user_to_template.push_back(
+        registered.Closest(user_t.positions.row(i).transpose().cast<double>()));
+  }
+  return r;
+}
+
+}  // namespace facetune
