@@ -179,10 +179,10 @@ std::pair<Positions, Similarity> FitIdentityStep(
   }
   Similarity step;
   const Eigen::Vector3d w = z.segment<3>(k);
-  step.rotation = Eigen::AngleAxisd(w.norm(), w.norm() > 0
-                                                  ? Eigen::Vector3d(w.normalized())
-                                                  : Eigen::Vector3d::UnitX())
-                      .toRotationMatrix();
+  step.rotation =
+      Eigen::AngleAxisd(w.norm(), w.norm() > 0 ? Eigen::Vector3d(w.normalized())
+                                               : Eigen::Vector3d::UnitX())
+          .toRotationMatrix();
   step.translation = z.segment<3>(k + 3);
   step.scale = 1.0 + z[k + 6];
   return {face, step};
@@ -194,15 +194,15 @@ absl::Status CheckUser(const Mesh& user) {
         "the user mesh needs triangles (a point cloud cannot be registered)");
   }
   if (!user.positions.allFinite()) {
-    return absl::InvalidArgumentError("the user mesh has a non-finite position");
+    return absl::InvalidArgumentError(
+        "the user mesh has a non-finite position");
   }
   return absl::OkStatus();
 }
 
 }  // namespace
 
-absl::StatusOr<Registration> RegisterFace(const IctModel& ict,
-                                          const Mesh& user,
+absl::StatusOr<Registration> RegisterFace(const IctModel& ict, const Mesh& user,
                                           const RegistrationOptions& o) {
   RETURN_IF_ERROR(CheckUser(user));
   const Mesh& n = ict.neutral;
@@ -217,9 +217,9 @@ absl::StatusOr<Registration> RegisterFace(const IctModel& ict,
   t = Clock::now();
   Eigen::MatrixXd modes(3 * v, k);
   for (int j = 0; j < k; ++j) {
-    modes.col(j) = Eigen::Map<const Eigen::VectorXf>(
-                       ict.identity_modes[j].data(), 3 * v)
-                       .cast<double>();
+    modes.col(j) =
+        Eigen::Map<const Eigen::VectorXf>(ict.identity_modes[j].data(), 3 * v)
+            .cast<double>();
   }
   Positions face = n.positions;
   for (int it = 0; it < o.identity_iterations; ++it) {
@@ -230,9 +230,9 @@ absl::StatusOr<Registration> RegisterFace(const IctModel& ict,
     const Similarity inv = s.Inverse();
     for (int64_t i = 0; i < v; ++i) {
       q.row(i) = inv.Apply(Eigen::Vector3d(p.row(i).transpose())).transpose();
-      qn.row(i) = (inv.rotation *
-                   user_target.face_normals[fit.match.points[i].face])
-                      .transpose();
+      qn.row(i) =
+          (inv.rotation * user_target.face_normals[fit.match.points[i].face])
+              .transpose();
     }
     auto [next, step] = FitIdentityStep(ict, modes, face, q, qn,
                                         fit.match.weight, o.identity_ridge);
@@ -255,13 +255,12 @@ absl::StatusOr<Registration> RegisterFace(const IctModel& ict,
   Mesh user_t = user;
   user_t.positions = s.Inverse().Apply(user.positions);
   const NicpTarget target_t(user_t);
-  ASSIGN_OR_RETURN(r.face, NonRigidIcp(Mesh{face, n.triangles}, target_t,
-                                       o.nicp));
+  ASSIGN_OR_RETURN(r.face,
+                   NonRigidIcp(Mesh{face, n.triangles}, target_t, o.nicp));
   r.seconds_nicp = Since(t);
 
-  const Matches final_match =
-      MatchToTarget(r.face, VertexNormals(Mesh{r.face, n.triangles}), target_t,
-                    o.nicp);
+  const Matches final_match = MatchToTarget(
+      r.face, VertexNormals(Mesh{r.face, n.triangles}), target_t, o.nicp);
   std::vector<double> d;
   for (int64_t i = 0; i < v; ++i) {
     if (final_match.weight[i] > 0) {

@@ -39,15 +39,15 @@ struct RegistrationOptions {
   // User-frame positions of ICT's 68 landmarks ([68, 3]; a row of NaN: not
   // given); empty: automatic alignment.
   Eigen::MatrixX3d landmarks;
-  int identity_modes = 100;       // of the ICT model's, <= its count
+  int identity_modes = 100;  // of the ICT model's, <= its count
   // Ridge weight on the coefficients (in sds): less fits faces in the
   // identity span closer, more keeps out-of-span detail from turning into
   // pose (30: 0.11 mm in span, 0.47 mm with 0.5 mm of detail on the test's
   // faces; not yet chosen on a benchmark).
   double identity_ridge = 30.0;
-  int rigid_iterations = 15;      // scaled ICP rounds per initial rotation
-  int identity_iterations = 10;   // closest points + identity fit rounds
-  NicpOptions nicp;               // distances in mm
+  int rigid_iterations = 15;     // scaled ICP rounds per initial rotation
+  int identity_iterations = 10;  // closest points + identity fit rounds
+  NicpOptions nicp;              // distances in mm
   double min_inlier_fraction = 0.5;
   double max_mean_residual_mm = 1.0;
   // The identity fit's mean residual, at most: a surface the shape prior
@@ -58,11 +58,11 @@ struct RegistrationOptions {
 };
 
 struct Registration {
-  Positions face;            // [6706, 3] mm, template order and frame
-  Similarity to_user;        // template frame -> user frame
+  Positions face;      // [6706, 3] mm, template order and frame
+  Similarity to_user;  // template frame -> user frame
   double inlier_fraction = 0;
   double prior_residual_mm = 0;  // after the identity fit, before NICP
-  double residual_mean_mm = 0;  // over kept template vertices
+  double residual_mean_mm = 0;   // over kept template vertices
   double residual_p95_mm = 0;
   // Each user vertex's closest point on the registered face (triangle of
   // the template, barycentric weights) and its distance, in mm.
@@ -73,8 +73,7 @@ struct Registration {
 // InvalidArgument for a user mesh without triangles or with non-finite
 // positions, or landmarks that are not [68, 3]; FailedPrecondition when the
 // fit is rejected (above).
-absl::StatusOr<Registration> RegisterFace(const IctModel& ict,
-                                          const Mesh& user,
+absl::StatusOr<Registration> RegisterFace(const IctModel& ict, const Mesh& user,
                                           const RegistrationOptions& options);
 
 }  // namespace facetune

@@ -136,13 +136,12 @@ absl::StatusOr<Positions> NonRigidIcp(const Mesh& source,
       }
       solver.factorize(lhs);
       if (solver.info() != Eigen::Success) {
-        return absl::InternalError(absl::StrCat(
-            "NonRigidIcp: the solve failed at stiffness ", alpha));
+        return absl::InternalError(
+            absl::StrCat("NonRigidIcp: the solve failed at stiffness ", alpha));
       }
       const Eigen::MatrixXd x = solver.solve(rhs);  // [4n, 3]
       for (int64_t i = 0; i < n; ++i) {
-        current.row(i) =
-            (d.row(i) * x.middleRows(4 * i, 4)).cast<float>();
+        current.row(i) = (d.row(i) * x.middleRows(4 * i, 4)).cast<float>();
       }
     }
   }

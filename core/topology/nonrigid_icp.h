@@ -28,9 +28,9 @@ namespace facetune {
 
 struct NicpOptions {
   std::vector<double> stiffness = {50, 20, 10, 5, 2};  // alpha, decreasing
-  int iterations = 2;              // closest-point rounds per alpha
-  double gamma = 1.0;              // weight of translation in the stiffness
-  double max_distance = 5.0;       // mesh units
+  int iterations = 2;         // closest-point rounds per alpha
+  double gamma = 1.0;         // weight of translation in the stiffness
+  double max_distance = 5.0;  // mesh units
   double max_normal_angle_deg = 60.0;
 };
 
@@ -57,10 +57,9 @@ Matches MatchToTarget(const Positions& positions, const Positions& normals,
 // (0: carried by the stiffness alone). InvalidArgument for a source without
 // edges, an increasing stiffness or a bad weight vector; Internal when the
 // solve fails.
-absl::StatusOr<Positions> NonRigidIcp(const Mesh& source,
-                                      const NicpTarget& target,
-                                      const NicpOptions& options,
-                                      const Eigen::VectorXd& vertex_weight = {});
+absl::StatusOr<Positions> NonRigidIcp(
+    const Mesh& source, const NicpTarget& target, const NicpOptions& options,
+    const Eigen::VectorXd& vertex_weight = {});
 
 }  // namespace facetune
 

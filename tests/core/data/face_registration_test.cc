@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/data/scan_noise.h"
+#include "core/data/user_mesh.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/testing/test_data.h"
@@ -104,17 +105,16 @@ TEST(FaceRegistrationTest, FindsTheFrameAndTheFaceWithoutLandmarks) {
   const double error = MeanError(*r, truth);
   std::cout << "registration: mean error " << error << " mm, residual "
             << r->residual_mean_mm << " mm (p95 " << r->residual_p95_mm
-            << "), prior " << r->prior_residual_mm << " mm, near "
-            << [&] {
-                 int near = 0;
-                 for (const SurfacePoint& p : r->user_to_template) {
-                   near += p.squared_distance < 0.1 * 0.1;
-                 }
-                 return near;
-               }()
-            << "), inliers " << r->inlier_fraction << ", "
-            << r->seconds_alignment << " + " << r->seconds_identity << " + "
-            << r->seconds_nicp << " s\n";
+            << "), prior " << r->prior_residual_mm << " mm, near " <<
+      [&] {
+        int near = 0;
+        for (const SurfacePoint& p : r->user_to_template) {
+          near += p.squared_distance < 0.1 * 0.1;
+        }
+        return near;
+      }() << "), inliers "
+            << r->inlier_fraction << ", " << r->seconds_alignment << " + "
+            << r->seconds_identity << " + " << r->seconds_nicp << " s\n";
   // The target is 0.3 mm (docs); measured 0.47 with this detail.
   EXPECT_LT(error, 0.7);
   EXPECT_LT(r->residual_mean_mm, 0.01);
@@ -163,8 +163,8 @@ TEST(FaceRegistrationTest, ASphereIsNotAFace) {
   Mesh sphere;
   const double t = (1 + std::sqrt(5.0)) / 2;
   sphere.positions.resize(12, 3);
-  sphere.positions << -1, t, 0, 1, t, 0, -1, -t, 0, 1, -t, 0, 0, -1, t, 0, 1,
-      t, 0, -1, -t, 0, 1, -t, t, 0, -1, t, 0, 1, -t, 0, -1, -t, 0, 1;
+  sphere.positions << -1, t, 0, 1, t, 0, -1, -t, 0, 1, -t, 0, 0, -1, t, 0, 1, t,
+      0, -1, -t, 0, 1, -t, t, 0, -1, t, 0, 1, -t, 0, -1, -t, 0, 1;
   sphere.triangles.resize(20, 3);
   sphere.triangles << 0, 11, 5, 0, 5, 1, 0, 1, 7, 0, 7, 10, 0, 10, 11, 1, 5, 9,
       5, 11, 4, 11, 10, 2, 10, 7, 6, 7, 1, 8, 3, 9, 4, 3, 4, 2, 3, 2, 6, 3, 6,
@@ -182,6 +182,60 @@ TEST(FaceRegistrationTest, ASphereIsNotAFace) {
               ::testing::HasSubstr("does not look like a face"));
   EXPECT_EQ(RegisterFace(Ict(), Mesh{sphere.positions, {}}, {}).status().code(),
             absl::StatusCode::kInvalidArgument);
+}
+
+TEST(UserMeshTest, CarriesATemplateChangeToTheUserMesh) {
+  const Positions truth = TrueFace();
+  std::vector<int> order;
+  const Similarity frame = UserFrame();
+  Mesh user = UserMesh(truth, frame, &order);
+  // A separate part (an "eyeball": one triangle) beyond the face.
+  const int64_t v = user.num_vertices();
+  user.positions.conservativeResize(v + 3, 3);
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector3d p(k * 3.0, 200.0, 0.0);
+    user.positions.row(v + k) = frame.Apply(p).transpose().cast<float>();
+  }
+  user.triangles.conservativeResize(user.triangles.rows() + 1, 3);
+  user.triangles.bottomRows<1>() << v, v + 1, v + 2;
+  auto r = RegisterFace(Ict(), user, RegistrationOptions());
+  ASSERT_TRUE(r.ok()) << r.status();
+  // The change: ICT's jawOpen on the registered face.
+  const Positions& jaw =
+      Ict().blendshapes[std::find(Ict().blendshape_names.begin(),
+                                  Ict().blendshape_names.end(), "jawOpen") -
+                        Ict().blendshape_names.begin()];
+  const Positions after = r->face + jaw;
+  auto carried =
+      CarryToUserMesh(user, *r, Ict().neutral.triangles, r->face, after);
+  ASSERT_TRUE(carried.ok()) << carried.status();
+  EXPECT_EQ(carried->separate_parts, 1);
+  EXPECT_EQ(carried->separate_vertices, 3);
+  // The separate part stays still.
+  EXPECT_EQ((carried->positions.bottomRows(3) - user.positions.bottomRows(3))
+                .cwiseAbs()
+                .maxCoeff(),
+            0.0f);
+  // Each face vertex moves as its template vertex does, in the user's frame
+  // (metres here), to the registration's error.
+  double error = 0, motion = 0;
+  for (int64_t j = 0; j < v; ++j) {
+    const Eigen::Vector3d want =
+        frame.scale *
+        (frame.rotation * jaw.row(order[j]).transpose().cast<double>());
+    const Eigen::Vector3d got =
+        (carried->positions.row(j) - user.positions.row(j))
+            .transpose()
+            .cast<double>();
+    error += (got - want).norm() / frame.scale;
+    motion += want.norm() / frame.scale;
+  }
+  std::cout << "carried jawOpen: mean error " << error / v << " mm of a mean "
+            << motion / v << " mm motion\n";
+  EXPECT_LT(error, 0.1 * motion);
+  EXPECT_FALSE(CarryToUserMesh(user, *r, Ict().neutral.triangles, r->face,
+                               Positions::Zero(3, 3))
+                   .ok());
 }
 
 }  // namespace

@@ -1,0 +1,96 @@
+#include "core/data/user_mesh.h"
+
+#include <cmath>
+#include <numeric>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+
+namespace facetune {
+namespace {
+
+// Connected component of each vertex (by shared triangles).
+std::vector<int> Components(const Mesh& m, int* count) {
+  std::vector<int> parent(m.num_vertices());
+  std::iota(parent.begin(), parent.end(), 0);
+  const auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (int64_t f = 0; f < m.num_faces(); ++f) {
+    const int a = find(m.triangles(f, 0));
+    for (int k = 1; k < 3; ++k) parent[find(m.triangles(f, k))] = a;
+  }
+  std::vector<int> id(m.num_vertices(), -1), label(m.num_vertices(), -1);
+  *count = 0;
+  for (int64_t v = 0; v < m.num_vertices(); ++v) {
+    const int r = find(v);
+    if (id[r] < 0) id[r] = (*count)++;
+    label[v] = id[r];
+  }
+  return label;
+}
+
+double Falloff(double d, const CarryOptions& o) {
+  if (d <= o.full_within_mm) return 1.0;
+  if (d >= o.zero_beyond_mm) return 0.0;
+  const double u = (d - o.full_within_mm) / (o.zero_beyond_mm - o.full_within_mm);
+  return 0.5 * (1.0 + std::cos(M_PI * u));
+}
+
+}  // namespace
+
+absl::StatusOr<CarriedMesh> CarryToUserMesh(const Mesh& user,
+                                            const Registration& r,
+                                            const Triangles& tri,
+                                            const Positions& before,
+                                            const Positions& after,
+                                            const CarryOptions& o) {
+  const int64_t n = user.num_vertices();
+  if (static_cast<int64_t>(r.user_to_template.size()) != n ||
+      before.rows() != after.rows() || before.rows() != r.face.rows()) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "CarryToUserMesh: ", n, " user vertices, ", r.user_to_template.size(),
+        " correspondences, template faces of ", before.rows(), " and ",
+        after.rows(), " vertices (registered: ", r.face.rows(), ")"));
+  }
+  if (!(o.full_within_mm >= 0) || !(o.zero_beyond_mm > o.full_within_mm)) {
+    return absl::InvalidArgumentError(
+        "CarryToUserMesh: need 0 <= full_within_mm < zero_beyond_mm");
+  }
+  const Eigen::Matrix3d to_user = r.to_user.scale * r.to_user.rotation;
+  std::vector<Eigen::Vector3d> moved(n);
+  for (int64_t j = 0; j < n; ++j) {
+    const SurfacePoint& p = r.user_to_template[j];
+    Eigen::Vector3d d = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) {
+      const int32_t v = tri(p.face, k);
+      d += p.barycentric[k] *
+           (after.row(v) - before.row(v)).transpose().cast<double>();
+    }
+    moved[j] = Falloff(std::sqrt(p.squared_distance), o) * (to_user * d);
+  }
+  int count = 0;
+  const std::vector<int> part = Components(user, &count);
+  std::vector<int64_t> size(count, 0);
+  for (const int c : part) ++size[c];
+  const int largest =
+      static_cast<int>(std::max_element(size.begin(), size.end()) - size.begin());
+  std::vector<Eigen::Vector3d> mean(count, Eigen::Vector3d::Zero());
+  for (int64_t j = 0; j < n; ++j) mean[part[j]] += moved[j] / size[part[j]];
+  CarriedMesh out;
+  out.separate_parts = count - 1;
+  out.positions = user.positions;
+  for (int64_t j = 0; j < n; ++j) {
+    Eigen::Vector3d d = moved[j];
+    if (part[j] != largest) {
+      ++out.separate_vertices;
+      d = o.separate_parts == SeparateParts::kRigid ? mean[part[j]]
+                                                    : Eigen::Vector3d::Zero();
+    }
+    out.positions.row(j) += d.transpose().cast<float>();
+  }
+  return out;
+}
+
+}  // namespace facetune
