@@ -188,6 +188,61 @@ std::pair<Positions, Similarity> FitIdentityStep(
   return {face, step};
 }
 
+// Step 2: the identity modes and the similarity fitted together, from the
+// neutral; `s` is updated.
+Positions FitIdentityPrior(const IctModel& ict, const NicpTarget& user_target,
+                           const RegistrationOptions& o, Similarity* s) {
+  const Mesh& n = ict.neutral;
+  const int64_t v = n.num_vertices();
+  const int k = std::min<int>(o.identity_modes, ict.identity_modes.size());
+  Eigen::MatrixXd modes(3 * v, k);
+  for (int j = 0; j < k; ++j) {
+    modes.col(j) =
+        Eigen::Map<const Eigen::VectorXf>(ict.identity_modes[j].data(), 3 * v)
+            .cast<double>();
+  }
+  Positions face = n.positions;
+  for (int it = 0; it < o.identity_iterations; ++it) {
+    const Fit fit = MatchFace(face, n.triangles, *s, user_target, o.nicp);
+    const Eigen::MatrixX3d p = MatchedPoints(fit.match);
+    // The matches and their normals in the template frame.
+    Eigen::MatrixX3d q(v, 3), qn(v, 3);
+    const Similarity inv = s->Inverse();
+    for (int64_t i = 0; i < v; ++i) {
+      q.row(i) = inv.Apply(Eigen::Vector3d(p.row(i).transpose())).transpose();
+      qn.row(i) =
+          (inv.rotation * user_target.face_normals[fit.match.points[i].face])
+              .transpose();
+    }
+    auto [next, step] = FitIdentityStep(ict, modes, face, q, qn,
+                                        fit.match.weight, o.identity_ridge);
+    // The step moves the face within the template frame; the frame follows
+    // so that the face stays in the template's place.
+    face = std::move(next);
+    *s = s->Compose(step);
+  }
+  return face;
+}
+
+// The inlier fraction and residuals of the final face on the target.
+void Residuals(const Positions& face, const Triangles& triangles,
+               const NicpTarget& target, const NicpOptions& nicp,
+               Registration* r) {
+  const Matches m =
+      MatchToTarget(face, VertexNormals(Mesh{face, triangles}), target, nicp);
+  std::vector<double> d;
+  for (int64_t i = 0; i < face.rows(); ++i) {
+    if (m.weight[i] > 0) d.push_back(std::sqrt(m.points[i].squared_distance));
+  }
+  r->inlier_fraction = static_cast<double>(d.size()) / face.rows();
+  if (d.empty()) return;
+  double sum = 0;
+  for (const double x : d) sum += x;
+  r->residual_mean_mm = sum / d.size();
+  std::nth_element(d.begin(), d.begin() + (d.size() * 95) / 100, d.end());
+  r->residual_p95_mm = d[(d.size() * 95) / 100];
+}
+
 absl::Status CheckUser(const Mesh& user) {
   if (user.num_faces() == 0 || user.num_vertices() < 3) {
     return absl::InvalidArgumentError(
@@ -206,8 +261,6 @@ absl::StatusOr<Registration> RegisterFace(const IctModel& ict, const Mesh& user,
                                           const RegistrationOptions& o) {
   RETURN_IF_ERROR(CheckUser(user));
   const Mesh& n = ict.neutral;
-  const int64_t v = n.num_vertices();
-  const int k = std::min<int>(o.identity_modes, ict.identity_modes.size());
   Registration r;
   auto t = Clock::now();
   const NicpTarget user_target(user);
@@ -215,32 +268,7 @@ absl::StatusOr<Registration> RegisterFace(const IctModel& ict, const Mesh& user,
   r.seconds_alignment = Since(t);
 
   t = Clock::now();
-  Eigen::MatrixXd modes(3 * v, k);
-  for (int j = 0; j < k; ++j) {
-    modes.col(j) =
-        Eigen::Map<const Eigen::VectorXf>(ict.identity_modes[j].data(), 3 * v)
-            .cast<double>();
-  }
-  Positions face = n.positions;
-  for (int it = 0; it < o.identity_iterations; ++it) {
-    const Fit fit = MatchFace(face, n.triangles, s, user_target, o.nicp);
-    const Eigen::MatrixX3d p = MatchedPoints(fit.match);
-    // The matches and their normals in the template frame.
-    Eigen::MatrixX3d q(v, 3), qn(v, 3);
-    const Similarity inv = s.Inverse();
-    for (int64_t i = 0; i < v; ++i) {
-      q.row(i) = inv.Apply(Eigen::Vector3d(p.row(i).transpose())).transpose();
-      qn.row(i) =
-          (inv.rotation * user_target.face_normals[fit.match.points[i].face])
-              .transpose();
-    }
-    auto [next, step] = FitIdentityStep(ict, modes, face, q, qn,
-                                        fit.match.weight, o.identity_ridge);
-    // The step moves the face within the template frame; the frame follows
-    // so that the face stays in the template's place.
-    face = std::move(next);
-    s = s.Compose(step);
-  }
+  Positions face = FitIdentityPrior(ict, user_target, o, &s);
   r.prior_residual_mm =
       MatchFace(face, n.triangles, s, user_target, o.nicp).mean_mm;
   r.seconds_identity = Since(t);
@@ -259,23 +287,8 @@ absl::StatusOr<Registration> RegisterFace(const IctModel& ict, const Mesh& user,
                    NonRigidIcp(Mesh{face, n.triangles}, target_t, o.nicp));
   r.seconds_nicp = Since(t);
 
-  const Matches final_match = MatchToTarget(
-      r.face, VertexNormals(Mesh{r.face, n.triangles}), target_t, o.nicp);
-  std::vector<double> d;
-  for (int64_t i = 0; i < v; ++i) {
-    if (final_match.weight[i] > 0) {
-      d.push_back(std::sqrt(final_match.points[i].squared_distance));
-    }
-  }
   r.to_user = s;
-  r.inlier_fraction = static_cast<double>(d.size()) / v;
-  if (!d.empty()) {
-    double sum = 0;
-    for (const double x : d) sum += x;
-    r.residual_mean_mm = sum / d.size();
-    std::nth_element(d.begin(), d.begin() + (d.size() * 95) / 100, d.end());
-    r.residual_p95_mm = d[(d.size() * 95) / 100];
-  }
+  Residuals(r.face, n.triangles, target_t, o.nicp, &r);
   if (r.inlier_fraction < o.min_inlier_fraction ||
       r.residual_mean_mm > o.max_mean_residual_mm) {
     return absl::FailedPreconditionError(absl::StrFormat(

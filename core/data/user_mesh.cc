@@ -34,18 +34,16 @@ std::vector<int> Components(const Mesh& m, int* count) {
 double Falloff(double d, const CarryOptions& o) {
   if (d <= o.full_within_mm) return 1.0;
   if (d >= o.zero_beyond_mm) return 0.0;
-  const double u = (d - o.full_within_mm) / (o.zero_beyond_mm - o.full_within_mm);
+  const double u =
+      (d - o.full_within_mm) / (o.zero_beyond_mm - o.full_within_mm);
   return 0.5 * (1.0 + std::cos(M_PI * u));
 }
 
 }  // namespace
 
-absl::StatusOr<CarriedMesh> CarryToUserMesh(const Mesh& user,
-                                            const Registration& r,
-                                            const Triangles& tri,
-                                            const Positions& before,
-                                            const Positions& after,
-                                            const CarryOptions& o) {
+absl::StatusOr<CarriedMesh> CarryToUserMesh(
+    const Mesh& user, const Registration& r, const Triangles& tri,
+    const Positions& before, const Positions& after, const CarryOptions& o) {
   const int64_t n = user.num_vertices();
   if (static_cast<int64_t>(r.user_to_template.size()) != n ||
       before.rows() != after.rows() || before.rows() != r.face.rows()) {
@@ -74,8 +72,8 @@ absl::StatusOr<CarriedMesh> CarryToUserMesh(const Mesh& user,
   const std::vector<int> part = Components(user, &count);
   std::vector<int64_t> size(count, 0);
   for (const int c : part) ++size[c];
-  const int largest =
-      static_cast<int>(std::max_element(size.begin(), size.end()) - size.begin());
+  const int largest = static_cast<int>(
+      std::max_element(size.begin(), size.end()) - size.begin());
   std::vector<Eigen::Vector3d> mean(count, Eigen::Vector3d::Zero());
   for (int64_t j = 0; j < n; ++j) mean[part[j]] += moved[j] / size[part[j]];
   CarriedMesh out;
