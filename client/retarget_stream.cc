@@ -89,10 +89,14 @@ absl::Status RunRetargetStream(
     if (!failed.ok()) return failed;
     absl::Status status = FromGrpcStatus(st, "Retarget");
     if (status.ok() || next >= frames.size()) return absl::OkStatus();
+    // A server that shuts down cancels the streams that reach it after its
+    // drain has ended (CANCELLED, though this client cancelled nothing):
+    // resumable like UNAVAILABLE.
+    const bool server_cancelled = status.code() == absl::StatusCode::kCancelled;
     if (std::optional<int64_t> n = NextFrameTrailer(context)) {
       next = std::max(next, PositionOf(frames, *n));
     }
-    if (!IsRetryable(status.code()) ||
+    if ((!IsRetryable(status.code()) && !server_cancelled) ||
         attempt >= client.options().retry.retries) {
       return status;
     }

@@ -25,8 +25,10 @@ struct RetargetStats {
 
 // Sends `session`, then `frames` (indices strictly increasing), calling
 // `on_answer` with each answer and the concrete model that serves the
-// stream. Reopens the stream after UNAVAILABLE or RESOURCE_EXHAUSTED up to
-// the client's RetryOptions.retries times in all, with its backoff. An
+// stream. Reopens the stream after UNAVAILABLE or RESOURCE_EXHAUSTED, or
+// CANCELLED by the server (a shutting-down server cancels what reaches it
+// after its drain), up to the client's RetryOptions.retries times in all,
+// with its backoff. An
 // error of `on_answer` cancels the stream and is returned; so is the
 // stream's final error, prefixed "Retarget: ".
 absl::Status RunRetargetStream(

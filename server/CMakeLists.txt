@@ -6,6 +6,7 @@ add_library(facetune_server_lib
   cpu_affinity.cc
   model_repository.cc
   facetune_service.cc
+  register_wire.cc
   retarget_stream.cc
   retarget_wire.cc
   wire.cc
@@ -16,7 +17,8 @@ add_library(facetune_server_lib
   worker_pool.cc)
 target_include_directories(facetune_server_lib PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_server_lib
-  PUBLIC facetune_model facetune_retarget facetune_rig_export facetune_proto gRPC::grpc++
+  PUBLIC facetune_model facetune_retarget facetune_rig_export facetune_data
+    facetune_proto gRPC::grpc++
     gRPC::grpc++_reflection
     absl::status
     absl::statusor

@@ -14,6 +14,7 @@
 #include "core/mesh/draco_codec.h"
 #include "core/util/status_macros.h"
 #include "server/auth.h"
+#include "server/register_wire.h"
 #include "server/retarget_stream.h"
 #include "server/wire.h"
 
@@ -364,6 +365,45 @@ grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
           shape->set_expression(names[i]);
           *shape->mutable_mesh() = std::move(meshes[i]);
         }
+        return absl::OkStatus();
+      });
+}
+
+grpc::ServerUnaryReactor* FaceTuneService::Register(
+    grpc::CallbackServerContext* context, const v1::RegisterRequest* request,
+    v1::RegisterResponse* response) {
+  return Run(
+      "Register", context, request->ByteSizeLong(),
+      [this, context, request, response](CallContext& call) -> absl::Status {
+        ASSIGN_OR_RETURN(const auto m,
+                         FindModel(*repository_, request->model()));
+        const IctModel* prior = options_.registration_prior.get();
+        if (prior == nullptr) {
+          return absl::FailedPreconditionError(
+              "this server has no registration prior (start it with "
+              "--registration-prior ICT_FACEKIT_DIR)");
+        }
+        if (m->model->template_mesh().triangles != prior->neutral.triangles) {
+          return absl::FailedPreconditionError(
+              absl::StrCat("Register fits ICT-FaceKit's template; ",
+                           m->model->topology_name(), " is another"));
+        }
+        ASSIGN_OR_RETURN(const DracoEncodeOptions output,
+                         ParseOutputOptions(request->output()));
+        ASSIGN_OR_RETURN(ParsedRegister req, ParseRegister(*request, call));
+        ASSIGN_OR_RETURN(
+            call.working,
+            budget_.Reserve(RegisterWorkingBytes(req.head.num_vertices()),
+                            "the registration"));
+        RETURN_IF_ERROR(CheckAlive(context));
+        ASSIGN_OR_RETURN(const Registration r, TimedModelCall(call, [&] {
+                           return RegisterFace(*prior, req.head, req.options);
+                         }));
+        SetRef(*m, response->mutable_model());
+        FillRegisterResponse(r, response);
+        google::protobuf::RepeatedPtrField<v1::Mesh> meshes;
+        RETURN_IF_ERROR(EncodeMeshes(*m, {r.face}, output, &meshes, call));
+        *response->mutable_face() = std::move(meshes[0]);
         return absl::OkStatus();
       });
 }

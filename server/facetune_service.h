@@ -35,6 +35,7 @@
 #include <string>
 
 #include "absl/status/status.h"
+#include "core/data/ict_synth.h"
 #include "core/util/limits.h"
 #include "facetune/v1/facetune.grpc.pb.h"
 #include "server/memory_budget.h"
@@ -77,6 +78,9 @@ struct FaceTuneServiceOptions {
   // repository's, each the memory of its loaded model (~53 MB for
   // models/ict-arkit, server/README.md "Retarget streams").
   int max_streams = 64;
+  // ICT-FaceKit's identity model, the shape prior of Register
+  // (core/data/face_registration.h); null: Register is FAILED_PRECONDITION.
+  std::shared_ptr<const IctModel> registration_prior;
   // When not empty, every call must carry "authorization: Bearer <token>"
   // with this token, or it fails with UNAUTHENTICATED (server/auth.h).
   std::string bearer_token;
@@ -136,6 +140,9 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
                                      v1::GetModelResponse* response) override;
   grpc::ServerBidiReactor<v1::RetargetRequest, v1::RetargetResponse>* Retarget(
       grpc::CallbackServerContext* context) override;
+  grpc::ServerUnaryReactor* Register(grpc::CallbackServerContext* context,
+                                     const v1::RegisterRequest* request,
+                                     v1::RegisterResponse* response) override;
 
  private:
   class Admission;

@@ -26,6 +26,7 @@
 #include "absl/status/statusor.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/data/ict_synth.h"
 #include "core/util/mutex_mode.h"
 #include "server/auth.h"
 #include "server/cpu_affinity.h"
@@ -57,6 +58,7 @@ struct Flags {
   int threads = 0;
   int max_inflight = 16;
   int max_streams = 64;
+  std::string registration_prior;
   int memory_budget_mib = 384;
   int grpc_memory_mib = 128;
   int drain_seconds = 25;
@@ -134,6 +136,11 @@ void DefineExecutionFlags(CLI::App* app, Flags* f) {
       ->envname("FACETUNE_MAX_STREAMS")
       ->check(CLI::Range(0, 100000))
       ->capture_default_str();
+  app->add_option("--registration-prior", f->registration_prior,
+                  "ICT-FaceKit data directory (neutral.obj, identity/): the "
+                  "shape prior of Register; empty: Register is "
+                  "FAILED_PRECONDITION")
+      ->envname("FACETUNE_REGISTRATION_PRIOR");
   app->add_option("--drain-seconds", f->drain_seconds,
                   "after SIGTERM/SIGINT, seconds in-flight calls get before "
                   "they are cancelled")
@@ -452,6 +459,16 @@ int main(int argc, char** argv) {
   SetAddresses(f, &so);
   so.service.max_inflight = f.max_inflight;
   so.service.max_streams = f.max_streams;
+  if (!f.registration_prior.empty()) {
+    absl::StatusOr<facetune::IctModel> prior =
+        facetune::LoadIctModel(f.registration_prior, 2);
+    if (!prior.ok()) {
+      LOG(ERROR) << "--registration-prior: " << prior.status();
+      return 1;
+    }
+    so.service.registration_prior =
+        std::make_shared<const facetune::IctModel>(*std::move(prior));
+  }
   so.service.memory_budget_bytes = int64_t{f.memory_budget_mib} << 20;
   so.transport_memory_bytes = int64_t{f.grpc_memory_mib} << 20;
   so.service.workers = plan.counts.workers;

@@ -162,14 +162,16 @@ TEST(ProtoTest, ServiceListsExactlyTheExpectedMethods) {
             "facetune.v1.FaceTune");
 
   const std::set<std::string> expected = {
-      "Encode",      "Decode",      "Transfer",   "Neutralize",
-      "Interpolate", "GenerateRig", "ListModels", "GetModel"};
+      "Encode",      "Decode",     "Transfer", "Neutralize", "Interpolate",
+      "GenerateRig", "ListModels", "GetModel", "Retarget",   "Register"};
   std::set<std::string> actual;
   for (int i = 0; i < service->method_count(); ++i) {
     const google::protobuf::MethodDescriptor* m = service->method(i);
     actual.insert(m->name());
-    EXPECT_FALSE(m->client_streaming()) << m->name();
-    EXPECT_FALSE(m->server_streaming()) << m->name();
+    // Retarget alone streams, both ways.
+    const bool stream = m->name() == "Retarget";
+    EXPECT_EQ(m->client_streaming(), stream) << m->name();
+    EXPECT_EQ(m->server_streaming(), stream) << m->name();
     EXPECT_EQ(m->input_type()->name(), m->name() + "Request");
     EXPECT_EQ(m->output_type()->name(), m->name() + "Response");
   }
