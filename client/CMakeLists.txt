@@ -12,6 +12,7 @@ add_library(facetune_client_lib
   batch.cc
   channel.cc
   live_link_csv.cc
+  register.cc
   retarget.cc
   retarget_stream.cc
   rig_glb.cc)
@@ -31,7 +32,8 @@ add_executable(facetune
   cli_local_commands.cc
   cli_rpc_commands.cc
   cli_batch_command.cc
-  cli_retarget_command.cc)
+  cli_retarget_command.cc
+  cli_register_command.cc)
 target_link_libraries(facetune PRIVATE facetune_client_lib CLI11::CLI11
   facetune_util absl::strings facetune_warnings)
 install(TARGETS facetune RUNTIME DESTINATION bin)

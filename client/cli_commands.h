@@ -40,6 +40,8 @@ void AddRigCommand(CLI::App& app, int* exit_code);
 
 // A Retarget stream (client/cli_retarget_command.cc).
 void AddRetargetCommand(CLI::App& app, int* exit_code);
+// Register a head of any topology (client/cli_register_command.cc).
+void AddRegisterCommand(CLI::App& app, int* exit_code);
 
 // Many jobs of one RPC (client/cli_batch_command.cc).
 void AddBatchCommand(CLI::App& app, int* exit_code);

@@ -7,6 +7,8 @@
 //   facetune retarget --target AVATAR --frames DIR|--weights CSV --out OUT
 //                                      a performance through the Retarget
 //                                      stream
+//   facetune register HEAD OUT [--landmarks FILE] [--report FILE.json]
+//                                      a head of any topology on the template
 //   facetune batch transfer|neutralize|rig|encode ...
 //                                      many jobs, concurrently, with retries
 //
@@ -38,6 +40,7 @@ int main(int argc, char** argv) {
   cli::AddInterpolateCommand(app, &exit_code);
   cli::AddRigCommand(app, &exit_code);
   cli::AddRetargetCommand(app, &exit_code);
+  cli::AddRegisterCommand(app, &exit_code);
   cli::AddBatchCommand(app, &exit_code);
 
   // Before parsing: the subcommand runs from its callback, inside parse().

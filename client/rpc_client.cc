@@ -129,6 +129,11 @@ absl::StatusOr<v1::GetModelResponse> FaceTuneClient::GetModel(
   return Unary("GetModel", &v1::FaceTune::StubInterface::GetModel, request);
 }
 
+absl::StatusOr<v1::RegisterResponse> FaceTuneClient::Register(
+    const v1::RegisterRequest& request) {
+  return Unary("Register", &v1::FaceTune::StubInterface::Register, request);
+}
+
 absl::StatusOr<v1::ListModelsResponse> FaceTuneClient::ListModels() {
   return Unary("ListModels", &v1::FaceTune::StubInterface::ListModels,
                v1::ListModelsRequest());

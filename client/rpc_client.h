@@ -113,6 +113,8 @@ class FaceTuneClient {
   absl::StatusOr<v1::ListModelsResponse> ListModels();
   absl::StatusOr<v1::GetModelResponse> GetModel(
       const v1::GetModelRequest& request);
+  absl::StatusOr<v1::RegisterResponse> Register(
+      const v1::RegisterRequest& request);
 
   // The template of `model`. A concrete version (> 0) is fetched once and
   // cached; version 0 asks the server which version is newest each time

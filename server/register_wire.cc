@@ -28,9 +28,10 @@ absl::StatusOr<ParsedRegister> ParseRegister(const v1::RegisterRequest& request,
   const int n = request.landmarks_size();
   if (n != 0) {
     if (n != 68 * 3) {
-      return absl::InvalidArgumentError(absl::StrCat(
-          "landmarks: ", n, " floats; ICT's 68 landmarks need 204 (x y z "
-          "each, NaN for one not known)"));
+      return absl::InvalidArgumentError(
+          absl::StrCat("landmarks: ", n,
+                       " floats; ICT's 68 landmarks need 204 (x y z "
+                       "each, NaN for one not known)"));
     }
     p.options.landmarks.resize(68, 3);
     for (int i = 0; i < n; ++i) {

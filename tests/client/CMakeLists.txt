@@ -88,6 +88,13 @@ add_test(NAME client.retarget_e2e
       $<TARGET_FILE:facetune> $<TARGET_FILE:facetune-server>
       $<TARGET_FILE:write_test_bundle> ${PROJECT_SOURCE_DIR}/models)
 set_tests_properties(client.retarget_e2e PROPERTIES TIMEOUT 180)
+# `facetune register` through the real binaries, with the ICT prior.
+add_test(NAME client.register_e2e
+  COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
+    bash ${CMAKE_CURRENT_SOURCE_DIR}/register_e2e_test.sh
+      $<TARGET_FILE:facetune> $<TARGET_FILE:facetune-server>
+      $<TARGET_FILE:write_test_bundle>)
+set_tests_properties(client.register_e2e PROPERTIES TIMEOUT 120)
 # The three.js rig viewer in headless Chromium (SwiftShader): screenshots in
 # the build tree's rig_viewer_screenshots/.
 add_test(NAME client.rig_viewer

@@ -28,6 +28,11 @@ facetune_test(server_retarget_stream_test
   LIBS facetune_server_testing facetune_server_lib facetune_model_testing
     facetune_mesh GTest::gmock)
 
+facetune_test(server_register_test
+  SOURCES register_test.cc
+  LIBS facetune_server_testing facetune_server_lib facetune_data facetune_mesh
+    GTest::gmock)
+
 # A test of the real facetune-server binary, which it starts (posix_spawn)
 # on free loopback ports.
 function(facetune_server_binary_test name source)
