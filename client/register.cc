@@ -41,9 +41,10 @@ absl::Status ReadLandmarks(const std::string& path, v1::RegisterRequest* r) {
     ++rows;
   }
   if (rows != 68) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        path, ": ", rows, " landmarks; ICT's 68 are needed (nan nan nan for "
-        "one not known)"));
+    return absl::InvalidArgumentError(
+        absl::StrCat(path, ": ", rows,
+                     " landmarks; ICT's 68 are needed (nan nan nan for "
+                     "one not known)"));
   }
   return absl::OkStatus();
 }
@@ -66,7 +67,8 @@ absl::Status RunRegister(FaceTuneClient& client, const RegisterCommand& c,
   e.position_bits = 0;
   ASSIGN_OR_RETURN(*request.mutable_head()->mutable_draco(),
                    EncodeDraco(head, e));
-  if (!c.landmarks.empty()) RETURN_IF_ERROR(ReadLandmarks(c.landmarks, &request));
+  if (!c.landmarks.empty())
+    RETURN_IF_ERROR(ReadLandmarks(c.landmarks, &request));
   request.mutable_output()->set_position_bits(0);
   ASSIGN_OR_RETURN(const v1::RegisterResponse r, client.Register(request));
   const v1::RegisterResponse* response = &r;
@@ -82,8 +84,9 @@ absl::Status RunRegister(FaceTuneClient& client, const RegisterCommand& c,
   nlohmann::json j{
       {"head", c.head},
       {"face", c.output},
-      {"model", {{"name", response->model().name()},
-                 {"version", response->model().version()}}},
+      {"model",
+       {{"name", response->model().name()},
+        {"version", response->model().version()}}},
       {"to_user",
        {{"scale", response->to_user().scale()},
         {"rotation", Vector(response->to_user().rotation())},
