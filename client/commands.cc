@@ -21,10 +21,6 @@
 #include "nlohmann/json.hpp"
 
 namespace facetune::client {
-namespace {
-
-namespace fs = std::filesystem;
-using nlohmann::json;
 
 v1::ModelRef Ref(const ModelSelection& model) {
   v1::ModelRef ref;
@@ -37,6 +33,21 @@ void SetOutput(const OutputSelection& selection, v1::OutputOptions* output) {
   output->set_position_bits(selection.position_bits);
   output->set_compact(selection.compact);
 }
+
+absl::Status MakeDirectory(const std::string& dir) {
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) {
+    return absl::PermissionDeniedError(
+        absl::StrCat("cannot create directory ", dir, ": ", ec.message()));
+  }
+  return absl::OkStatus();
+}
+
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
 
 absl::Status CheckCount(const char* rpc, int got, int expected) {
   if (got == expected) return absl::OkStatus();
@@ -84,16 +95,6 @@ std::string SafeFileStem(const std::string& name) {
   }
   if (stem == "." || stem == "..") stem = "_" + stem;
   return stem;
-}
-
-absl::Status MakeDirectory(const std::string& dir) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) {
-    return absl::PermissionDeniedError(
-        absl::StrCat("cannot create directory ", dir, ": ", ec.message()));
-  }
-  return absl::OkStatus();
 }
 
 absl::StatusOr<v1::Endpoint> ReadEndpoint(FaceTuneClient& client,

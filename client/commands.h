@@ -41,6 +41,12 @@ struct OutputSelection {
   bool compact = false;
 };
 
+// Shared by the subcommands.
+v1::ModelRef Ref(const ModelSelection& model);
+void SetOutput(const OutputSelection& selection, v1::OutputOptions* output);
+// Creates `dir` and its parents; PermissionDenied naming it when it cannot.
+absl::Status MakeDirectory(const std::string& dir);
+
 // ---------------------------------------------------------------------------
 // Codes files.
 

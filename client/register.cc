@@ -59,8 +59,7 @@ std::vector<T> Vector(const google::protobuf::RepeatedField<T>& f) {
 absl::Status RunRegister(FaceTuneClient& client, const RegisterCommand& c,
                          std::ostream& out) {
   v1::RegisterRequest request;
-  request.mutable_model()->set_name(c.model.name);
-  request.mutable_model()->set_version(c.model.version);
+  *request.mutable_model() = Ref(c.model);
   ASSIGN_OR_RETURN(const Mesh head, ReadMesh(c.head));
   DracoEncodeOptions e;
   e.method = DracoMethod::kSequential;  // keeps the file's vertex order

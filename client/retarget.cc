@@ -22,23 +22,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-v1::ModelRef Ref(const ModelSelection& m) {
-  v1::ModelRef r;
-  r.set_name(m.name);
-  r.set_version(m.version);
-  return r;
-}
-
-absl::Status MakeDirectory(const std::string& dir) {
-  std::error_code ec;
-  fs::create_directories(dir, ec);
-  if (ec) {
-    return absl::PermissionDeniedError(
-        absl::StrCat(dir, ": cannot create the directory: ", ec.message()));
-  }
-  return absl::OkStatus();
-}
-
 // "retarget: 120/600 frames, 212 fps" (redrawn on a terminal every 100 ms).
 class ProgressLine {
  public:
@@ -84,8 +67,7 @@ absl::StatusOr<v1::RetargetSession> Session(FaceTuneClient& client,
     ASSIGN_OR_RETURN(*s.mutable_performer_neutral()->mutable_draco(),
                      client.ReadWireMesh(c.performer_neutral, s.model()));
   }
-  s.mutable_output()->set_position_bits(c.output_options.position_bits);
-  s.mutable_output()->set_compact(c.output_options.compact);
+  SetOutput(c.output_options, s.mutable_output());
   if (c.smoothing) s.mutable_smoothing();
   s.set_fps(c.fps);
   s.set_latest_only(c.latest_only);
