@@ -7,6 +7,7 @@ add_library(facetune_server_lib
   model_repository.cc
   facetune_service.cc
   register_wire.cc
+  user_mesh_wire.cc
   retarget_stream.cc
   retarget_wire.cc
   wire.cc

@@ -16,6 +16,7 @@
 #include "server/auth.h"
 #include "server/register_wire.h"
 #include "server/retarget_stream.h"
+#include "server/user_mesh_wire.h"
 #include "server/wire.h"
 
 namespace facetune::server {
@@ -31,6 +32,14 @@ absl::Status CheckAlive(grpc::CallbackServerContext* context) {
     return absl::CancelledError("the client cancelled the call");
   }
   return absl::OkStatus();
+}
+
+// The last `n` of `all`, moved out (and `all` keeps the rest).
+std::vector<Positions> SplitTail(std::vector<Positions>& all, size_t n) {
+  std::vector<Positions> tail(std::make_move_iterator(all.end() - n),
+                              std::make_move_iterator(all.end()));
+  all.resize(all.size() - n);
+  return tail;
 }
 
 }  // namespace
@@ -269,15 +278,26 @@ grpc::ServerUnaryReactor* FaceTuneService::Transfer(
         RETURN_IF_ERROR(ReserveWorkingMemory(*m, batch, call));
         ASSIGN_OR_RETURN(const DracoEncodeOptions output,
                          ParseOutputOptions(request->output()));
-        ASSIGN_OR_RETURN(const TransferRequest req,
+        ASSIGN_OR_RETURN(TransferRequest req,
                          ParseTransfer(*m, *request, call));
+        ASSIGN_OR_RETURN(const std::vector<UserFace> users,
+                         ParseUserMeshes(*m, request->user_contents(),
+                                         "user_contents", prior(), call));
+        for (const UserFace& u : users) {
+          req.contents.push_back(u.registration.face);
+        }
         RETURN_IF_ERROR(CheckAlive(context));
-        ASSIGN_OR_RETURN(const TransferResult out, TimedModelCall(call, [&] {
+        ASSIGN_OR_RETURN(TransferResult out, TimedModelCall(call, [&] {
                            return m->model->Transfer(req);
                          }));
         SetRef(*m, response->mutable_model());
         if (request->return_codes())
           AppendCodes(out.codes, response->mutable_codes());
+        std::vector<Positions> user_results =
+            SplitTail(out.faces, users.size());
+        RETURN_IF_ERROR(AppendUserMeshes(*m, users, user_results, output,
+                                         response->mutable_user_meshes(),
+                                         call));
         return EncodeMeshes(*m, out.faces, output, response->mutable_meshes(),
                             call);
       });
@@ -295,13 +315,23 @@ grpc::ServerUnaryReactor* FaceTuneService::Neutralize(
         RETURN_IF_ERROR(ReserveWorkingMemory(*m, batch, call));
         ASSIGN_OR_RETURN(const DracoEncodeOptions output,
                          ParseOutputOptions(request->output()));
-        ASSIGN_OR_RETURN(const NeutralizeRequest req,
+        ASSIGN_OR_RETURN(NeutralizeRequest req,
                          ParseNeutralize(*m, *request, call));
+        ASSIGN_OR_RETURN(const std::vector<UserFace> users,
+                         ParseUserMeshes(*m, request->user_meshes(),
+                                         "user_meshes", prior(), call));
+        for (const UserFace& u : users) {
+          req.meshes.push_back(u.registration.face);
+        }
         RETURN_IF_ERROR(CheckAlive(context));
-        ASSIGN_OR_RETURN(
-            const std::vector<Positions> out,
-            TimedModelCall(call, [&] { return m->model->Neutralize(req); }));
+        ASSIGN_OR_RETURN(std::vector<Positions> out, TimedModelCall(call, [&] {
+                           return m->model->Neutralize(req);
+                         }));
         SetRef(*m, response->mutable_model());
+        std::vector<Positions> user_results = SplitTail(out, users.size());
+        RETURN_IF_ERROR(AppendUserMeshes(*m, users, user_results, output,
+                                         response->mutable_user_meshes(),
+                                         call));
         return EncodeMeshes(*m, out, output, response->mutable_meshes(), call);
       });
 }
@@ -341,25 +371,44 @@ grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
         RETURN_IF_ERROR(ReserveWorkingMemory(*m, batch, call));
         ASSIGN_OR_RETURN(const DracoEncodeOptions output,
                          ParseOutputOptions(request->output()));
-        ASSIGN_OR_RETURN(const GenerateRigRequest req,
+        ASSIGN_OR_RETURN(GenerateRigRequest req,
                          ParseGenerateRig(*m, *request, call));
+        std::vector<UserFace> user;
+        if (request->has_user_face()) {
+          google::protobuf::RepeatedPtrField<v1::UserMesh> one;
+          *one.Add() = request->user_face();
+          ASSIGN_OR_RETURN(
+              user, ParseUserMeshes(*m, one, "user_face", prior(), call));
+          req.face = user[0].registration.face;
+        }
         RETURN_IF_ERROR(CheckAlive(context));
-        ASSIGN_OR_RETURN(
-            const std::vector<Positions> out,
-            TimedModelCall(call, [&] { return m->model->GenerateRig(req); }));
+        ASSIGN_OR_RETURN(std::vector<Positions> out, TimedModelCall(call, [&] {
+                           return m->model->GenerateRig(req);
+                         }));
         SetRef(*m, response->mutable_model());
         const std::vector<std::string>& names =
             req.expressions.empty() ? m->model->expressions() : req.expressions;
+        const Triangles* triangles = &m->model->template_mesh().triangles;
+        if (!user.empty()) {
+          ASSIGN_OR_RETURN(out, CarryToUser(*m, user[0], out));
+          triangles = &user[0].head.triangles;
+        }
         if (request->has_glb()) {
-          ASSIGN_OR_RETURN(
-              *response->mutable_glb(),
-              ExportRigGlb(names, out, m->model->template_mesh().triangles,
-                           ParseGlbOptions(request->glb())));
+          // The .glb is in metres from millimetres: a user mesh's positions
+          // in its frame, scaled back to the model's millimetres.
+          if (!user.empty()) {
+            for (Positions& p : out) {
+              p /= static_cast<float>(user[0].registration.to_user.scale);
+            }
+          }
+          ASSIGN_OR_RETURN(*response->mutable_glb(),
+                           ExportRigGlb(names, out, *triangles,
+                                        ParseGlbOptions(request->glb())));
           call.bytes_out += static_cast<int64_t>(response->glb().size());
           return absl::OkStatus();
         }
         google::protobuf::RepeatedPtrField<v1::Mesh> meshes;
-        RETURN_IF_ERROR(EncodeMeshes(*m, out, output, &meshes, call));
+        RETURN_IF_ERROR(EncodeMeshes(*triangles, out, output, &meshes, call));
         for (int i = 0; i < meshes.size(); ++i) {
           v1::RigShape* shape = response->add_shapes();
           shape->set_expression(names[i]);
@@ -377,17 +426,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Register(
       [this, context, request, response](CallContext& call) -> absl::Status {
         ASSIGN_OR_RETURN(const auto m,
                          FindModel(*repository_, request->model()));
-        const IctModel* prior = options_.registration_prior.get();
-        if (prior == nullptr) {
-          return absl::FailedPreconditionError(
-              "this server has no registration prior (start it with "
-              "--registration-prior ICT_FACEKIT_DIR)");
-        }
-        if (m->model->template_mesh().triangles != prior->neutral.triangles) {
-          return absl::FailedPreconditionError(
-              absl::StrCat("Register fits ICT-FaceKit's template; ",
-                           m->model->topology_name(), " is another"));
-        }
+        RETURN_IF_ERROR(CheckRegistrationPrior(*m, prior()));
         ASSIGN_OR_RETURN(const DracoEncodeOptions output,
                          ParseOutputOptions(request->output()));
         ASSIGN_OR_RETURN(ParsedRegister req, ParseRegister(*request, call));
@@ -397,7 +436,7 @@ grpc::ServerUnaryReactor* FaceTuneService::Register(
                             "the registration"));
         RETURN_IF_ERROR(CheckAlive(context));
         ASSIGN_OR_RETURN(const Registration r, TimedModelCall(call, [&] {
-                           return RegisterFace(*prior, req.head, req.options);
+                           return RegisterFace(*prior(), req.head, req.options);
                          }));
         SetRef(*m, response->mutable_model());
         FillRegisterResponse(r, response);

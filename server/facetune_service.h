@@ -155,6 +155,8 @@ class FaceTuneService final : public facetune::v1::FaceTune::CallbackService {
   void UnregisterStream(const RetargetStream* stream);
   // The rejection of a new call (token, drain), OK to admit it.
   absl::Status CheckCaller(grpc::CallbackServerContext* context) const;
+  // options_.registration_prior; null when the server has none.
+  const IctModel* prior() const { return options_.registration_prior.get(); }
 
   // Admits the call (holding `request_bytes` of the budget), runs `body`
   // (absl::Status(CallContext&)) on the pool, finishes the reactor with its

@@ -20,6 +20,32 @@ struct ParsedRegister {
 absl::StatusOr<ParsedRegister> ParseRegister(const v1::RegisterRequest& request,
                                              CallContext& call);
 
+// A user's head (RegisterRequest.head, UserMesh.head): any full Draco mesh
+// with triangles, its decoded vertex order. INVALID_ARGUMENT naming `field`.
+absl::StatusOr<Mesh> DecodeHead(const v1::Mesh& head, absl::string_view field,
+                                CallContext& call);
+
+// RegisterRequest.landmarks (or UserMesh.landmarks) into options.landmarks:
+// none, or 68 x 3 floats (INVALID_ARGUMENT naming `field` otherwise).
+absl::Status ParseLandmarks(const google::protobuf::RepeatedField<float>& in,
+                            absl::string_view field,
+                            RegistrationOptions* options);
+
+// FAILED_PRECONDITION when this server cannot register for `m`: no prior
+// (--registration-prior), or a model whose template is not ICT's.
+absl::Status CheckRegistrationPrior(const LoadedModel& m,
+                                    const IctModel* prior);
+
+// A RegisterResponse sent back (UserMesh.registration) for a head of
+// `user_vertices`: its face decoded as `m`'s template, the similarity and
+// the per-vertex correspondence, checked by core's CheckCorrespondence.
+// INVALID_ARGUMENT naming `field`.
+absl::StatusOr<Registration> ParseRegistration(const LoadedModel& m,
+                                               const v1::RegisterResponse& r,
+                                               int64_t user_vertices,
+                                               absl::string_view field,
+                                               CallContext& call);
+
 // Everything but the face's Draco bytes.
 void FillRegisterResponse(const Registration& r, v1::RegisterResponse* out);
 

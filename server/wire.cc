@@ -221,10 +221,14 @@ absl::StatusOr<GenerateRigRequest> ParseGenerateRig(
   if (request.alpha_set_case() == v1::GenerateRigRequest::kAlpha) {
     r.alpha = request.alpha();
   }
-  if (!request.has_face()) {
-    return absl::InvalidArgumentError("face is required");
+  if (request.has_face() == request.has_user_face()) {
+    return absl::InvalidArgumentError(
+        "one of face and user_face is required, not both");
   }
-  ASSIGN_OR_RETURN(r.face, DecodeMesh(m, request.face(), "face", call));
+  // A user_face's registered face is the caller's to set.
+  if (request.has_face()) {
+    ASSIGN_OR_RETURN(r.face, DecodeMesh(m, request.face(), "face", call));
+  }
   r.expressions.assign(request.expressions().begin(),
                        request.expressions().end());
   r.class_support = !request.ignore_class_support();
@@ -272,15 +276,13 @@ absl::StatusOr<DracoEncodeOptions> ParseOutputOptions(
   return e;
 }
 
-absl::Status EncodeMeshes(const LoadedModel& m,
+absl::Status EncodeMeshes(const Triangles& triangles,
                           const std::vector<Positions>& faces,
                           const DracoEncodeOptions& e,
                           google::protobuf::RepeatedPtrField<v1::Mesh>* out,
                           CallContext& call) {
   Mesh mesh;
-  if (e.method != DracoMethod::kPositionsOnly) {
-    mesh.triangles = m.model->template_mesh().triangles;
-  }
+  if (e.method != DracoMethod::kPositionsOnly) mesh.triangles = triangles;
   for (const Positions& p : faces) {
     mesh.positions = p;
     const auto start = std::chrono::steady_clock::now();
@@ -294,6 +296,14 @@ absl::Status EncodeMeshes(const LoadedModel& m,
     *out->Add()->mutable_draco() = *std::move(bytes);
   }
   return absl::OkStatus();
+}
+
+absl::Status EncodeMeshes(const LoadedModel& m,
+                          const std::vector<Positions>& faces,
+                          const DracoEncodeOptions& e,
+                          google::protobuf::RepeatedPtrField<v1::Mesh>* out,
+                          CallContext& call) {
+  return EncodeMeshes(m.model->template_mesh().triangles, faces, e, out, call);
 }
 
 void AppendCodes(const std::vector<FaceCodes>& codes,
@@ -339,6 +349,15 @@ void FillFailure(const ModelLoadFailure& f, v1::ModelLoadFailure* out) {
   out->set_serving_previous(f.serving_previous);
 }
 
+absl::Status CheckUserMeshCount(int count, absl::string_view field) {
+  if (count > kMaxUserMeshes) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(field, ": ", count, " user meshes; at most ",
+                     kMaxUserMeshes, " per call"));
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<int64_t> BatchFaces(const v1::EncodeRequest& r) {
   RETURN_IF_ERROR(CheckBatchSize("meshes", r.meshes_size(), "mesh"));
   return r.meshes_size();
@@ -350,13 +369,18 @@ absl::StatusOr<int64_t> BatchFaces(const v1::DecodeRequest& r) {
 }
 
 absl::StatusOr<int64_t> BatchFaces(const v1::TransferRequest& r) {
-  RETURN_IF_ERROR(CheckBatchSize("contents", r.contents_size(), "mesh"));
-  return r.contents_size() + (r.style().has_change() ? 2 : 0);
+  RETURN_IF_ERROR(CheckUserMeshCount(r.user_contents_size(), "user_contents"));
+  RETURN_IF_ERROR(CheckBatchSize(
+      "contents", r.contents_size() + r.user_contents_size(), "mesh"));
+  return r.contents_size() + r.user_contents_size() +
+         (r.style().has_change() ? 2 : 0);
 }
 
 absl::StatusOr<int64_t> BatchFaces(const v1::NeutralizeRequest& r) {
-  RETURN_IF_ERROR(CheckBatchSize("meshes", r.meshes_size(), "mesh"));
-  return r.meshes_size();
+  RETURN_IF_ERROR(CheckUserMeshCount(r.user_meshes_size(), "user_meshes"));
+  RETURN_IF_ERROR(
+      CheckBatchSize("meshes", r.meshes_size() + r.user_meshes_size(), "mesh"));
+  return r.meshes_size() + r.user_meshes_size();
 }
 
 absl::StatusOr<int64_t> BatchFaces(const v1::InterpolateRequest& r) {

@@ -57,6 +57,12 @@ absl::StatusOr<int64_t> BatchFaces(const v1::InterpolateRequest& r);
 absl::StatusOr<int64_t> BatchFaces(const LoadedModel& m,
                                    const v1::GenerateRigRequest& r);
 
+// At most this many UserMesh in one call: each may be registered in the
+// call (seconds each), so more belong in several calls. INVALID_ARGUMENT
+// naming `field` beyond it, before anything is decoded.
+inline constexpr int kMaxUserMeshes = 16;
+absl::Status CheckUserMeshCount(int count, absl::string_view field);
+
 // Reserves `m`'s FaceModel::BatchWorkingBytes(faces) in call.budget (when
 // there is one) until the call ends; RESOURCE_EXHAUSTED when the budget
 // cannot hold it now.
@@ -110,7 +116,14 @@ RigExportOptions ParseGlbOptions(const v1::GlbOptions& options);
 absl::StatusOr<DracoEncodeOptions> ParseOutputOptions(
     const v1::OutputOptions& o);
 
-// Appends one Draco mesh per face (INTERNAL if encoding fails).
+// Appends one Draco mesh per face (INTERNAL if encoding fails): with
+// `triangles` unless `e` is positions only, in the faces' vertex order.
+absl::Status EncodeMeshes(const Triangles& triangles,
+                          const std::vector<Positions>& faces,
+                          const DracoEncodeOptions& e,
+                          google::protobuf::RepeatedPtrField<v1::Mesh>* out,
+                          CallContext& call);
+// The same with `m`'s template triangles.
 absl::Status EncodeMeshes(const LoadedModel& m,
                           const std::vector<Positions>& faces,
                           const DracoEncodeOptions& e,

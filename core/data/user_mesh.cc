@@ -1,10 +1,12 @@
 #include "core/data/user_mesh.h"
 
+#include <Eigen/LU>
 #include <cmath>
 #include <numeric>
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/util/status_macros.h"
 
 namespace facetune {
 namespace {
@@ -41,6 +43,35 @@ double Falloff(double d, const CarryOptions& o) {
 
 }  // namespace
 
+absl::Status CheckCorrespondence(const Registration& r,
+                                 int64_t template_faces) {
+  const Similarity& s = r.to_user;
+  if (!(s.scale > 0) || !std::isfinite(s.scale) || !s.rotation.allFinite() ||
+      !s.translation.allFinite() ||
+      !(s.rotation.transpose() * s.rotation)
+           .isApprox(Eigen::Matrix3d::Identity(), 1e-4) ||
+      !(s.rotation.determinant() > 0)) {
+    return absl::InvalidArgumentError(
+        "to_user: need a finite scale > 0 and a proper rotation");
+  }
+  for (size_t j = 0; j < r.user_to_template.size(); ++j) {
+    const SurfacePoint& p = r.user_to_template[j];
+    const bool weights_ok = std::isfinite(p.barycentric[0]) &&
+                            std::isfinite(p.barycentric[1]) &&
+                            std::isfinite(p.barycentric[2]) &&
+                            std::abs(p.barycentric.sum() - 1.0) < 1e-3;
+    if (p.face < 0 || p.face >= template_faces || !weights_ok ||
+        !(p.squared_distance >= 0) || !std::isfinite(p.squared_distance)) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "user vertex ", j, ": triangle ", p.face, " (the template has ",
+          template_faces,
+          "), barycentric weights that are finite and sum to 1 and a "
+          "finite distance are needed"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 absl::StatusOr<CarriedMesh> CarryToUserMesh(
     const Mesh& user, const Registration& r, const Triangles& tri,
     const Positions& before, const Positions& after, const CarryOptions& o) {
@@ -56,6 +87,7 @@ absl::StatusOr<CarriedMesh> CarryToUserMesh(
     return absl::InvalidArgumentError(
         "CarryToUserMesh: need 0 <= full_within_mm < zero_beyond_mm");
   }
+  RETURN_IF_ERROR(CheckCorrespondence(r, tri.rows()));
   const Eigen::Matrix3d to_user = r.to_user.scale * r.to_user.rotation;
   std::vector<Eigen::Vector3d> moved(n);
   for (int64_t j = 0; j < n; ++j) {

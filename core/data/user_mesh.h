@@ -37,9 +37,17 @@ struct CarriedMesh {
   int64_t separate_vertices = 0;
 };
 
+// A correspondence that came from elsewhere (the wire): a similarity with
+// a finite scale > 0 and a proper rotation, and per user vertex a triangle
+// in [0, template_faces), finite barycentric weights summing to 1 and a
+// finite distance. InvalidArgument naming the first vertex that is not.
+absl::Status CheckCorrespondence(const Registration& registration,
+                                 int64_t template_faces);
+
 // `before` and `after` are template faces ([6706, 3] mm, template frame;
 // `before` normally the registration's face). InvalidArgument for sizes that
-// do not match the registration or the template, or a bad falloff.
+// do not match the registration or the template, a correspondence
+// CheckCorrespondence refuses, or a bad falloff.
 absl::StatusOr<CarriedMesh> CarryToUserMesh(const Mesh& user,
                                             const Registration& registration,
                                             const Triangles& template_triangles,

@@ -1,6 +1,7 @@
 // facetune.v1 Register over real gRPC (loopback) against the real service
 // with the ICT identity prior: a head of another vertex order, unit and
-// pose is registered; bad inputs get their codes.
+// pose is registered; Transfer, Neutralize and GenerateRig answer on that
+// head (UserMesh); bad inputs get their codes.
 #include <grpcpp/grpcpp.h>
 
 #include <Eigen/Geometry>
@@ -121,6 +122,197 @@ TEST(RegisterTest, WithoutAPriorItIsAFailedPrecondition) {
   grpc::ClientContext c;
   v1::RegisterResponse resp;
   const grpc::Status st = h.stub->Register(&c, req, &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  EXPECT_THAT(st.error_message(), HasSubstr("--registration-prior"));
+}
+
+TestServerOptions WithPrior() {
+  TestServerOptions o;
+  o.server.service.registration_prior =
+      std::make_shared<const IctModel>(Prior());
+  return o;
+}
+
+Positions DecodePositions(const v1::Mesh& m) {
+  auto d = DecodeDraco(m.draco());
+  EXPECT_TRUE(d.ok()) << d.status();
+  return d.ok() ? d->positions : Positions();
+}
+
+// What the template result `out` of the registered face `reg` says the
+// user's mesh should be: each user vertex j (on template vertex order[j])
+// moved by the template displacement, into the user's frame.
+Positions Expected(const Mesh& head, const std::vector<int>& order,
+                   const v1::RegisterResponse& reg, const Positions& registered,
+                   const Positions& out) {
+  Eigen::Matrix3d r;
+  for (int i = 0; i < 9; ++i) r(i / 3, i % 3) = reg.to_user().rotation(i);
+  const Eigen::Matrix3d a = reg.to_user().scale() * r;
+  Positions e = head.positions;
+  for (int64_t j = 0; j < e.rows(); ++j) {
+    const Eigen::Vector3d d = (out.row(order[j]) - registered.row(order[j]))
+                                  .transpose()
+                                  .cast<double>();
+    e.row(j) += (a * d).transpose().cast<float>();
+  }
+  return e;
+}
+
+class UserMeshTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    head_ = UserHead(&order_);
+    v1::RegisterRequest req;
+    req.mutable_model()->set_name("ict");
+    *req.mutable_head() = Full(head_);
+    req.mutable_output()->set_position_bits(0);
+    grpc::ClientContext c;
+    const grpc::Status st = h_.stub->Register(&c, req, &reg_);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+    registered_ = DecodePositions(reg_.face());
+  }
+  v1::UserMesh User(bool with_registration) const {
+    v1::UserMesh u;
+    *u.mutable_head() = Full(head_);
+    if (with_registration) *u.mutable_registration() = reg_;
+    return u;
+  }
+  v1::TransferRequest Smile() const {
+    v1::TransferRequest req;
+    req.mutable_model()->set_name("ict");
+    req.mutable_style()->set_expression("smile");
+    req.mutable_output()->set_position_bits(0);
+    return req;
+  }
+
+  TestServer h_ = StartTestServerOrDie(WithPrior());
+  std::vector<int> order_;
+  Mesh head_;
+  v1::RegisterResponse reg_;
+  Positions registered_;
+};
+
+TEST_F(UserMeshTest, TransferAnswersOnTheUsersMeshInItsOrderAndFrame) {
+  v1::TransferRequest req = Smile();
+  *req.add_contents() = reg_.face();  // the same face, template topology
+  *req.add_user_contents() = User(/*with_registration=*/false);
+  grpc::ClientContext c;
+  v1::TransferResponse resp;
+  const grpc::Status st = h_.stub->Transfer(&c, req, &resp);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  ASSERT_EQ(resp.meshes_size(), 1);
+  ASSERT_EQ(resp.user_meshes_size(), 1);
+  const Positions out = DecodePositions(resp.meshes(0));
+  const Positions user = DecodePositions(resp.user_meshes(0));
+  ASSERT_EQ(user.rows(), head_.num_vertices());
+  const Positions expected = Expected(head_, order_, reg_, registered_, out);
+  // Metres: the smile moves the face by millimetres, the carry is within
+  // 0.02 mm of the template's own answer.
+  const double moved = (user - head_.positions).rowwise().norm().mean();
+  EXPECT_GT(moved, 2e-4);
+  EXPECT_LT((user - expected).rowwise().norm().mean(), 2e-5);
+
+  // The registration sent back gives the same mesh as registering here, up
+  // to its float32 weights (1e-4 mm).
+  v1::TransferRequest again = Smile();
+  *again.add_user_contents() = User(/*with_registration=*/true);
+  grpc::ClientContext c2;
+  v1::TransferResponse resp2;
+  ASSERT_TRUE(h_.stub->Transfer(&c2, again, &resp2).ok());
+  ASSERT_EQ(resp2.user_meshes_size(), 1);
+  EXPECT_LT(
+      (DecodePositions(resp2.user_meshes(0)) - user).cwiseAbs().maxCoeff(),
+      1e-7);
+}
+
+TEST_F(UserMeshTest, NeutralizeAndGenerateRigAnswerOnTheUsersMesh) {
+  v1::NeutralizeRequest n;
+  n.mutable_model()->set_name("ict");
+  *n.add_meshes() = reg_.face();
+  *n.add_user_meshes() = User(/*with_registration=*/true);
+  n.mutable_output()->set_position_bits(0);
+  grpc::ClientContext c;
+  v1::NeutralizeResponse nr;
+  ASSERT_TRUE(h_.stub->Neutralize(&c, n, &nr).ok());
+  ASSERT_EQ(nr.user_meshes_size(), 1);
+  const Positions expected =
+      Expected(head_, order_, reg_, registered_, DecodePositions(nr.meshes(0)));
+  EXPECT_LT(
+      (DecodePositions(nr.user_meshes(0)) - expected).rowwise().norm().mean(),
+      2e-5);
+
+  v1::GenerateRigRequest rig;
+  rig.mutable_model()->set_name("ict");
+  *rig.mutable_user_face() = User(/*with_registration=*/true);
+  rig.mutable_output()->set_full_mesh(true);
+  rig.mutable_output()->set_position_bits(0);
+  grpc::ClientContext c2;
+  v1::GenerateRigResponse rr;
+  const grpc::Status st = h_.stub->GenerateRig(&c2, rig, &rr);
+  ASSERT_TRUE(st.ok()) << st.error_message();
+  ASSERT_EQ(rr.shapes_size(), 3);
+  for (const v1::RigShape& shape : rr.shapes()) {
+    auto m = DecodeDraco(shape.mesh().draco());
+    ASSERT_TRUE(m.ok()) << m.status();
+    EXPECT_EQ(m->num_vertices(), head_.num_vertices());
+    EXPECT_EQ(m->num_faces(), head_.num_faces());  // the user's triangles
+  }
+  rig.mutable_glb();
+  grpc::ClientContext c3;
+  ASSERT_TRUE(h_.stub->GenerateRig(&c3, rig, &rr).ok());
+  EXPECT_EQ(rr.glb().substr(0, 4), "glTF");
+}
+
+TEST_F(UserMeshTest, BadUserMeshesGetClearErrors) {
+  const auto transfer = [&](const v1::UserMesh& u) {
+    v1::TransferRequest req = Smile();
+    *req.add_user_contents() = u;
+    grpc::ClientContext c;
+    v1::TransferResponse resp;
+    return h_.stub->Transfer(&c, req, &resp);
+  };
+  v1::UserMesh short_reg = User(true);
+  short_reg.mutable_registration()->mutable_triangle()->RemoveLast();
+  grpc::Status st = transfer(short_reg);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("user_contents[0].registration"));
+  v1::UserMesh bad_triangle = User(true);
+  bad_triangle.mutable_registration()->set_triangle(5, 1 << 20);
+  st = transfer(bad_triangle);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("user vertex 5"));
+  v1::UserMesh cloud = User(false);
+  *cloud.mutable_head() = Full(Mesh{head_.positions, {}});
+  EXPECT_EQ(transfer(cloud).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  v1::GenerateRigRequest both;
+  both.mutable_model()->set_name("ict");
+  *both.mutable_face() = reg_.face();
+  *both.mutable_user_face() = User(true);
+  grpc::ClientContext c;
+  v1::GenerateRigResponse rr;
+  st = h_.stub->GenerateRig(&c, both, &rr);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("not both"));
+
+  v1::TransferRequest many = Smile();
+  for (int i = 0; i < 17; ++i) *many.add_user_contents() = short_reg;
+  grpc::ClientContext c2;
+  v1::TransferResponse resp;
+  st = h_.stub->Transfer(&c2, many, &resp);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("at most 16"));
+}
+
+TEST(UserMeshNoPriorTest, RegisteringInTheCallNeedsAPrior) {
+  TestServer h = StartTestServerOrDie();
+  std::vector<int> order;
+  v1::NeutralizeRequest req;
+  req.mutable_model()->set_name("ict");
+  *req.add_user_meshes()->mutable_head() = Full(UserHead(&order));
+  grpc::ClientContext c;
+  v1::NeutralizeResponse resp;
+  const grpc::Status st = h.stub->Neutralize(&c, req, &resp);
   EXPECT_EQ(st.error_code(), grpc::StatusCode::FAILED_PRECONDITION);
   EXPECT_THAT(st.error_message(), HasSubstr("--registration-prior"));
 }
