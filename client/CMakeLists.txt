@@ -6,6 +6,7 @@ add_library(facetune_client_lib
   render.cc
   rpc_client.cc
   commands.cc
+  user_head.cc
   batch_spec.cc
   glob.cc
   progress.cc

@@ -14,6 +14,7 @@
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
 #include "client/rig_glb.h"
+#include "client/user_head.h"
 #include "core/mesh/draco_codec.h"
 #include "core/mesh/mesh_io.h"
 #include "core/util/file.h"
@@ -350,10 +351,13 @@ absl::Status RunTransfer(FaceTuneClient& client,
   }
   v1::TransferRequest request;
   *request.mutable_model() = Ref(command.model);
-  Triangles triangles;
-  ASSIGN_OR_RETURN(
-      *request.add_contents()->mutable_draco(),
-      client.ReadWireMesh(command.input, request.model(), &triangles));
+  ASSIGN_OR_RETURN(const InputFace input,
+                   ReadInputFace(client, command.input, request.model()));
+  if (input.head.has_value()) {
+    ASSIGN_OR_RETURN(*request.add_user_contents(), UserMeshOf(*input.head));
+  } else {
+    request.add_contents()->set_draco(input.template_draco);
+  }
   v1::Style* style = request.mutable_style();
   if (!command.expression.empty()) {
     style->set_expression(command.expression);
@@ -384,9 +388,15 @@ absl::Status RunTransfer(FaceTuneClient& client,
   request.set_return_codes(!command.codes_output.empty());
   ASSIGN_OR_RETURN(const v1::TransferResponse response,
                    client.Transfer(request));
-  RETURN_IF_ERROR(CheckCount("Transfer", response.meshes_size(), 1));
-  RETURN_IF_ERROR(client.WriteWireMesh(response.meshes(0), response.model(),
-                                       command.output, triangles));
+  if (input.head.has_value()) {
+    RETURN_IF_ERROR(CheckCount("Transfer", response.user_meshes_size(), 1));
+    RETURN_IF_ERROR(
+        WriteUserMesh(response.user_meshes(0), *input.head, command.output));
+  } else {
+    RETURN_IF_ERROR(CheckCount("Transfer", response.meshes_size(), 1));
+    RETURN_IF_ERROR(client.WriteWireMesh(response.meshes(0), response.model(),
+                                         command.output, input.triangles));
+  }
   if (!command.codes_output.empty()) {
     CodesFile codes;
     codes.model = response.model();
@@ -402,10 +412,13 @@ absl::Status RunNeutralize(FaceTuneClient& client,
                            const NeutralizeCommand& command) {
   v1::NeutralizeRequest request;
   *request.mutable_model() = Ref(command.model);
-  Triangles triangles;
-  ASSIGN_OR_RETURN(
-      *request.add_meshes()->mutable_draco(),
-      client.ReadWireMesh(command.input, request.model(), &triangles));
+  ASSIGN_OR_RETURN(const InputFace input,
+                   ReadInputFace(client, command.input, request.model()));
+  if (input.head.has_value()) {
+    ASSIGN_OR_RETURN(*request.add_user_meshes(), UserMeshOf(*input.head));
+  } else {
+    request.add_meshes()->set_draco(input.template_draco);
+  }
   if (!command.neutral.face.empty() || !command.neutral.code.empty()) {
     RETURN_IF_ERROR(SetNeutral(client, request.model(), command.neutral,
                                request.mutable_neutral()));
@@ -413,9 +426,13 @@ absl::Status RunNeutralize(FaceTuneClient& client,
   SetOutput(command.output_options, request.mutable_output());
   ASSIGN_OR_RETURN(const v1::NeutralizeResponse response,
                    client.Neutralize(request));
+  if (input.head.has_value()) {
+    RETURN_IF_ERROR(CheckCount("Neutralize", response.user_meshes_size(), 1));
+    return WriteUserMesh(response.user_meshes(0), *input.head, command.output);
+  }
   RETURN_IF_ERROR(CheckCount("Neutralize", response.meshes_size(), 1));
   return client.WriteWireMesh(response.meshes(0), response.model(),
-                              command.output, triangles);
+                              command.output, input.triangles);
 }
 
 absl::Status RunInterpolate(FaceTuneClient& client,
@@ -467,10 +484,13 @@ absl::Status RunInterpolate(FaceTuneClient& client,
 absl::Status RunRig(FaceTuneClient& client, const RigCommand& command) {
   v1::GenerateRigRequest request;
   *request.mutable_model() = Ref(command.model);
-  Triangles triangles;
-  ASSIGN_OR_RETURN(
-      *request.mutable_face()->mutable_draco(),
-      client.ReadWireMesh(command.input, request.model(), &triangles));
+  ASSIGN_OR_RETURN(const InputFace input,
+                   ReadInputFace(client, command.input, request.model()));
+  if (input.head.has_value()) {
+    ASSIGN_OR_RETURN(*request.mutable_user_face(), UserMeshOf(*input.head));
+  } else {
+    request.mutable_face()->set_draco(input.template_draco);
+  }
   for (const std::string& e : command.expressions) request.add_expressions(e);
   const bool glb = IsGlbPath(command.output_dir);
   if (glb) RETURN_IF_ERROR(SetGlbOptions(command, request.mutable_glb()));
@@ -498,14 +518,17 @@ absl::Status RunRig(FaceTuneClient& client, const RigCommand& command) {
   for (const v1::RigShape& shape : response.shapes()) {
     const std::string file =
         SafeFileStem(shape.expression()) + "." + command.format;
-    RETURN_IF_ERROR(client.WriteWireMesh(
-        shape.mesh(), response.model(),
-        (fs::path(command.output_dir) / file).string(), triangles));
+    const std::string path = (fs::path(command.output_dir) / file).string();
+    RETURN_IF_ERROR(input.head.has_value()
+                        ? WriteUserMesh(shape.mesh(), *input.head, path)
+                        : client.WriteWireMesh(shape.mesh(), response.model(),
+                                               path, input.triangles));
     shapes.push_back(json{{"expression", shape.expression()}, {"file", file}});
     if (shape.expression() == "neutral") base = file;
   }
   json manifest{{"model", RefJson(response.model())},
                 {"input", command.input},
+                {"topology", input.head.has_value() ? "input" : "template"},
                 {"shapes", std::move(shapes)}};
   if (!base.empty()) manifest["base"] = base;
   return WriteFileAtomically(

@@ -395,11 +395,10 @@ grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
         }
         if (request->has_glb()) {
           // The .glb is in metres from millimetres: a user mesh's positions
-          // in its frame, scaled back to the model's millimetres.
+          // in its frame, in millimetres by its unit.
           if (!user.empty()) {
-            for (Positions& p : out) {
-              p /= static_cast<float>(user[0].registration.to_user.scale);
-            }
+            const double unit = UserUnitsPerMm(user[0].registration.to_user);
+            for (Positions& p : out) p /= static_cast<float>(unit);
           }
           ASSIGN_OR_RETURN(*response->mutable_glb(),
                            ExportRigGlb(names, out, *triangles,

@@ -43,6 +43,19 @@ double Falloff(double d, const CarryOptions& o) {
 
 }  // namespace
 
+double UserUnitsPerMm(const Similarity& to_user) {
+  constexpr double kUnits[] = {1.0, 0.1, 1.0 / 25.4, 0.001};
+  double best = to_user.scale, best_ratio = std::log(1.4);
+  for (const double u : kUnits) {
+    const double r = std::abs(std::log(to_user.scale / u));
+    if (r < best_ratio) {
+      best_ratio = r;
+      best = u;
+    }
+  }
+  return best;
+}
+
 absl::Status CheckCorrespondence(const Registration& r,
                                  int64_t template_faces) {
   const Similarity& s = r.to_user;

@@ -37,6 +37,12 @@ struct CarriedMesh {
   int64_t separate_vertices = 0;
 };
 
+// The user's length unit per template millimetre, from the registration's
+// scale: the nearest of mm (1), cm (0.1), inch (1 / 25.4) and m (0.001)
+// when the scale is within a factor 1.4 of it (faces differ in size by less),
+// else the scale itself. Dividing user positions by it gives millimetres.
+double UserUnitsPerMm(const Similarity& to_user);
+
 // A correspondence that came from elsewhere (the wire): a similarity with
 // a finite scale > 0 and a proper rotation, and per user vertex a triangle
 // in [0, template_faces), finite barycentric weights summing to 1 and a

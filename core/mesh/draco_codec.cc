@@ -95,27 +95,6 @@ void AppendTrailer(uint32_t flags, std::string* out) {
   out->append(trailer, kTrailerBytes);
 }
 
-// Rotates each triangle to start at its smallest index (orientation kept) and
-// sorts the triangles, so that a face set has one representation.
-void CanonicalizeFaces(Triangles* t) {
-  const int64_t n = t->rows();
-  std::vector<std::array<int32_t, 3>> faces(static_cast<size_t>(n));
-  for (int64_t f = 0; f < n; ++f) {
-    int32_t a = (*t)(f, 0), b = (*t)(f, 1), c = (*t)(f, 2);
-    if (b < a && b <= c) {
-      faces[f] = {b, c, a};
-    } else if (c < a && c < b) {
-      faces[f] = {c, a, b};
-    } else {
-      faces[f] = {a, b, c};
-    }
-  }
-  std::sort(faces.begin(), faces.end());
-  for (int64_t f = 0; f < n; ++f) {
-    t->row(f) << faces[f][0], faces[f][1], faces[f][2];
-  }
-}
-
 absl::StatusOr<Mesh> ConvertDecoded(const draco::PointCloud& pc,
                                     const draco::Mesh* mesh) {
   const draco::PointAttribute* pos =
@@ -406,11 +385,7 @@ absl::StatusOr<Mesh> DecodeAgainstTopology(absl::string_view bytes,
                                      "; the input must be a mesh of ", name));
   }
   if (mesh->num_faces() > 0) {
-    Triangles got = mesh->triangles;
-    Triangles want = topology.triangles;
-    CanonicalizeFaces(&got);
-    CanonicalizeFaces(&want);
-    if (got.rows() != want.rows() || got != want) {
+    if (!SameTriangles(mesh->triangles, topology.triangles)) {
       return absl::InvalidArgumentError(
           absl::StrCat("wrong topology: the mesh has ", mesh->num_faces(),
                        " triangles that are not those of ", name));

@@ -2,11 +2,40 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <unordered_map>
+#include <vector>
 
 namespace facetune {
+
+void CanonicalizeFaces(Triangles* t) {
+  const int64_t n = t->rows();
+  std::vector<std::array<int32_t, 3>> faces(static_cast<size_t>(n));
+  for (int64_t f = 0; f < n; ++f) {
+    int32_t a = (*t)(f, 0), b = (*t)(f, 1), c = (*t)(f, 2);
+    if (b < a && b <= c) {
+      faces[f] = {b, c, a};
+    } else if (c < a && c < b) {
+      faces[f] = {c, a, b};
+    } else {
+      faces[f] = {a, b, c};
+    }
+  }
+  std::sort(faces.begin(), faces.end());
+  for (int64_t f = 0; f < n; ++f) {
+    t->row(f) << faces[f][0], faces[f][1], faces[f][2];
+  }
+}
+
+bool SameTriangles(const Triangles& a, const Triangles& b) {
+  if (a.rows() != b.rows()) return false;
+  Triangles x = a, y = b;
+  CanonicalizeFaces(&x);
+  CanonicalizeFaces(&y);
+  return x == y;
+}
 
 bool MeshesEqual(const Mesh& a, const Mesh& b) {
   if (a.positions.rows() != b.positions.rows() ||

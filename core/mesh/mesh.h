@@ -38,6 +38,13 @@ struct RigShape {
 // Exact equality of positions (bitwise float compare) and triangles.
 bool MeshesEqual(const Mesh& a, const Mesh& b);
 
+// Rotates each triangle to start at its smallest index (orientation kept)
+// and sorts the triangles, so that a face set has one representation.
+void CanonicalizeFaces(Triangles* triangles);
+
+// The same triangles, in any order and rotation (orientation counts).
+bool SameTriangles(const Triangles& a, const Triangles& b);
+
 // Largest Euclidean distance between corresponding vertices of a and b, in the
 // meshes' units. Requires a.num_vertices() == b.num_vertices().
 double MaxVertexDistance(const Positions& a, const Positions& b);

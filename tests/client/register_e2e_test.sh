@@ -4,7 +4,10 @@
 # reverse order, metres, turned 0.4 rad) is registered to the template; the
 # report holds the similarity, the residuals and one correspondence per head
 # vertex; a sphere is refused as not a face, and a server without the prior
-# answers FAILED_PRECONDITION.
+# answers FAILED_PRECONDITION. The same head (not the template's topology)
+# goes through `facetune rig` (a .glb on the head's own triangles, in metres,
+# checked by glTF-Validator and three.js against the OBJ rig), `transfer`
+# and `neutralize`, answered in the head's order.
 #
 #   register_e2e_test.sh FACETUNE FACETUNE_SERVER WRITE_TEST_BUNDLE
 set -euo pipefail
@@ -12,6 +15,13 @@ cli="$1"
 server_bin="$2"
 write_bundle="$3"
 data="${FACETUNE_DATA_DIR:?}"
+js="$(cd "$(dirname "$0")/../js" && pwd)"
+for tool in node "$js/node_modules/gltf-validator" "$js/node_modules/three"; do
+  if ! command -v "$tool" > /dev/null 2>&1 && [ ! -d "$tool" ]; then
+    echo "FAIL: $tool is missing (scripts/install-deps.sh installs it)" >&2
+    exit 1
+  fi
+done
 source "$(dirname "$0")/../testing/e2e.sh"
 "$write_bundle" "$tmp/models" ict 1 > /dev/null
 port=$(free_port)
@@ -74,6 +84,41 @@ err = sum(sum((a - b) ** 2 for a, b in zip(p, q)) ** 0.5 for p, q in zip(face, t
 assert err < 0.3, err  # in the template's frame, mm
 print(f"register e2e: mean error {err:.3f} mm against the known correspondence")
 PY
+# Results on the head itself: a rig as .glb and as OBJ files, a transfer and
+# a neutralize, each registering the head inside the call.
+"$cli" rig --server "$target" "$tmp/head.obj" "$tmp/rig.glb" || fail "rig HEAD.obj to .glb"
+"$cli" rig --server "$target" "$tmp/head.obj" "$tmp/rig" --bits 0 || fail "rig HEAD.obj to OBJ files"
+"$cli" transfer --server "$target" --expression smile "$tmp/head.obj" "$tmp/smile.obj" \
+  || fail "transfer on HEAD.obj"
+"$cli" neutralize --server "$target" "$tmp/head.obj" "$tmp/neutral.obj" \
+  || fail "neutralize on HEAD.obj"
+node "$js/validate_glb.mjs" "$tmp/rig.glb" || fail "glTF-Validator (a head's rig)"
+python3 - "$tmp" <<'PY' || fail "results on the head"
+import json, sys
+t = sys.argv[1]
+def read(path):
+    v = [l for l in open(path) if l.startswith("v ")]
+    f = [l.split()[1:] for l in open(path) if l.startswith("f ")]
+    return [list(map(float, l.split()[1:4])) for l in v], [[x.split("/")[0] for x in q] for q in f]
+head_v, head_f = read(f"{t}/head.obj")
+assert json.load(open(f"{t}/rig/rig.json"))["topology"] == "input"
+for name in ("rig/neutral.obj", "rig/smile.obj", "smile.obj", "neutral.obj"):
+    v, f = read(f"{t}/{name}")
+    assert len(v) == len(head_v) and f == head_f, name  # the head's own mesh
+    moved = max(sum((a - b) ** 2 for a, b in zip(p, q)) ** 0.5 for p, q in zip(v, head_v))
+    assert 1e-5 < moved < 0.05, (name, moved)  # metres: it moved, and stayed a face
+# three_rig.mjs compares in millimetres: the OBJ rig in metres, scaled.
+for name in ("neutral", "smile"):
+    with open(f"{t}/rig/{name}-mm.obj", "w") as out:
+        for line in open(f"{t}/rig/{name}.obj"):
+            if line.startswith("v "):
+                x, y, z = map(float, line.split()[1:4])
+                out.write(f"v {1000 * x:.9g} {1000 * y:.9g} {1000 * z:.9g}\n")
+PY
+node "$js/three_rig.mjs" "$tmp/rig.glb" --names smile,jaw_open \
+  --base "$tmp/rig/neutral-mm.obj" --shape "smile=$tmp/rig/smile-mm.obj" \
+  --tolerance-mm 0.02 || fail "three.js (a head's rig)"
+
 set +e
 "$cli" register --server "$target" "$tmp/sphere.obj" "$tmp/sphere-face.obj" 2> "$tmp/sphere.txt"
 rc=$?
@@ -81,4 +126,12 @@ set -e
 [ "$rc" -eq 1 ] || fail "a sphere registered (exit $rc)"
 grep -q "FAILED_PRECONDITION.*does not look like a face" "$tmp/sphere.txt" || fail "$(cat "$tmp/sphere.txt")"
 [ ! -e "$tmp/sphere-face.obj" ] || fail "a refused registration left a file"
+set +e
+"$cli" rig --server "$target" "$tmp/sphere.obj" "$tmp/sphere.glb" 2> "$tmp/sphere-rig.txt"
+rc=$?
+set -e
+[ "$rc" -eq 1 ] || fail "a sphere got a rig (exit $rc)"
+grep -q "FAILED_PRECONDITION.*user_face.*does not look like a face" "$tmp/sphere-rig.txt" \
+  || fail "$(cat "$tmp/sphere-rig.txt")"
+[ ! -e "$tmp/sphere.glb" ] || fail "a refused rig left a file"
 echo OK

@@ -236,6 +236,33 @@ TEST(UserMeshTest, CarriesATemplateChangeToTheUserMesh) {
   EXPECT_FALSE(CarryToUserMesh(user, *r, Ict().neutral.triangles, r->face,
                                Positions::Zero(3, 3))
                    .ok());
+  // A correspondence from elsewhere is checked before it is used.
+  Registration bad = *r;
+  bad.user_to_template[7].face = Ict().neutral.num_faces();
+  const absl::Status refused =
+      CarryToUserMesh(user, bad, Ict().neutral.triangles, r->face, after)
+          .status();
+  EXPECT_EQ(refused.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_THAT(refused.message(), ::testing::HasSubstr("user vertex 7"));
+  bad = *r;
+  bad.user_to_template[3].barycentric << 0.2, 0.2, 0.2;
+  EXPECT_FALSE(CheckCorrespondence(bad, Ict().neutral.num_faces()).ok());
+  bad = *r;
+  bad.to_user.rotation(0, 0) = -bad.to_user.rotation(0, 0);
+  EXPECT_FALSE(CheckCorrespondence(bad, Ict().neutral.num_faces()).ok());
+}
+
+TEST(UserMeshTest, TheUsersUnitIsTheNearestCommonOne) {
+  const auto unit = [](double scale) {
+    Similarity s;
+    s.scale = scale;
+    return UserUnitsPerMm(s);
+  };
+  EXPECT_EQ(unit(0.00100018), 0.001);  // metres, a slightly larger face
+  EXPECT_EQ(unit(0.93), 1.0);          // millimetres, a smaller face
+  EXPECT_EQ(unit(0.11), 0.1);          // centimetres
+  EXPECT_EQ(unit(0.04), 1.0 / 25.4);   // inches
+  EXPECT_EQ(unit(0.3), 0.3);           // none near: the scale itself
 }
 
 }  // namespace

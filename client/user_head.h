@@ -1,0 +1,44 @@
+// Heads of any topology in the CLI: `facetune transfer`, `neutralize` and
+// `rig` take a mesh of the model's template as before, and any other mesh
+// (another vertex count or order, other triangles, a whole head in metres)
+// as a UserMesh that the server registers in the call and answers in the
+// mesh's own topology (docs/registration.md).
+#ifndef FACETUNE_CLIENT_USER_HEAD_H_
+#define FACETUNE_CLIENT_USER_HEAD_H_
+
+#include <optional>
+#include <string>
+
+#include "absl/status/statusor.h"
+#include "client/rpc_client.h"
+#include "core/mesh/mesh.h"
+#include "facetune/v1/facetune.pb.h"
+
+namespace facetune::client {
+
+// An input face file: a mesh of the model's template (its wire bytes and
+// the file's triangles, as ReadWireMesh gives), or a head of another
+// topology.
+struct InputFace {
+  std::string template_draco;  // set for a template mesh
+  Triangles triangles;         // the file's triangles, template meshes
+  std::optional<Mesh> head;    // set for any other mesh
+};
+
+// A file with the template's vertex count and triangles (in any order and
+// rotation), or without triangles, or an STL, is a template mesh; any other
+// mesh with triangles is a head.
+absl::StatusOr<InputFace> ReadInputFace(FaceTuneClient& client,
+                                        const std::string& path,
+                                        const v1::ModelRef& model);
+
+// The head as a UserMesh to register in the call (lossless, its order).
+absl::StatusOr<v1::UserMesh> UserMeshOf(const Mesh& head);
+
+// A user mesh of an answer written to `path` with `head`'s triangles.
+absl::Status WriteUserMesh(const v1::Mesh& wire, const Mesh& head,
+                           const std::string& path);
+
+}  // namespace facetune::client
+
+#endif  // FACETUNE_CLIENT_USER_HEAD_H_
