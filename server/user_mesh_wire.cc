@@ -31,7 +31,16 @@ absl::StatusOr<std::vector<UserFace>> ParseUserMeshes(
           ParseRegistration(m, u.registration(), face.head.num_vertices(),
                             at + ".registration", call));
     } else {
-      RETURN_IF_ERROR(CheckRegistrationPrior(m, prior));
+      if (absl::Status no = CheckRegistrationPrior(m, prior); !no.ok()) {
+        return absl::Status(
+            no.code(),
+            absl::StrCat(at, ": a mesh of ", face.head.num_vertices(),
+                         " vertices and ", face.head.num_faces(),
+                         " triangles is not one of the template (",
+                         m.model->template_mesh().num_vertices(),
+                         " vertices) and needs registering, but ",
+                         no.message()));
+      }
       RegistrationOptions options;
       RETURN_IF_ERROR(
           ParseLandmarks(u.landmarks(), at + ".landmarks", &options));

@@ -28,6 +28,7 @@ add_library(facetune_train_command
   eval_split.cc
   compact_command.cc
   eval_rig_command.cc
+  eval_register_command.cc
   eval_stream_command.cc
   performance_frames.cc
   class_support_command.cc
@@ -39,7 +40,7 @@ target_link_libraries(facetune_train_command
   PRIVATE facetune_topology nlohmann_json::nlohmann_json facetune_util
           facetune_warnings)
 
-add_executable(facetune-train main.cc)
+add_executable(facetune-train main.cc cli_flags.cc)
 target_link_libraries(facetune-train PRIVATE facetune_trainer_commands
   facetune_train_command facetune_mesh CLI11::CLI11 facetune_warnings)
 install(TARGETS facetune-train RUNTIME DESTINATION bin)

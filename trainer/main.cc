@@ -5,6 +5,7 @@
 //   facetune-train train --data DIR --out DIR [--preset smoke|quick|default]
 //   facetune-train eval --model model.ftb --data DIR --report OUT
 //   facetune-train eval-rig --model model.ftb --data DIR --report OUT
+//   facetune-train eval-register --model model.ftb --data DIR --report OUT
 //   facetune-train class-support --model IN.ftb --data DIR --out OUT.ftb
 #include <ATen/Parallel.h>
 #include <malloc.h>
@@ -18,9 +19,11 @@
 #include "absl/strings/str_join.h"
 #include "core/mesh/mesh_io.h"
 #include "trainer/class_support_command.h"
+#include "trainer/cli_flags.h"
 #include "trainer/compact_command.h"
 #include "trainer/eval_baselines_command.h"
 #include "trainer/eval_command.h"
+#include "trainer/eval_register_command.h"
 #include "trainer/eval_rig_command.h"
 #include "trainer/eval_stream_command.h"
 #include "trainer/synth_command.h"
@@ -28,12 +31,6 @@
 
 namespace facetune::trainer {
 namespace {
-
-std::string DefaultIctDir() {
-  if (const char* env = std::getenv("FACETUNE_DATA_DIR"); env && *env)
-    return env;
-  return "../shared/data/ict-face";
-}
 
 CLI::App* AddSynth(CLI::App& app, SynthCommandOptions* synth) {
   CLI::App* cmd = app.add_subcommand(
@@ -107,18 +104,6 @@ CLI::App* AddSynth(CLI::App& app, SynthCommandOptions* synth) {
 }
 
 // --split test|val: the part of the split a command scores.
-void AddSplitPart(CLI::App* cmd, SplitPart* part) {
-  cmd->add_option_function<std::string>(
-         "--split",
-         [part](const std::string& v) {
-           *part = v == "val" ? SplitPart::kValidation : SplitPart::kTest;
-         },
-         "The split scored: test (once per released bundle) or val (every "
-         "choice; docs/evaluation.md)")
-      ->check(CLI::IsMember({"test", "val"}))
-      ->default_str("test");
-}
-
 CLI::App* AddEvalBaselines(CLI::App& app, EvalBaselinesOptions* eval,
                            bool* no_dt) {
   CLI::App* cmd = app.add_subcommand(
@@ -310,93 +295,6 @@ CLI::App* AddEval(CLI::App& app, EvalCommandOptions* eval, bool* no_dt) {
   return cmd;
 }
 
-CLI::App* AddEvalStream(CLI::App& app, EvalStreamOptions* o,
-                        std::vector<float>* smoothing) {
-  CLI::App* cmd = app.add_subcommand(
-      "eval-stream",
-      "Score live retargeting (the Retarget stream) on synthetic "
-      "performances of held-out subjects: per-frame error and jitter of mesh "
-      "frames (clean and noisy; smoothing off and on) against offset copy, "
-      "and of ARKit weight frames against ICT's shapes offset-copied; write "
-      "report.md and report.json");
-  cmd->add_option("--model", o->model_path, "Model bundle (.ftb)")->required();
-  cmd->add_option("--data", o->data_dir,
-                  "The ict-coupled dataset it was trained on (metadata.json)")
-      ->required();
-  cmd->add_option("--ict", o->ict_dir,
-                  "ICT-FaceKit data directory (env FACETUNE_DATA_DIR)")
-      ->capture_default_str();
-  cmd->add_option("--report", o->report_dir, "Report directory")->required();
-  AddSplitPart(cmd, &o->part);
-  cmd->add_option("--avatars", o->avatars, "Held-out avatars")
-      ->check(CLI::Range(1, 1000))
-      ->capture_default_str();
-  cmd->add_option("--seconds", o->performance.seconds, "Performance length")
-      ->check(CLI::Range(0.1, 3600.0))
-      ->capture_default_str();
-  cmd->add_option("--fps", o->performance.fps, "Frames per second")
-      ->check(CLI::Range(1.0, 1000.0))
-      ->capture_default_str();
-  cmd->add_option("--seed", o->performance.seed, "Performance seed")
-      ->capture_default_str();
-  cmd->add_option("--noise-mm", o->noise_mm,
-                  "Scan noise of the noisy sequences (sd, mm)")
-      ->check(CLI::Range(0.0, 10.0))
-      ->capture_default_str();
-  cmd->add_option("--smoothing", *smoothing,
-                  "1-euro settings to score: MIN_CUTOFF_HZ,BETA pairs "
-                  "(default: the server's defaults)")
-      ->delimiter(',');
-  cmd->add_option("--write-sequences", o->sequences_dir,
-                  "Also write the frames, truth and take.csv here");
-  cmd->add_option("--sequence-format", o->sequence_format,
-                  "Mesh format of --write-sequences")
-      ->check(CLI::IsMember({"obj", "ply", "drc"}))
-      ->capture_default_str();
-  cmd->add_option("--threads", o->threads, "Threads")
-      ->check(CLI::Range(1, 256))
-      ->capture_default_str();
-  return cmd;
-}
-
-CLI::App* AddEvalRig(CLI::App& app, EvalRigOptions* o) {
-  CLI::App* cmd = app.add_subcommand(
-      "eval-rig",
-      "Score a bundle's rigs for held-out faces of an ICT shape set (synth "
-      "--expressions ict), each shape on its own support, against ICT's "
-      "shapes offset-copied and deformation-transferred, and random sparse "
-      "weight combinations; write report.md and report.json");
-  cmd->add_option("--model", o->model_path, "Model bundle (.ftb)")->required();
-  cmd->add_option("--data", o->data_dir,
-                  "ICT shape-set dataset with its metadata.json")
-      ->required();
-  cmd->add_option("--ict", o->ict_dir,
-                  "ICT-FaceKit data directory (env FACETUNE_DATA_DIR)")
-      ->capture_default_str();
-  cmd->add_option("--report", o->report_dir, "Report directory")->required();
-  AddSplitPart(cmd, &o->part);
-  cmd->add_option("--combinations", o->combinations,
-                  "Random sparse weight combinations scored")
-      ->check(CLI::Range(0, 100000))
-      ->capture_default_str();
-  cmd->add_option("--max-active", o->max_active,
-                  "Shapes per combination, at most (uniform from 1)")
-      ->check(CLI::Range(1, 53))
-      ->capture_default_str();
-  cmd->add_option("--combination-seed", o->combination_seed,
-                  "Seed of the combinations")
-      ->capture_default_str();
-  cmd->add_option("--support-mm", o->support_mm,
-                  "A shape's support: the vertices its true shape moves by "
-                  "more than this, mm")
-      ->check(CLI::Range(1e-6, 100.0))
-      ->capture_default_str();
-  cmd->add_option("--threads", o->threads, "Threads")
-      ->check(CLI::Range(1, 256))
-      ->capture_default_str();
-  return cmd;
-}
-
 CLI::App* AddClassSupport(CLI::App& app, ClassSupportCommandOptions* o) {
   CLI::App* cmd = app.add_subcommand(
       "class-support",
@@ -449,6 +347,8 @@ struct Commands {
   CompactCommandOptions compact;
   EvalRigOptions eval_rig;
   CLI::App* eval_rig_cmd = nullptr;
+  EvalRegisterOptions eval_register;
+  CLI::App* eval_register_cmd = nullptr;
   EvalStreamOptions eval_stream;
   std::vector<float> eval_stream_smoothing;  // (min_cutoff_hz, beta) pairs
   CLI::App* eval_stream_cmd = nullptr;
@@ -489,6 +389,11 @@ absl::Status Run(CLI::App* synth_cmd, CLI::App* train_cmd, CLI::App* eval_cmd,
     at::set_num_threads(c.eval_rig.threads);
     c.eval_rig.command_line = command_line;
     return RunEvalRig(c.eval_rig);
+  }
+  if (c.eval_register_cmd != nullptr && *c.eval_register_cmd) {
+    at::set_num_threads(c.eval_register.threads);
+    c.eval_register.command_line = command_line;
+    return RunEvalRegister(c.eval_register);
   }
   if (c.eval_stream_cmd != nullptr && *c.eval_stream_cmd) {
     at::set_num_threads(c.eval_stream.threads);
@@ -535,6 +440,8 @@ int main(int argc, char** argv) {
   CLI::App* compact_cmd = ft::AddCompact(app, &c.compact);
   c.eval_rig.ict_dir = ft::DefaultIctDir();
   c.eval_rig_cmd = ft::AddEvalRig(app, &c.eval_rig);
+  c.eval_register.ict_dir = ft::DefaultIctDir();
+  c.eval_register_cmd = ft::AddEvalRegister(app, &c.eval_register);
   c.class_support_cmd = ft::AddClassSupport(app, &c.class_support);
   c.eval_stream.ict_dir = ft::DefaultIctDir();
   c.eval_stream_cmd =

@@ -1,5 +1,5 @@
 add_library(facetune_data arkit_names.cc dataset.cc face_registration.cc
-  user_mesh.cc
+  user_mesh.cc user_head_benchmark.cc
   ict_geometry.cc ict_law_b.cc
   ict_synth.cc
   ict_synth_metadata.cc

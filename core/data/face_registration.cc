@@ -117,7 +117,15 @@ absl::StatusOr<Similarity> InitialSimilarity(const IctModel& ict,
     return RefineSimilarity(n, s, target, o, &fit);
   }
   const Frame ft = PrincipalFrame(n.positions);
-  const Frame fu = PrincipalFrame(user.positions);
+  // The user's frame from the largest component: separate parts (eyeballs,
+  // teeth, a shell) would turn its axes.
+  const std::vector<int> main_part = LargestComponent(user);
+  Positions main_positions(static_cast<int64_t>(main_part.size()), 3);
+  for (size_t i = 0; i < main_part.size(); ++i) {
+    main_positions.row(static_cast<int64_t>(i)) =
+        user.positions.row(main_part[i]);
+  }
+  const Frame fu = PrincipalFrame(main_positions);
   Similarity best;
   double best_score = INFINITY;
   for (int signs = 0; signs < 8; ++signs) {

@@ -6,7 +6,8 @@
 // The pipeline, all in the template's frame (mm):
 //   1. a similarity: from landmarks when given (the user-frame positions of
 //      ICT's 68 landmarks, core/data's IctModel::landmarks), else found
-//      automatically: the principal axes and RMS size of both meshes give
+//      automatically: the principal axes and RMS size of both meshes (the
+//      user's largest connected component, without separate parts) give
 //      four proper rotations (the axes' sign choices), each refined by
 //      scaled ICP against the ICT neutral; the one that fits best wins;
 //   2. the ICT identity modes as a shape prior: alternately the closest
@@ -42,8 +43,9 @@ struct RegistrationOptions {
   int identity_modes = 100;  // of the ICT model's, <= its count
   // Ridge weight on the coefficients (in sds): less fits faces in the
   // identity span closer, more keeps out-of-span detail from turning into
-  // pose (30: 0.11 mm in span, 0.47 mm with 0.5 mm of detail on the test's
-  // faces; not yet chosen on a benchmark).
+  // pose and keeps the prior from fitting what is not a face. 30: on
+  // eval-register's validation heads 3 is 5% better, but a sphere then
+  // passes as a face (docs/registration.md "Choices").
   double identity_ridge = 30.0;
   int rigid_iterations = 15;     // scaled ICP rounds per initial rotation
   int identity_iterations = 10;  // closest points + identity fit rounds

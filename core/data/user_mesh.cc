@@ -11,28 +11,6 @@
 namespace facetune {
 namespace {
 
-// Connected component of each vertex (by shared triangles).
-std::vector<int> Components(const Mesh& m, int* count) {
-  std::vector<int> parent(m.num_vertices());
-  std::iota(parent.begin(), parent.end(), 0);
-  const auto find = [&](int x) {
-    while (parent[x] != x) x = parent[x] = parent[parent[x]];
-    return x;
-  };
-  for (int64_t f = 0; f < m.num_faces(); ++f) {
-    const int a = find(m.triangles(f, 0));
-    for (int k = 1; k < 3; ++k) parent[find(m.triangles(f, k))] = a;
-  }
-  std::vector<int> id(m.num_vertices(), -1), label(m.num_vertices(), -1);
-  *count = 0;
-  for (int64_t v = 0; v < m.num_vertices(); ++v) {
-    const int r = find(v);
-    if (id[r] < 0) id[r] = (*count)++;
-    label[v] = id[r];
-  }
-  return label;
-}
-
 double Falloff(double d, const CarryOptions& o) {
   if (d <= o.full_within_mm) return 1.0;
   if (d >= o.zero_beyond_mm) return 0.0;
@@ -114,7 +92,7 @@ absl::StatusOr<CarriedMesh> CarryToUserMesh(
     moved[j] = Falloff(std::sqrt(p.squared_distance), o) * (to_user * d);
   }
   int count = 0;
-  const std::vector<int> part = Components(user, &count);
+  const std::vector<int> part = ConnectedComponents(user, &count);
   std::vector<int64_t> size(count, 0);
   for (const int c : part) ++size[c];
   const int largest = static_cast<int>(

@@ -5,6 +5,7 @@
 #include <array>
 #include <cmath>
 #include <cstring>
+#include <numeric>
 #include <unordered_map>
 #include <vector>
 
@@ -35,6 +36,41 @@ bool SameTriangles(const Triangles& a, const Triangles& b) {
   CanonicalizeFaces(&x);
   CanonicalizeFaces(&y);
   return x == y;
+}
+
+std::vector<int> ConnectedComponents(const Mesh& m, int* count) {
+  std::vector<int> parent(m.num_vertices());
+  std::iota(parent.begin(), parent.end(), 0);
+  const auto find = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  for (int64_t f = 0; f < m.num_faces(); ++f) {
+    const int a = find(m.triangles(f, 0));
+    for (int k = 1; k < 3; ++k) parent[find(m.triangles(f, k))] = a;
+  }
+  std::vector<int> id(m.num_vertices(), -1), label(m.num_vertices(), -1);
+  *count = 0;
+  for (int64_t v = 0; v < m.num_vertices(); ++v) {
+    const int r = find(v);
+    if (id[r] < 0) id[r] = (*count)++;
+    label[v] = id[r];
+  }
+  return label;
+}
+
+std::vector<int> LargestComponent(const Mesh& m) {
+  int count = 0;
+  const std::vector<int> label = ConnectedComponents(m, &count);
+  std::vector<int64_t> size(count, 0);
+  for (const int c : label) ++size[c];
+  const int largest = static_cast<int>(
+      std::max_element(size.begin(), size.end()) - size.begin());
+  std::vector<int> out;
+  for (size_t v = 0; v < label.size(); ++v) {
+    if (label[v] == largest) out.push_back(static_cast<int>(v));
+  }
+  return out;
 }
 
 bool MeshesEqual(const Mesh& a, const Mesh& b) {
@@ -92,7 +128,9 @@ double BoundingBoxDiagonal(const Positions& positions) {
   return static_cast<double>((hi - lo).norm());
 }
 
-Mesh SubdivideMidpoint(const Mesh& mesh) {
+Mesh SubdivideMidpoint(const Mesh& mesh,
+                       std::vector<std::array<int32_t, 2>>* parents) {
+  if (parents != nullptr) parents->clear();
   const int64_t num_v = mesh.num_vertices();
   const int64_t num_f = mesh.num_faces();
   std::unordered_map<uint64_t, int32_t> edge_vertex;
@@ -106,6 +144,7 @@ Mesh SubdivideMidpoint(const Mesh& mesh) {
     if (inserted) {
       new_points.push_back(0.5f *
                            (mesh.positions.row(a) + mesh.positions.row(b)));
+      if (parents != nullptr) parents->push_back({a, b});
     }
     return it->second;
   };

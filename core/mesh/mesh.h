@@ -10,8 +10,10 @@
 #define FACETUNE_CORE_MESH_MESH_H_
 
 #include <Eigen/Core>
+#include <array>
 #include <cstdint>
 #include <string>
+#include <vector>
 
 namespace facetune {
 
@@ -45,6 +47,14 @@ void CanonicalizeFaces(Triangles* triangles);
 // The same triangles, in any order and rotation (orientation counts).
 bool SameTriangles(const Triangles& a, const Triangles& b);
 
+// The connected component of each vertex (vertices sharing a triangle are
+// connected), numbered from 0 in order of each component's first vertex;
+// `count` receives how many there are. [V].
+std::vector<int> ConnectedComponents(const Mesh& mesh, int* count);
+
+// The vertices of the component with the most vertices, ascending.
+std::vector<int> LargestComponent(const Mesh& mesh);
+
 // Largest Euclidean distance between corresponding vertices of a and b, in the
 // meshes' units. Requires a.num_vertices() == b.num_vertices().
 double MaxVertexDistance(const Positions& a, const Positions& b);
@@ -61,7 +71,10 @@ Positions VertexNormals(const Mesh& mesh);
 // midpoint (appended after the original vertices, in order of first
 // appearance over the triangle list) and every triangle becomes four. Original
 // vertices keep their indices. Used to build FaceScape-sized test meshes.
-Mesh SubdivideMidpoint(const Mesh& mesh);
+// When `parents` is given, it receives the two end vertices of each new
+// vertex's edge (new vertex num_vertices() + i: (*parents)[i]).
+Mesh SubdivideMidpoint(const Mesh& mesh,
+                       std::vector<std::array<int32_t, 2>>* parents = nullptr);
 
 }  // namespace facetune
 

@@ -3,6 +3,7 @@
 # headers in this directory; OpenMesh stays inside the .cc files.
 add_library(facetune_topology
   closest_point.cc
+  decimate.cc
   hierarchy.cc
   laplacian.cc
   nonrigid_icp.cc
@@ -17,5 +18,5 @@ target_link_libraries(facetune_topology
   PRIVATE OpenMeshCore OpenMeshTools ZLIB::ZLIB facetune_warnings)
 # OpenMesh's VectorT<double> is left uninitialised by its default
 # constructor, which GCC 12 reports from inside OpenMesh's property arrays.
-set_source_files_properties(hierarchy.cc openmesh_internal.cc
+set_source_files_properties(decimate.cc hierarchy.cc openmesh_internal.cc
   PROPERTIES COMPILE_OPTIONS -Wno-maybe-uninitialized)

@@ -44,8 +44,10 @@ TEST_F(ClientTest, RetriesUnavailableThenSucceeds) {
   c.expression = "smile";
   ASSERT_TRUE(RunTransfer(client, c).ok());
   EXPECT_EQ(client.retries(), 2);
-  // Transfer failed twice, then passed; then GetModel for the template.
-  EXPECT_EQ(proxy.service.calls(), 4);
+  // GetModel for the template (the input is checked against it) failed
+  // twice, then passed; Transfer; GetModel for the answer's concrete
+  // version.
+  EXPECT_EQ(proxy.service.calls(), 5);
   EXPECT_TRUE(fs::exists(c.output));
 }
 

@@ -252,12 +252,14 @@ TEST_F(ClientTest, TransferErrorsNameTheProblem) {
   EXPECT_EQ(s.code(), absl::StatusCode::kNotFound) << s;
   EXPECT_THAT(s.message(), HasSubstr("missing.obj"));
 
-  // A mesh of another topology: the server names the expected template.
+  // A mesh of another topology goes as a head to register; this server has
+  // no prior, and says so with the template's size.
   std::ofstream(Path("tri.obj")) << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
   c.input = Path("tri.obj");
   s = RunTransfer(client, c);
-  EXPECT_EQ(s.code(), absl::StatusCode::kInvalidArgument) << s;
+  EXPECT_EQ(s.code(), absl::StatusCode::kFailedPrecondition) << s;
   EXPECT_THAT(s.message(), HasSubstr("6706"));
+  EXPECT_THAT(s.message(), HasSubstr("--registration-prior"));
 }
 
 // --------------------------------------------------------------------------

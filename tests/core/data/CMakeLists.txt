@@ -6,3 +6,5 @@ facetune_test(arkit_names_test SOURCES arkit_names_test.cc LIBS facetune_data)
 facetune_test(performance_test SOURCES performance_test.cc LIBS facetune_data)
 facetune_test(face_registration_test SOURCES face_registration_test.cc
   LIBS facetune_data facetune_testing_data GTest::gmock)
+facetune_test(user_head_benchmark_test SOURCES user_head_benchmark_test.cc
+  LIBS facetune_data facetune_testing_data)

@@ -4,3 +4,4 @@ facetune_test(hierarchy_test SOURCES hierarchy_test.cc LIBS facetune_topology)
 facetune_test(laplacian_test SOURCES laplacian_test.cc LIBS facetune_topology)
 facetune_test(topology_serialize_test SOURCES serialize_test.cc
   LIBS facetune_topology ZLIB::ZLIB)
+facetune_test(decimate_test SOURCES decimate_test.cc LIBS facetune_topology facetune_mesh)
