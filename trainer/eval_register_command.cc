@@ -46,17 +46,28 @@ constexpr std::array<Variant, 6> kVariants = {{
 enum Method {
   kRigHead,
   kRigTemplate,
+  kDeltasHead,
+  kDeltasTemplate,
   kOffsetHead,
   kDtHead,
   kOffsetTemplate,
   kMethods
 };
 constexpr std::array<const char*, kMethods> kMethodKeys = {
-    "rig_on_head", "rig_on_template", "ict_offset_copy_on_head",
-    "ict_deformation_transfer_on_head", "ict_offset_copy_on_template"};
+    "rig_on_head",
+    "rig_on_template",
+    "rig_deltas_on_head",
+    "rig_deltas_on_template",
+    "ict_offset_copy_on_head",
+    "ict_deformation_transfer_on_head",
+    "ict_offset_copy_on_template"};
 constexpr std::array<const char*, kMethods> kMethodNames = {
-    "model rig on the registered face, carried to the head",
-    "the same model on the original topology (the true face)",
+    "model rig (as generated: its neutral reconstruction + deltas) on the "
+    "registered face, carried to the head",
+    "the same on the original topology (the true face)",
+    "the model rig's deltas (shape - its neutral) carried onto the head's "
+    "own mesh",
+    "the model rig's deltas on the true face, original topology",
     "ICT's shapes offset-copied through the correspondence",
     "ICT's shapes deformation-transferred onto the registered face, carried",
     "ICT's shapes offset-copied on the original topology"};
@@ -182,6 +193,7 @@ absl::Status ScoreRigs(const Loaded& l, const Subject& s, const UserHead& head,
     }
     const Positions ict_shape = ict_neutral + l.ict.blendshapes[k - 1];
     ASSIGN_OR_RETURN(const Positions on_head, carry(r.face, rig[k]));
+    ASSIGN_OR_RETURN(const Positions deltas, carry(rig[0], rig[k]));
     ASSIGN_OR_RETURN(const Positions offset, carry(ict_neutral, ict_shape));
     ASSIGN_OR_RETURN(const Positions moved,
                      dt.Transfer(ict_neutral, ict_shape));
@@ -189,6 +201,9 @@ absl::Status ScoreRigs(const Loaded& l, const Subject& s, const UserHead& head,
     const std::vector<int> template_support =
         SupportOf(s.truth[k], s.face, kRigSupportMm);
     out->rig[kRigHead] += HeadError(on_head, truth, support, scale);
+    out->rig[kDeltasHead] += HeadError(deltas, truth, support, scale);
+    out->rig[kDeltasTemplate] += MeanDistanceOn(s.face + (s.rig[k] - s.rig[0]),
+                                                s.truth[k], template_support);
     out->rig[kOffsetHead] += HeadError(offset, truth, support, scale);
     out->rig[kDtHead] += HeadError(dt_head, truth, support, scale);
     out->rig[kRigTemplate] +=
@@ -279,19 +294,20 @@ std::string Markdown(const EvalRegisterOptions& o, const Loaded& l,
       o.data_dir, o.detail_mm, o.identity_modes, kRigSupportMm, o.command_line);
   md +=
       "| head | vertices | refused | registration mean | p95 | alignment s "
-      "| identity s | NICP s | rig on head | on template | ratio | offset "
-      "copy on head | DT on head |\n| --- | --- | --- | --- | --- | --- | "
-      "--- | --- | --- | --- | --- | --- | --- |\n";
+      "| identity s | NICP s | rig on head | on template | ratio | deltas "
+      "on head | on template | offset copy on head | DT on head |\n| --- | "
+      "--- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
+      "| --- | --- |\n";
   for (size_t i = 0; i < rows.size(); ++i) {
     const HeadScores& h = rows[i];
     md += absl::StrFormat(
         "| %s | %d | %d / %d | %.3f | %.3f | %.2f | %.2f | %.2f | %.4f | "
-        "%.4f | %.3fx | %.4f | %.4f |\n",
+        "%.4f | %.3fx | %.4f | %.4f | %.4f | %.4f |\n",
         kVariants[variants[i]].name, h.vertices, h.refusals, subjects,
         h.reg_mean, h.reg_p95, h.t_align, h.t_identity, h.t_nicp,
         h.rig[kRigHead], h.rig[kRigTemplate],
-        h.rig[kRigHead] / h.rig[kRigTemplate], h.rig[kOffsetHead],
-        h.rig[kDtHead]);
+        h.rig[kRigHead] / h.rig[kRigTemplate], h.rig[kDeltasHead],
+        h.rig[kDeltasTemplate], h.rig[kOffsetHead], h.rig[kDtHead]);
   }
   md += "\nMethods:\n\n";
   for (int m = 0; m < kMethods; ++m) {

@@ -3,6 +3,7 @@
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <utility>
@@ -126,18 +127,36 @@ absl::StatusOr<Similarity> InitialSimilarity(const IctModel& ict,
         user.positions.row(main_part[i]);
   }
   const Frame fu = PrincipalFrame(main_positions);
+  // Every proper rotation taking the template's axes onto the user's (the
+  // 24 orderings and signs: a cropped face's axes may come in another
+  // order), a few ICP rounds each; the best few refined fully.
+  std::vector<std::pair<double, Similarity>> coarse;
+  RegistrationOptions quick = o;
+  quick.rigid_iterations = std::min(o.rigid_iterations, 3);
+  std::array<int, 3> perm = {0, 1, 2};
+  do {
+    Eigen::Matrix3d p = Eigen::Matrix3d::Zero();
+    for (int i = 0; i < 3; ++i) p(perm[i], i) = 1;
+    for (int signs = 0; signs < 8; ++signs) {
+      const Eigen::Vector3d d(signs & 1 ? -1 : 1, signs & 2 ? -1 : 1,
+                              signs & 4 ? -1 : 1);
+      Similarity s;
+      s.rotation = fu.axes * p * d.asDiagonal() * ft.axes.transpose();
+      if (s.rotation.determinant() < 0) continue;
+      s.scale = fu.radius / ft.radius;
+      s.translation = fu.centre - s.scale * (s.rotation * ft.centre);
+      Fit fit;
+      s = RefineSimilarity(n, s, target, quick, &fit);
+      coarse.emplace_back(fit.mean_mm / std::max(fit.inliers, 1e-3), s);
+    }
+  } while (std::next_permutation(perm.begin(), perm.end()));
+  std::sort(coarse.begin(), coarse.end(),
+            [](const auto& a, const auto& b) { return a.first < b.first; });
   Similarity best;
   double best_score = INFINITY;
-  for (int signs = 0; signs < 8; ++signs) {
-    const Eigen::Vector3d d(signs & 1 ? -1 : 1, signs & 2 ? -1 : 1,
-                            signs & 4 ? -1 : 1);
-    Similarity s;
-    s.rotation = fu.axes * d.asDiagonal() * ft.axes.transpose();
-    if (s.rotation.determinant() < 0) continue;
-    s.scale = fu.radius / ft.radius;
-    s.translation = fu.centre - s.scale * (s.rotation * ft.centre);
+  for (size_t i = 0; i < std::min<size_t>(3, coarse.size()); ++i) {
     Fit fit;
-    s = RefineSimilarity(n, s, target, o, &fit);
+    const Similarity s = RefineSimilarity(n, coarse[i].second, target, o, &fit);
     const double score = fit.mean_mm / std::max(fit.inliers, 1e-3);
     if (score < best_score) {
       best_score = score;

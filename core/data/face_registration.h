@@ -8,8 +8,9 @@
 //      ICT's 68 landmarks, core/data's IctModel::landmarks), else found
 //      automatically: the principal axes and RMS size of both meshes (the
 //      user's largest connected component, without separate parts) give
-//      four proper rotations (the axes' sign choices), each refined by
-//      scaled ICP against the ICT neutral; the one that fits best wins;
+//      the 24 proper rotations between the axes (orderings and signs), each
+//      refined by three rounds of scaled ICP against the ICT neutral; the
+//      three that fit best are refined fully and the best wins;
 //   2. the ICT identity modes as a shape prior: alternately the closest
 //      user point of each template vertex (kept by the NICP rejection rules)
 //      and a ridge least-squares fit of `identity_modes` coefficients and

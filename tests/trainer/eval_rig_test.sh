@@ -7,6 +7,8 @@
 # dataset is refused with the reason. eval-stream scores a synthetic
 # performance of validation subjects as mesh frames (clean, noisy, smoothed)
 # and ARKit weight frames, and writes the sequences and a Live Link CSV.
+# eval-register rebuilds a validation face as heads of other topologies and
+# scores its registration and the rig carried to them.
 #
 #   eval_rig_test.sh FACETUNE_TRAIN
 set -euo pipefail
@@ -91,4 +93,28 @@ PY
 [ -f "$tmp/seq/performer/neutral.drc" ] || fail "no performer neutral"
 [ "$(wc -l < "$tmp/seq/take.csv")" -eq 31 ] || fail "take.csv: not a header and 30 rows"
 head -1 "$tmp/seq/take.csv" | grep -q "^Timecode,BlendShapeCount,EyeBlinkLeft," || fail "take.csv header"
+
+# Heads of any topology: one validation face as the template triangulation
+# and remeshed to ~3k vertices (cropped, back of head, eyeballs, metres).
+"$train" eval-register --model "$tmp/run/model.ftb" --data "$tmp/shapes" \
+  --report "$tmp/register" --split val --subjects 1 --variants 0,2 \
+  --threads 2 > "$tmp/register.txt" || fail "eval-register: $(cat "$tmp/register.txt")"
+python3 - "$tmp/register/report.json" <<'PY' || fail "eval-register report.json"
+import json, sys
+j = json.load(open(sys.argv[1]))
+heads = j["heads"]
+assert [h["head"] for h in heads] == ["template triangulation", "remeshed ~3k"], heads
+for h in heads:
+    assert h["refused"] == 0, h
+    assert 0 < h["registration_mean_mm"] <= h["registration_p95_mm"], h
+    assert all(t > 0 for t in h["seconds"].values()), h
+    rig = h["rig"]
+    assert 0 < rig["rig_on_head"] < 20 and 0 < rig["rig_on_template"] < 20, rig
+    assert 0 < rig["ict_offset_copy_on_head"] < 20, rig
+assert 3000 < heads[1]["vertices"] < 5000, heads[1]  # 3k face + parts
+# The template triangulation with 1.5 mm of detail beyond the identity span
+# registers within 2 mm. (This smoke set's ~3k head is found in a wrong
+# pose, 6 mm off: docs/registration.md "Not done".)
+assert heads[0]["registration_mean_mm"] < 2.0, heads[0]
+PY
 echo OK
