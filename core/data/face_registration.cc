@@ -46,25 +46,57 @@ struct Fit {
   double mean_mm = 0;  // over kept vertices, template mm
   double inliers = 0;  // fraction kept
 };
-Fit MatchFace(const Positions& face, const Triangles& triangles,
-              const Similarity& s, const NicpTarget& user,
-              const NicpOptions& nicp_mm) {
+// `points` and their unit `normals` ([n, 3] each, template frame) matched
+// through `s`.
+Fit MatchPoints(const Positions& points, const Positions& normals,
+                const Similarity& s, const NicpTarget& user,
+                const NicpOptions& nicp_mm) {
   NicpOptions o = nicp_mm;
   o.max_distance = nicp_mm.max_distance * s.scale;  // user units
-  Positions normals = VertexNormals(Mesh{face, triangles});
-  normals = (normals.cast<double>() * s.rotation.transpose()).cast<float>();
+  const Positions turned =
+      (normals.cast<double>() * s.rotation.transpose()).cast<float>();
   Fit f;
-  f.match = MatchToTarget(s.Apply(face), normals, user, o);
+  f.match = MatchToTarget(s.Apply(points), turned, user, o);
   double sum = 0;
-  for (int64_t i = 0; i < face.rows(); ++i) {
+  for (int64_t i = 0; i < points.rows(); ++i) {
     if (f.match.weight[i] > 0) {
       sum += std::sqrt(f.match.points[i].squared_distance) / s.scale;
     }
   }
   const double kept = f.match.weight.sum();
-  f.inliers = kept / face.rows();
+  f.inliers = kept / points.rows();
   f.mean_mm = kept > 0 ? sum / kept : INFINITY;
   return f;
+}
+Fit MatchFace(const Positions& face, const Triangles& triangles,
+              const Similarity& s, const NicpTarget& user,
+              const NicpOptions& nicp_mm) {
+  return MatchPoints(face, VertexNormals(Mesh{face, triangles}), s, user,
+                     nicp_mm);
+}
+
+// The template neutral's vertices the rigid alignment matches: every k-th
+// (ICT's order covers the face region by region, so a stride spreads them),
+// with their normals. A similarity has 7 unknowns; a few thousand points
+// pin it as well as all 6,706 at a fraction of the closest-point queries.
+struct RigidSample {
+  Positions points;   // [n, 3] mm, template frame
+  Positions normals;  // [n, 3] unit
+};
+RigidSample SampleNeutral(const Mesh& neutral, int max_points) {
+  const int64_t v = neutral.num_vertices();
+  const int64_t stride =
+      std::max<int64_t>(1, (v + max_points - 1) / max_points);
+  const Positions normals = VertexNormals(neutral);
+  RigidSample r;
+  const int64_t n = (v + stride - 1) / stride;
+  r.points.resize(n, 3);
+  r.normals.resize(n, 3);
+  for (int64_t i = 0; i < n; ++i) {
+    r.points.row(i) = neutral.positions.row(i * stride);
+    r.normals.row(i) = normals.row(i * stride);
+  }
+  return r;
 }
 
 Eigen::MatrixX3d MatchedPoints(const Matches& m) {
@@ -75,18 +107,19 @@ Eigen::MatrixX3d MatchedPoints(const Matches& m) {
   return p;
 }
 
-// Scaled ICP of the template neutral from `s`.
-Similarity RefineSimilarity(const Mesh& neutral, Similarity s,
-                            const NicpTarget& user,
-                            const RegistrationOptions& o, Fit* fit) {
-  for (int it = 0; it < o.rigid_iterations; ++it) {
-    *fit = MatchFace(neutral.positions, neutral.triangles, s, user, o.nicp);
-    auto next = FitSimilarity(ToDouble(neutral.positions),
-                              MatchedPoints(fit->match), fit->match.weight);
+// Scaled ICP of the sampled template neutral from `s`, `iterations` rounds.
+Similarity RefineSimilarity(const RigidSample& neutral, Similarity s,
+                            const NicpTarget& user, int iterations,
+                            const NicpOptions& nicp, Fit* fit) {
+  const Eigen::MatrixX3d from = ToDouble(neutral.points);
+  for (int it = 0; it < iterations; ++it) {
+    *fit = MatchPoints(neutral.points, neutral.normals, s, user, nicp);
+    auto next =
+        FitSimilarity(from, MatchedPoints(fit->match), fit->match.weight);
     if (!next.ok()) break;
     s = *next;
   }
-  *fit = MatchFace(neutral.positions, neutral.triangles, s, user, o.nicp);
+  *fit = MatchPoints(neutral.points, neutral.normals, s, user, nicp);
   return s;
 }
 
@@ -95,6 +128,7 @@ absl::StatusOr<Similarity> InitialSimilarity(const IctModel& ict,
                                              const NicpTarget& target,
                                              const RegistrationOptions& o) {
   const Mesh& n = ict.neutral;
+  const RigidSample sample = SampleNeutral(n, o.alignment_vertices);
   if (o.landmarks.rows() > 0) {
     if (o.landmarks.rows() != static_cast<int64_t>(ict.landmarks.size())) {
       return absl::InvalidArgumentError(
@@ -115,7 +149,8 @@ absl::StatusOr<Similarity> InitialSimilarity(const IctModel& ict,
     }
     ASSIGN_OR_RETURN(Similarity s, FitSimilarity(from, to, w));
     Fit fit;
-    return RefineSimilarity(n, s, target, o, &fit);
+    return RefineSimilarity(sample, s, target, o.rigid_iterations, o.nicp,
+                            &fit);
   }
   const Frame ft = PrincipalFrame(n.positions);
   // The user's frame from the largest component: separate parts (eyeballs,
@@ -131,8 +166,7 @@ absl::StatusOr<Similarity> InitialSimilarity(const IctModel& ict,
   // 24 orderings and signs: a cropped face's axes may come in another
   // order), a few ICP rounds each; the best few refined fully.
   std::vector<std::pair<double, Similarity>> coarse;
-  RegistrationOptions quick = o;
-  quick.rigid_iterations = std::min(o.rigid_iterations, 3);
+  const int quick = std::min(o.rigid_iterations, 3);
   std::array<int, 3> perm = {0, 1, 2};
   do {
     Eigen::Matrix3d p = Eigen::Matrix3d::Zero();
@@ -146,7 +180,7 @@ absl::StatusOr<Similarity> InitialSimilarity(const IctModel& ict,
       s.scale = fu.radius / ft.radius;
       s.translation = fu.centre - s.scale * (s.rotation * ft.centre);
       Fit fit;
-      s = RefineSimilarity(n, s, target, quick, &fit);
+      s = RefineSimilarity(sample, s, target, quick, o.nicp, &fit);
       coarse.emplace_back(fit.mean_mm / std::max(fit.inliers, 1e-3), s);
     }
   } while (std::next_permutation(perm.begin(), perm.end()));
@@ -156,7 +190,8 @@ absl::StatusOr<Similarity> InitialSimilarity(const IctModel& ict,
   double best_score = INFINITY;
   for (size_t i = 0; i < std::min<size_t>(3, coarse.size()); ++i) {
     Fit fit;
-    const Similarity s = RefineSimilarity(n, coarse[i].second, target, o, &fit);
+    const Similarity s = RefineSimilarity(sample, coarse[i].second, target,
+                                          o.rigid_iterations, o.nicp, &fit);
     const double score = fit.mean_mm / std::max(fit.inliers, 1e-3);
     if (score < best_score) {
       best_score = score;
@@ -287,6 +322,11 @@ absl::Status CheckUser(const Mesh& user) {
 absl::StatusOr<Registration> RegisterFace(const IctModel& ict, const Mesh& user,
                                           const RegistrationOptions& o) {
   RETURN_IF_ERROR(CheckUser(user));
+  if (o.alignment_vertices < 16) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("alignment_vertices is ", o.alignment_vertices,
+                     "; the alignment needs at least 16"));
+  }
   const Mesh& n = ict.neutral;
   Registration r;
   auto t = Clock::now();

@@ -9,8 +9,9 @@
 //      automatically: the principal axes and RMS size of both meshes (the
 //      user's largest connected component, without separate parts) give
 //      the 24 proper rotations between the axes (orderings and signs), each
-//      refined by three rounds of scaled ICP against the ICT neutral; the
-//      three that fit best are refined fully and the best wins;
+//      refined by three rounds of scaled ICP against the ICT neutral (a
+//      stride sample of `alignment_vertices` of its vertices); the three
+//      that fit best are refined fully and the best wins;
 //   2. the ICT identity modes as a shape prior: alternately the closest
 //      user point of each template vertex (kept by the NICP rejection rules)
 //      and a ridge least-squares fit of `identity_modes` coefficients and
@@ -48,7 +49,10 @@ struct RegistrationOptions {
   // eval-register's validation heads 3 is 5% better, but a sphere then
   // passes as a face (docs/registration.md "Choices").
   double identity_ridge = 30.0;
-  int rigid_iterations = 15;     // scaled ICP rounds per initial rotation
+  int rigid_iterations = 15;  // scaled ICP rounds per initial rotation
+  // Template vertices the similarity alignment matches (a stride sample of
+  // the neutral; the prior and NICP use them all).
+  int alignment_vertices = 1500;
   int identity_iterations = 10;  // closest points + identity fit rounds
   NicpOptions nicp;              // distances in mm
   double min_inlier_fraction = 0.5;

@@ -78,6 +78,11 @@ absl::StatusOr<Positions> NonRigidIcp(const Mesh& source,
       (vertex_weight.size() != n || (vertex_weight.array() < 0).any())) {
     return absl::InvalidArgumentError("NonRigidIcp: bad vertex weights");
   }
+  if (o.stiffness.empty() || !(o.stiffness.back() > 0) || o.iterations < 1) {
+    return absl::InvalidArgumentError(
+        "NonRigidIcp: the stiffness schedule needs positive values and at "
+        "least one iteration");
+  }
   for (size_t k = 1; k < o.stiffness.size(); ++k) {
     if (!(o.stiffness[k] <= o.stiffness[k - 1])) {
       return absl::InvalidArgumentError(
@@ -85,25 +90,23 @@ absl::StatusOr<Positions> NonRigidIcp(const Mesh& source,
     }
   }
   const auto edge_counts = EdgeCounts(source.triangles);
-  const int64_t m = static_cast<int64_t>(edge_counts.size());
-  if (m == 0) return absl::InvalidArgumentError("NonRigidIcp: no edges");
-  // Stiffness part (M (x) G)^T (M (x) G), once; the data part changes.
-  std::vector<Eigen::Triplet<double>> st;
-  st.reserve(8 * m);
-  const double g[4] = {1, 1, 1, o.gamma};
-  int64_t row = 0;
-  for (const auto& [e, count] : edge_counts) {
-    for (int k = 0; k < 4; ++k, ++row) {
-      st.emplace_back(row, 4 * e.first + k, g[k]);
-      st.emplace_back(row, 4 * e.second + k, -g[k]);
-    }
+  if (edge_counts.empty()) {
+    return absl::InvalidArgumentError("NonRigidIcp: no edges");
   }
-  SparseMatrix mg(4 * m, 4 * n);
-  mg.setFromTriplets(st.begin(), st.end());
-  const SparseMatrix stiff = SparseMatrix(mg.transpose()) * mg;
-  Eigen::MatrixXd d(n, 4);  // homogeneous source vertices
-  d.leftCols<3>() = source.positions.cast<double>();
-  d.col(3).setOnes();
+  // The membrane M^T M (the graph Laplacian), once; the data part changes.
+  std::vector<Eigen::Triplet<double>> lt;
+  lt.reserve(4 * edge_counts.size());
+  for (const auto& [e, count] : edge_counts) {
+    lt.emplace_back(e.first, e.first, 1);
+    lt.emplace_back(e.second, e.second, 1);
+    lt.emplace_back(e.first, e.second, -1);
+    lt.emplace_back(e.second, e.first, -1);
+  }
+  SparseMatrix membrane(n, n);
+  membrane.setFromTriplets(lt.begin(), lt.end());
+  const Eigen::MatrixXd rest = source.positions.cast<double>();
+  SparseMatrix identity(n, n);
+  identity.setIdentity();
   Positions current = source.positions;
   Eigen::SimplicialLDLT<SparseMatrix> solver;
   bool analysed = false;
@@ -111,25 +114,18 @@ absl::StatusOr<Positions> NonRigidIcp(const Mesh& source,
     for (int it = 0; it < o.iterations; ++it) {
       const Positions normals = VertexNormals(Mesh{current, source.triangles});
       const Matches match = MatchToTarget(current, normals, target, o);
-      // D^T W^2 D is block diagonal: 4x4 per vertex; D^T W^2 U likewise.
-      std::vector<Eigen::Triplet<double>> dt;
-      dt.reserve(16 * n);
-      Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(4 * n, 3);
+      Eigen::VectorXd w2(n);
+      Eigen::MatrixXd rhs(n, 3);
       for (int64_t i = 0; i < n; ++i) {
         double w = match.weight[i];
         if (vertex_weight.size() != 0) w *= vertex_weight[i];
-        const double w2 = w * w;
-        for (int a = 0; a < 4; ++a) {
-          for (int b = 0; b < 4; ++b) {
-            // The pattern stays the same for every solve.
-            dt.emplace_back(4 * i + a, 4 * i + b, w2 * d(i, a) * d(i, b));
-          }
-          rhs.row(4 * i + a) = w2 * d(i, a) * match.points[i].point.transpose();
-        }
+        w2[i] = w * w;
+        rhs.row(i) = w2[i] * (match.points[i].point.transpose() - rest.row(i));
       }
-      SparseMatrix data(4 * n, 4 * n);
-      data.setFromTriplets(dt.begin(), dt.end());
-      const SparseMatrix lhs = alpha * alpha * stiff + data;
+      // W^2 on the diagonal: the identity's pattern, so that every solve
+      // shares the one analysed.
+      SparseMatrix lhs = alpha * alpha * membrane + identity;
+      lhs.diagonal() += w2 - Eigen::VectorXd::Ones(n);
       if (!analysed) {
         solver.analyzePattern(lhs);
         analysed = true;
@@ -139,10 +135,12 @@ absl::StatusOr<Positions> NonRigidIcp(const Mesh& source,
         return absl::InternalError(
             absl::StrCat("NonRigidIcp: the solve failed at stiffness ", alpha));
       }
-      const Eigen::MatrixXd x = solver.solve(rhs);  // [4n, 3]
-      for (int64_t i = 0; i < n; ++i) {
-        current.row(i) = (d.row(i) * x.middleRows(4 * i, 4)).cast<float>();
+      const Eigen::MatrixXd u = solver.solve(rhs);  // [n, 3]
+      if (solver.info() != Eigen::Success || !u.allFinite()) {
+        return absl::InternalError(absl::StrCat(
+            "NonRigidIcp: no finite displacement at stiffness ", alpha));
       }
+      current = (rest + u).cast<float>();
     }
   }
   return current;

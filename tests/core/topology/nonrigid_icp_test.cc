@@ -1,0 +1,85 @@
+// core/topology/nonrigid_icp.h: a flat grid deformed onto a finer grid with
+// a smooth bump lands on the bump without sliding far; bad schedules and
+// weights are refused; a source that matches nothing stays where it is.
+#include "core/topology/nonrigid_icp.h"
+
+#include <cmath>
+
+#include "gtest/gtest.h"
+#include "tests/core/topology/test_meshes.h"
+
+namespace facetune {
+namespace {
+
+// A 41 x 41 grid of spacing 0.5 over [0, 20]^2 with a bump of height 2 at
+// (10, 10).
+Mesh BumpTarget() {
+  Mesh m = testing::Grid(41);
+  for (int64_t v = 0; v < m.num_vertices(); ++v) {
+    const float x = 0.5f * m.positions(v, 0), y = 0.5f * m.positions(v, 1);
+    const float r2 = (x - 10) * (x - 10) + (y - 10) * (y - 10);
+    m.positions.row(v) << x, y, 2.0f * std::exp(-r2 / 20.0f);
+  }
+  return m;
+}
+
+bool Interior(const Mesh& grid, int64_t v) {
+  const float x = grid.positions(v, 0), y = grid.positions(v, 1);
+  return x > 3 && x < 17 && y > 3 && y < 17;
+}
+
+TEST(NonRigidIcpTest, AFlatGridLandsOnTheBump) {
+  const Mesh source = testing::Grid(21);  // spacing 1 over [0, 20]^2
+  const Mesh target = BumpTarget();
+  const NicpTarget t(target);
+  auto fitted = NonRigidIcp(source, t, NicpOptions());
+  ASSERT_TRUE(fitted.ok()) << fitted.status();
+  ASSERT_EQ(fitted->rows(), source.num_vertices());
+  double worst = 0, slide = 0;
+  int interior = 0;
+  for (int64_t v = 0; v < source.num_vertices(); ++v) {
+    if (!Interior(source, v)) continue;
+    ++interior;
+    const Eigen::Vector3d p = fitted->row(v).transpose().cast<double>();
+    worst = std::max(worst, std::sqrt(t.tree.Closest(p).squared_distance));
+    slide +=
+        (fitted->row(v).head<2>() - source.positions.row(v).head<2>()).norm();
+  }
+  EXPECT_LT(worst, 0.02);             // on the surface
+  EXPECT_LT(slide / interior, 0.1);   // and not slid along it
+  const int64_t apex = 10 * 21 + 10;  // (10, 10)
+  EXPECT_NEAR((*fitted)(apex, 2), 2.0, 0.02);
+}
+
+TEST(NonRigidIcpTest, BadSchedulesAndWeightsAreRefused) {
+  const Mesh source = testing::Grid(5);
+  const NicpTarget t(source);
+  NicpOptions increasing;
+  increasing.stiffness = {1, 2};
+  EXPECT_EQ(NonRigidIcp(source, t, increasing).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  NicpOptions empty;
+  empty.stiffness = {};
+  EXPECT_EQ(NonRigidIcp(source, t, empty).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  NicpOptions no_rounds;
+  no_rounds.iterations = 0;
+  EXPECT_EQ(NonRigidIcp(source, t, no_rounds).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(NonRigidIcp(source, t, NicpOptions(), Eigen::VectorXd::Ones(3))
+                .status()
+                .code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
+TEST(NonRigidIcpTest, APartThatMatchesNothingStaysWhereItIs) {
+  const Mesh source = testing::Grid(5);
+  const NicpTarget t(BumpTarget());
+  auto fitted = NonRigidIcp(source, t, NicpOptions(),
+                            Eigen::VectorXd::Zero(source.num_vertices()));
+  ASSERT_TRUE(fitted.ok()) << fitted.status();
+  EXPECT_EQ(*fitted, source.positions);
+}
+
+}  // namespace
+}  // namespace facetune
