@@ -17,6 +17,7 @@ packages=(
   libopenmesh-dev
   libeigen3-dev
   libtinygltf-dev                     # glTF rigs (core/mesh/gltf_rig.h)
+  liblzma-dev                         # compressed bundles (core/util/compression.h)
   libgoogle-glog-dev
   libtorch-dev
   # libtorch's BLAS must resolve to OpenBLAS, not reference BLAS (30x slower).

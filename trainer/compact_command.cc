@@ -149,6 +149,24 @@ absl::StatusOr<std::vector<std::string>> Choose(
   return chosen;
 }
 
+// `compact` with the large float32 tensors (the candidates not chosen for
+// float16) rounded to o.float32_mantissa_bits.
+absl::StatusOr<BundleContents> RoundTheRest(
+    const CompactCommandOptions& o, const BundleContents& bundle,
+    const BundleContents& compact, const std::vector<std::string>& chosen) {
+  ASSIGN_OR_RETURN(const std::vector<std::string> candidates,
+                   Float16Candidates(bundle, o.min_elements));
+  std::vector<std::string> rest;
+  for (const std::string& n : candidates) {
+    if (std::find(chosen.begin(), chosen.end(), n) == chosen.end()) {
+      rest.push_back(n);
+    }
+  }
+  std::cout << "rounding " << rest.size() << " float32 tensors to "
+            << o.float32_mantissa_bits << " mantissa bits\n";
+  return WithRoundedFloat32Tensors(compact, rest, o.float32_mantissa_bits);
+}
+
 }  // namespace
 
 absl::Status RunCompact(const CompactCommandOptions& o) {
@@ -162,13 +180,26 @@ absl::Status RunCompact(const CompactCommandOptions& o) {
   Change c;
   ASSIGN_OR_RETURN(const std::vector<std::string> chosen,
                    Choose(o, bundle, *original, faces, c));
-  ASSIGN_OR_RETURN(const BundleContents compact,
-                   WithFloat16Tensors(bundle, chosen));
+  ASSIGN_OR_RETURN(BundleContents compact, WithFloat16Tensors(bundle, chosen));
+  if (o.float32_mantissa_bits < 23) {
+    ASSIGN_OR_RETURN(compact, RoundTheRest(o, bundle, compact, chosen));
+    ASSIGN_OR_RETURN(const auto rounded, FaceModel::Create(compact));
+    ASSIGN_OR_RETURN(c, MeasureChange(*original, *rounded, faces));
+    if (c.max_mm > o.max_change_mm) {
+      Print("with the rest rounded", c);
+      return absl::FailedPreconditionError(absl::StrCat(
+          "rounding the float32 tensors to ", o.float32_mantissa_bits,
+          " mantissa bits moves an output vertex by more than "
+          "--max-change-mm ",
+          o.max_change_mm, "; nothing written"));
+    }
+  }
+  compact.compressed = o.compress;
   ASSIGN_OR_RETURN(const std::string before, SerializeBundle(bundle));
   ASSIGN_OR_RETURN(const std::string after, SerializeBundle(compact));
   std::cout << "float16 tensors: " << compact.float16_tensors.size()
-            << "; bundle " << before.size() << " -> " << after.size()
-            << " bytes\n";
+            << (o.compress ? "; compressed" : "") << "; bundle "
+            << before.size() << " -> " << after.size() << " bytes\n";
   Print(absl::StrCat("output change over ", faces.size(), " faces"), c);
   RETURN_IF_ERROR(WriteBundle(o.out_path, compact));
   std::cout << "wrote " << o.out_path << "\n";

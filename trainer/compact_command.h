@@ -8,7 +8,10 @@
 // subjects when --data is given, at most max_faces of them; else the
 // template) is given every class's style and, in turn, the style of each
 // other scored face; the largest vertex distance between the two bundles'
-// outputs is the figure compared with max_change_mm.
+// outputs is the figure compared with max_change_mm. The large tensors left
+// in float32 may then be rounded to fewer mantissa bits (the whole change,
+// float16 and rounding, is measured again against the limit), and the
+// bundle written compressed (lossless).
 #ifndef FACETUNE_TRAINER_COMPACT_COMMAND_H_
 #define FACETUNE_TRAINER_COMPACT_COMMAND_H_
 
@@ -27,6 +30,10 @@ struct CompactCommandOptions {
   double max_change_mm = 0.01;
   int64_t min_elements = kHalfPrecisionMinElements;
   int max_faces = 32;
+  // The large tensors left float32 rounded to this many mantissa bits
+  // (WithRoundedFloat32Tensors; 23: unchanged), counted in the change.
+  int float32_mantissa_bits = 23;
+  bool compress = false;  // write format version 3 (BundleContents::compressed)
   int threads = 2;
 };
 

@@ -334,7 +334,17 @@ CLI::App* AddCompact(CLI::App& app, CompactCommandOptions* o) {
   cmd->add_option("--faces", o->max_faces, "Faces measured, at most")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  cmd->add_option("--float32-mantissa-bits", o->float32_mantissa_bits,
+                  "Round the large tensors left in float32 to this many of "
+                  "float32's 23 mantissa bits (23: unchanged; 15: 2^-16 "
+                  "relative, which a compressed bundle stores in 2 of 4 "
+                  "bytes); counted in the output change")
+      ->check(CLI::Range(0, 23))
+      ->capture_default_str();
   cmd->add_option("--threads", o->threads, "Threads")->capture_default_str();
+  cmd->add_flag("--compress", o->compress,
+                "Write the bundle compressed (format version 3: xz, weights "
+                "in byte planes; lossless, ~2 s more to read)");
   return cmd;
 }
 

@@ -6,12 +6,14 @@
 #include <limits>
 #include <optional>
 #include <set>
+#include <string_view>
 #include <utility>
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "absl/strings/string_view.h"
 #include "core/model/bundle.pb.h"
+#include "core/util/compression.h"
 #include "core/util/crc32.h"
 #include "core/util/file.h"
 #include "core/util/status_macros.h"
@@ -344,8 +346,60 @@ absl::Status WithPath(const std::string& path, const absl::Status& s) {
 
 // The frame's format version of `c`.
 uint32_t FormatVersion(const BundleContents& c) {
+  if (c.compressed) return kBundleFormatVersionCompressed;
   return c.float16_tensors.empty() ? kBundleFormatVersion
                                    : kBundleFormatVersionHalfWeights;
+}
+
+// Format 3's weights: 4-byte planes (float32 and pairs of float16 values;
+// the torch archive aligns every tensor's data to 64 bytes).
+constexpr int kWeightPlaneWidth = 4;
+
+// The payload bytes of `message` in format `format`.
+absl::StatusOr<std::string> EncodePayload(pb::ModelBundle& message,
+                                          uint32_t format) {
+  if (format == kBundleFormatVersionCompressed) {
+    message.set_generator_weights(
+        SplitBytePlanes(message.generator_weights(), kWeightPlaneWidth));
+  }
+  const size_t size = message.ByteSizeLong();
+  if (size > kMaxPayloadBytes) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "bundle payload of ", size, " bytes exceeds the 2 GiB limit"));
+  }
+  std::string bytes(size, '\0');
+  if (!message.SerializeToArray(bytes.data(), static_cast<int>(size))) {
+    return absl::InternalError("protobuf serialization of the bundle failed");
+  }
+  if (format != kBundleFormatVersionCompressed) return bytes;
+  return XzCompress(bytes);
+}
+
+// The message in payload bytes of format `format` (checked to be one this
+// build reads).
+absl::Status DecodePayload(std::string_view payload, uint32_t format,
+                           pb::ModelBundle* message) {
+  std::string decompressed;
+  if (format == kBundleFormatVersionCompressed) {
+    absl::StatusOr<std::string> d = XzDecompress(payload, kMaxPayloadBytes);
+    if (!d.ok()) {
+      return absl::DataLossError(absl::StrCat(
+          "corrupt bundle: the compressed payload: ", d.status().message()));
+    }
+    decompressed = *std::move(d);
+    payload = decompressed;
+  }
+  if (!message->ParseFromArray(payload.data(),
+                               static_cast<int>(payload.size()))) {
+    return absl::InvalidArgumentError(
+        "bundle payload is not a valid facetune.bundle.v1.ModelBundle "
+        "protobuf");
+  }
+  if (format == kBundleFormatVersionCompressed) {
+    message->set_generator_weights(
+        JoinBytePlanes(message->generator_weights(), kWeightPlaneWidth));
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace
@@ -358,21 +412,14 @@ absl::StatusOr<std::string> SerializeBundle(const BundleContents& contents) {
   RETURN_IF_ERROR(ValidateContents(contents));
   pb::ModelBundle message;
   ToProto(contents, &message);
-  const size_t payload = message.ByteSizeLong();
-  if (payload > kMaxPayloadBytes) {
-    return absl::InvalidArgumentError(absl::StrCat(
-        "bundle payload of ", payload, " bytes exceeds the 2 GiB limit"));
-  }
+  const uint32_t format = FormatVersion(contents);
+  ASSIGN_OR_RETURN(const std::string payload, EncodePayload(message, format));
   std::string out;
-  out.reserve(kHeaderBytes + payload + kTrailerBytes);
+  out.reserve(kHeaderBytes + payload.size() + kTrailerBytes);
   out.append(kMagic, sizeof(kMagic));
-  PutLe(FormatVersion(contents), 4, &out);
-  PutLe(payload, 8, &out);
-  out.resize(kHeaderBytes + payload);
-  if (!message.SerializeToArray(&out[kHeaderBytes],
-                                static_cast<int>(payload))) {
-    return absl::InternalError("protobuf serialization of the bundle failed");
-  }
+  PutLe(format, 4, &out);
+  PutLe(payload.size(), 8, &out);
+  out.append(payload);
   PutLe(Crc32(out.data(), out.size()), 4, &out);
   return out;
 }
@@ -412,25 +459,24 @@ absl::StatusOr<BundleContents> ParseBundle(const std::string& bytes) {
                      stored, ", computed ", actual, ")"));
   }
   if (format != kBundleFormatVersion &&
-      format != kBundleFormatVersionHalfWeights) {
+      format != kBundleFormatVersionHalfWeights &&
+      format != kBundleFormatVersionCompressed) {
     return absl::InvalidArgumentError(
         absl::StrCat("unsupported bundle format version ", format,
                      "; this build reads versions ", kBundleFormatVersion,
-                     " and ", kBundleFormatVersionHalfWeights));
+                     " to ", kBundleFormatVersionCompressed));
   }
   if (payload > kMaxPayloadBytes) {
     return absl::InvalidArgumentError(absl::StrCat(
         "bundle payload of ", payload, " bytes exceeds the 2 GiB limit"));
   }
   pb::ModelBundle message;
-  if (!message.ParseFromArray(bytes.data() + kHeaderBytes,
-                              static_cast<int>(payload))) {
-    return absl::InvalidArgumentError(
-        "bundle payload is not a valid facetune.bundle.v1.ModelBundle "
-        "protobuf");
-  }
+  RETURN_IF_ERROR(
+      DecodePayload(std::string_view(bytes.data() + kHeaderBytes, payload),
+                    format, &message));
   BundleContents contents;
   RETURN_IF_ERROR(FromProto(&message, &contents));
+  contents.compressed = format == kBundleFormatVersionCompressed;
   if (FormatVersion(contents) != format) {
     return absl::InvalidArgumentError(absl::StrCat(
         "bundle format version ", format, " does not match its weights (",

@@ -29,6 +29,11 @@ inline constexpr uint32_t kBundleFormatVersion = 1;
 // would load them into float32 tensors and fail at inference. This build
 // reads both.
 inline constexpr uint32_t kBundleFormatVersionHalfWeights = 2;
+// The format version of compressed bundles (BundleContents::compressed):
+// the payload is one .xz stream of the serialized ModelBundle, whose
+// generator_weights are stored in 4-byte planes (core/util/compression.h).
+// Lossless; a reader of versions 1 and 2 would not recognize the payload.
+inline constexpr uint32_t kBundleFormatVersionCompressed = 3;
 
 // Architecture of the generator, enough to rebuild it before loading weights.
 struct BundleArchitecture {
@@ -86,6 +91,10 @@ struct BundleContents {
   std::string evaluation_json;       // evaluation summary (report.json)
   // The training split; none in bundles written before it was stored.
   std::optional<BundleSplit> split;
+  // Written (and read back) as format version 3, compressed: about 30% fewer
+  // bytes for the shipped models, ~2 s more to write and ~0.5 s more to read
+  // (docs/bundle-format.md). `facetune-train compact --compress` sets it.
+  bool compressed = false;
 };
 
 // Serializes and writes `contents` to `path` atomically.
@@ -93,7 +102,8 @@ absl::Status WriteBundle(const std::string& path,
                          const BundleContents& contents);
 
 // Reads and verifies a bundle: NotFound (no file), DataLoss (truncated,
-// checksum mismatch), InvalidArgument (not a bundle, unsupported format
+// checksum mismatch, a compressed payload that does not decompress),
+// InvalidArgument (not a bundle, unsupported format
 // version, inconsistent sizes such as mean rows != template vertices).
 absl::StatusOr<BundleContents> ReadBundle(const std::string& path);
 

@@ -42,6 +42,18 @@ absl::StatusOr<BundleContents> WithHalfPrecisionWeights(
     const BundleContents& bundle,
     int64_t min_elements = kHalfPrecisionMinElements);
 
+// `bundle` with the named float32 tensors' values rounded (to nearest, ties
+// to even) to `mantissa_bits` explicit mantissa bits of float32's 23: still
+// float32, so nothing reads them differently, but their low bytes are zero
+// and a compressed bundle (BundleContents::compressed) stores them in
+// nothing. 15 bits: a relative error of at most 2^-16, 1/32 of float16's.
+// InvalidArgument for a name that is not a float32 tensor of the generator
+// (a float16 one included), bits outside [0, 23], or a network that cannot
+// be built.
+absl::StatusOr<BundleContents> WithRoundedFloat32Tensors(
+    const BundleContents& bundle, const std::vector<std::string>& names,
+    int mantissa_bits);
+
 }  // namespace facetune
 
 #endif  // FACETUNE_CORE_MODEL_WEIGHT_PRECISION_H_

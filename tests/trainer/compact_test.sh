@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
 # facetune-train compact on the test bundle (every tensor of 1,000 elements
 # or more to float16): the compact bundle is smaller, framed as format
-# version 2, within --max-change-mm and served by facetune-server; a limit it
-# cannot meet writes nothing and exits 1 with the measured change.
+# version 2, within --max-change-mm and served by facetune-server; with
+# --float32-mantissa-bits 15 --compress it is framed as version 3, smaller
+# still, and served too; a limit it cannot meet writes nothing and exits 1
+# with the measured change.
 #
 #   compact_test.sh FACETUNE_TRAIN WRITE_TEST_BUNDLE FACETUNE FACETUNE_SERVER
 set -euo pipefail
@@ -22,6 +24,15 @@ b=$(stat -c %s "$tmp/models/ict/2/model.ftb")
 [ "$b" -lt $((a * 8 / 10)) ] || fail "compact bundle $b bytes, original $a"
 version=$(python3 -c 'import sys; d=open(sys.argv[1],"rb").read(12); print(int.from_bytes(d[8:12],"little"))' "$tmp/models/ict/2/model.ftb")
 [ "$version" = 2 ] || fail "format version $version, not 2"
+mkdir -p "$tmp/models/ict/3"
+"$train" compact --model "$in" --out "$tmp/models/ict/3/model.ftb" --min-elements 1000 \
+  --max-change-mm 0.01 --float32-mantissa-bits 15 --compress --threads 1 \
+  | tee "$tmp/out3.txt" || fail "compact --compress"
+grep -q "; compressed; bundle" "$tmp/out3.txt" || fail "not reported compressed"
+c=$(stat -c %s "$tmp/models/ict/3/model.ftb")
+[ "$c" -lt "$b" ] || fail "compressed bundle $c bytes, float16 $b"
+version=$(python3 -c 'import sys; d=open(sys.argv[1],"rb").read(12); print(int.from_bytes(d[8:12],"little"))' "$tmp/models/ict/3/model.ftb")
+[ "$version" = 3 ] || fail "format version $version, not 3"
 set +e
 "$train" compact --model "$in" --out "$tmp/never.ftb" --min-elements 1000 \
   --max-change-mm 0.0000001 --threads 1 > "$tmp/bad.txt" 2>&1
@@ -39,4 +50,7 @@ grep -q "ict" "$tmp/models.txt" || fail "no models listed: $(cat "$tmp/models.tx
 "$cli" transfer --target "$target" --version 2 "${FACETUNE_DATA_DIR:?}/neutral.obj" \
   "$tmp/out.obj" --expression smile || fail "Transfer on the compact bundle"
 [ -s "$tmp/out.obj" ] || fail "no output"
+"$cli" transfer --target "$target" --version 3 "${FACETUNE_DATA_DIR:?}/neutral.obj" \
+  "$tmp/out3.obj" --expression smile || fail "Transfer on the compressed bundle"
+[ -s "$tmp/out3.obj" ] || fail "no output from the compressed bundle"
 echo "compact: all checks passed"

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/model/bundle.pb.h"
+#include "core/util/compression.h"
 #include "core/util/file.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -95,6 +96,13 @@ std::string Frame(const std::string& payload, uint32_t format_version) {
   out += payload;
   PutLe(Crc(out), 4, &out);
   return out;
+}
+uint32_t GetLe32(const char* p) {
+  uint32_t v = 0;
+  for (int k = 0; k < 4; ++k) {
+    v |= static_cast<uint32_t>(static_cast<unsigned char>(p[k])) << (8 * k);
+  }
+  return v;
 }
 std::string PayloadOf(const std::string& bytes) {
   return bytes.substr(20, bytes.size() - 24);
@@ -324,14 +332,63 @@ TEST(BundleTest, WrongMagicIsNotABundle) {
 }
 
 TEST(BundleTest, FutureFormatVersionIsRejected) {
-  const std::string b = Frame(PayloadOf(Serialized()), 3);
+  const std::string b = Frame(PayloadOf(Serialized()), 4);
   auto r = ParseBundle(b);
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
-  EXPECT_NE(r.status().message().find("format version 3"), std::string::npos)
+  EXPECT_NE(r.status().message().find("format version 4"), std::string::npos)
       << r.status();
-  EXPECT_NE(r.status().message().find("reads versions 1 and 2"),
+  EXPECT_NE(r.status().message().find("reads versions 1 to 3"),
             std::string::npos)
       << r.status();
+}
+
+// Format 3: the payload is one .xz stream of the message with its weights
+// in 4-byte planes; it reads back to the same contents, flagged compressed.
+TEST(BundleTest, CompressedBundlesAreVersion3AndRoundTrip) {
+  BundleContents c = IctTestModel().contents;
+  c.compressed = true;
+  auto bytes = SerializeBundle(c);
+  ASSERT_TRUE(bytes.ok()) << bytes.status();
+  EXPECT_EQ(GetLe32(bytes->data() + 8), kBundleFormatVersionCompressed);
+  const std::string payload = PayloadOf(*bytes);
+  EXPECT_EQ(payload.substr(0, 6), std::string("\xfd"
+                                              "7zXZ\0",
+                                              6));
+  auto inner = XzDecompress(payload, size_t{1} << 31);
+  ASSERT_TRUE(inner.ok()) << inner.status();
+  bundle::v1::ModelBundle message;
+  ASSERT_TRUE(message.ParseFromString(*inner));
+  EXPECT_EQ(message.generator_weights(),
+            SplitBytePlanes(c.generator_weights, 4));
+  EXPECT_LT(bytes->size(), Serialized().size());
+  auto parsed = ParseBundle(*bytes);
+  ASSERT_TRUE(parsed.ok()) << parsed.status();
+  EXPECT_TRUE(parsed->compressed);
+  EXPECT_EQ(parsed->generator_weights, c.generator_weights);
+  EXPECT_EQ(parsed->template_mesh.positions, c.template_mesh.positions);
+  EXPECT_EQ(parsed->hierarchy, c.hierarchy);
+  EXPECT_EQ(parsed->expressions, c.expressions);
+  EXPECT_FALSE(ParseBundle(Serialized())->compressed);
+  // Written again, the same bytes.
+  EXPECT_EQ(*SerializeBundle(*parsed), *bytes);
+}
+
+// A compressed payload that does not decompress (under a valid CRC, as a
+// writer's bug would make it) is DataLoss naming the compression; an
+// uncompressed payload framed as version 3 is too.
+TEST(BundleTest, BadCompressedPayloadsAreDataLoss) {
+  BundleContents c = IctTestModel().contents;
+  c.compressed = true;
+  std::string payload = PayloadOf(*SerializeBundle(c));
+  std::string cut = payload.substr(0, payload.size() / 2);
+  for (const std::string& bad :
+       {cut, PayloadOf(Serialized()), payload + "tail"}) {
+    auto r = ParseBundle(Frame(bad, kBundleFormatVersionCompressed));
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kDataLoss) << r.status();
+    EXPECT_NE(r.status().message().find("compressed payload"),
+              std::string::npos)
+        << r.status();
+  }
 }
 
 TEST(BundleTest, GarbagePayloadUnderValidCrcIsInvalidArgument) {

@@ -63,5 +63,59 @@ TEST(WeightPrecisionTest, CompactingTwiceChangesNothing) {
   EXPECT_TRUE(FaceModel::Create(*twice).ok());
 }
 
+// Rounded float32 tensors stay float32 with their low 8 mantissa bits zero
+// (15 of 23 kept), move the outputs far less than float16, and compress.
+TEST(WeightPrecisionTest, RoundedFloat32TensorsMoveLittleAndCompress) {
+  const testing::TestModel& t = testing::IctTestModel();
+  auto names = Float16Candidates(t.contents, kSmall);
+  ASSERT_TRUE(names.ok()) << names.status();
+  auto rounded = WithRoundedFloat32Tensors(t.contents, *names, 15);
+  ASSERT_TRUE(rounded.ok()) << rounded.status();
+  EXPECT_TRUE(rounded->float16_tensors.empty());
+  auto a = FaceModel::Create(t.contents);
+  auto b = FaceModel::Create(*rounded);
+  ASSERT_TRUE(a.ok() && b.ok()) << b.status();
+  const TransferRequest request{{t.faces[0], t.faces[1]},
+                                StyleFromMesh{t.faces[5]}};
+  auto out_a = (*a)->Transfer(request);
+  auto out_b = (*b)->Transfer(request);
+  ASSERT_TRUE(out_a.ok() && out_b.ok()) << out_b.status();
+  double change = 0;
+  for (size_t i = 0; i < out_a->faces.size(); ++i) {
+    change =
+        std::max(change, MaxVertexDistance(out_a->faces[i], out_b->faces[i]));
+  }
+  EXPECT_GT(change, 0.0);
+  EXPECT_LT(change, 0.05 / 32);  // float16's bound, 5 bits finer
+  BundleContents plain = t.contents;
+  plain.compressed = true;
+  rounded->compressed = true;
+  EXPECT_LT(SerializeBundle(*rounded)->size(),
+            SerializeBundle(plain)->size() * 0.9);
+}
+
+TEST(WeightPrecisionTest, RoundingRefusesBadNamesAndBits) {
+  const BundleContents& c = testing::IctTestModel().contents;
+  auto names = Float16Candidates(c, kSmall);
+  ASSERT_TRUE(names.ok());
+  EXPECT_EQ(WithRoundedFloat32Tensors(c, *names, 24).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  EXPECT_EQ(WithRoundedFloat32Tensors(c, {"no.such"}, 15).status().code(),
+            absl::StatusCode::kInvalidArgument);
+  auto half = WithFloat16Tensors(c, {names->front()});
+  ASSERT_TRUE(half.ok());
+  auto r = WithRoundedFloat32Tensors(*half, {names->front()}, 15);
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(r.status().message().find("not a float32 tensor"),
+            std::string::npos)
+      << r.status();
+  // The others of a compact bundle round, and it keeps its float16 tensors.
+  auto mixed = WithRoundedFloat32Tensors(
+      *half, std::vector<std::string>(names->begin() + 1, names->end()), 15);
+  ASSERT_TRUE(mixed.ok()) << mixed.status();
+  EXPECT_EQ(mixed->float16_tensors, half->float16_tensors);
+  EXPECT_TRUE(FaceModel::Create(*mixed).ok());
+}
+
 }  // namespace
 }  // namespace facetune
