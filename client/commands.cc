@@ -391,7 +391,7 @@ absl::Status RunTransfer(FaceTuneClient& client,
   if (input.head.has_value()) {
     RETURN_IF_ERROR(CheckCount("Transfer", response.user_meshes_size(), 1));
     RETURN_IF_ERROR(
-        WriteUserMesh(response.user_meshes(0), *input.head, command.output));
+        WriteUserMesh(response.user_meshes(0), input, command.output));
   } else {
     RETURN_IF_ERROR(CheckCount("Transfer", response.meshes_size(), 1));
     RETURN_IF_ERROR(client.WriteWireMesh(response.meshes(0), response.model(),
@@ -428,7 +428,7 @@ absl::Status RunNeutralize(FaceTuneClient& client,
                    client.Neutralize(request));
   if (input.head.has_value()) {
     RETURN_IF_ERROR(CheckCount("Neutralize", response.user_meshes_size(), 1));
-    return WriteUserMesh(response.user_meshes(0), *input.head, command.output);
+    return WriteUserMesh(response.user_meshes(0), input, command.output);
   }
   RETURN_IF_ERROR(CheckCount("Neutralize", response.meshes_size(), 1));
   return client.WriteWireMesh(response.meshes(0), response.model(),
@@ -520,7 +520,7 @@ absl::Status RunRig(FaceTuneClient& client, const RigCommand& command) {
         SafeFileStem(shape.expression()) + "." + command.format;
     const std::string path = (fs::path(command.output_dir) / file).string();
     RETURN_IF_ERROR(input.head.has_value()
-                        ? WriteUserMesh(shape.mesh(), *input.head, path)
+                        ? WriteUserMesh(shape.mesh(), input, path)
                         : client.WriteWireMesh(shape.mesh(), response.model(),
                                                path, input.triangles));
     shapes.push_back(json{{"expression", shape.expression()}, {"file", file}});

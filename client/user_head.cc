@@ -5,6 +5,8 @@
 #include "absl/strings/str_cat.h"
 #include "core/mesh/draco_codec.h"
 #include "core/mesh/mesh_io.h"
+#include "core/mesh/obj_rewrite.h"
+#include "core/util/file.h"
 #include "core/util/status_macros.h"
 
 namespace facetune::client {
@@ -26,6 +28,9 @@ absl::StatusOr<InputFace> ReadInputFace(FaceTuneClient& client,
                               SameTriangles(mesh.triangles, t->mesh.triangles));
     if (!on_template) {
       in.head = std::move(mesh);
+      if (format.ok() && *format == MeshFormat::kObj) {
+        ASSIGN_OR_RETURN(in.head_obj, ReadFileToString(path));
+      }
       return in;
     }
   }
@@ -43,8 +48,9 @@ absl::StatusOr<v1::UserMesh> UserMeshOf(const Mesh& head) {
   return u;
 }
 
-absl::Status WriteUserMesh(const v1::Mesh& wire, const Mesh& head,
+absl::Status WriteUserMesh(const v1::Mesh& wire, const InputFace& input,
                            const std::string& path) {
+  const Mesh& head = *input.head;
   DracoDecodeOptions decode;
   decode.expected_vertices = head.num_vertices();
   decode.validate.require_faces = false;
@@ -54,6 +60,12 @@ absl::Status WriteUserMesh(const v1::Mesh& wire, const Mesh& head,
     return absl::Status(m.status().code(),
                         absl::StrCat("response user mesh for ", path, ": ",
                                      m.status().message()));
+  }
+  const auto format = MeshFormatFromPath(path);
+  if (!input.head_obj.empty() && format.ok() && *format == MeshFormat::kObj) {
+    ASSIGN_OR_RETURN(const std::string obj,
+                     ReplaceObjPositions(input.head_obj, m->positions));
+    return WriteFileAtomically(path, obj);
   }
   return WriteMesh(path, Mesh{std::move(m->positions), head.triangles});
 }

@@ -23,6 +23,10 @@ struct InputFace {
   std::string template_draco;  // set for a template mesh
   Triangles triangles;         // the file's triangles, template meshes
   std::optional<Mesh> head;    // set for any other mesh
+  // The head's file when it is an OBJ: answers written as OBJ are this file
+  // with new positions (ReplaceObjPositions: UVs, normals' indices, groups
+  // and materials kept).
+  std::string head_obj;
 };
 
 // A file with the template's vertex count and triangles (in any order and
@@ -35,8 +39,10 @@ absl::StatusOr<InputFace> ReadInputFace(FaceTuneClient& client,
 // The head as a UserMesh to register in the call (lossless, its order).
 absl::StatusOr<v1::UserMesh> UserMeshOf(const Mesh& head);
 
-// A user mesh of an answer written to `path` with `head`'s triangles.
-absl::Status WriteUserMesh(const v1::Mesh& wire, const Mesh& head,
+// A user mesh of an answer written to `path`: for an OBJ head and an .obj
+// path, the head's own file with the answer's positions; else a mesh of the
+// answer's positions and the head's triangles. Atomic.
+absl::Status WriteUserMesh(const v1::Mesh& wire, const InputFace& input,
                            const std::string& path);
 
 }  // namespace facetune::client

@@ -5,6 +5,7 @@ add_library(facetune_mesh
   draco_codec.cc
   draco_positions.cc
   obj_reader.cc
+  obj_rewrite.cc
   openmesh_io.cc
   text_precheck.cc
   mesh_io.cc)

@@ -7,7 +7,8 @@
 # answers FAILED_PRECONDITION. The same head (not the template's topology)
 # goes through `facetune rig` (a .glb on the head's own triangles, in metres,
 # checked by glTF-Validator and three.js against the OBJ rig), `transfer`
-# and `neutralize`, answered in the head's order.
+# and `neutralize`, answered in the head's order, each OBJ answer the head's
+# own file (UVs, material, comments) with new positions.
 #
 #   register_e2e_test.sh FACETUNE FACETUNE_SERVER WRITE_TEST_BUNDLE
 set -euo pipefail
@@ -48,11 +49,16 @@ for line in open(sys.argv[1]):
 n = len(vs)
 c, s = math.cos(0.4), math.sin(0.4)
 with open(sys.argv[2], "w") as out:
+    # A user's file: a comment, a material, UVs, faces with UV indices.
+    out.write("# a head in metres\nmtllib head.mtl\no head\n")
     for x, y, z in reversed(vs):  # head vertex j = template vertex n-1-j
         out.write(f"v {0.001 * (c * x + s * z):.9g} {0.001 * y:.9g} "
                   f"{0.001 * (-s * x + c * z):.9g}\n")
+    for j in range(n):
+        out.write(f"vt {j / n:.6f} {1 - j / n:.6f}\n")
+    out.write("usemtl skin\ns 1\n")
     for f in fs:
-        out.write("f " + " ".join(str(n - i + 1) for i in f) + "\n")
+        out.write("f " + " ".join(f"{n - i + 1}/{n - i + 1}" for i in f) + "\n")
 # A UV sphere of a head's radius.
 rings, segs, r = 24, 48, 90.0
 with open(sys.argv[3], "w") as out:
@@ -102,9 +108,14 @@ def read(path):
     return [list(map(float, l.split()[1:4])) for l in v], [[x.split("/")[0] for x in q] for q in f]
 head_v, head_f = read(f"{t}/head.obj")
 assert json.load(open(f"{t}/rig/rig.json"))["topology"] == "input"
+head_rest = [l for l in open(f"{t}/head.obj") if not l.startswith("v ")]
 for name in ("rig/neutral.obj", "rig/smile.obj", "smile.obj", "neutral.obj"):
     v, f = read(f"{t}/{name}")
     assert len(v) == len(head_v) and f == head_f, name  # the head's own mesh
+    # The user's file but for its positions: UVs, material, faces with
+    # their UV indices, comments.
+    rest = [l for l in open(f"{t}/{name}") if not l.startswith("v ")]
+    assert rest == head_rest, name
     moved = max(sum((a - b) ** 2 for a, b in zip(p, q)) ** 0.5 for p, q in zip(v, head_v))
     assert 1e-5 < moved < 0.05, (name, moved)  # metres: it moved, and stayed a face
 # three_rig.mjs compares in millimetres: the OBJ rig in metres, scaled.
