@@ -51,6 +51,7 @@ find_package(LibLZMA REQUIRED)  # bundle format 3 (core/util/compression.h)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json CONFIG REQUIRED)
 find_package(TinyGLTF CONFIG REQUIRED)
+find_package(meshoptimizer CONFIG REQUIRED)  # EXT_meshopt_compression
 find_package(glog CONFIG REQUIRED)
 find_package(Protobuf REQUIRED)
 find_package(gRPC CONFIG REQUIRED)

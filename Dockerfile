@@ -31,7 +31,8 @@ FROM debian:bookworm-slim
 
 # The runtime packages of the -dev packages install-deps.sh builds against
 # (abseil, Draco, OpenMesh, glog/gflags, libtorch, OpenBLAS, gRPC, protobuf,
-# prometheus-cpp core, tinygltf, zlib, liblzma); apt adds their own dependencies. Only
+# prometheus-cpp core, tinygltf, meshoptimizer, zlib, liblzma); apt adds
+# their own dependencies. Only
 # prometheus-cpp's core is linked: the server serves /metrics itself
 # (server/README.md), so neither prometheus-cpp-pull nor civetweb is here.
 # libopenblas0-openmp makes libtorch's BLAS OpenBLAS, not reference BLAS (30x
@@ -48,7 +49,7 @@ RUN apt-get update \
       libgrpc++1.51 libgrpc29 \
       libprotobuf32 \
       libprometheus-cpp-core1.0 \
-      libtinygltf2d \
+      libtinygltf2d libmeshoptimizer2d \
       zlib1g liblzma5 \
  && rm -rf /var/lib/apt/lists/*
 

@@ -28,6 +28,8 @@
 //   BM_GeneratorOnly/B   the network alone on prepared tensors, for the
 //                        FaceModel overhead
 //   BM_BundleWrite / BM_BundleRead   WriteBundle / ReadBundle of the bundle
+//   BM_BenchBundleRead/0|1  ReadBundle of $FACETUNE_BENCH_BUNDLE written
+//                        uncompressed / compressed (format version 3)
 //                        (counters: "bytes" the file size; hierarchy,
 //                        spirals, weights: the sizes of those fields)
 //   BM_Create            FaceModel::Create from parsed contents
@@ -345,6 +347,39 @@ void BM_BundleRead(benchmark::State& state) {
   state.counters["bytes"] = static_cast<double>(*RegularFileSize(path));
 }
 BENCHMARK(BM_BundleRead)->Unit(benchmark::kMillisecond);
+
+// ReadBundle of $FACETUNE_BENCH_BUNDLE's contents written uncompressed
+// (arg 0) and compressed, format version 3 (arg 1), in the same run: what
+// the compression costs a load.
+void BM_BenchBundleRead(benchmark::State& state) {
+  const char* bench = std::getenv("FACETUNE_BENCH_BUNDLE");
+  if (bench == nullptr) {
+    state.SkipWithError("set FACETUNE_BENCH_BUNDLE to a model bundle (.ftb)");
+    return;
+  }
+  auto contents = ReadBundle(bench);
+  if (!contents.ok()) {
+    state.SkipWithError(std::string(contents.status().message()).c_str());
+    return;
+  }
+  contents->compressed = state.range(0) == 1;
+  const std::string path = testing::TempDir() + "/bench-bundle-copy.ftb";
+  if (!WriteBundle(path, *contents).ok()) {
+    state.SkipWithError("WriteBundle failed");
+    return;
+  }
+  for (auto _ : state) {
+    auto r = ReadBundle(path);
+    if (!r.ok()) state.SkipWithError("ReadBundle failed");
+    benchmark::DoNotOptimize(r->generator_weights.data());
+  }
+  state.counters["bytes"] = static_cast<double>(*RegularFileSize(path));
+}
+BENCHMARK(BM_BenchBundleRead)
+    ->Arg(0)
+    ->Arg(1)
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(5);
 
 void BM_Create(benchmark::State& state) {
   const BundleContents& c = testing::IctTestModel().contents;

@@ -244,6 +244,9 @@ void AddRigCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("!--no-quantize", s->rig.quantize,
                 ".glb: float positions instead of KHR_mesh_quantization "
                 "(int16, within 0.005 mm)");
+  cmd->add_flag("--meshopt", s->rig.meshopt,
+                ".glb: EXT_meshopt_compression (lossless, ~30% smaller; the "
+                "loader needs meshoptimizer's decoder)");
   cmd->callback([s, alpha_opt, exit_code] {
     *exit_code = RunWithClient("rig", &s->conn, [&](FaceTuneClient& client) {
       s->rig.model = s->conn.model;

@@ -193,6 +193,7 @@ struct RigCommand {
   // KHR_mesh_quantization (positions within 0.005 mm, ~30% smaller).
   std::string names = "model";
   bool quantize = true;
+  bool meshopt = false;  // .glb: EXT_meshopt_compression
 };
 
 inline constexpr char kRigManifest[] = "rig.json";

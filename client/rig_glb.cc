@@ -18,6 +18,7 @@ absl::Status SetGlbOptions(const RigCommand& command, v1::GlbOptions* glb) {
         "names must be \"model\" or \"arkit\", not \"", command.names, "\""));
   }
   glb->set_float_positions(!command.quantize);
+  glb->set_meshopt(command.meshopt);
   return absl::OkStatus();
 }
 

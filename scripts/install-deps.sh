@@ -17,6 +17,7 @@ packages=(
   libopenmesh-dev
   libeigen3-dev
   libtinygltf-dev                     # glTF rigs (core/mesh/gltf_rig.h)
+  libmeshoptimizer-dev                # EXT_meshopt_compression (core/mesh/gltf_meshopt.h)
   liblzma-dev                         # compressed bundles (core/util/compression.h)
   libgoogle-glog-dev
   libtorch-dev

@@ -248,6 +248,7 @@ RigExportOptions ParseGlbOptions(const v1::GlbOptions& o) {
   r.names = o.names() == v1::GlbOptions::NAMES_ARKIT ? RigNames::kArkit
                                                      : RigNames::kModel;
   r.quantize = !o.float_positions();
+  r.meshopt = o.meshopt();
   return r;
 }
 

@@ -5,6 +5,7 @@
 // wait for it).
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
 
 const params = new URLSearchParams(location.search);
 const status = document.getElementById('status');
@@ -59,7 +60,10 @@ function addSlider(mesh, name, index) {
   panel.appendChild(label);
 }
 
-new GLTFLoader().load(params.get('glb') ?? 'rig.glb', (gltf) => {
+// Rigs written with --meshopt (EXT_meshopt_compression) decode through
+// meshoptimizer's decoder.
+await MeshoptDecoder.ready;
+new GLTFLoader().setMeshoptDecoder(MeshoptDecoder).load(params.get('glb') ?? 'rig.glb', (gltf) => {
   scene.add(gltf.scene);
   let mesh = null;
   gltf.scene.traverse((o) => { if (o.isMesh) mesh = o; });

@@ -33,6 +33,9 @@ struct RigExportOptions {
   // KHR_mesh_quantization: int16 positions and deltas, within 0.005 mm of
   // float32 for a head, ~30% smaller. false: float32.
   bool quantize = true;
+  // EXT_meshopt_compression (GlbRigOptions::meshopt): lossless, ~30%
+  // smaller again; loaders need meshoptimizer's decoder.
+  bool meshopt = false;
 };
 
 // The .glb of a rig: names[i] is the class of shapes[i] ([V, 3] float32 mm,

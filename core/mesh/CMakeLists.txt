@@ -15,9 +15,9 @@ target_link_libraries(facetune_mesh
   PRIVATE draco::draco OpenMeshCore ZLIB::ZLIB facetune_warnings)
 
 # Blendshape rigs as binary glTF (gltf_rig.h), through tinygltf.
-add_library(facetune_gltf gltf_rig.cc gltf_rig_decode.cc)
+add_library(facetune_gltf gltf_meshopt.cc gltf_rig.cc gltf_rig_decode.cc)
 target_include_directories(facetune_gltf PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_gltf
   PUBLIC facetune_mesh absl::status absl::statusor
   PRIVATE TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json facetune_util
-    facetune_warnings)
+    meshoptimizer::meshoptimizer facetune_warnings)

@@ -17,6 +17,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/mesh/gltf_meshopt.h"
 
 namespace facetune {
 namespace {
@@ -341,7 +342,8 @@ void AddTargets(const Mesh& base, const Positions& base_normals,
     Values d = frame.Of(s.positions) - base_frame;
     ZeroShortRows(static_cast<float>(o.zero_below_mm / frame.unit_mm), d);
     std::map<std::string, int> target;
-    target["POSITION"] = b.AddVec3(d, storage, o.sparse, /*bounds=*/true);
+    target["POSITION"] =
+        b.AddVec3(d, storage, o.sparse && !o.meshopt, /*bounds=*/true);
     if (o.normals) {
       Values dn =
           VertexNormals(Mesh{s.positions, base.triangles}) - base_normals;
@@ -350,7 +352,8 @@ void AddTargets(const Mesh& base, const Positions& base_normals,
       // mouth); int16 holds [-1, 1], so such a target keeps float normals.
       const Storage ns =
           dn.cwiseAbs().maxCoeff() <= 1.0f ? storage : Storage::kFloat;
-      target["NORMAL"] = b.AddVec3(dn, ns, o.sparse, /*bounds=*/false);
+      target["NORMAL"] =
+          b.AddVec3(dn, ns, o.sparse && !o.meshopt, /*bounds=*/false);
     }
     prim.targets.push_back(std::move(target));
   }
@@ -418,7 +421,8 @@ absl::StatusOr<std::string> EncodeRigGlb(const Mesh& base,
                                      /*writeBinary=*/true)) {
     return absl::InternalError("tinygltf could not write the .glb");
   }
-  return out.str();
+  if (!options.meshopt) return out.str();
+  return CompressGlbWithMeshopt(out.str());
 }
 
 }  // namespace facetune

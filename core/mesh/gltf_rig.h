@@ -17,7 +17,8 @@
 //     and position deltas are normalized int16 in the node's frame, whose
 //     translation and uniform scale map them back to metres (the step is the
 //     face's largest half-extent / 32,767: ~3 um for a head), normals and
-//     normal deltas normalized int16.
+//     normal deltas normalized int16;
+//   - with `meshopt`, EXT_meshopt_compression (listed as required).
 #ifndef FACETUNE_CORE_MESH_GLTF_RIG_H_
 #define FACETUNE_CORE_MESH_GLTF_RIG_H_
 
@@ -46,6 +47,11 @@ struct GlbRigOptions {
   bool sparse = true;
   // KHR_mesh_quantization (see above).
   bool quantize = false;
+  // EXT_meshopt_compression (core/mesh/gltf_meshopt.h; listed as required):
+  // every view compressed, losslessly, by meshoptimizer's codecs. Targets
+  // are then written dense: the codec compresses their zeros better than
+  // sparse accessors do, and cannot take their uint16 index views.
+  bool meshopt = false;
   // Position deltas shorter than this are written as 0 (mm; 0: none). The
   // largest position error it adds is this.
   float zero_below_mm = 0.001f;
@@ -71,8 +77,8 @@ absl::StatusOr<std::string> EncodeRigGlb(const Mesh& base,
                                          const GlbRigOptions& options = {});
 
 // A rig read back from a .glb in the layout EncodeRigGlb writes (one mesh,
-// one triangle primitive, POSITION morph targets), sparse and quantized
-// accessors resolved and the node's transform applied.
+// one triangle primitive, POSITION morph targets), sparse, quantized and
+// meshopt-compressed data resolved and the node's transform applied.
 struct DecodedRig {
   Mesh base;                     // positions in mm
   Positions base_normals;        // [V, 3]; empty without NORMAL

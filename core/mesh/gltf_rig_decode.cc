@@ -11,6 +11,7 @@
 
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
+#include "core/mesh/gltf_meshopt.h"
 #include "core/mesh/gltf_rig.h"
 #include "core/util/status_macros.h"
 
@@ -175,9 +176,8 @@ absl::StatusOr<std::vector<std::string>> Names(const tinygltf::Value& extras,
   return names;
 }
 
-}  // namespace
-
-absl::StatusOr<DecodedRig> DecodeRigGlb(std::string_view glb) {
+// A .glb without EXT_meshopt_compression.
+absl::StatusOr<DecodedRig> DecodePlainGlb(const std::string& glb) {
   tinygltf::TinyGLTF loader;
   tinygltf::Model m;
   std::string err, warn;
@@ -255,6 +255,15 @@ absl::StatusOr<DecodedRig> DecodeRigGlb(std::string_view glb) {
     rig.shapes.push_back({names[t], rig.base.positions + to_mm(d, false)});
   }
   return rig;
+}
+
+}  // namespace
+
+absl::StatusOr<DecodedRig> DecodeRigGlb(std::string_view glb) {
+  // tinygltf does not read EXT_meshopt_compression: decoded first.
+  absl::StatusOr<std::string> plain = DecompressGlbMeshopt(glb);
+  if (!plain.ok()) return Bad(std::string(plain.status().message()));
+  return DecodePlainGlb(*plain);
 }
 
 }  // namespace facetune

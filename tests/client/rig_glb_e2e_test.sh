@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Rigs as binary glTF, end to end: `facetune rig FACE OUT.glb` against the
 # real facetune-server binary on loopback (the test bundle), and ICT's own
-# shapes under ARKit's names; each .glb must pass the Khronos glTF-Validator
-# with 0 errors and 0 warnings and load in three.js's GLTFLoader (Node) with
-# every target named and each weight reproducing its shape within 0.01 mm.
+# shapes under ARKit's names, quantized, float and with
+# EXT_meshopt_compression; each .glb must pass the Khronos glTF-Validator
+# with 0 errors and 0 warnings and load in three.js's GLTFLoader (Node, with
+# MeshoptDecoder) with every target named and each weight reproducing its
+# shape within 0.01 mm.
 #
 #   rig_glb_e2e_test.sh FACETUNE FACETUNE_SERVER WRITE_TEST_BUNDLE WRITE_ICT_ARKIT_GLB
 set -euo pipefail
@@ -32,11 +34,21 @@ face="$data/identity/identity003.obj"
 "$cli" rig --target "$target" "$face" "$tmp/rig.glb" || fail "rig to .glb"
 "$cli" rig --target "$target" "$face" "$tmp/rig-float.glb" --no-quantize \
   -e smile || fail "rig to .glb, float, one class"
+"$cli" rig --target "$target" "$face" "$tmp/rig-meshopt.glb" --meshopt \
+  || fail "rig to .glb with EXT_meshopt_compression"
 "$cli" rig --target "$target" "$face" "$tmp/rig" --bits 0 || fail "rig to OBJ files"
-node "$js/validate_glb.mjs" "$tmp/rig.glb" "$tmp/rig-float.glb" || fail "glTF-Validator"
+# The validator does not know EXT_meshopt_compression: it checks the rest
+# of the file (0 errors, 0 warnings; an info names the extension).
+node "$js/validate_glb.mjs" "$tmp/rig.glb" "$tmp/rig-float.glb" "$tmp/rig-meshopt.glb" \
+  || fail "glTF-Validator"
 node "$js/three_rig.mjs" "$tmp/rig.glb" --names smile,jaw_open \
   --base "$tmp/rig/neutral.obj" --shape "smile=$tmp/rig/smile.obj" \
   --shape "jaw_open=$tmp/rig/jaw_open.obj" || fail "three.js (quantized)"
+node "$js/three_rig.mjs" "$tmp/rig-meshopt.glb" --names smile,jaw_open \
+  --base "$tmp/rig/neutral.obj" --shape "smile=$tmp/rig/smile.obj" \
+  --shape "jaw_open=$tmp/rig/jaw_open.obj" || fail "three.js (meshopt)"
+[ "$(stat -c %s "$tmp/rig-meshopt.glb")" -lt "$(stat -c %s "$tmp/rig.glb")" ] \
+  || fail "meshopt did not make the rig smaller"
 node "$js/three_rig.mjs" "$tmp/rig-float.glb" --names smile \
   --base "$tmp/rig/neutral.obj" --shape "smile=$tmp/rig/smile.obj" \
   || fail "three.js (float)"
@@ -64,10 +76,13 @@ node "$js/three_rig.mjs" "$tmp/template.glb" --names "" --base "$tmp/template.ob
 # ICT's shapes as ARKit's 51: validator, names, shapes, sides.
 "$write_arkit" "$tmp/ict-arkit.glb" || fail "write_ict_arkit_glb"
 "$write_arkit" "$tmp/ict-arkit-float.glb" --float || fail "write_ict_arkit_glb --float"
+"$write_arkit" "$tmp/ict-arkit-meshopt.glb" --meshopt || fail "write_ict_arkit_glb --meshopt"
 size=$(stat -c %s "$tmp/ict-arkit.glb")
-echo "ICT ARKit rig: $size bytes quantized, $(stat -c %s "$tmp/ict-arkit-float.glb") float"
+echo "ICT ARKit rig: $size bytes quantized, $(stat -c %s "$tmp/ict-arkit-float.glb") float," \
+  "$(stat -c %s "$tmp/ict-arkit-meshopt.glb") quantized with meshopt"
 [ "$size" -le $((4 * 1024 * 1024)) ] || fail "the ARKit rig is $size bytes, over 4 MB"
-node "$js/validate_glb.mjs" "$tmp/ict-arkit.glb" "$tmp/ict-arkit-float.glb" || fail "glTF-Validator (ARKit)"
+node "$js/validate_glb.mjs" "$tmp/ict-arkit.glb" "$tmp/ict-arkit-float.glb" \
+  "$tmp/ict-arkit-meshopt.glb" || fail "glTF-Validator (ARKit)"
 names=$(python3 -c 'print(",".join([
  "eyeBlinkLeft","eyeLookDownLeft","eyeLookInLeft","eyeLookOutLeft","eyeLookUpLeft","eyeSquintLeft","eyeWideLeft",
  "eyeBlinkRight","eyeLookDownRight","eyeLookInRight","eyeLookOutRight","eyeLookUpRight","eyeSquintRight","eyeWideRight",
@@ -77,7 +92,7 @@ names=$(python3 -c 'print(",".join([
  "mouthPressLeft","mouthPressRight","mouthLowerDownLeft","mouthLowerDownRight","mouthUpperUpLeft","mouthUpperUpRight",
  "browDownLeft","browDownRight","browInnerUp","browOuterUpLeft","browOuterUpRight","cheekPuff",
  "cheekSquintLeft","cheekSquintRight","noseSneerLeft","noseSneerRight"]))')
-for f in ict-arkit.glb ict-arkit-float.glb; do
+for f in ict-arkit.glb ict-arkit-float.glb ict-arkit-meshopt.glb; do
   node "$js/three_rig.mjs" "$tmp/$f" --names "$names" --base "$data/neutral.obj" \
     --shape "eyeBlinkLeft=$data/expression/eyeBlink_L.obj" \
     --shape "mouthSmileRight=$data/expression/mouthSmile_R.obj" \

@@ -8,12 +8,14 @@
 //                         both may repeat)
 //   --tolerance-mm T      largest vertex distance allowed (default 0.01)
 // Meshes are compared in millimetres (OBJ files in mm, glTF in metres), with
-// the node's transform applied (KHR_mesh_quantization's dequantization).
+// the node's transform applied (KHR_mesh_quantization's dequantization);
+// EXT_meshopt_compression is decoded by three.js's MeshoptDecoder.
 //
 //   node tests/js/three_rig.mjs RIG.glb [checks...]
 import { readFileSync } from 'node:fs';
 import * as THREE from 'three';
 import { GLTFLoader } from 'three/addons/loaders/GLTFLoader.js';
+import { MeshoptDecoder } from 'three/addons/libs/meshopt_decoder.module.js';
 
 function fail(msg) {
   console.error(`FAIL: ${msg}`);
@@ -46,8 +48,12 @@ while (args.length > 0) {
 
 const bytes = readFileSync(file);
 const buffer = bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.byteLength);
+// EXT_meshopt_compression files decode through meshoptimizer's decoder,
+// as a web page registers it.
+await MeshoptDecoder.ready;
+const loader = new GLTFLoader().setMeshoptDecoder(MeshoptDecoder);
 const gltf = await new Promise((resolve, reject) =>
-  new GLTFLoader().parse(buffer, '', resolve, reject)).catch((e) => fail(`GLTFLoader: ${e}`));
+  loader.parse(buffer, '', resolve, reject)).catch((e) => fail(`GLTFLoader: ${e}`));
 let mesh = null;
 gltf.scene.traverse((o) => { if (o.isMesh) mesh = o; });
 if (!mesh) fail('no mesh in the scene');

@@ -2,6 +2,7 @@
 
 #include <cstdint>
 #include <cstring>
+#include <iostream>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -156,6 +157,67 @@ TEST(GltfRigTest, ArkitRigOfIctsShapesFitsInFourMegabytes) {
   auto rig = DecodeRigGlb(*glb);
   ASSERT_TRUE(rig.ok()) << rig.status();
   ExpectSameRig(*rig, base, *arkit, 0.01);
+}
+
+// EXT_meshopt_compression: lossless (the same rig as without it, to the
+// bit; the index codec may rotate a triangle's corners, keeping its
+// winding), listed as required, every view compressed into one buffer beside a
+// fallback without data; smaller than sparse for ICT's ARKit rig.
+TEST(GltfRigTest, MeshoptIsLosslessAndSmaller) {
+  const Mesh& base = testing::IctNeutral();
+  auto arkit = IctRigToArkit(base.positions, IctShapes(IctExpressionNames()));
+  ASSERT_TRUE(arkit.ok()) << arkit.status();
+  for (const bool quantize : {false, true}) {
+    GlbRigOptions plain;
+    plain.quantize = quantize;
+    GlbRigOptions packed = plain;
+    packed.meshopt = true;
+    auto a = EncodeRigGlb(base, *arkit, plain);
+    auto b = EncodeRigGlb(base, *arkit, packed);
+    ASSERT_TRUE(a.ok() && b.ok()) << b.status();
+    EXPECT_LT(b->size(), a->size() * 0.85) << b->size() << " vs " << a->size();
+    const nlohmann::json j = GlbJson(*b);
+    EXPECT_THAT(j["extensionsRequired"].get<std::vector<std::string>>(),
+                ::testing::Contains("EXT_meshopt_compression"));
+    ASSERT_EQ(j["buffers"].size(), 2u);
+    EXPECT_TRUE(
+        j["buffers"][1]["extensions"]["EXT_meshopt_compression"]["fallback"]
+            .get<bool>());
+    for (const auto& view : j["bufferViews"]) {
+      EXPECT_TRUE(view["extensions"].contains("EXT_meshopt_compression"))
+          << view.dump();
+    }
+    auto ra = DecodeRigGlb(*a);
+    auto rb = DecodeRigGlb(*b);
+    ASSERT_TRUE(ra.ok() && rb.ok()) << rb.status();
+    EXPECT_EQ(rb->base.positions, ra->base.positions);
+    EXPECT_TRUE(SameTriangles(rb->base.triangles, ra->base.triangles));
+    ASSERT_EQ(rb->shapes.size(), ra->shapes.size());
+    for (size_t i = 0; i < ra->shapes.size(); ++i) {
+      EXPECT_EQ(rb->shapes[i].name, ra->shapes[i].name);
+      EXPECT_EQ(rb->shapes[i].positions, ra->shapes[i].positions);
+    }
+    std::cout << (quantize ? "quantized" : "float") << ": " << a->size()
+              << " bytes sparse, " << b->size() << " with meshopt\n";
+  }
+}
+
+TEST(GltfRigTest, CorruptMeshoptDataIsRejected) {
+  GlbRigOptions o;
+  o.meshopt = true;
+  auto glb = EncodeRigGlb(testing::IctNeutral(), IctShapes({"jawOpen"}), o);
+  ASSERT_TRUE(glb.ok()) << glb.status();
+  std::string bad = *glb;
+  // The BIN chunk's compressed bytes follow the JSON chunk.
+  uint32_t n = 0;
+  std::memcpy(&n, bad.data() + 12, 4);
+  for (size_t i = 20 + n + 8; i < 20 + n + 8 + 64 && i < bad.size(); ++i) {
+    bad[i] = static_cast<char>(0xff);
+  }
+  auto rig = DecodeRigGlb(bad);
+  EXPECT_EQ(rig.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(rig.status().message().find("does not decode"), std::string::npos)
+      << rig.status();
 }
 
 TEST(GltfRigTest, RejectsBadRigsWithReasons) {

@@ -3,7 +3,8 @@
 // gives, for the glTF-Validator and three.js tests (tests/client/
 // rig_glb_e2e_test.sh).
 //
-//   write_ict_arkit_glb OUT.glb [--float]
+//   write_ict_arkit_glb OUT.glb [--float | --meshopt]
+// (default quantized; --meshopt: quantized and EXT_meshopt_compression)
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -17,9 +18,11 @@
 
 int main(int argc, char** argv) {
   using namespace facetune;
-  if (argc < 2 || (argc == 3 && std::strcmp(argv[2], "--float") != 0) ||
-      argc > 3) {
-    std::fprintf(stderr, "usage: write_ict_arkit_glb OUT.glb [--float]\n");
+  const std::string flag = argc == 3 ? argv[2] : "";
+  if (argc < 2 || argc > 3 ||
+      (!flag.empty() && flag != "--float" && flag != "--meshopt")) {
+    std::fprintf(stderr,
+                 "usage: write_ict_arkit_glb OUT.glb [--float | --meshopt]\n");
     return 2;
   }
   const Mesh& neutral = testing::IctNeutral();
@@ -34,7 +37,8 @@ int main(int argc, char** argv) {
   }
   auto arkit = IctRigToArkit(neutral.positions, ict);
   GlbRigOptions options;
-  options.quantize = argc < 3;
+  options.quantize = flag != "--float";
+  options.meshopt = flag == "--meshopt";
   options.omitted_names = ArkitNamesWithoutIctShape();
   absl::StatusOr<std::string> glb =
       arkit.ok() ? EncodeRigGlb(neutral, *arkit, options)
