@@ -2,6 +2,7 @@
 
 #include <meshoptimizer.h>
 
+#include <algorithm>
 #include <cstdint>
 #include <cstring>
 #include <vector>
@@ -28,6 +29,14 @@ uint32_t Le32(const char* p) {
 void PutLe32(uint32_t v, std::string* out) {
   out->append(reinterpret_cast<const char*>(&v), 4);
 }
+// [offset, offset + length) lies in a buffer of `size` bytes (no overflow).
+bool InRange(size_t offset, size_t length, size_t size) {
+  return offset <= size && length <= size - offset;
+}
+
+// Decoded views are at most this large (a rig's are a few MB).
+constexpr size_t kMaxDecodedView = size_t{1} << 30;
+
 void Align4(std::string* s, char pad) {
   s->resize((s->size() + 3) / 4 * 4, pad);
 }
@@ -204,9 +213,9 @@ absl::StatusOr<std::string> CompressGlbWithMeshopt(std::string_view glb) {
     std::string out;
     for (size_t v = 0; v < uses.size(); ++v) {
       json& view = gltf["bufferViews"][v];
-      const size_t end = view.value("byteOffset", size_t{0}) +
-                         view.value("byteLength", size_t{0});
-      if (view.value("buffer", 0) != 0 || end > g->bin.size()) {
+      if (view.value("buffer", 0) != 0 ||
+          !InRange(view.value("byteOffset", size_t{0}),
+                   view.value("byteLength", size_t{0}), g->bin.size())) {
         return absl::InvalidArgumentError(
             absl::StrCat(".glb: bufferView ", v, " outside the BIN chunk"));
       }
@@ -241,7 +250,8 @@ absl::StatusOr<std::string> DecompressGlbMeshopt(std::string_view glb) {
       if (!view.contains("extensions") ||
           !view["extensions"].contains(kExtension)) {
         const size_t offset = view.value("byteOffset", size_t{0});
-        if (view.value("buffer", 0) != 0 || offset + length > g->bin.size()) {
+        if (view.value("buffer", 0) != 0 ||
+            !InRange(offset, length, g->bin.size())) {
           return absl::InvalidArgumentError(
               absl::StrCat(".glb: bufferView ", v, " outside the BIN chunk"));
         }
@@ -255,8 +265,16 @@ absl::StatusOr<std::string> DecompressGlbMeshopt(std::string_view glb) {
       const size_t stride = e.at("byteStride").get<size_t>();
       const size_t count = e.at("count").get<size_t>();
       const std::string mode = e.value("mode", "");
-      if (e.value("buffer", 0) != 0 || offset + bytes > g->bin.size() ||
-          count * stride < length || stride == 0 || stride > 256) {
+      // meshoptimizer's decoders assume these (they assert, or read out of
+      // bounds, otherwise).
+      const bool shape_ok = mode == "ATTRIBUTES"
+                                ? stride > 0 && stride <= 256 && stride % 4 == 0
+                                : mode == "TRIANGLES" &&
+                                      (stride == 2 || stride == 4) &&
+                                      count % 3 == 0;
+      if (e.value("buffer", 0) != 0 || !InRange(offset, bytes, g->bin.size()) ||
+          !shape_ok || count > kMaxDecodedView / stride ||
+          count * stride < length) {
         return absl::InvalidArgumentError(absl::StrCat(
             ".glb: bufferView ", v, "'s compressed data is out of range"));
       }

@@ -98,6 +98,22 @@ TEST(GltfRigTest, WritesAMorphWeightAnimation) {
               ::testing::HasSubstr("animation frame 2: times must"));
 }
 
+// `glb` with its JSON chunk replaced by `j` (the BIN chunk kept).
+std::string WithJson(const std::string& glb, const nlohmann::json& j) {
+  uint32_t n = 0;
+  std::memcpy(&n, glb.data() + 12, 4);
+  std::string text = j.dump();
+  text.resize((text.size() + 3) / 4 * 4, ' ');
+  const std::string bin = glb.substr(20 + n);
+  std::string out = glb.substr(0, 12);
+  const uint32_t length = static_cast<uint32_t>(20 + text.size() + bin.size());
+  const uint32_t text_size = static_cast<uint32_t>(text.size());
+  std::memcpy(out.data() + 8, &length, 4);
+  out.append(reinterpret_cast<const char*>(&text_size), 4);
+  out.append(glb, 16, 4);  // "JSON"
+  return out + text + bin;
+}
+
 TEST(GltfRigTest, QuantizedStaysWithinAHundredthOfAMillimetre) {
   const Mesh& base = testing::IctNeutral();
   const std::vector<RigShape> shapes = IctShapes(kNames);
@@ -218,6 +234,22 @@ TEST(GltfRigTest, CorruptMeshoptDataIsRejected) {
   EXPECT_EQ(rig.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(rig.status().message().find("does not decode"), std::string::npos)
       << rig.status();
+  // Counts and strides the decoders cannot take are refused before them.
+  const nlohmann::json j = GlbJson(*glb);
+  for (const auto& [key, value] :
+       std::vector<std::pair<std::string, nlohmann::json>>{{"count", 1e12},
+                                                           {"byteStride", 6},
+                                                           {"byteStride", 512},
+                                                           {"byteOffset", 1e15},
+                                                           {"byteLength", -1},
+                                                           {"mode", "NONE"}}) {
+    nlohmann::json edited = j;
+    edited["bufferViews"][0]["extensions"]["EXT_meshopt_compression"][key] =
+        value;
+    auto r = DecodeRigGlb(WithJson(*glb, edited));
+    EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument)
+        << key << " " << r.status();
+  }
 }
 
 TEST(GltfRigTest, RejectsBadRigsWithReasons) {
