@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Ships a trained bundle under models/ (the server's repository layout): the
-# compact form (facetune-train compact, float16 weights, output change
-# <= 0.01 mm on the test subjects), scored on its test split, with a model
+# compact form (facetune-train compact: float16 weights, the other large
+# tensors rounded to 15 mantissa bits, compressed; output change <= 0.01 mm
+# on the test subjects), scored on its test split, with a model
 # card (models/NAME/card.json, read by the shipped-models test, and
 # models/NAME/MODEL_CARD.md); a model of the ICT shape set (synth
 # --expressions ict) gets its rigs scored by eval-rig as well.
@@ -19,7 +20,8 @@ mkdir -p "$dir"
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 OMP_WAIT_POLICY=PASSIVE "$bin" compact --model "$bundle" --out "$dir/model.ftb" \
-  --data "$data" --max-change-mm 0.01 | tee "$tmp/compact.txt"
+  --data "$data" --max-change-mm 0.01 --float32-mantissa-bits 15 --compress \
+  | tee "$tmp/compact.txt"
 OMP_WAIT_POLICY=PASSIVE "$bin" eval --model "$dir/model.ftb" --data "$data" \
   --report "$tmp/report" --no-deformation-transfer --threads 2 | tee "$tmp/eval.txt"
 rig_report=()

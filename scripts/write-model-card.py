@@ -63,7 +63,7 @@ regenerated data within 1e-4 mm).
 | | |
 | --- | --- |
 | file | `{version}/model.ftb`, {len(data):,} bytes, SHA-256 `{card['sha256']}` |
-| weights | float16 for the large tensors (`facetune-train compact`): output change on the test subjects max {card['float16_change_mm']['max'] if change else '?'} mm, mean {card['float16_change_mm']['mean'] if change else '?'} mm |
+| weights | float16 for the large tensors, the rest of the large ones rounded to 15 mantissa bits, the file compressed (bundle format 3; `facetune-train compact --float32-mantissa-bits 15 --compress`): output change on the test subjects max {card['float16_change_mm']['max'] if change else '?'} mm, mean {card['float16_change_mm']['mean'] if change else '?'} mm |
 | data | `facetune-train synth --out DATA {synth_args}` (330 subjects, seed 1) |
 | split | by subject: test 0.1, validation 0.1, seed 7 (stored in the bundle with the dataset's fingerprint); training saw only the training subjects |
 | training | `{train_command}` |

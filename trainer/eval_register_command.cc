@@ -132,7 +132,7 @@ struct HeadScores {
   bool refused = false;  // the registration refused the head (a Mean: count)
   int refusals = 0;
   int64_t vertices = 0;
-  double reg_mean = 0, reg_p95 = 0, residual = 0, inliers = 0;
+  double reg_mean = 0, reg_p95 = 0, residual = 0, inliers = 0, prior = 0;
   double t_align = 0, t_identity = 0, t_nicp = 0;
   std::array<double, kMethods> rig{};  // mean over shapes, mm on support
 };
@@ -242,6 +242,7 @@ absl::StatusOr<HeadScores> ScoreHead(const Loaded& l, const Subject& s,
   const Registration& r = *registered;
   out.residual = r.residual_mean_mm;
   out.inliers = r.inlier_fraction;
+  out.prior = r.prior_residual_mm;
   out.t_align = r.seconds_alignment;
   out.t_identity = r.seconds_identity;
   out.t_nicp = r.seconds_nicp;
@@ -381,10 +382,11 @@ absl::Status RunEvalRegister(const EvalRegisterOptions& o) {
       }
       std::cout << absl::StrFormat(
           "subject %d, %s (%d vertices): registration %.3f mm mean, %.3f "
-          "p95, %.2f s; rig %.4f mm on the head, %.4f on the template\n",
+          "p95, %.2f s (prior residual %.3f mm, inliers %.3f); rig %.4f mm "
+          "on the head, %.4f on the template\n",
           subject, kVariants[variants[v]].name, h.vertices, h.reg_mean,
-          h.reg_p95, h.t_align + h.t_identity + h.t_nicp, h.rig[kRigHead],
-          h.rig[kRigTemplate]);
+          h.reg_p95, h.t_align + h.t_identity + h.t_nicp, h.prior, h.inliers,
+          h.rig[kRigHead], h.rig[kRigTemplate]);
       by_variant[v].push_back(h);
     }
   }

@@ -91,9 +91,10 @@ struct BundleContents {
   std::string evaluation_json;       // evaluation summary (report.json)
   // The training split; none in bundles written before it was stored.
   std::optional<BundleSplit> split;
-  // Written (and read back) as format version 3, compressed: about 30% fewer
-  // bytes for the shipped models, ~2 s more to write and ~0.5 s more to read
-  // (docs/bundle-format.md). `facetune-train compact --compress` sets it.
+  // Written (and read back) as format version 3, compressed: ~30% fewer
+  // bytes for the shipped models, ~10 s more to write (xz, one core) and
+  // ~0.5 s more to read (docs/bundle-format.md). `facetune-train compact
+  // --compress` sets it; training writes uncompressed bundles.
   bool compressed = false;
 };
 
