@@ -139,9 +139,7 @@ void FillRegisterResponse(const Registration& r, v1::RegisterResponse* out) {
 }
 
 int64_t RegisterWorkingBytes(int64_t user_vertices) {
-  // The 4n x 4n normal equations and their LDLT factor for n = 6,706
-  // (~40 MB together), 100 identity modes as doubles (16 MB), copies.
-  constexpr int64_t kTemplateBytes = int64_t{96} << 20;
+  constexpr int64_t kTemplateBytes = int64_t{32} << 20;
   return kTemplateBytes + user_vertices * 512;
 }
 

@@ -49,9 +49,12 @@ absl::StatusOr<Registration> ParseRegistration(const LoadedModel& m,
 // Everything but the face's Draco bytes.
 void FillRegisterResponse(const Registration& r, v1::RegisterResponse* out);
 
-// Working memory a Register call reserves, bytes: the non-rigid solve's
-// sparse system for the template (~26,800 unknowns), the identity modes as
-// doubles and the user mesh's tree and correspondences.
+// Working memory a Register call reserves, bytes: 32 MiB + 512 bytes per
+// head vertex, above the peak measured (scripts/memory-probe.py register:
+// +19, +26 and +69 MiB for heads of 6,706, 26,534 and 105,550 vertices,
+// against 35, 45 and 84 MiB reserved). The fixed part is the identity
+// modes as doubles (16 MB) and the non-rigid solve's [6706, 6706] system;
+// the per-vertex part the head's tree, copies and correspondences.
 int64_t RegisterWorkingBytes(int64_t user_vertices);
 
 }  // namespace facetune::server
