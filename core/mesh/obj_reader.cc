@@ -12,12 +12,8 @@ namespace {
 
 bool IsSpace(char c) { return c == ' ' || c == '\t' || c == '\r'; }
 
-// Next whitespace-separated token of [*p, end); empty at the end of the line.
 absl::string_view Token(const char** p, const char* end) {
-  while (*p < end && IsSpace(**p)) ++*p;
-  const char* start = *p;
-  while (*p < end && !IsSpace(**p)) ++*p;
-  return absl::string_view(start, static_cast<size_t>(*p - start));
+  return ObjToken(p, end);
 }
 
 bool ParseFloat(absl::string_view t, float* out) {
@@ -93,6 +89,13 @@ absl::StatusOr<Mesh> ParseObj(absl::string_view text, const std::string& name) {
   m.triangles = Eigen::Map<const Triangles>(
       tri.data(), static_cast<int64_t>(tri.size() / 3), 3);
   return m;
+}
+
+absl::string_view ObjToken(const char** p, const char* end) {
+  while (*p < end && IsSpace(**p)) ++*p;
+  const char* start = *p;
+  while (*p < end && !IsSpace(**p)) ++*p;
+  return absl::string_view(start, static_cast<size_t>(*p - start));
 }
 
 }  // namespace facetune

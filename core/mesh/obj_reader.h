@@ -21,6 +21,11 @@ namespace facetune {
 // validated (indices may be out of range, coordinates non-finite).
 absl::StatusOr<Mesh> ParseObj(absl::string_view text, const std::string& name);
 
+// The next whitespace-separated token (spaces, tabs, '\r') of [*p, end),
+// *p moved past it; empty at the end of the line. Shared with
+// obj_rewrite.cc.
+absl::string_view ObjToken(const char** p, const char* end);
+
 }  // namespace facetune
 
 #endif  // FACETUNE_CORE_MESH_OBJ_READER_H_

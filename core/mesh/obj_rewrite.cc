@@ -5,19 +5,10 @@
 #include <string>
 
 #include "absl/strings/str_cat.h"
+#include "core/mesh/obj_reader.h"
 
 namespace facetune {
 namespace {
-
-bool Space(char c) { return c == ' ' || c == '\t' || c == '\r'; }
-
-// The next whitespace-separated token of [*p, end), *p moved past it.
-absl::string_view Token(const char** p, const char* end) {
-  while (*p < end && Space(**p)) ++*p;
-  const char* s = *p;
-  while (*p < end && !Space(**p)) ++*p;
-  return absl::string_view(s, static_cast<size_t>(*p - s));
-}
 
 void AppendFloat(float x, std::string* out) {
   char buf[32];
@@ -40,12 +31,12 @@ absl::StatusOr<std::string> ReplaceObjPositions(absl::string_view obj,
         std::memchr(p, '\n', static_cast<size_t>(end - p)));
     if (eol == nullptr) eol = end;
     const char* q = p;
-    if (Token(&q, eol) != "v") {
+    if (ObjToken(&q, eol) != "v") {
       out.append(p, eol);
     } else {
       const char* first = nullptr;
       for (int k = 0; k < 3; ++k) {
-        const absl::string_view t = Token(&q, eol);
+        const absl::string_view t = ObjToken(&q, eol);
         if (t.empty()) {
           return absl::InvalidArgumentError(absl::StrCat(
               "OBJ line ", line, ": a vertex record needs three coordinates"));

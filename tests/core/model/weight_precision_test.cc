@@ -1,5 +1,6 @@
 #include "core/model/weight_precision.h"
 
+#include <cmath>
 #include <string>
 
 #include "core/model/face_model.h"
@@ -11,6 +12,28 @@ namespace {
 
 // The test bundle's tensors are small: round every one of 1,000 elements.
 constexpr int64_t kSmall = 1000;
+
+// The largest vertex distance between two bundles' Transfer of two test
+// faces to a third's style, mm (infinity when either fails).
+double TransferChange(const BundleContents& x, const BundleContents& y) {
+  const testing::TestModel& t = testing::IctTestModel();
+  auto a = FaceModel::Create(x);
+  auto b = FaceModel::Create(y);
+  EXPECT_TRUE(a.ok() && b.ok()) << (a.ok() ? b.status() : a.status());
+  if (!a.ok() || !b.ok()) return INFINITY;
+  const TransferRequest request{{t.faces[0], t.faces[1]},
+                                StyleFromMesh{t.faces[5]}};
+  auto out_a = (*a)->Transfer(request);
+  auto out_b = (*b)->Transfer(request);
+  EXPECT_TRUE(out_a.ok() && out_b.ok()) << out_b.status();
+  if (!out_a.ok() || !out_b.ok()) return INFINITY;
+  double change = 0;
+  for (size_t i = 0; i < out_a->faces.size(); ++i) {
+    change =
+        std::max(change, MaxVertexDistance(out_a->faces[i], out_b->faces[i]));
+  }
+  return change;
+}
 
 TEST(WeightPrecisionTest, HalfWeightsAreSmallerAndTransferAlike) {
   const testing::TestModel& t = testing::IctTestModel();
@@ -25,19 +48,7 @@ TEST(WeightPrecisionTest, HalfWeightsAreSmallerAndTransferAlike) {
   auto parsed = ParseBundle(*bytes);
   ASSERT_TRUE(parsed.ok()) << parsed.status();
   EXPECT_EQ(parsed->float16_tensors, half->float16_tensors);
-  auto a = FaceModel::Create(t.contents);
-  auto b = FaceModel::Create(*parsed);
-  ASSERT_TRUE(a.ok() && b.ok()) << b.status();
-  const TransferRequest request{{t.faces[0], t.faces[1]},
-                                StyleFromMesh{t.faces[5]}};
-  auto out_a = (*a)->Transfer(request);
-  auto out_b = (*b)->Transfer(request);
-  ASSERT_TRUE(out_a.ok() && out_b.ok()) << out_b.status();
-  double change = 0;
-  for (size_t i = 0; i < out_a->faces.size(); ++i) {
-    change =
-        std::max(change, MaxVertexDistance(out_a->faces[i], out_b->faces[i]));
-  }
+  const double change = TransferChange(t.contents, *parsed);
   EXPECT_GT(change, 0.0);   // the weights did change
   EXPECT_LT(change, 0.05);  // mm; untrained weights, float16's 11 bits
 }
@@ -72,19 +83,7 @@ TEST(WeightPrecisionTest, RoundedFloat32TensorsMoveLittleAndCompress) {
   auto rounded = WithRoundedFloat32Tensors(t.contents, *names, 15);
   ASSERT_TRUE(rounded.ok()) << rounded.status();
   EXPECT_TRUE(rounded->float16_tensors.empty());
-  auto a = FaceModel::Create(t.contents);
-  auto b = FaceModel::Create(*rounded);
-  ASSERT_TRUE(a.ok() && b.ok()) << b.status();
-  const TransferRequest request{{t.faces[0], t.faces[1]},
-                                StyleFromMesh{t.faces[5]}};
-  auto out_a = (*a)->Transfer(request);
-  auto out_b = (*b)->Transfer(request);
-  ASSERT_TRUE(out_a.ok() && out_b.ok()) << out_b.status();
-  double change = 0;
-  for (size_t i = 0; i < out_a->faces.size(); ++i) {
-    change =
-        std::max(change, MaxVertexDistance(out_a->faces[i], out_b->faces[i]));
-  }
+  const double change = TransferChange(t.contents, *rounded);
   EXPECT_GT(change, 0.0);
   EXPECT_LT(change, 0.05 / 32);  // float16's bound, 5 bits finer
   BundleContents plain = t.contents;
