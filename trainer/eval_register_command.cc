@@ -51,6 +51,8 @@ enum Method {
   kOffsetHead,
   kDtHead,
   kOffsetTemplate,
+  kTransferHead,
+  kTransferTemplate,
   kMethods
 };
 constexpr std::array<const char*, kMethods> kMethodKeys = {
@@ -60,7 +62,9 @@ constexpr std::array<const char*, kMethods> kMethodKeys = {
     "rig_deltas_on_template",
     "ict_offset_copy_on_head",
     "ict_deformation_transfer_on_head",
-    "ict_offset_copy_on_template"};
+    "ict_offset_copy_on_template",
+    "transfer_on_head",
+    "transfer_on_template"};
 constexpr std::array<const char*, kMethods> kMethodNames = {
     "model rig (as generated: its neutral reconstruction + deltas) on the "
     "registered face, carried to the head",
@@ -70,7 +74,10 @@ constexpr std::array<const char*, kMethods> kMethodNames = {
     "the model rig's deltas on the true face, original topology",
     "ICT's shapes offset-copied through the correspondence",
     "ICT's shapes deformation-transferred onto the registered face, carried",
-    "ICT's shapes offset-copied on the original topology"};
+    "ICT's shapes offset-copied on the original topology",
+    "Transfer to the registered face with the style of ICT's own shape "
+    "mesh (another person's expression), carried to the head",
+    "the same Transfer to the true face, original topology"};
 
 struct Loaded {
   BundleContents bundle;
@@ -200,6 +207,14 @@ absl::Status ScoreRigs(const Loaded& l, const Subject& s, const UserHead& head,
     ASSIGN_OR_RETURN(const Positions dt_head, carry(r.face, moved));
     const std::vector<int> template_support =
         SupportOf(s.truth[k], s.face, kRigSupportMm);
+    ASSIGN_OR_RETURN(const TransferResult transfer,
+                     l.model->Transfer(TransferRequest{
+                         {r.face, s.face}, StyleFromMesh{ict_shape}}));
+    ASSIGN_OR_RETURN(const Positions transfer_head,
+                     carry(r.face, transfer.faces[0]));
+    out->rig[kTransferHead] += HeadError(transfer_head, truth, support, scale);
+    out->rig[kTransferTemplate] +=
+        MeanDistanceOn(transfer.faces[1], s.truth[k], template_support);
     out->rig[kRigHead] += HeadError(on_head, truth, support, scale);
     out->rig[kDeltasHead] += HeadError(deltas, truth, support, scale);
     out->rig[kDeltasTemplate] += MeanDistanceOn(s.face + (s.rig[k] - s.rig[0]),
@@ -296,19 +311,20 @@ std::string Markdown(const EvalRegisterOptions& o, const Loaded& l,
   md +=
       "| head | vertices | refused | registration mean | p95 | alignment s "
       "| identity s | NICP s | rig on head | on template | ratio | deltas "
-      "on head | on template | offset copy on head | DT on head |\n| --- | "
-      "--- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- "
-      "| --- | --- |\n";
+      "on head | on template | offset copy on head | DT on head | transfer "
+      "on head | on template |\n| --- | --- | --- | --- | --- | --- | --- | "
+      "--- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   for (size_t i = 0; i < rows.size(); ++i) {
     const HeadScores& h = rows[i];
     md += absl::StrFormat(
         "| %s | %d | %d / %d | %.3f | %.3f | %.2f | %.2f | %.2f | %.4f | "
-        "%.4f | %.3fx | %.4f | %.4f | %.4f | %.4f |\n",
+        "%.4f | %.3fx | %.4f | %.4f | %.4f | %.4f | %.4f | %.4f |\n",
         kVariants[variants[i]].name, h.vertices, h.refusals, subjects,
         h.reg_mean, h.reg_p95, h.t_align, h.t_identity, h.t_nicp,
         h.rig[kRigHead], h.rig[kRigTemplate],
         h.rig[kRigHead] / h.rig[kRigTemplate], h.rig[kDeltasHead],
-        h.rig[kDeltasTemplate], h.rig[kOffsetHead], h.rig[kDtHead]);
+        h.rig[kDeltasTemplate], h.rig[kOffsetHead], h.rig[kDtHead],
+        h.rig[kTransferHead], h.rig[kTransferTemplate]);
   }
   md += "\nMethods:\n\n";
   for (int m = 0; m < kMethods; ++m) {

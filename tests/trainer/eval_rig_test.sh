@@ -111,6 +111,7 @@ for h in heads:
     rig = h["rig"]
     assert 0 < rig["rig_on_head"] < 20 and 0 < rig["rig_on_template"] < 20, rig
     assert 0 < rig["ict_offset_copy_on_head"] < 20, rig
+    assert 0 < rig["transfer_on_head"] < 20 and 0 < rig["transfer_on_template"] < 20, rig
 assert 3000 < heads[1]["vertices"] < 5000, heads[1]  # 3k face + parts
 # The template triangulation with 1.5 mm of detail beyond the identity span
 # registers within 2 mm. (This smoke set's ~3k head is found in a wrong
