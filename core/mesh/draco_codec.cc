@@ -103,6 +103,15 @@ absl::StatusOr<Mesh> ConvertDecoded(const draco::PointCloud& pc,
     return absl::InvalidArgumentError(
         "Draco data has no 3-component position attribute");
   }
+  // Numbers only: Draco converts a bool attribute by loading its bytes as
+  // bool, undefined for any byte but 0 and 1.
+  if (pos->data_type() <= draco::DT_INVALID ||
+      pos->data_type() >= draco::DT_BOOL) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("Draco position attribute has data type ",
+                     static_cast<int>(pos->data_type()),
+                     "; positions must be integers or floats"));
+  }
   const draco::PointAttribute* index_att =
       pc.GetAttributeByUniqueId(kVertexIndexAttributeId);
   if (index_att != nullptr && (index_att->num_components() != 1 ||

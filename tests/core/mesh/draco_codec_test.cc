@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "draco/compression/decode.h"
+#include "draco/compression/encode.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
 #include "tests/testing/test_data.h"
@@ -255,6 +256,35 @@ TEST(DracoCodecTest, StandardDracoDecoderReadsOurBytes) {
   auto mesh = decoder.DecodeMeshFromBuffer(&buffer);
   ASSERT_TRUE(mesh.ok()) << mesh.status().error_msg();
   EXPECT_EQ(mesh.value()->num_faces(), 13120u);
+}
+
+// A position attribute Draco stores as bool (which its conversion would
+// load byte by byte as bool) is refused, naming the type.
+TEST(DracoCodecTest, BoolPositionsAreRefused) {
+  draco::Mesh dm;
+  dm.set_num_points(3);
+  draco::GeometryAttribute ga;
+  ga.Init(draco::GeometryAttribute::POSITION, nullptr, 3, draco::DT_BOOL, false,
+          3, 0);
+  const int id = dm.AddAttribute(ga, /*identity_mapping=*/true, 3);
+  for (uint32_t i = 0; i < 3; ++i) {
+    const bool v[3] = {true, false, i == 1};
+    dm.attribute(id)->SetAttributeValue(draco::AttributeValueIndex(i), v);
+  }
+  draco::Mesh::Face f;
+  f[0] = 0;
+  f[1] = 1;
+  f[2] = 2;
+  dm.AddFace(f);
+  draco::Encoder encoder;
+  encoder.SetEncodingMethod(draco::MESH_SEQUENTIAL_ENCODING);
+  draco::EncoderBuffer buffer;
+  ASSERT_TRUE(encoder.EncodeMeshToBuffer(dm, &buffer).ok());
+  const std::string bytes(buffer.data(), buffer.size());
+  auto m = DecodeDraco(bytes);
+  EXPECT_EQ(m.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(m.status().message().find("data type"), std::string::npos)
+      << m.status();
 }
 
 TEST(DracoCodecTest, InspectReportsTheHeader) {
