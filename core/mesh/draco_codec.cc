@@ -95,16 +95,17 @@ void AppendTrailer(uint32_t flags, std::string* out) {
   out->append(trailer, kTrailerBytes);
 }
 
-absl::StatusOr<Mesh> ConvertDecoded(const draco::PointCloud& pc,
-                                    const draco::Mesh* mesh) {
+// The position attribute: 3 components of a numeric type. (Draco converts
+// a bool attribute by loading its bytes as bool, undefined for any byte but
+// 0 and 1.)
+absl::StatusOr<const draco::PointAttribute*> PositionAttribute(
+    const draco::PointCloud& pc) {
   const draco::PointAttribute* pos =
       pc.GetNamedAttribute(draco::GeometryAttribute::POSITION);
   if (pos == nullptr || pos->num_components() != 3) {
     return absl::InvalidArgumentError(
         "Draco data has no 3-component position attribute");
   }
-  // Numbers only: Draco converts a bool attribute by loading its bytes as
-  // bool, undefined for any byte but 0 and 1.
   if (pos->data_type() <= draco::DT_INVALID ||
       pos->data_type() >= draco::DT_BOOL) {
     return absl::InvalidArgumentError(
@@ -112,6 +113,12 @@ absl::StatusOr<Mesh> ConvertDecoded(const draco::PointCloud& pc,
                      static_cast<int>(pos->data_type()),
                      "; positions must be integers or floats"));
   }
+  return pos;
+}
+
+absl::StatusOr<Mesh> ConvertDecoded(const draco::PointCloud& pc,
+                                    const draco::Mesh* mesh) {
+  ASSIGN_OR_RETURN(const draco::PointAttribute* pos, PositionAttribute(pc));
   const draco::PointAttribute* index_att =
       pc.GetAttributeByUniqueId(kVertexIndexAttributeId);
   if (index_att != nullptr && (index_att->num_components() != 1 ||
