@@ -32,6 +32,8 @@ add_library(facetune_train_command
   eval_stream_command.cc
   performance_frames.cc
   class_support_command.cc
+  rig_tuning.cc
+  tune_rig_command.cc
   model_bundle.cc)
 target_include_directories(facetune_train_command PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(facetune_train_command

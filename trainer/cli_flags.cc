@@ -111,6 +111,43 @@ CLI::App* AddEvalRig(CLI::App& app, EvalRigOptions* o) {
   return cmd;
 }
 
+namespace {
+
+// The registration's prior, detail and NICP options.
+void AddRegistrationFlags(CLI::App* cmd, RegistrationOptions* r) {
+  cmd->add_option("--identity-modes", r->identity_modes,
+                  "Identity modes of the registration's prior")
+      ->check(CLI::Range(1, 100))
+      ->capture_default_str();
+  cmd->add_option("--identity-ridge", r->identity_ridge,
+                  "Ridge of the prior's fit (in sds)")
+      ->check(CLI::Range(0.0, 1e6))
+      ->capture_default_str();
+  cmd->add_option("--prior-detail-functions", r->detail_functions,
+                  "Smooth normal-detail functions fitted beside the identity "
+                  "modes after the face check (0: none)")
+      ->check(CLI::Range(0, 6706))
+      ->capture_default_str();
+  cmd->add_option("--prior-detail-sd-mm", r->detail_sd_mm,
+                  "Their radius (Gaussian sd), mm")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--prior-detail-ridge", r->detail_ridge,
+                  "Ridge on their coefficients")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--prior-detail-identity-ridge", r->detail_identity_ridge,
+                  "Ridge on the identity coefficients in that fit")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--nicp-stiffness", r->nicp.stiffness,
+                  "NICP's stiffness schedule, decreasing")
+      ->delimiter(',')
+      ->capture_default_str();
+}
+
+}  // namespace
+
 CLI::App* AddEvalRegister(CLI::App& app, EvalRegisterOptions* o) {
   std::string variants;
   const std::vector<std::string> names = RegisterBenchmarkVariants();
@@ -144,14 +181,11 @@ CLI::App* AddEvalRegister(CLI::App& app, EvalRegisterOptions* o) {
                   "displacement, mm")
       ->check(CLI::Range(0.0, 10.0))
       ->capture_default_str();
-  cmd->add_option("--identity-modes", o->identity_modes,
-                  "Identity modes of the registration's prior")
-      ->check(CLI::Range(1, 100))
-      ->capture_default_str();
-  cmd->add_option("--identity-ridge", o->identity_ridge,
-                  "Ridge of the prior's fit (in sds)")
-      ->check(CLI::Range(0.0, 1e6))
-      ->capture_default_str();
+  AddRegistrationFlags(cmd, &o->registration);
+  cmd->add_flag("--landmarks", o->landmarks,
+                "Give the registration each head's true 68 landmarks (as "
+                "`facetune register --landmarks`) instead of aligning it "
+                "automatically");
   cmd->add_option("--crop-mm", o->crop_mm,
                   "Forehead band cut from each head, mm (0: none)")
       ->check(CLI::Range(0.0, 100.0))
@@ -164,6 +198,52 @@ CLI::App* AddEvalRegister(CLI::App& app, EvalRegisterOptions* o) {
          absl::StrCat("Head variants scored (default all): ", variants))
       ->delimiter(',');
   cmd->add_option("--threads", o->threads, "Threads")
+      ->check(CLI::Range(1, 256))
+      ->capture_default_str();
+  return cmd;
+}
+
+CLI::App* AddTuneRig(CLI::App& app, TuneRigCommandOptions* o) {
+  CLI::App* cmd = app.add_subcommand(
+      "tune-rig",
+      "Fit a bundle's class codes (and with --decoder-lr its decoder) to "
+      "GenerateRig's objective, each shape's mean error on its support, on "
+      "its stored split's training subjects");
+  cmd->add_option("--model", o->model_path, "Model bundle (.ftb, float32)")
+      ->required();
+  cmd->add_option("--data", o->data_dir, "The dataset it was trained on")
+      ->required();
+  cmd->add_option("--out", o->out_path, "The bundle to write")->required();
+  RigTuningOptions& t = o->tuning;
+  cmd->add_option("--steps", t.steps, "Adam updates")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--subjects-per-step", t.subjects_per_step,
+                  "Training subjects per update (every class of each)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  cmd->add_option("--codes-lr", t.codes_lr,
+                  "Adam learning rate of the class codes (0: kept)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--decoder-lr", t.decoder_lr,
+                  "Adam learning rate of the decoder (0: kept; it also "
+                  "decodes Transfer's styles)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--transfer-weight", t.transfer_weight,
+                  "Weight of the term that keeps Transfer from a mesh (each "
+                  "subject in each class with another subject's sample's "
+                  "style code; 0: the rig alone)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--support-mm", t.support_mm,
+                  "A shape is scored where it moves by more than this (mm)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--seed", t.seed, "Subject sampling seed")
+      ->capture_default_str();
+  cmd->add_option("--threads", t.threads, "Threads")
       ->check(CLI::Range(1, 256))
       ->capture_default_str();
   return cmd;

@@ -13,6 +13,7 @@
 #include "trainer/eval_rig_command.h"
 #include "trainer/eval_stream_command.h"
 #include "trainer/split_options.h"
+#include "trainer/tune_rig_command.h"
 
 namespace facetune::trainer {
 
@@ -27,6 +28,7 @@ CLI::App* AddEvalStream(CLI::App& app, EvalStreamOptions* o,
                         std::vector<float>* smoothing);
 CLI::App* AddEvalRig(CLI::App& app, EvalRigOptions* o);
 CLI::App* AddEvalRegister(CLI::App& app, EvalRegisterOptions* o);
+CLI::App* AddTuneRig(CLI::App& app, TuneRigCommandOptions* o);
 
 }  // namespace facetune::trainer
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -20,6 +21,7 @@
 #include "core/eval/rig_metrics.h"
 #include "core/model/bundle.h"
 #include "core/model/face_model.h"
+#include "core/topology/similarity.h"
 #include "core/util/file.h"
 #include "core/util/status_macros.h"
 #include "trainer/eval_split.h"
@@ -140,9 +142,37 @@ struct HeadScores {
   int refusals = 0;
   int64_t vertices = 0;
   double reg_mean = 0, reg_p95 = 0, residual = 0, inliers = 0, prior = 0;
+  // The registration error left after the similarity that best maps the
+  // registered face onto the true one: its shape part, without pose.
+  double reg_shape = 0;
   double t_align = 0, t_identity = 0, t_nicp = 0;
   std::array<double, kMethods> rig{};  // mean over shapes, mm on support
 };
+
+// The mean error of the uncropped vertices of `registered` after the
+// similarity that fits them best to `truth` (template frame), mm; -1 when
+// the fit fails.
+double ShapeError(const UserHead& head, const Positions& registered,
+                  const Positions& truth) {
+  std::vector<int64_t> kept;
+  for (int64_t i = 0; i < truth.rows(); ++i) {
+    if (!head.cropped[i]) kept.push_back(i);
+  }
+  Eigen::MatrixX3d from(kept.size(), 3), to(kept.size(), 3);
+  for (size_t k = 0; k < kept.size(); ++k) {
+    from.row(k) = registered.row(kept[k]).cast<double>();
+    to.row(k) = truth.row(kept[k]).cast<double>();
+  }
+  const absl::StatusOr<Similarity> fit = FitSimilarity(from, to);
+  if (!fit.ok()) return -1;
+  double sum = 0;
+  for (size_t k = 0; k < kept.size(); ++k) {
+    sum += (fit->Apply(Eigen::Vector3d(from.row(k).transpose())) -
+            Eigen::Vector3d(to.row(k).transpose()))
+               .norm();
+  }
+  return sum / std::max<size_t>(1, kept.size());
+}
 
 // Registration error of each uncropped template vertex, in the user's
 // frame, mm.
@@ -162,6 +192,7 @@ void ScoreRegistration(const UserHead& head, const Registration& r,
   for (const double e : err) sum += e;
   out->reg_mean = sum / std::max<size_t>(1, err.size());
   out->reg_p95 = err.empty() ? 0 : err[err.size() * 95 / 100];
+  out->reg_shape = ShapeError(head, r.face, face);
 }
 
 // Mean |a_j - b_j| over `support`, in template mm.
@@ -230,6 +261,25 @@ absl::Status ScoreRigs(const Loaded& l, const Subject& s, const UserHead& head,
   return absl::OkStatus();
 }
 
+// The head's true positions of ICT's 68 landmarks, user frame ([68, 3];
+// NaN rows for landmarks the model lacks).
+Eigen::MatrixX3d TrueLandmarks(const IctModel& ict, const UserHead& head,
+                               const Positions& face) {
+  Eigen::MatrixX3d out(ict.landmarks.size(), 3);
+  for (size_t k = 0; k < ict.landmarks.size(); ++k) {
+    const int v = ict.landmarks[k];
+    if (v < 0) {
+      out.row(k).setConstant(std::nan(""));
+      continue;
+    }
+    out.row(k) =
+        head.to_user
+            .Apply(Eigen::Vector3d(face.row(v).transpose().cast<double>()))
+            .transpose();
+  }
+  return out;
+}
+
 absl::StatusOr<HeadScores> ScoreHead(const Loaded& l, const Subject& s,
                                      const Variant& v, uint64_t seed,
                                      const EvalRegisterOptions& eval,
@@ -244,8 +294,10 @@ absl::StatusOr<HeadScores> ScoreHead(const Loaded& l, const Subject& s,
   ASSIGN_OR_RETURN(
       const UserHead head,
       MakeUserHead(s.face, l.ict.neutral.triangles, l.ict.landmarks, o));
+  RegistrationOptions options = reg_options;
+  if (eval.landmarks) options.landmarks = TrueLandmarks(l.ict, head, s.face);
   absl::StatusOr<Registration> registered =
-      RegisterFace(l.ict, head.mesh, reg_options);
+      RegisterFace(l.ict, head.mesh, options);
   HeadScores out;
   out.vertices = head.mesh.num_vertices();
   if (registered.status().code() == absl::StatusCode::kFailedPrecondition) {
@@ -279,6 +331,7 @@ HeadScores Mean(const std::vector<HeadScores>& rows) {
     m.vertices += h.vertices;
     m.reg_mean += h.reg_mean;
     m.reg_p95 += h.reg_p95;
+    m.reg_shape += h.reg_shape;
     m.residual += h.residual;
     m.inliers += h.inliers;
     m.t_align += h.t_align;
@@ -288,8 +341,8 @@ HeadScores Mean(const std::vector<HeadScores>& rows) {
   }
   const double n = std::max<size_t>(1, accepted);
   m.vertices = static_cast<int64_t>(m.vertices / n);
-  for (double* x : {&m.reg_mean, &m.reg_p95, &m.residual, &m.inliers,
-                    &m.t_align, &m.t_identity, &m.t_nicp}) {
+  for (double* x : {&m.reg_mean, &m.reg_p95, &m.reg_shape, &m.residual,
+                    &m.inliers, &m.t_align, &m.t_identity, &m.t_nicp}) {
     *x /= n;
   }
   for (double& x : m.rig) x /= n;
@@ -307,20 +360,23 @@ std::string Markdown(const EvalRegisterOptions& o, const Loaded& l,
       "errors are the mean over the 53 shapes, each on its support (> %.1f "
       "mm of true motion), on the head's face vertices.\n\nCommand: `%s`\n\n",
       l.model->name(), l.model->version(), subjects, l.scored.description,
-      o.data_dir, o.detail_mm, o.identity_modes, kRigSupportMm, o.command_line);
+      o.data_dir, o.detail_mm, o.registration.identity_modes, kRigSupportMm,
+      o.command_line);
   md +=
-      "| head | vertices | refused | registration mean | p95 | alignment s "
+      "| head | vertices | refused | registration mean | p95 | without pose "
+      "| alignment s "
       "| identity s | NICP s | rig on head | on template | ratio | deltas "
       "on head | on template | offset copy on head | DT on head | transfer "
       "on head | on template |\n| --- | --- | --- | --- | --- | --- | --- | "
-      "--- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+      "--- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
   for (size_t i = 0; i < rows.size(); ++i) {
     const HeadScores& h = rows[i];
     md += absl::StrFormat(
-        "| %s | %d | %d / %d | %.3f | %.3f | %.2f | %.2f | %.2f | %.4f | "
+        "| %s | %d | %d / %d | %.3f | %.3f | %.3f | %.2f | %.2f | %.2f | %.4f "
+        "| "
         "%.4f | %.3fx | %.4f | %.4f | %.4f | %.4f | %.4f | %.4f |\n",
         kVariants[variants[i]].name, h.vertices, h.refusals, subjects,
-        h.reg_mean, h.reg_p95, h.t_align, h.t_identity, h.t_nicp,
+        h.reg_mean, h.reg_p95, h.reg_shape, h.t_align, h.t_identity, h.t_nicp,
         h.rig[kRigHead], h.rig[kRigTemplate],
         h.rig[kRigHead] / h.rig[kRigTemplate], h.rig[kDeltasHead],
         h.rig[kDeltasTemplate], h.rig[kOffsetHead], h.rig[kDtHead],
@@ -339,7 +395,7 @@ nlohmann::json Json(const EvalRegisterOptions& o,
   nlohmann::json j;
   j["command"] = o.command_line;
   j["detail_mm"] = o.detail_mm;
-  j["identity_modes"] = o.identity_modes;
+  j["identity_modes"] = o.registration.identity_modes;
   for (size_t i = 0; i < rows.size(); ++i) {
     const HeadScores& h = rows[i];
     nlohmann::json row = {{"head", kVariants[variants[i]].name},
@@ -347,6 +403,7 @@ nlohmann::json Json(const EvalRegisterOptions& o,
                           {"refused", h.refusals},
                           {"registration_mean_mm", h.reg_mean},
                           {"registration_p95_mm", h.reg_p95},
+                          {"registration_shape_mm", h.reg_shape},
                           {"fit_residual_mm", h.residual},
                           {"inlier_fraction", h.inliers},
                           {"seconds",
@@ -380,9 +437,7 @@ absl::Status RunEvalRegister(const EvalRegisterOptions& o) {
           absl::StrCat("--variants: no head variant ", v));
     }
   }
-  RegistrationOptions reg_options;
-  reg_options.identity_modes = o.identity_modes;
-  reg_options.identity_ridge = o.identity_ridge;
+  const RegistrationOptions& reg_options = o.registration;
   const int n = std::min<int>(o.subjects, l.scored.subjects.size());
   std::vector<std::vector<HeadScores>> by_variant(variants.size());
   for (int s = 0; s < n; ++s) {
@@ -398,11 +453,11 @@ absl::Status RunEvalRegister(const EvalRegisterOptions& o) {
       }
       std::cout << absl::StrFormat(
           "subject %d, %s (%d vertices): registration %.3f mm mean, %.3f "
-          "p95, %.2f s (prior residual %.3f mm, inliers %.3f); rig %.4f mm "
-          "on the head, %.4f on the template\n",
+          "p95, %.3f without pose, %.2f s (prior residual %.3f mm, inliers "
+          "%.3f); rig %.4f mm on the head, %.4f on the template\n",
           subject, kVariants[variants[v]].name, h.vertices, h.reg_mean,
-          h.reg_p95, h.t_align + h.t_identity + h.t_nicp, h.prior, h.inliers,
-          h.rig[kRigHead], h.rig[kRigTemplate]);
+          h.reg_p95, h.reg_shape, h.t_align + h.t_identity + h.t_nicp, h.prior,
+          h.inliers, h.rig[kRigHead], h.rig[kRigTemplate]);
       by_variant[v].push_back(h);
     }
   }

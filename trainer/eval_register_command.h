@@ -21,6 +21,7 @@
 #include <vector>
 
 #include "absl/status/status.h"
+#include "core/data/face_registration.h"
 #include "trainer/split_options.h"
 
 namespace facetune::trainer {
@@ -31,10 +32,15 @@ struct EvalRegisterOptions {
   std::string ict_dir;     // ICT-FaceKit (../shared/data/ict-face)
   std::string report_dir;  // created if missing
   SplitPart part = SplitPart::kTest;
-  int subjects = 4;              // the first ones of the part
-  double detail_mm = 1.5;        // smooth off-span detail, largest displacement
-  int identity_modes = 100;      // the registration's prior
-  double identity_ridge = 30.0;  // its ridge (RegistrationOptions)
+  int subjects = 4;        // the first ones of the part
+  double detail_mm = 1.5;  // smooth off-span detail, largest displacement
+  // Give the registration the head's true positions of ICT's 68 landmarks
+  // (as `facetune register --landmarks`), instead of its automatic
+  // alignment.
+  bool landmarks = false;
+  // The registration's options (its prior, normal detail and NICP); the
+  // landmarks are set per head when `landmarks`.
+  RegistrationOptions registration;
   // The head's parts beyond the remeshed face (core/data's
   // UserHeadOptions): forehead crop, back of the head, eyeballs.
   double crop_mm = 12.0;

@@ -7,6 +7,7 @@
 //   facetune-train eval-rig --model model.ftb --data DIR --report OUT
 //   facetune-train eval-register --model model.ftb --data DIR --report OUT
 //   facetune-train class-support --model IN.ftb --data DIR --out OUT.ftb
+//   facetune-train tune-rig --model IN.ftb --data DIR --out OUT.ftb
 #include <ATen/Parallel.h>
 #include <malloc.h>
 
@@ -364,6 +365,8 @@ struct Commands {
   CLI::App* eval_stream_cmd = nullptr;
   ClassSupportCommandOptions class_support;
   CLI::App* class_support_cmd = nullptr;
+  TuneRigCommandOptions tune_rig;
+  CLI::App* tune_rig_cmd = nullptr;
   bool eval_baselines_no_dt = false;
   bool eval_no_dt = false;
 };
@@ -394,6 +397,10 @@ absl::Status Run(CLI::App* synth_cmd, CLI::App* train_cmd, CLI::App* eval_cmd,
   }
   if (c.class_support_cmd != nullptr && *c.class_support_cmd) {
     return RunClassSupport(c.class_support);
+  }
+  if (c.tune_rig_cmd != nullptr && *c.tune_rig_cmd) {
+    at::set_num_threads(c.tune_rig.tuning.threads);
+    return RunTuneRig(c.tune_rig);
   }
   if (c.eval_rig_cmd != nullptr && *c.eval_rig_cmd) {
     at::set_num_threads(c.eval_rig.threads);
@@ -453,6 +460,7 @@ int main(int argc, char** argv) {
   c.eval_register.ict_dir = ft::DefaultIctDir();
   c.eval_register_cmd = ft::AddEvalRegister(app, &c.eval_register);
   c.class_support_cmd = ft::AddClassSupport(app, &c.class_support);
+  c.tune_rig_cmd = ft::AddTuneRig(app, &c.tune_rig);
   c.eval_stream.ict_dir = ft::DefaultIctDir();
   c.eval_stream_cmd =
       ft::AddEvalStream(app, &c.eval_stream, &c.eval_stream_smoothing);

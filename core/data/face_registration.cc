@@ -10,6 +10,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_format.h"
+#include "core/topology/normal_detail_basis.h"
 #include "core/util/status_macros.h"
 
 namespace facetune {
@@ -206,33 +207,37 @@ absl::StatusOr<Similarity> InitialSimilarity(const IctModel& ict,
 // vertex i contributes n_i . (x_i(a) + w x c_i + t + sigma c_i - q_i), with
 // x(a) = N + D a, c the current face, q_i its match and n_i the matched
 // triangle's normal (so that the fit is not held back by where along the
-// surface the closest point happens to be). Ridge on a only. Returns x(a)
-// and the small similarity (applied in the template frame).
+// surface the closest point happens to be). Ridge on a only, `ridge[j]` on
+// a_j. Returns x(a) and the small similarity (applied in the template
+// frame).
 std::pair<Positions, Similarity> FitIdentityStep(
     const IctModel& ict, const Eigen::MatrixXd& modes, const Positions& current,
     const Eigen::MatrixX3d& targets, const Eigen::MatrixX3d& normals,
-    const Eigen::VectorXd& weight, double ridge) {
+    const Eigen::VectorXd& weight, const Eigen::VectorXd& ridge) {
   const int64_t v = ict.neutral.num_vertices();
   const Eigen::MatrixX3d n = ToDouble(ict.neutral.positions);
   const int64_t k = modes.cols();
   const int64_t u = k + 7;  // a, w (3), t (3), sigma
-  Eigen::MatrixXd ata = Eigen::MatrixXd::Zero(u, u);
-  ata.topLeftCorner(k, k) = ridge * Eigen::MatrixXd::Identity(k, k);
-  Eigen::VectorXd atb = Eigen::VectorXd::Zero(u);
-  Eigen::RowVectorXd row(u);
-  for (int64_t i = 0; i < v; ++i) {
+  int64_t m = 0;
+  for (int64_t i = 0; i < v; ++i) m += weight[i] > 0;
+  // One row per kept vertex; the normal equations by one product (GEMM).
+  Eigen::MatrixXd a(m, u);
+  Eigen::VectorXd b(m);
+  for (int64_t i = 0, r = 0; i < v; ++i) {
     if (weight[i] <= 0) continue;
     const Eigen::Vector3d ni = normals.row(i).transpose();
     const Eigen::Vector3d ci = current.row(i).transpose().cast<double>();
-    row.head(k) = ni.transpose() * modes.middleRows(3 * i, 3);
-    row.segment<3>(k) = ci.cross(ni).transpose();  // n . (w x c) = w . (c x n)
-    row.segment<3>(k + 3) = ni.transpose();
-    row[k + 6] = ni.dot(ci);
+    a.row(r).head(k) = ni.transpose() * modes.middleRows(3 * i, 3);
+    a.row(r).segment<3>(k) = ci.cross(ni).transpose();  // n.(w x c) = w.(c x n)
+    a.row(r).segment<3>(k + 3) = ni.transpose();
+    a(r, k + 6) = ni.dot(ci);
     // The linearized model at a: x(a) replaces c in the translation terms.
-    const double b = ni.dot(targets.row(i).transpose() - n.row(i).transpose());
-    ata.noalias() += row.transpose() * row;
-    atb.noalias() += row.transpose() * b;
+    b[r] = ni.dot(targets.row(i).transpose() - n.row(i).transpose());
+    ++r;
   }
+  Eigen::MatrixXd ata = a.transpose() * a;
+  ata.topLeftCorner(k, k).diagonal() += ridge;
+  const Eigen::VectorXd atb = a.transpose() * b;
   const Eigen::VectorXd z = ata.ldlt().solve(atb);
   const Eigen::VectorXd x = modes * z.head(k);
   Positions face(v, 3);
@@ -250,22 +255,28 @@ std::pair<Positions, Similarity> FitIdentityStep(
   return {face, step};
 }
 
-// Step 2: the identity modes and the similarity fitted together, from the
-// neutral; `s` is updated.
-Positions FitIdentityPrior(const IctModel& ict, const NicpTarget& user_target,
-                           const RegistrationOptions& o, Similarity* s) {
-  const Mesh& n = ict.neutral;
-  const int64_t v = n.num_vertices();
-  const int k = std::min<int>(o.identity_modes, ict.identity_modes.size());
+// The first k identity modes, [3 V, k] float64.
+Eigen::MatrixXd IdentityModes(const IctModel& ict, int k) {
+  const int64_t v = ict.neutral.num_vertices();
   Eigen::MatrixXd modes(3 * v, k);
   for (int j = 0; j < k; ++j) {
     modes.col(j) =
         Eigen::Map<const Eigen::VectorXf>(ict.identity_modes[j].data(), 3 * v)
             .cast<double>();
   }
-  Positions face = n.positions;
-  for (int it = 0; it < o.identity_iterations; ++it) {
-    const Fit fit = MatchFace(face, n.triangles, *s, user_target, o.nicp);
+  return modes;
+}
+
+// Step 2: `modes` and the similarity fitted together, `iterations` rounds of
+// closest points from `face`; `s` is updated.
+Positions FitPrior(const IctModel& ict, const NicpTarget& user_target,
+                   const NicpOptions& nicp, const Eigen::MatrixXd& modes,
+                   const Eigen::VectorXd& ridge, int iterations, Positions face,
+                   Similarity* s) {
+  const Mesh& n = ict.neutral;
+  const int64_t v = n.num_vertices();
+  for (int it = 0; it < iterations; ++it) {
+    const Fit fit = MatchFace(face, n.triangles, *s, user_target, nicp);
     const Eigen::MatrixX3d p = MatchedPoints(fit.match);
     // The matches and their normals in the template frame.
     Eigen::MatrixX3d q(v, 3), qn(v, 3);
@@ -276,14 +287,34 @@ Positions FitIdentityPrior(const IctModel& ict, const NicpTarget& user_target,
           (inv.rotation * user_target.face_normals[fit.match.points[i].face])
               .transpose();
     }
-    auto [next, step] = FitIdentityStep(ict, modes, face, q, qn,
-                                        fit.match.weight, o.identity_ridge);
+    auto [next, step] =
+        FitIdentityStep(ict, modes, face, q, qn, fit.match.weight, ridge);
     // The step moves the face within the template frame; the frame follows
     // so that the face stays in the template's place.
     face = std::move(next);
     *s = s->Compose(step);
   }
   return face;
+}
+
+// Step 2b: the identity modes again with smooth normal detail beside them,
+// from the prior's face; `s` is updated.
+absl::StatusOr<Positions> FitDetail(const IctModel& ict,
+                                    const NicpTarget& user_target,
+                                    const RegistrationOptions& o,
+                                    const Eigen::MatrixXd& identity,
+                                    Positions face, Similarity* s) {
+  ASSIGN_OR_RETURN(
+      const Eigen::MatrixXd detail,
+      NormalDetailBasis(ict.neutral, o.detail_functions, o.detail_sd_mm));
+  const int64_t k = identity.cols();
+  Eigen::MatrixXd modes(identity.rows(), k + detail.cols());
+  modes << identity, detail;
+  Eigen::VectorXd ridge(modes.cols());
+  ridge.head(k).setConstant(o.detail_identity_ridge);
+  ridge.tail(detail.cols()).setConstant(o.detail_ridge);
+  return FitPrior(ict, user_target, o.nicp, modes, ridge, o.detail_iterations,
+                  std::move(face), s);
 }
 
 // The inlier fraction and residuals of the final face on the target.
@@ -335,16 +366,24 @@ absl::StatusOr<Registration> RegisterFace(const IctModel& ict, const Mesh& user,
   r.seconds_alignment = Since(t);
 
   t = Clock::now();
-  Positions face = FitIdentityPrior(ict, user_target, o, &s);
+  const int k = std::min<int>(o.identity_modes, ict.identity_modes.size());
+  const Eigen::MatrixXd identity = IdentityModes(ict, k);
+  Positions face = FitPrior(ict, user_target, o.nicp, identity,
+                            Eigen::VectorXd::Constant(k, o.identity_ridge),
+                            o.identity_iterations, n.positions, &s);
   r.prior_residual_mm =
       MatchFace(face, n.triangles, s, user_target, o.nicp).mean_mm;
-  r.seconds_identity = Since(t);
   if (!(r.prior_residual_mm <= o.max_prior_residual_mm)) {
     return absl::FailedPreconditionError(absl::StrFormat(
         "the mesh does not look like a face: the ICT identity model fits it "
         "with a mean residual of %.2f mm (at most %.2f mm)",
         r.prior_residual_mm, o.max_prior_residual_mm));
   }
+  if (o.detail_functions > 0) {
+    ASSIGN_OR_RETURN(
+        face, FitDetail(ict, user_target, o, identity, std::move(face), &s));
+  }
+  r.seconds_identity = Since(t);
 
   t = Clock::now();
   Mesh user_t = user;

@@ -16,8 +16,13 @@
 //      user point of each template vertex (kept by the NICP rejection rules)
 //      and a ridge least-squares fit of `identity_modes` coefficients and
 //      the similarity;
-//   3. non-rigid ICP from the identity fit (core/topology/nonrigid_icp.h),
-//      coarse to fine, for what the identity modes do not span.
+//   2b. once the prior passes as a face, the identity modes again with
+//      smooth detail along the normals beside them (a basis of Gaussian
+//      functions, core/topology/normal_detail_basis.h) and less ridge, so
+//      that detail beyond the identity model does not turn into identity
+//      coefficients that slide the face along its surface;
+//   3. non-rigid ICP from that fit (core/topology/nonrigid_icp.h), coarse
+//      to fine, for what neither spans.
 // The residual is the distance of each kept template vertex to the user's
 // surface (its mean and 95th percentile); a mesh the identity fit stays
 // farther than `max_prior_residual_mm` from (not a face), or a fit whose
@@ -54,7 +59,20 @@ struct RegistrationOptions {
   // the neutral; the prior and NICP use them all).
   int alignment_vertices = 1500;
   int identity_iterations = 10;  // closest points + identity fit rounds
-  NicpOptions nicp;              // distances in mm
+  // Smooth detail along the normals (core/topology/normal_detail_basis.h),
+  // fitted beside the identity modes after the prior has passed as a face,
+  // for `detail_iterations` more rounds: the basis's functions (0: none)
+  // and their sd (mm), the ridge on their coefficients (mm of normal
+  // displacement) and on the identity's in that fit. With the detail taken
+  // by its own functions, the identity needs far less ridge than above.
+  // Chosen on eval-register's validation heads (docs/registration.md
+  // "Choices").
+  int detail_functions = 64;
+  double detail_sd_mm = 15.0;
+  double detail_ridge = 3.0;
+  double detail_identity_ridge = 3.0;
+  int detail_iterations = 5;
+  NicpOptions nicp;  // distances in mm
   double min_inlier_fraction = 0.5;
   double max_mean_residual_mm = 1.0;
   // The identity fit's mean residual, at most: a surface the shape prior

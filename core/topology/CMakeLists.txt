@@ -7,6 +7,7 @@ add_library(facetune_topology
   hierarchy.cc
   laplacian.cc
   nonrigid_icp.cc
+  normal_detail_basis.cc
   openmesh_internal.cc
   serialize.cc
   similarity.cc

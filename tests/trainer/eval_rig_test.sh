@@ -4,9 +4,10 @@
 # (the style code sized for the classes), and eval-rig scores its rigs per
 # shape on the shape's support and on random weight combinations, next to
 # ICT's shapes offset-copied and deformation-transferred. A FaceScape-set
-# dataset is refused with the reason. eval-stream scores a synthetic
-# performance of validation subjects as mesh frames (clean, noisy, smoothed)
-# and ARKit weight frames, and writes the sequences and a Live Link CSV.
+# dataset is refused with the reason. tune-rig fits a bundle to the rig's
+# loss. eval-stream scores a synthetic performance of validation subjects as
+# mesh frames (clean, noisy, smoothed) and ARKit weight frames, and writes
+# the sequences and a Live Link CSV.
 # eval-register rebuilds a validation face as heads of other topologies and
 # scores its registration and the rig carried to them.
 #
@@ -59,6 +60,31 @@ grep -q "| eyeBlink_L | eyeBlinkLeft |" "$tmp/report/report.md" || fail "report.
 grep -q "class support of 54 classes from 8 training subjects" "$tmp/support.txt" \
   || fail "class-support: $(cat "$tmp/support.txt")"
 cmp -s "$tmp/run/model.ftb" "$tmp/again.ftb" || fail "class-support changed the bundle train wrote"
+# tune-rig fits the class codes and the decoder to the rig's own loss on the
+# training subjects: the loss over all of them falls, and the tuned bundle
+# scores with eval-rig. A bad learning rate is refused.
+"$train" tune-rig --model "$tmp/run/model.ftb" --data "$tmp/shapes" \
+  --out "$tmp/tuned.ftb" --steps 15 --subjects-per-step 2 --codes-lr 0.01 \
+  --decoder-lr 0.001 > "$tmp/tune.txt" || fail "tune-rig: $(cat "$tmp/tune.txt")"
+python3 - "$tmp/tune.txt" <<'PY' || fail "tune-rig: $(cat "$tmp/tune.txt")"
+import re, sys
+m = re.search(r"rig loss on 8 training subjects: ([0-9.]+) -> ([0-9.]+) mm "
+              r"\(codes and decoder\)", open(sys.argv[1]).read())
+assert m, "no summary line"
+before, after = float(m.group(1)), float(m.group(2))
+assert 0 < after < before, (before, after)
+PY
+"$train" eval-rig --model "$tmp/tuned.ftb" --data "$tmp/shapes" \
+  --report "$tmp/tuned-report" --combinations 0 --threads 2 > /dev/null \
+  || fail "eval-rig on the tuned bundle"
+set +e
+"$train" tune-rig --model "$tmp/run/model.ftb" --data "$tmp/shapes" \
+  --out "$tmp/none.ftb" --codes-lr 0 > "$tmp/tune-bad.txt" 2>&1
+rc=$?
+set -e
+[ "$rc" -ne 0 ] && [ ! -e "$tmp/none.ftb" ] || fail "tune-rig tuned nothing and succeeded"
+grep -q "positive codes or decoder learning rate" "$tmp/tune-bad.txt" \
+  || fail "tune-rig reason: $(cat "$tmp/tune-bad.txt")"
 # A FaceScape-set dataset is not an ICT shape set.
 "$train" synth --out "$tmp/facescape" --subjects 3 --threads 2 > /dev/null
 set +e

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/data/scan_noise.h"
+#include "core/data/user_head_benchmark.h"
 #include "core/data/user_mesh.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -115,17 +116,21 @@ TEST(FaceRegistrationTest, FindsTheFrameAndTheFaceWithoutLandmarks) {
       }() << "), inliers "
             << r->inlier_fraction << ", " << r->seconds_alignment << " + "
             << r->seconds_identity << " + " << r->seconds_nicp << " s\n";
-  // The target is 0.3 mm (docs); measured 0.47 with this detail.
-  EXPECT_LT(error, 0.7);
+  // The target is 0.3 mm (docs). Measured 0.71 with this detail: 0.48
+  // without the normal-detail fit, whose lower identity ridge does not
+  // favour a face this sparse in the identity modes (five of 100;
+  // docs/registration.md "Choices").
+  EXPECT_LT(error, 0.8);
   EXPECT_LT(r->residual_mean_mm, 0.01);
   ASSERT_EQ(r->user_to_template.size(), order.size());
   // The user's vertices lie on the registered template (but for a margin
-  // along the boundary that the rejection leaves to the stiffness).
+  // along the boundary that the rejection leaves to the stiffness: 82% are
+  // within 0.1 mm, above 85% without the normal-detail fit).
   int near = 0;
   for (size_t j = 0; j < order.size(); ++j) {
     near += r->user_to_template[j].squared_distance < 0.1 * 0.1;
   }
-  EXPECT_GT(near, 0.85 * order.size());
+  EXPECT_GT(near, 0.8 * order.size());
 }
 
 TEST(FaceRegistrationTest, AFaceInTheIdentitySpanIsFoundAlmostExactly) {
@@ -155,7 +160,36 @@ TEST(FaceRegistrationTest, LandmarksGiveTheSameFit) {
   }
   auto r = RegisterFace(Ict(), user, o);
   ASSERT_TRUE(r.ok()) << r.status();
-  EXPECT_LT(MeanError(*r, truth), 0.7);
+  EXPECT_LT(MeanError(*r, truth), 0.8);
+}
+
+// A face with every identity mode drawn (as a real face has) and 1.5 mm of
+// smooth bumps along its normals, beyond the identity model: the normal
+// detail fit takes the bumps as detail, where the identity modes alone turn
+// them into coefficients that slide the face along its surface.
+TEST(FaceRegistrationTest, SmoothDetailIsTakenAsDetail) {
+  const IctModel& ict = Ict();
+  Positions truth = ict.neutral.positions;
+  std::mt19937 rng(5);
+  std::normal_distribution<float> coefficient;
+  for (const Positions& mode : ict.identity_modes) {
+    truth += coefficient(rng) * mode;
+  }
+  truth += SmoothDetail(Mesh{truth, ict.neutral.triangles}, 1.5, 12, 9);
+  std::vector<int> order;
+  const Mesh user = UserMesh(truth, UserFrame(), &order);
+  RegistrationOptions without;
+  without.detail_functions = 0;
+  auto plain = RegisterFace(ict, user, without);
+  auto detail = RegisterFace(ict, user, RegistrationOptions());
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  ASSERT_TRUE(detail.ok()) << detail.status();
+  const double e_plain = MeanError(*plain, truth);
+  const double e_detail = MeanError(*detail, truth);
+  std::cout << "smooth detail: " << e_plain << " mm without the detail fit, "
+            << e_detail << " mm with it\n";
+  EXPECT_LT(e_detail, 0.8 * e_plain);
+  EXPECT_LT(detail->residual_mean_mm, 0.01);
 }
 
 TEST(FaceRegistrationTest, ASphereIsNotAFace) {

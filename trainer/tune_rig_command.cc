@@ -1,0 +1,59 @@
+#include "trainer/tune_rig_command.h"
+
+#include <iostream>
+#include <utility>
+
+#include "absl/strings/str_cat.h"
+#include "absl/strings/str_format.h"
+#include "core/data/dataset.h"
+#include "core/model/bundle.h"
+#include "core/util/status_macros.h"
+#include "trainer/eval_split.h"
+
+namespace facetune::trainer {
+
+absl::Status RunTuneRig(const TuneRigCommandOptions& options) {
+  ASSIGN_OR_RETURN(BundleContents bundle, ReadBundle(options.model_path));
+  if (!bundle.split) {
+    return absl::FailedPreconditionError(
+        "the bundle stores no split: its training subjects are unknown");
+  }
+  ASSIGN_OR_RETURN(
+      const Dataset ds,
+      LoadDatasetForBundle(bundle, options.data_dir, options.tuning.threads));
+  ASSIGN_OR_RETURN(const EvalSplit split,
+                   ResolveEvalSplit(bundle.split, ds, EvalSplitRequest{}));
+  if (!split.stored) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        options.data_dir, " is not the dataset the bundle was trained on (",
+        split.description, ")"));
+  }
+  ASSIGN_OR_RETURN(RigTuningResult tuned,
+                   TuneRig(bundle, ds, split.split.train_subjects,
+                           options.tuning, [](int64_t step, double loss_mm) {
+                             std::cout << absl::StrFormat(
+                                              "step %d  rig loss %.4f mm\n",
+                                              static_cast<int>(step), loss_mm)
+                                       << std::flush;
+                           }));
+  const char* tuned_what =
+      tuned.generator_weights.empty() ? "class codes" : "codes and decoder";
+  bundle.class_styles = std::move(tuned.class_styles);
+  if (!tuned.generator_weights.empty()) {
+    bundle.generator_weights = std::move(tuned.generator_weights);
+  }
+  RETURN_IF_ERROR(WriteBundle(options.out_path, bundle));
+  if (options.tuning.transfer_weight > 0) {
+    std::cout << absl::StrFormat(
+        "transfer term (each subject from the next one's samples): %.4f -> "
+        "%.4f mm\n",
+        tuned.transfer_before_mm, tuned.transfer_after_mm);
+  }
+  std::cout << absl::StrFormat(
+      "rig loss on %d training subjects: %.4f -> %.4f mm (%s); wrote %s\n",
+      static_cast<int>(split.split.train_subjects.size()), tuned.before_mm,
+      tuned.after_mm, tuned_what, options.out_path);
+  return absl::OkStatus();
+}
+
+}  // namespace facetune::trainer
