@@ -237,6 +237,16 @@ CLI::App* AddTuneRig(CLI::App& app, TuneRigCommandOptions* o) {
                   "style code; 0: the rig alone)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  cmd->add_option("--neutralize-weight", t.neutralize_weight,
+                  "Weight of the term that keeps Neutralize (each training "
+                  "sample to the neutral class; 0: none)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  cmd->add_option("--still-weight", t.still_weight,
+                  "Weight of the vertices off each shape's support in every "
+                  "term (0: the support alone)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
   cmd->add_option("--support-mm", t.support_mm,
                   "A shape is scored where it moves by more than this (mm)")
       ->check(CLI::NonNegativeNumber)

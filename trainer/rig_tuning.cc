@@ -71,74 +71,99 @@ bool IsDecoderParameter(const std::string& name) {
 absl::Status CheckOptions(const RigTuningOptions& o) {
   if (o.steps < 1 || o.subjects_per_step < 1 || o.codes_lr < 0 ||
       o.decoder_lr < 0 || !(o.codes_lr > 0 || o.decoder_lr > 0) ||
-      o.support_mm < 0 || o.transfer_weight < 0 || o.threads < 1) {
+      o.support_mm < 0 || o.transfer_weight < 0 || o.neutralize_weight < 0 ||
+      o.still_weight < 0 || o.threads < 1) {
     return absl::InvalidArgumentError(
         "rig tuning needs steps >= 1, subjects per step >= 1, a positive "
-        "codes or decoder learning rate, support >= 0, a transfer weight >= "
-        "0 and threads >= 1");
+        "codes or decoder learning rate, support >= 0, term weights >= 0 and "
+        "threads >= 1");
   }
   return absl::OkStatus();
 }
 
 // Mean over the batch of each shape's mean vertex distance (mm) on its
-// support (every vertex for a shape that moves none, the neutral).
+// support (every vertex for a shape that moves none, the neutral), plus
+// `still_weight` times the mean distance over the rest of the face.
 torch::Tensor SupportLoss(const torch::Tensor& predicted,
-                          const torch::Tensor& target, double support_mm) {
+                          const torch::Tensor& target, double support_mm,
+                          double still_weight) {
   const torch::Tensor moved = target.norm(2, -1);  // [B, V]
   torch::Tensor mask = (moved > support_mm).to(torch::kFloat);
   const torch::Tensor count = mask.sum(-1, /*keepdim=*/true);
   mask = torch::where(count > 0, mask, torch::ones_like(mask));
   const torch::Tensor distance =
       ((predicted - target).pow(2).sum(-1) + 1e-12).sqrt();
-  return ((distance * mask).sum(-1) / mask.sum(-1)).mean();
+  torch::Tensor loss = (distance * mask).sum(-1) / mask.sum(-1);
+  if (still_weight > 0) {
+    const torch::Tensor still = 1 - mask;
+    loss = loss + still_weight * (distance * still).sum(-1) /
+                      still.sum(-1).clamp_min(1);
+  }
+  return loss.mean();
 }
 
 // The frozen inputs of tuning and what it tunes.
 struct Tuning {
   Generator g{nullptr};
   bool residual = true;   // GeneratorOptions::residual
+  int64_t neutral = 0;    // the neutral class
   torch::Tensor mean;     // [1, V, 3] mm
   torch::Tensor std;      // [1, V, 3] mm
   torch::Tensor content;  // [S, content] of the neutrals
   torch::Tensor own;      // [S, style] of the neutrals
-  torch::Tensor styles;   // [S, K, style] of every sample (transfer term)
-  torch::Tensor codes;    // [K, style], tuned
+  // Of every sample (zeros where the dataset holds none), for the transfer
+  // and neutralize terms: [S, K, style] and [S, K, content].
+  torch::Tensor styles, contents;
+  torch::Tensor codes;  // [K, style], tuned
   RigTargets t;
 };
 
-// The loss of subjects `idx` [B] int64 each put in every class it holds:
-// with the class codes (the rig) when `partner` is undefined, else with
-// the style of partner[b]'s sample of that class (Transfer from a mesh;
-// pairs where both are held).
-torch::Tensor BatchLoss(Tuning& u, const torch::Tensor& idx,
-                        const torch::Tensor& partner, double support_mm) {
+// What a loss term scores: the rig (each subject's neutral in each class by
+// the class codes), Transfer from a mesh (in each class by a partner's
+// sample's style) or Neutralize (each sample to the neutral class's code).
+enum class Term { kRig, kTransfer, kNeutralize };
+
+// The loss of `term` on subjects `idx` [B] int64, every class each holds
+// (and, for the transfer term, its partner holds too); partner [B] for the
+// transfer term only.
+torch::Tensor BatchLoss(Tuning& u, const torch::Tensor& idx, Term term,
+                        const torch::Tensor& partner,
+                        const RigTuningOptions& o) {
   const int64_t classes = u.t.change.size(1);
   const int64_t b = idx.size(0);
   torch::Tensor held = u.t.has.index_select(0, idx);
-  if (partner.defined()) held = held & u.t.has.index_select(0, partner);
+  if (term == Term::kTransfer) held = held & u.t.has.index_select(0, partner);
   const torch::Tensor pairs = held.reshape({-1}).nonzero().view({-1});
   const torch::Tensor si =
       idx.repeat_interleave(classes).index_select(0, pairs);
   const torch::Tensor ci =
       torch::arange(classes).repeat({b}).index_select(0, pairs);
-  const torch::Tensor style =
-      partner.defined()
-          ? u.styles.index(
-                {partner.repeat_interleave(classes).index_select(0, pairs), ci})
-          : u.codes.index_select(0, ci);
-  const torch::Tensor content = u.content.index_select(0, si);
-  // The shape's change from the subject's neutral, mm: the residual
-  // translation's change, or the decoded face less the neutral.
+  const torch::Tensor sample_change = u.t.change.index_select(0, idx)
+                                          .reshape({b * classes, -1, 3})
+                                          .index_select(0, pairs);
+  torch::Tensor content = u.content.index_select(0, si);
+  torch::Tensor from = u.own.index_select(0, si);
+  torch::Tensor base = u.t.neutral.index_select(0, si);
+  torch::Tensor style, target = sample_change;
+  if (term == Term::kRig) {
+    style = u.codes.index_select(0, ci);
+  } else if (term == Term::kTransfer) {
+    style = u.styles.index(
+        {partner.repeat_interleave(classes).index_select(0, pairs), ci});
+  } else {
+    content = u.contents.index({si, ci});
+    from = u.styles.index({si, ci});
+    style = u.codes.narrow(0, u.neutral, 1).expand({ci.size(0), -1});
+    base = base + sample_change;
+    target = -sample_change;
+  }
+  // The face's change, mm: the residual translation's change, or the
+  // decoded face less the face.
   const torch::Tensor change =
       u.residual
-          ? u.g->decode_change(content, style, u.own.index_select(0, si)) *
-                u.std
-          : DenormalizeFaces(u.g->decode(content, style), u.mean, u.std) -
-                u.t.neutral.index_select(0, si);
-  const torch::Tensor target = u.t.change.index_select(0, idx)
-                                   .reshape({b * classes, -1, 3})
-                                   .index_select(0, pairs);
-  return SupportLoss(change, target, support_mm);
+          ? u.g->decode_change(content, style, from) * u.std
+          : DenormalizeFaces(u.g->decode(content, style), u.mean, u.std) - base;
+  return SupportLoss(change, target, o.support_mm, o.still_weight);
 }
 
 // The subject `offset` (in [1, subjects - 1]) after each, cyclically: a
@@ -148,37 +173,40 @@ torch::Tensor Partners(const torch::Tensor& idx, int64_t subjects,
   return (idx + offset).remainder(subjects);
 }
 
-// BatchLoss over every subject, two at a time, without gradients: the rig,
-// or with `transfer` each subject's transfer from the next one's samples.
-double FullLoss(Tuning& u, double support_mm, bool transfer) {
+// BatchLoss of `term` over every subject, two at a time, without
+// gradients (the transfer term: each subject from the next one's samples).
+double FullLoss(Tuning& u, Term term, const RigTuningOptions& o) {
   torch::NoGradGuard ng;
   const int64_t n = u.t.neutral.size(0);
   double sum = 0;
   for (int64_t i = 0; i < n; i += 2) {
     const torch::Tensor idx = torch::arange(i, std::min(i + 2, n));
-    const torch::Tensor partner = transfer ? Partners(idx, n) : torch::Tensor();
-    sum += BatchLoss(u, idx, partner, support_mm).item<double>() * idx.size(0);
+    const torch::Tensor partner =
+        term == Term::kTransfer ? Partners(idx, n) : torch::Tensor();
+    sum += BatchLoss(u, idx, term, partner, o).item<double>() * idx.size(0);
   }
   return sum / double(n);
 }
 
-// The style code of every training sample, [S, K, style] (zeros where the
-// dataset holds none), a few subjects at a time.
-torch::Tensor SampleStyles(Tuning& u) {
+// The style and content codes of every training sample (above).
+void EncodeSamples(Tuning& u) {
   torch::NoGradGuard ng;
-  std::vector<torch::Tensor> out;
+  std::vector<torch::Tensor> styles, contents;
   const int64_t n = u.t.neutral.size(0);
   for (int64_t i = 0; i < n; ++i) {
-    const torch::Tensor x = u.t.neutral[i].unsqueeze(0) + u.t.change[i];
-    out.push_back(u.g->style(NormalizeFaces(x, u.mean, u.std)).unsqueeze(0));
+    const torch::Tensor x = NormalizeFaces(
+        u.t.neutral[i].unsqueeze(0) + u.t.change[i], u.mean, u.std);
+    styles.push_back(u.g->style(x).unsqueeze(0));
+    contents.push_back(u.g->content(x).unsqueeze(0));
   }
-  return torch::cat(out, 0);
+  u.styles = torch::cat(styles, 0);
+  u.contents = torch::cat(contents, 0);
 }
 
 absl::StatusOr<Tuning> StartTuning(const BundleContents& bundle,
                                    const Dataset& ds,
                                    const std::vector<int>& train_subjects,
-                                   bool sample_styles) {
+                                   bool encode_samples) {
   ASSIGN_OR_RETURN(auto topology, internal::LoadTopology(bundle));
   Tuning u;
   ASSIGN_OR_RETURN(u.g, internal::LoadGenerator(bundle, topology));
@@ -188,13 +216,14 @@ absl::StatusOr<Tuning> StartTuning(const BundleContents& bundle,
       absl::StatusCode::kInternal, "rig tuning",
       [&]() -> absl::StatusOr<Tuning> {
         u.residual = bundle.architecture.residual;
+        u.neutral = bundle.neutral_expression;
         u.mean = FaceTensor(bundle.mean);
         u.std = FaceTensor(bundle.std);
         torch::NoGradGuard ng;
         const torch::Tensor x = NormalizeFaces(u.t.neutral, u.mean, u.std);
         u.content = u.g->content(x);
         u.own = u.g->style(x);
-        if (sample_styles) u.styles = SampleStyles(u);
+        if (encode_samples) EncodeSamples(u);
         std::vector<torch::Tensor> rows;
         for (const auto& c : bundle.class_styles) {
           rows.push_back(torch::tensor(c, torch::kFloat).unsqueeze(0));
@@ -263,7 +292,9 @@ absl::StatusOr<RigTuningResult> TuneRig(const BundleContents& bundle,
   RETURN_IF_ERROR(CheckOptions(o));
   torch::set_num_threads(o.threads);
   const bool transfer = o.transfer_weight > 0;
-  ASSIGN_OR_RETURN(Tuning u, StartTuning(bundle, ds, train_subjects, transfer));
+  const bool neutralize = o.neutralize_weight > 0;
+  ASSIGN_OR_RETURN(Tuning u, StartTuning(bundle, ds, train_subjects,
+                                         transfer || neutralize));
   const int64_t n = u.t.neutral.size(0);
   if (transfer && n < 2) {
     return absl::FailedPreconditionError(
@@ -273,21 +304,29 @@ absl::StatusOr<RigTuningResult> TuneRig(const BundleContents& bundle,
       absl::StatusCode::kInternal, "rig tuning",
       [&]() -> absl::StatusOr<RigTuningResult> {
         RigTuningResult result;
-        result.before_mm = FullLoss(u, o.support_mm, false);
-        if (transfer)
-          result.transfer_before_mm = FullLoss(u, o.support_mm, true);
+        const auto measure = [&](double* rig, double* tr, double* neu) {
+          *rig = FullLoss(u, Term::kRig, o);
+          if (transfer) *tr = FullLoss(u, Term::kTransfer, o);
+          if (neutralize) *neu = FullLoss(u, Term::kNeutralize, o);
+        };
+        measure(&result.before_mm, &result.transfer_before_mm,
+                &result.neutralize_before_mm);
         bool decoder_tuned = false;
         torch::optim::Adam adam = MakeOptimizer(u, o, &decoder_tuned);
         SubjectSampler sampler(n, o.seed);
         std::mt19937_64 offsets(o.seed + 1);
         for (int64_t step = 0; step < o.steps; ++step) {
           const torch::Tensor idx = sampler.Next(o.subjects_per_step);
-          torch::Tensor loss = BatchLoss(u, idx, {}, o.support_mm);
+          torch::Tensor loss = BatchLoss(u, idx, Term::kRig, {}, o);
           if (transfer) {
             const int64_t offset = 1 + int64_t(offsets() % uint64_t(n - 1));
-            loss = loss + o.transfer_weight *
-                              BatchLoss(u, idx, Partners(idx, n, offset),
-                                        o.support_mm);
+            loss = loss +
+                   o.transfer_weight * BatchLoss(u, idx, Term::kTransfer,
+                                                 Partners(idx, n, offset), o);
+          }
+          if (neutralize) {
+            loss = loss + o.neutralize_weight *
+                              BatchLoss(u, idx, Term::kNeutralize, {}, o);
           }
           adam.zero_grad();
           loss.backward();
@@ -296,9 +335,8 @@ absl::StatusOr<RigTuningResult> TuneRig(const BundleContents& bundle,
             log(step, loss.item<double>());
           }
         }
-        result.after_mm = FullLoss(u, o.support_mm, false);
-        if (transfer)
-          result.transfer_after_mm = FullLoss(u, o.support_mm, true);
+        measure(&result.after_mm, &result.transfer_after_mm,
+                &result.neutralize_after_mm);
         const torch::Tensor tuned = u.codes.detach().contiguous();
         for (int64_t c = 0; c < tuned.size(0); ++c) {
           const float* p = tuned[c].data_ptr<float>();

@@ -40,6 +40,14 @@ struct RigTuningOptions {
   // 0: the rig alone (Transfer from a mesh then degrades: the decoder also
   // decodes the encoder's codes).
   double transfer_weight = 0;
+  // Weight of a term that keeps Neutralize: each training sample taken to
+  // the neutral class's code from its own codes, against the subject's
+  // neutral. 0: none.
+  double neutralize_weight = 0;
+  // Every term also scores the vertices off a shape's support (which the
+  // rig's class support keeps still, but Transfer does not) with this
+  // weight. 0: the support alone.
+  double still_weight = 0;
   uint64_t seed = 1;  // subject sampling
   int threads = 2;    // intra-op threads
 };
@@ -48,10 +56,11 @@ struct RigTuningResult {
   std::vector<std::vector<float>> class_styles;  // [classes][style_dim]
   std::string generator_weights;  // torch::save'd; empty when not tuned
   // The loss over every training subject before and after tuning, mm: the
-  // rig's, and the transfer term's (each subject from the next one's
-  // samples; 0 without the term).
+  // rig's, the transfer term's (each subject from the next one's samples)
+  // and the neutralize term's (0 without the term).
   double before_mm = 0, after_mm = 0;
   double transfer_before_mm = 0, transfer_after_mm = 0;
+  double neutralize_before_mm = 0, neutralize_after_mm = 0;
 };
 
 // Called every few steps with the step and its loss (mm).

@@ -49,6 +49,11 @@ absl::Status RunTuneRig(const TuneRigCommandOptions& options) {
         "%.4f mm\n",
         tuned.transfer_before_mm, tuned.transfer_after_mm);
   }
+  if (options.tuning.neutralize_weight > 0) {
+    std::cout << absl::StrFormat("neutralize term: %.4f -> %.4f mm\n",
+                                 tuned.neutralize_before_mm,
+                                 tuned.neutralize_after_mm);
+  }
   std::cout << absl::StrFormat(
       "rig loss on %d training subjects: %.4f -> %.4f mm (%s); wrote %s\n",
       static_cast<int>(split.split.train_subjects.size()), tuned.before_mm,

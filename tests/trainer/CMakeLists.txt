@@ -40,4 +40,4 @@ set_tests_properties(trainer.compact PROPERTIES TIMEOUT 120)
 add_test(NAME trainer.eval_rig
   COMMAND ${CMAKE_COMMAND} -E env FACETUNE_DATA_DIR=${FACETUNE_DATA_DIR}
     bash ${CMAKE_CURRENT_SOURCE_DIR}/eval_rig_test.sh $<TARGET_FILE:facetune-train>)
-set_tests_properties(trainer.eval_rig PROPERTIES TIMEOUT 300)
+set_tests_properties(trainer.eval_rig PROPERTIES TIMEOUT 600)

@@ -77,6 +77,15 @@ PY
 "$train" eval-rig --model "$tmp/tuned.ftb" --data "$tmp/shapes" \
   --report "$tmp/tuned-report" --combinations 0 --threads 2 > /dev/null \
   || fail "eval-rig on the tuned bundle"
+# The terms that keep Transfer from a mesh and Neutralize, with the still
+# vertices scored: each reports its loss over the training subjects.
+"$train" tune-rig --model "$tmp/run/model.ftb" --data "$tmp/shapes" \
+  --out "$tmp/tuned-all.ftb" --steps 5 --subjects-per-step 2 --decoder-lr 0.001 \
+  --transfer-weight 1 --neutralize-weight 1 --still-weight 0.5 \
+  > "$tmp/tune-all.txt" || fail "tune-rig, all terms: $(cat "$tmp/tune-all.txt")"
+grep -Eq "^transfer term .*: [0-9.]+ -> [0-9.]+ mm" "$tmp/tune-all.txt" \
+  && grep -Eq "^neutralize term: [0-9.]+ -> [0-9.]+ mm" "$tmp/tune-all.txt" \
+  && [ -s "$tmp/tuned-all.ftb" ] || fail "tune-rig, all terms: $(cat "$tmp/tune-all.txt")"
 set +e
 "$train" tune-rig --model "$tmp/run/model.ftb" --data "$tmp/shapes" \
   --out "$tmp/none.ftb" --codes-lr 0 > "$tmp/tune-bad.txt" 2>&1
