@@ -13,22 +13,12 @@
 namespace facetune::trainer {
 
 absl::Status RunClassSupport(const ClassSupportCommandOptions& options) {
-  ASSIGN_OR_RETURN(BundleContents bundle, ReadBundle(options.model_path));
-  if (!bundle.split) {
-    return absl::FailedPreconditionError(
-        "the bundle stores no split: its training subjects are unknown");
-  }
-  ASSIGN_OR_RETURN(
-      const Dataset ds,
-      LoadDatasetForBundle(bundle, options.data_dir, options.threads));
-  ASSIGN_OR_RETURN(const EvalSplit split,
-                   ResolveEvalSplit(bundle.split, ds, EvalSplitRequest{}));
-  if (!split.stored) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        options.data_dir, " is not the dataset the bundle was trained on (",
-        split.description, ")"));
-  }
-  bundle.class_support = ClassSupportWeights(ds, split.split.train_subjects);
+  ASSIGN_OR_RETURN(BundleTrainingSet t,
+                   LoadBundleTrainingSet(options.model_path, options.data_dir,
+                                         options.threads));
+  BundleContents& bundle = t.bundle;
+  const Dataset& ds = t.dataset;
+  bundle.class_support = ClassSupportWeights(ds, t.train_subjects);
   if (bundle.class_support.empty()) {
     return absl::FailedPreconditionError(
         "the training subjects have no neutral samples");
@@ -40,7 +30,7 @@ absl::Status RunClassSupport(const ClassSupportCommandOptions& options) {
       "class support of %d classes from %d training subjects: %.1f%% of "
       "class x vertex weights above 0; wrote %s\n",
       static_cast<int>(ds.expressions.size()),
-      static_cast<int>(split.split.train_subjects.size()),
+      static_cast<int>(t.train_subjects.size()),
       100.0 * kept / bundle.class_support.size(), options.out_path);
   return absl::OkStatus();
 }

@@ -192,4 +192,26 @@ absl::StatusOr<Dataset> LoadDatasetForBundle(const BundleContents& bundle,
   return dataset;
 }
 
+absl::StatusOr<BundleTrainingSet> LoadBundleTrainingSet(
+    const std::string& model_path, const std::string& data_dir, int threads) {
+  BundleTrainingSet t;
+  ASSIGN_OR_RETURN(t.bundle, ReadBundle(model_path));
+  if (!t.bundle.split) {
+    return absl::FailedPreconditionError(
+        "the bundle stores no split: its training subjects are unknown");
+  }
+  ASSIGN_OR_RETURN(t.dataset,
+                   LoadDatasetForBundle(t.bundle, data_dir, threads));
+  ASSIGN_OR_RETURN(
+      const EvalSplit split,
+      ResolveEvalSplit(t.bundle.split, t.dataset, EvalSplitRequest{}));
+  if (!split.stored) {
+    return absl::FailedPreconditionError(absl::StrCat(
+        data_dir, " is not the dataset the bundle was trained on (",
+        split.description, ")"));
+  }
+  t.train_subjects = split.split.train_subjects;
+  return t;
+}
+
 }  // namespace facetune::trainer

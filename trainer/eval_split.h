@@ -58,6 +58,21 @@ absl::StatusOr<Dataset> LoadDatasetForBundle(const BundleContents& bundle,
                                              const std::string& data_dir,
                                              int threads);
 
+// A bundle, the dataset it was trained on and the training subjects of the
+// split it stores: what class-support and tune-rig fit on.
+struct BundleTrainingSet {
+  BundleContents bundle;
+  Dataset dataset;
+  std::vector<int> train_subjects;  // indices into dataset.subjects
+};
+
+// Reads the bundle at model_path and the dataset at data_dir (`threads`
+// readers). FailedPrecondition when the bundle stores no split or data_dir
+// is not the dataset it was trained on (its fingerprint differs); the
+// reader's errors otherwise.
+absl::StatusOr<BundleTrainingSet> LoadBundleTrainingSet(
+    const std::string& model_path, const std::string& data_dir, int threads);
+
 // The record of `split` of `dataset` (cut with `options`) a bundle stores.
 BundleSplit ToBundleSplit(const Dataset& dataset, const SplitOptions& options,
                           const Split& split);

@@ -13,24 +13,13 @@
 namespace facetune::trainer {
 
 absl::Status RunTuneRig(const TuneRigCommandOptions& options) {
-  ASSIGN_OR_RETURN(BundleContents bundle, ReadBundle(options.model_path));
-  if (!bundle.split) {
-    return absl::FailedPreconditionError(
-        "the bundle stores no split: its training subjects are unknown");
-  }
-  ASSIGN_OR_RETURN(
-      const Dataset ds,
-      LoadDatasetForBundle(bundle, options.data_dir, options.tuning.threads));
-  ASSIGN_OR_RETURN(const EvalSplit split,
-                   ResolveEvalSplit(bundle.split, ds, EvalSplitRequest{}));
-  if (!split.stored) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        options.data_dir, " is not the dataset the bundle was trained on (",
-        split.description, ")"));
-  }
+  ASSIGN_OR_RETURN(BundleTrainingSet t,
+                   LoadBundleTrainingSet(options.model_path, options.data_dir,
+                                         options.tuning.threads));
+  BundleContents& bundle = t.bundle;
   ASSIGN_OR_RETURN(RigTuningResult tuned,
-                   TuneRig(bundle, ds, split.split.train_subjects,
-                           options.tuning, [](int64_t step, double loss_mm) {
+                   TuneRig(bundle, t.dataset, t.train_subjects, options.tuning,
+                           [](int64_t step, double loss_mm) {
                              std::cout << absl::StrFormat(
                                               "step %d  rig loss %.4f mm\n",
                                               static_cast<int>(step), loss_mm)
@@ -56,7 +45,7 @@ absl::Status RunTuneRig(const TuneRigCommandOptions& options) {
   }
   std::cout << absl::StrFormat(
       "rig loss on %d training subjects: %.4f -> %.4f mm (%s); wrote %s\n",
-      static_cast<int>(split.split.train_subjects.size()), tuned.before_mm,
+      static_cast<int>(t.train_subjects.size()), tuned.before_mm,
       tuned.after_mm, tuned_what, options.out_path);
   return absl::OkStatus();
 }
