@@ -17,6 +17,7 @@
 #include "client/user_head.h"
 #include "core/mesh/draco_codec.h"
 #include "core/mesh/mesh_io.h"
+#include "core/mesh/obj_uvs.h"
 #include "core/util/file.h"
 #include "core/util/status_macros.h"
 #include "nlohmann/json.hpp"
@@ -486,13 +487,19 @@ absl::Status RunRig(FaceTuneClient& client, const RigCommand& command) {
   *request.mutable_model() = Ref(command.model);
   ASSIGN_OR_RETURN(const InputFace input,
                    ReadInputFace(client, command.input, request.model()));
+  const bool glb = IsGlbPath(command.output_dir);
   if (input.head.has_value()) {
-    ASSIGN_OR_RETURN(*request.mutable_user_face(), UserMeshOf(*input.head));
+    // An OBJ head's UVs go into the .glb; other outputs keep the OBJ's own.
+    CornerUvs uvs;
+    if (glb && !input.head_obj.empty()) {
+      ASSIGN_OR_RETURN(uvs, ReadObjCornerUvs(input.head_obj, command.input));
+    }
+    ASSIGN_OR_RETURN(*request.mutable_user_face(),
+                     UserMeshOf(*input.head, uvs));
   } else {
     request.mutable_face()->set_draco(input.template_draco);
   }
   for (const std::string& e : command.expressions) request.add_expressions(e);
-  const bool glb = IsGlbPath(command.output_dir);
   if (glb) RETURN_IF_ERROR(SetGlbOptions(command, request.mutable_glb()));
   if (command.alpha.has_value()) request.set_alpha(*command.alpha);
   if (!command.neutral.face.empty() || !command.neutral.code.empty()) {

@@ -39,12 +39,15 @@ absl::StatusOr<InputFace> ReadInputFace(FaceTuneClient& client,
   return in;
 }
 
-absl::StatusOr<v1::UserMesh> UserMeshOf(const Mesh& head) {
+absl::StatusOr<v1::UserMesh> UserMeshOf(const Mesh& head,
+                                        const CornerUvs& corner_uvs) {
   DracoEncodeOptions e;
   e.method = DracoMethod::kSequential;  // keeps the file's vertex order
   e.position_bits = 0;
   v1::UserMesh u;
   ASSIGN_OR_RETURN(*u.mutable_head()->mutable_draco(), EncodeDraco(head, e));
+  u.mutable_corner_uvs()->Add(corner_uvs.data(),
+                              corner_uvs.data() + corner_uvs.size());
   return u;
 }
 

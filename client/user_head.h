@@ -12,6 +12,7 @@
 #include "absl/status/statusor.h"
 #include "client/rpc_client.h"
 #include "core/mesh/mesh.h"
+#include "core/mesh/uv_seams.h"
 #include "facetune/v1/facetune.pb.h"
 
 namespace facetune::client {
@@ -36,8 +37,10 @@ absl::StatusOr<InputFace> ReadInputFace(FaceTuneClient& client,
                                         const std::string& path,
                                         const v1::ModelRef& model);
 
-// The head as a UserMesh to register in the call (lossless, its order).
-absl::StatusOr<v1::UserMesh> UserMeshOf(const Mesh& head);
+// The head as a UserMesh to register in the call (lossless, its order),
+// with `corner_uvs` ([3F, 2] or empty) as UserMesh.corner_uvs.
+absl::StatusOr<v1::UserMesh> UserMeshOf(const Mesh& head,
+                                        const CornerUvs& corner_uvs = {});
 
 // A user mesh of an answer written to `path`: for an OBJ head and an .obj
 // path, the head's own file with the answer's positions; else a mesh of the

@@ -400,9 +400,10 @@ grpc::ServerUnaryReactor* FaceTuneService::GenerateRig(
             const double unit = UserUnitsPerMm(user[0].registration.to_user);
             for (Positions& p : out) p /= static_cast<float>(unit);
           }
+          RigExportOptions glb = ParseGlbOptions(request->glb());
+          if (!user.empty()) glb.corner_uvs = user[0].corner_uvs;
           ASSIGN_OR_RETURN(*response->mutable_glb(),
-                           ExportRigGlb(names, out, *triangles,
-                                        ParseGlbOptions(request->glb())));
+                           ExportRigGlb(names, out, *triangles, glb));
           call.bytes_out += static_cast<int64_t>(response->glb().size());
           return absl::OkStatus();
         }

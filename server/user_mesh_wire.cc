@@ -4,6 +4,7 @@
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "core/mesh/uv_seams.h"
 #include "core/util/status_macros.h"
 #include "server/register_wire.h"
 
@@ -21,6 +22,17 @@ absl::StatusOr<std::vector<UserFace>> ParseUserMeshes(
     const std::string at = absl::StrCat(field, "[", i, "]");
     UserFace face;
     ASSIGN_OR_RETURN(face.head, DecodeHead(u.head(), at + ".head", call));
+    if (u.corner_uvs().size() % 2 != 0) {
+      return absl::InvalidArgumentError(
+          absl::StrCat(at, ": corner UVs: an odd count of ",
+                       u.corner_uvs().size(), " floats"));
+    }
+    face.corner_uvs = Eigen::Map<const CornerUvs>(u.corner_uvs().data(),
+                                                  u.corner_uvs().size() / 2, 2);
+    if (absl::Status s = CheckCornerUvs(face.head.num_faces(), face.corner_uvs);
+        !s.ok()) {
+      return absl::InvalidArgumentError(absl::StrCat(at, ": ", s.message()));
+    }
     face.carry.separate_parts =
         u.separate_parts() == v1::UserMesh::SEPARATE_PARTS_RIGID
             ? SeparateParts::kRigid

@@ -12,6 +12,7 @@
 #include "absl/strings/string_view.h"
 #include "core/data/face_registration.h"
 #include "core/data/user_mesh.h"
+#include "core/mesh/uv_seams.h"
 #include "facetune/v1/facetune.pb.h"
 #include "server/wire.h"
 
@@ -21,6 +22,7 @@ struct UserFace {
   Mesh head;                  // the user's mesh, decoded vertex order
   Registration registration;  // its face is what the model runs on
   CarryOptions carry;
+  CornerUvs corner_uvs;  // [3F, 2] per corner of head.triangles, or empty
 };
 
 // Each UserMesh decoded, with its registration: parsed (ParseRegistration)

@@ -78,6 +78,7 @@ absl::StatusOr<std::string> ExportRigGlb(const std::vector<std::string>& names,
   GlbRigOptions glb;
   glb.quantize = options.quantize;
   glb.meshopt = options.meshopt;
+  glb.corner_uvs = options.corner_uvs;
   if (options.names == RigNames::kArkit) {
     auto arkit = IctRigToArkit(base.positions, targets);
     if (!arkit.ok()) {

@@ -10,6 +10,7 @@
 
 #include "absl/status/statusor.h"
 #include "core/mesh/mesh.h"
+#include "core/mesh/uv_seams.h"
 
 namespace facetune {
 
@@ -36,6 +37,9 @@ struct RigExportOptions {
   // EXT_meshopt_compression (GlbRigOptions::meshopt): lossless, ~30%
   // smaller again; loaders need meshoptimizer's decoder.
   bool meshopt = false;
+  // The triangles' corner UVs ([3F, 2], GlbRigOptions::corner_uvs; a user
+  // head's): TEXCOORD_0, vertices split at seams. Empty: none.
+  CornerUvs corner_uvs;
 };
 
 // The .glb of a rig: names[i] is the class of shapes[i] ([V, 3] float32 mm,

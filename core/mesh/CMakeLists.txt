@@ -6,6 +6,8 @@ add_library(facetune_mesh
   draco_positions.cc
   obj_reader.cc
   obj_rewrite.cc
+  obj_uvs.cc
+  uv_seams.cc
   openmesh_io.cc
   text_precheck.cc
   mesh_io.cc)

@@ -18,6 +18,8 @@
 #include "absl/status/status.h"
 #include "absl/strings/str_cat.h"
 #include "core/mesh/gltf_meshopt.h"
+#include "core/mesh/uv_seams.h"
+#include "core/util/status_macros.h"
 
 namespace facetune {
 namespace {
@@ -113,6 +115,23 @@ class GlbBuilder {
     }
     a.bufferView = AddView(dense, TINYGLTF_TARGET_ARRAY_BUFFER,
                            storage == Storage::kInt16 ? 8 : 0);
+    return AddAccessor(std::move(a));
+  }
+
+  // TEXCOORD_0 of `uvs` ([V', 2], OBJ's convention), dense float32 with v
+  // flipped to glTF's (origin at the image's top left).
+  int AddTexcoords(
+      const Eigen::Matrix<float, Eigen::Dynamic, 2, Eigen::RowMajor>& uvs) {
+    std::vector<unsigned char> bytes(static_cast<size_t>(uvs.rows()) * 8);
+    for (int64_t i = 0; i < uvs.rows(); ++i) {
+      const float uv[2] = {uvs(i, 0), 1.0f - uvs(i, 1)};
+      std::memcpy(bytes.data() + i * 8, uv, 8);
+    }
+    tinygltf::Accessor a;
+    a.bufferView = AddView(bytes, TINYGLTF_TARGET_ARRAY_BUFFER, 0);
+    a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+    a.type = TINYGLTF_TYPE_VEC2;
+    a.count = static_cast<size_t>(uvs.rows());
     return AddAccessor(std::move(a));
   }
 
@@ -330,23 +349,24 @@ int AddIndices(const Triangles& triangles, int64_t vertices, GlbBuilder& b) {
   return b.AddAccessor(std::move(a));
 }
 
-// One morph target per shape on `prim`, its name in `names`.
+// One morph target per shape on `prim`, its name in `names`: deltas and
+// normals computed on the base's vertices, written per split vertex.
 void AddTargets(const Mesh& base, const Positions& base_normals,
                 const std::vector<RigShape>& shapes, const Frame& frame,
-                const GlbRigOptions& o, GlbBuilder& b,
+                const UvSplit& split, const GlbRigOptions& o, GlbBuilder& b,
                 tinygltf::Primitive& prim, std::vector<std::string>& names) {
   const Storage storage = o.quantize ? Storage::kInt16 : Storage::kFloat;
   const Values base_frame = frame.Of(base.positions);
   for (const RigShape& s : shapes) {
     names.push_back(s.name);
-    Values d = frame.Of(s.positions) - base_frame;
+    Values d = split.Gather<Values>(frame.Of(s.positions) - base_frame);
     ZeroShortRows(static_cast<float>(o.zero_below_mm / frame.unit_mm), d);
     std::map<std::string, int> target;
     target["POSITION"] =
         b.AddVec3(d, storage, o.sparse && !o.meshopt, /*bounds=*/true);
     if (o.normals) {
-      Values dn =
-          VertexNormals(Mesh{s.positions, base.triangles}) - base_normals;
+      Values dn = split.Gather<Values>(
+          VertexNormals(Mesh{s.positions, base.triangles}) - base_normals);
       ZeroShortRows(o.zero_normal_below, dn);
       // A normal delta component can reach 2 (a flipped normal inside the
       // mouth); int16 holds [-1, 1], so such a target keeps float normals.
@@ -359,31 +379,55 @@ void AddTargets(const Mesh& base, const Positions& base_normals,
   }
 }
 
+// The vertices written: the base's, or split at the seams of
+// `corner_uvs`.
+absl::StatusOr<UvSplit> WrittenVertices(const Mesh& base,
+                                        const CornerUvs& corner_uvs) {
+  if (corner_uvs.rows() > 0) {
+    return SplitAtUvSeams(base.triangles, base.num_vertices(), corner_uvs);
+  }
+  UvSplit split;
+  split.source.resize(static_cast<size_t>(base.num_vertices()));
+  for (size_t i = 0; i < split.source.size(); ++i) {
+    split.source[i] = static_cast<int32_t>(i);
+  }
+  split.triangles = base.triangles;
+  return split;
+}
+
 }  // namespace
 
 absl::StatusOr<std::string> EncodeRigGlb(const Mesh& base,
                                          const std::vector<RigShape>& shapes,
                                          const GlbRigOptions& options) {
   if (absl::Status s = CheckRig(base, shapes, options); !s.ok()) return s;
+  ASSIGN_OR_RETURN(const UvSplit split,
+                   WrittenVertices(base, options.corner_uvs));
   const Storage storage = options.quantize ? Storage::kInt16 : Storage::kFloat;
   const Frame frame(base, shapes, options.quantize);
   GlbBuilder b;
   tinygltf::Model& m = b.model();
   tinygltf::Primitive prim;
   prim.mode = TINYGLTF_MODE_TRIANGLES;
-  prim.attributes["POSITION"] = b.AddVec3(frame.Of(base.positions), storage,
-                                          /*sparse=*/false, /*bounds=*/true);
+  prim.attributes["POSITION"] =
+      b.AddVec3(split.Gather<Values>(frame.Of(base.positions)), storage,
+                /*sparse=*/false, /*bounds=*/true);
   Positions base_normals;
   if (options.normals) {
     base_normals = VertexNormals(base);
     prim.attributes["NORMAL"] =
-        b.AddVec3(base_normals, storage, /*sparse=*/false, /*bounds=*/false);
+        b.AddVec3(split.Gather<Values>(base_normals), storage,
+                  /*sparse=*/false, /*bounds=*/false);
   }
-  prim.indices = AddIndices(base.triangles, base.num_vertices(), b);
+  if (split.uvs.rows() > 0) {
+    prim.attributes["TEXCOORD_0"] = b.AddTexcoords(split.uvs);
+  }
+  prim.indices =
+      AddIndices(split.triangles, static_cast<int64_t>(split.source.size()), b);
   tinygltf::Mesh mesh;
   mesh.name = options.mesh_name;
   std::vector<std::string> names;
-  AddTargets(base, base_normals, shapes, frame, options, b, prim, names);
+  AddTargets(base, base_normals, shapes, frame, split, options, b, prim, names);
   mesh.weights.assign(shapes.size(), 0.0);
   mesh.primitives.push_back(std::move(prim));
   tinygltf::Value::Object extras;

@@ -18,6 +18,7 @@
 //     translation and uniform scale map them back to metres (the step is the
 //     face's largest half-extent / 32,767: ~3 um for a head), normals and
 //     normal deltas normalized int16;
+//   - with `corner_uvs`, TEXCOORD_0, the vertices split at UV seams;
 //   - with `meshopt`, EXT_meshopt_compression (listed as required).
 #ifndef FACETUNE_CORE_MESH_GLTF_RIG_H_
 #define FACETUNE_CORE_MESH_GLTF_RIG_H_
@@ -28,6 +29,7 @@
 
 #include "absl/status/statusor.h"
 #include "core/mesh/mesh.h"
+#include "core/mesh/uv_seams.h"
 
 namespace facetune {
 
@@ -63,6 +65,11 @@ struct GlbRigOptions {
   std::vector<std::string> omitted_names;
   // An animation of the targets' weights; empty times: none.
   GlbWeightAnimation animation;
+  // The base's texture coordinates per triangle corner ([3F, 2], OBJ's
+  // convention; empty: none): written as TEXCOORD_0 (v flipped to glTF's),
+  // vertices split where their corners' UVs differ (the copies share the
+  // vertex's position, normal and deltas; core/mesh/uv_seams.h).
+  CornerUvs corner_uvs;
 };
 
 // The .glb of `base` (positions in mm and triangles; its vertex normals are
@@ -71,7 +78,7 @@ struct GlbRigOptions {
 // vertex count differs from the base's, a non-finite position, an empty or
 // repeated name, a negative or non-finite threshold, an animation whose
 // times do not increase or whose weights are not frames x targets finite
-// values.
+// values, corner UVs that are not one finite UV per corner.
 absl::StatusOr<std::string> EncodeRigGlb(const Mesh& base,
                                          const std::vector<RigShape>& shapes,
                                          const GlbRigOptions& options = {});
@@ -80,8 +87,10 @@ absl::StatusOr<std::string> EncodeRigGlb(const Mesh& base,
 // one triangle primitive, POSITION morph targets), sparse, quantized and
 // meshopt-compressed data resolved and the node's transform applied.
 struct DecodedRig {
-  Mesh base;                     // positions in mm
-  Positions base_normals;        // [V, 3]; empty without NORMAL
+  Mesh base;               // positions in mm
+  Positions base_normals;  // [V, 3]; empty without NORMAL
+  // [V, 2] TEXCOORD_0 in OBJ's convention (v up); empty without it.
+  Eigen::Matrix<float, Eigen::Dynamic, 2, Eigen::RowMajor> uvs;
   std::vector<RigShape> shapes;  // base + each target's deltas, mm
   std::vector<std::string> omitted_names;
   std::vector<std::string> extensions_required;

@@ -116,6 +116,29 @@ absl::StatusOr<std::vector<double>> ReadElements(const tinygltf::Model& m,
   return out;
 }
 
+// A dense VEC2 accessor of `count` texture coordinates as [count, 2], v
+// flipped back to OBJ's convention.
+absl::StatusOr<Eigen::Matrix<float, Eigen::Dynamic, 2, Eigen::RowMajor>>
+ReadTexcoords(const tinygltf::Model& m, int index, size_t count) {
+  if (index < 0 || index >= static_cast<int>(m.accessors.size())) {
+    return Bad("TEXCOORD_0 names no accessor");
+  }
+  const tinygltf::Accessor& a = m.accessors[index];
+  if (a.type != TINYGLTF_TYPE_VEC2 || a.count != count || a.sparse.isSparse) {
+    return Bad("TEXCOORD_0 is not a dense VEC2 per vertex");
+  }
+  ASSIGN_OR_RETURN(const std::vector<double> uv,
+                   ReadElements(m, a.bufferView, a.byteOffset, count, 2,
+                                a.componentType, a.normalized));
+  Eigen::Matrix<float, Eigen::Dynamic, 2, Eigen::RowMajor> out(
+      static_cast<int64_t>(count), 2);
+  for (size_t i = 0; i < count; ++i) {
+    out(static_cast<int64_t>(i), 0) = static_cast<float>(uv[2 * i]);
+    out(static_cast<int64_t>(i), 1) = static_cast<float>(1.0 - uv[2 * i + 1]);
+  }
+  return out;
+}
+
 // A VEC3 accessor as [count, 3], sparse values applied.
 absl::StatusOr<Eigen::MatrixX3d> ReadVec3(const tinygltf::Model& m, int index,
                                           int64_t expected_count) {
@@ -176,8 +199,9 @@ absl::StatusOr<std::vector<std::string>> Names(const tinygltf::Value& extras,
   return names;
 }
 
-// A .glb without EXT_meshopt_compression.
-absl::StatusOr<DecodedRig> DecodePlainGlb(const std::string& glb) {
+// The model of a .glb of one mesh with one primitive on one node placed by
+// translation and scale.
+absl::StatusOr<tinygltf::Model> LoadRigModel(const std::string& glb) {
   tinygltf::TinyGLTF loader;
   tinygltf::Model m;
   std::string err, warn;
@@ -193,6 +217,12 @@ absl::StatusOr<DecodedRig> DecodePlainGlb(const std::string& glb) {
       !m.nodes[0].rotation.empty()) {
     return Bad("it must hold one node placed by translation and scale");
   }
+  return m;
+}
+
+// A .glb without EXT_meshopt_compression.
+absl::StatusOr<DecodedRig> DecodePlainGlb(const std::string& glb) {
+  ASSIGN_OR_RETURN(const tinygltf::Model m, LoadRigModel(glb));
   const tinygltf::Node& node = m.nodes[0];
   Eigen::RowVector3d scale = Eigen::RowVector3d::Ones();
   Eigen::RowVector3d translation = Eigen::RowVector3d::Zero();
@@ -225,6 +255,10 @@ absl::StatusOr<DecodedRig> DecodePlainGlb(const std::string& glb) {
     ASSIGN_OR_RETURN(const Eigen::MatrixX3d n,
                      ReadVec3(m, prim.attributes.at("NORMAL"), v));
     rig.base_normals = n.cast<float>();
+  }
+  if (prim.attributes.count("TEXCOORD_0")) {
+    ASSIGN_OR_RETURN(rig.uvs, ReadTexcoords(m, prim.attributes.at("TEXCOORD_0"),
+                                            static_cast<size_t>(v)));
   }
   const tinygltf::Accessor& ia = m.accessors[prim.indices];
   if (ia.type != TINYGLTF_TYPE_SCALAR || ia.count % 3 != 0) {

@@ -54,11 +54,14 @@ with open(sys.argv[2], "w") as out:
     for x, y, z in reversed(vs):  # head vertex j = template vertex n-1-j
         out.write(f"v {0.001 * (c * x + s * z):.9g} {0.001 * y:.9g} "
                   f"{0.001 * (-s * x + c * z):.9g}\n")
-    for j in range(n):
-        out.write(f"vt {j / n:.6f} {1 - j / n:.6f}\n")
+    # Two UV charts, so that the vertices where they meet are seams.
+    for chart in range(2):
+        for j in range(n):
+            out.write(f"vt {0.5 * chart + j / (2 * n):.6f} {1 - j / n:.6f}\n")
     out.write("usemtl skin\ns 1\n")
-    for f in fs:
-        out.write("f " + " ".join(f"{n - i + 1}/{n - i + 1}" for i in f) + "\n")
+    for k, f in enumerate(fs):
+        chart = n if k >= len(fs) // 2 else 0
+        out.write("f " + " ".join(f"{n - i + 1}/{chart + n - i + 1}" for i in f) + "\n")
 # A UV sphere of a head's radius.
 rings, segs, r = 24, 48, 90.0
 with open(sys.argv[3], "w") as out:
@@ -128,7 +131,7 @@ for name in ("neutral", "smile"):
 PY
 node "$js/three_rig.mjs" "$tmp/rig.glb" --names smile,jaw_open \
   --base "$tmp/rig/neutral-mm.obj" --shape "smile=$tmp/rig/smile-mm.obj" \
-  --tolerance-mm 0.02 || fail "three.js (a head's rig)"
+  --uvs "$tmp/head.obj" --tolerance-mm 0.02 || fail "three.js (a head's rig)"
 
 set +e
 "$cli" register --server "$target" "$tmp/sphere.obj" "$tmp/sphere-face.obj" 2> "$tmp/sphere.txt"

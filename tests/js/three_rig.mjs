@@ -7,6 +7,11 @@
 //   --right NAME          ... or right side (-x) (a left/right swap check;
 //                         both may repeat)
 //   --tolerance-mm T      largest vertex distance allowed (default 0.01)
+//   --uvs FILE.obj        the file's UVs are the glb's TEXCOORD_0 at every
+//                         triangle corner (glTF's v = 1 - OBJ's), its
+//                         vertices split at seams with the copies moving
+//                         alike; the mesh checks above then compare by this
+//                         file's vertices
 // Meshes are compared in millimetres (OBJ files in mm, glTF in metres), with
 // the node's transform applied (KHR_mesh_quantization's dequantization);
 // EXT_meshopt_compression is decoded by three.js's MeshoptDecoder.
@@ -43,6 +48,7 @@ while (args.length > 0) {
   else if (flag === '--left') checks.sides.push(['left', value, 1]);
   else if (flag === '--right') checks.sides.push(['right', value, -1]);
   else if (flag === '--tolerance-mm') checks.tolerance = Number(value);
+  else if (flag === '--uvs') checks.uvs = value;
   else fail(`unknown flag ${flag}`);
 }
 
@@ -63,8 +69,66 @@ const names = Object.keys(dict);
 console.log(`${file}: ${mesh.geometry.attributes.position.count} vertices, ` +
             `${names.length} morph targets`);
 
-// Vertex positions in mm with weight 1 on `name` (none: the base).
+// An OBJ's vertex and UV of each fan-triangulated corner, in file order.
+function readObjCorners(path) {
+  const vt = [], corners = [];
+  let v = 0;
+  for (const line of readFileSync(path, 'utf8').split('\n')) {
+    const p = line.trim().split(/\s+/);
+    if (p[0] === 'v') v++;
+    else if (p[0] === 'vt') vt.push([Number(p[1]), Number(p[2])]);
+    else if (p[0] === 'f') {
+      const c = p.slice(1).map((t) => {
+        const [i, u] = t.split('/').map(Number);
+        return [i > 0 ? i - 1 : v + i, u > 0 ? u - 1 : vt.length + u];
+      });
+      for (let k = 1; k + 1 < c.length; k++) corners.push(c[0], c[k], c[k + 1]);
+    }
+  }
+  return { vertices: v, corners: corners.map(([i, u]) => [i, vt[u]]) };
+}
+
+// With --uvs: the glb vertex of each of the file's vertices (its first
+// corner's) and, per glb vertex, the file's vertex it copies.
+let weld = null, copies = null;
+if (checks.uvs) {
+  const obj = readObjCorners(checks.uvs);
+  const uv = mesh.geometry.attributes.uv;
+  const index = mesh.geometry.index;
+  if (!uv) fail('no TEXCOORD_0 (three.js uv attribute)');
+  if (index.count !== obj.corners.length) {
+    fail(`${index.count} corners in the glb, ${obj.corners.length} in ${checks.uvs}`);
+  }
+  weld = new Array(obj.vertices).fill(-1);
+  copies = new Array(uv.count).fill(-1);
+  let worst = 0;
+  for (let k = 0; k < index.count; k++) {
+    const g = index.getX(k), [o, [u, v]] = obj.corners[k];
+    if (copies[g] !== -1 && copies[g] !== o) fail(`glb vertex ${g} copies two vertices`);
+    copies[g] = o;
+    if (weld[o] === -1) weld[o] = g;
+    worst = Math.max(worst, Math.abs(uv.getX(g) - u), Math.abs(uv.getY(g) - (1 - v)));
+  }
+  console.log(`  uvs: ${uv.count} vertices for ${obj.vertices} (seams), largest UV difference ${worst.toExponential(2)}`);
+  if (worst > 1e-6) fail(`TEXCOORD_0 differs from ${checks.uvs} by ${worst}`);
+  if (uv.count <= obj.vertices) fail('no vertex was split at a seam');
+}
+
+// Vertex positions in mm with weight 1 on `name` (none: the base); with
+// --uvs, one per vertex of that file, after checking its copies agree.
 function positions(name) {
+  const all = glbPositions(name);
+  if (!weld) return all;
+  for (let g = 0; g < all.length; g++) {
+    const w = all[weld[copies[g]]], p = all[g];
+    if (Math.hypot(w[0] - p[0], w[1] - p[1], w[2] - p[2]) > 1e-6) {
+      fail(`${name ?? 'base'}: copy ${g} of a seam vertex moved apart`);
+    }
+  }
+  return weld.map((g) => all[g]);
+}
+
+function glbPositions(name) {
   mesh.morphTargetInfluences?.fill(0);  // undefined without targets
   if (name !== undefined) mesh.morphTargetInfluences[dict[name]] = 1;
   const n = mesh.geometry.attributes.position.count;

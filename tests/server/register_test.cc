@@ -13,6 +13,7 @@
 
 #include "core/data/ict_synth.h"
 #include "core/mesh/draco_codec.h"
+#include "core/mesh/gltf_rig.h"
 #include "facetune/v1/facetune.grpc.pb.h"
 #include "gmock/gmock.h"
 #include "gtest/gtest.h"
@@ -261,6 +262,37 @@ TEST_F(UserMeshTest, NeutralizeAndGenerateRigAnswerOnTheUsersMesh) {
   grpc::ClientContext c3;
   ASSERT_TRUE(h_.stub->GenerateRig(&c3, rig, &rr).ok());
   EXPECT_EQ(rr.glb().substr(0, 4), "glTF");
+
+  // With the head's corner UVs: TEXCOORD_0, one seam (triangle 0's corners
+  // get a UV no other corner has: three more vertices).
+  for (int64_t k = 0; k < 3 * head_.num_faces(); ++k) {
+    const int32_t v = head_.triangles.data()[k];
+    const bool seam = k < 3;
+    rig.mutable_user_face()->add_corner_uvs(seam ? 0.9f : 0.001f * (v % 500));
+    rig.mutable_user_face()->add_corner_uvs(seam ? 0.9f : 0.002f * (v / 500));
+  }
+  grpc::ClientContext c4;
+  ASSERT_TRUE(h_.stub->GenerateRig(&c4, rig, &rr).ok());
+  absl::StatusOr<DecodedRig> decoded = DecodeRigGlb(rr.glb());
+  ASSERT_TRUE(decoded.ok()) << decoded.status();
+  EXPECT_EQ(decoded->base.num_vertices(), head_.num_vertices() + 3);
+  ASSERT_EQ(decoded->uvs.rows(), decoded->base.num_vertices());
+  ASSERT_EQ(decoded->base.num_faces(), head_.num_faces());
+  float worst = 0;
+  for (int64_t k = 0; k < 3 * head_.num_faces(); ++k) {
+    const int32_t v = head_.triangles.data()[k];
+    const int32_t g = decoded->base.triangles.data()[k];
+    const Eigen::RowVector2f want =
+        k < 3 ? Eigen::RowVector2f(0.9f, 0.9f)
+              : Eigen::RowVector2f(0.001f * (v % 500), 0.002f * (v / 500));
+    worst = std::max(worst, (decoded->uvs.row(g) - want).cwiseAbs().maxCoeff());
+    // A copy sits where its vertex does.
+    worst = std::max(
+        worst, (decoded->base.positions.row(g) - decoded->base.positions.row(v))
+                   .cwiseAbs()
+                   .maxCoeff());
+  }
+  EXPECT_LT(worst, 1e-6);
 }
 
 TEST_F(UserMeshTest, BadUserMeshesGetClearErrors) {
@@ -284,6 +316,18 @@ TEST_F(UserMeshTest, BadUserMeshesGetClearErrors) {
   v1::UserMesh cloud = User(false);
   *cloud.mutable_head() = Full(Mesh{head_.positions, {}});
   EXPECT_EQ(transfer(cloud).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+
+  v1::UserMesh odd_uvs = User(true);
+  odd_uvs.add_corner_uvs(0.5f);
+  st = transfer(odd_uvs);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("user_contents[0]: corner UVs"));
+  v1::UserMesh short_uvs = User(true);
+  short_uvs.add_corner_uvs(0.5f);
+  short_uvs.add_corner_uvs(0.5f);
+  st = transfer(short_uvs);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_THAT(st.error_message(), HasSubstr("one per corner"));
 
   v1::GenerateRigRequest both;
   both.mutable_model()->set_name("ict");

@@ -58,6 +58,55 @@ TEST(GltfRigTest, RoundTripsInFloat) {
   EXPECT_NEAR(rig->base_normals.row(100).norm(), 1.0, 1e-5);
 }
 
+TEST(GltfRigTest, CornerUvsBecomeTexcoordsSplitAtSeams) {
+  const Mesh& base = testing::IctNeutral();
+  const std::vector<RigShape> shapes = IctShapes(kNames);
+  // Two charts: the left half of the triangles (by first vertex's x) in
+  // [0, 0.5), the rest in [0.5, 1); the vertices between them are seams.
+  GlbRigOptions o;
+  o.corner_uvs.resize(3 * base.num_faces(), 2);
+  for (int64_t t = 0; t < base.num_faces(); ++t) {
+    const bool left = base.positions(base.triangles(t, 0), 0) < 0;
+    for (int c = 0; c < 3; ++c) {
+      const int32_t v = base.triangles(t, c);
+      o.corner_uvs.row(3 * t + c) << (left ? 0.0f : 0.5f) + v * 1e-5f,
+          v * 1e-4f;
+    }
+  }
+  absl::StatusOr<std::string> glb = EncodeRigGlb(base, shapes, o);
+  ASSERT_TRUE(glb.ok()) << glb.status();
+  auto rig = DecodeRigGlb(*glb);
+  ASSERT_TRUE(rig.ok()) << rig.status();
+  const int64_t v = base.num_vertices();
+  ASSERT_GT(rig->base.num_vertices(), v);  // the seam's copies
+  ASSERT_EQ(rig->uvs.rows(), rig->base.num_vertices());
+  double uv_err = 0, pos_err = 0;
+  for (int64_t k = 0; k < 3 * base.num_faces(); ++k) {
+    const int32_t g = rig->base.triangles.data()[k];
+    const int32_t src = base.triangles.data()[k];
+    uv_err = std::max<double>(
+        uv_err, (rig->uvs.row(g) - o.corner_uvs.row(k)).cwiseAbs().maxCoeff());
+    // Every copy carries its vertex's position, normal and deltas.
+    for (size_t i = 0; i < shapes.size(); ++i) {
+      pos_err = std::max<double>(pos_err, (rig->shapes[i].positions.row(g) -
+                                           shapes[i].positions.row(src))
+                                              .norm());
+    }
+    pos_err = std::max<double>(
+        pos_err,
+        (rig->base_normals.row(g) - rig->base_normals.row(src)).norm());
+  }
+  EXPECT_LT(uv_err, 1e-6);
+  EXPECT_LT(pos_err, 0.0011);
+  // The first V vertices are the base's own, in order.
+  EXPECT_LE(MaxVertexDistance(rig->base.positions.topRows(v), base.positions),
+            0.0011);
+
+  o.corner_uvs.conservativeResize(5, 2);
+  EXPECT_EQ(EncodeRigGlb(base, shapes, o).status().code(),
+            absl::StatusCode::kInvalidArgument);
+}
+
 // The glTF JSON chunk of a .glb (the 12-byte header, then the chunk).
 nlohmann::json GlbJson(const std::string& glb) {
   uint32_t n = 0;
