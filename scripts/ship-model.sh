@@ -2,7 +2,7 @@
 # Ships a trained bundle under models/ (the server's repository layout): the
 # compact form (facetune-train compact: float16 weights, the other large
 # tensors rounded to 15 mantissa bits, compressed; output change <= 0.01 mm
-# on the test subjects), scored on its test split, with a model
+# on the test subjects; the bundle named NAME), scored on its test split, with a model
 # card (models/NAME/card.json, read by the shipped-models test, and
 # models/NAME/MODEL_CARD.md); a model of the ICT shape set (synth
 # --expressions ict) gets its rigs scored by eval-rig as well.
@@ -21,6 +21,7 @@ tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 OMP_WAIT_POLICY=PASSIVE "$bin" compact --model "$bundle" --out "$dir/model.ftb" \
   --data "$data" --max-change-mm 0.01 --float32-mantissa-bits 15 --compress \
+  --name "$name" \
   | tee "$tmp/compact.txt"
 OMP_WAIT_POLICY=PASSIVE "$bin" eval --model "$dir/model.ftb" --data "$data" \
   --report "$tmp/report" --no-deformation-transfer --threads 2 | tee "$tmp/eval.txt"

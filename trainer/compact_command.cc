@@ -195,6 +195,12 @@ absl::Status RunCompact(const CompactCommandOptions& o) {
     }
   }
   compact.compressed = o.compress;
+  if (o.name.has_value()) {
+    if (o.name->empty()) {
+      return absl::InvalidArgumentError("--name must not be empty");
+    }
+    compact.name = *o.name;
+  }
   ASSIGN_OR_RETURN(const std::string before, SerializeBundle(bundle));
   ASSIGN_OR_RETURN(const std::string after, SerializeBundle(compact));
   std::cout << "float16 tensors: " << compact.float16_tensors.size()

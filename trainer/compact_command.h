@@ -16,6 +16,7 @@
 #define FACETUNE_TRAINER_COMPACT_COMMAND_H_
 
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "absl/status/status.h"
@@ -34,6 +35,9 @@ struct CompactCommandOptions {
   // (WithRoundedFloat32Tensors; 23: unchanged), counted in the change.
   int float32_mantissa_bits = 23;
   bool compress = false;  // write format version 3 (BundleContents::compressed)
+  // The compact bundle's model name (BundleContents::name); unset: the
+  // input's. A shipped bundle takes its directory's name under models/.
+  std::optional<std::string> name;
   int threads = 2;
 };
 

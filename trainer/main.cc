@@ -335,6 +335,8 @@ CLI::App* AddCompact(CLI::App& app, CompactCommandOptions* o) {
   cmd->add_option("--faces", o->max_faces, "Faces measured, at most")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
+  cmd->add_option("--name", o->name,
+                  "The compact bundle's model name (default: the input's)");
   cmd->add_option("--float32-mantissa-bits", o->float32_mantissa_bits,
                   "Round the large tensors left in float32 to this many of "
                   "float32's 23 mantissa bits (23: unchanged; 15: 2^-16 "

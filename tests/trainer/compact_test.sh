@@ -24,6 +24,13 @@ b=$(stat -c %s "$tmp/models/ict/2/model.ftb")
 [ "$b" -lt $((a * 8 / 10)) ] || fail "compact bundle $b bytes, original $a"
 version=$(python3 -c 'import sys; d=open(sys.argv[1],"rb").read(12); print(int.from_bytes(d[8:12],"little"))' "$tmp/models/ict/2/model.ftb")
 [ "$version" = 2 ] || fail "format version $version, not 2"
+# --name renames the bundle (format 2 keeps its header's name readable).
+"$train" compact --model "$in" --out "$tmp/renamed.ftb" --min-elements 1000 \
+  --name ict-renamed --threads 1 > /dev/null || fail "compact --name"
+grep -q "ict-renamed" "$tmp/renamed.ftb" || fail "--name did not rename the bundle"
+"$train" compact --model "$in" --out "$tmp/unnamed.ftb" --name "" > "$tmp/noname.txt" 2>&1 \
+  && fail "an empty --name was accepted"
+grep -q "must not be empty" "$tmp/noname.txt" || fail "no reason: $(cat "$tmp/noname.txt")"
 mkdir -p "$tmp/models/ict/3"
 "$train" compact --model "$in" --out "$tmp/models/ict/3/model.ftb" --min-elements 1000 \
   --max-change-mm 0.01 --float32-mantissa-bits 15 --compress --threads 1 \
