@@ -30,22 +30,40 @@ std::map<std::pair<int32_t, int32_t>, int> EdgeCounts(const Triangles& t) {
 
 }  // namespace
 
-NicpTarget::NicpTarget(const Mesh& target) : tree(target) {
+NicpTarget::NicpTarget(const Mesh& target)
+    : tree(target), triangles(target.triangles) {
   const Triangles& t = target.triangles;
-  std::vector<bool> boundary_vertex(target.num_vertices(), false);
-  for (const auto& [e, n] : EdgeCounts(t)) {
+  const std::map<std::pair<int32_t, int32_t>, int> edges = EdgeCounts(t);
+  boundary_vertex.assign(target.num_vertices(), false);
+  for (const auto& [e, n] : edges) {
     if (n == 1) boundary_vertex[e.first] = boundary_vertex[e.second] = true;
   }
   face_normals.resize(t.rows());
-  touches_boundary.resize(t.rows());
+  boundary_edges.resize(t.rows());
   for (int64_t f = 0; f < t.rows(); ++f) {
     const Eigen::Vector3d a = target.positions.row(t(f, 0)).cast<double>();
     const Eigen::Vector3d b = target.positions.row(t(f, 1)).cast<double>();
     const Eigen::Vector3d c = target.positions.row(t(f, 2)).cast<double>();
     face_normals[f] = (b - a).cross(c - a).normalized();
-    touches_boundary[f] = boundary_vertex[t(f, 0)] ||
-                          boundary_vertex[t(f, 1)] || boundary_vertex[t(f, 2)];
+    for (int k = 0; k < 3; ++k) {
+      const int32_t u = t(f, k), v = t(f, (k + 1) % 3);
+      boundary_edges[f][k] = edges.at({std::min(u, v), std::max(u, v)}) == 1;
+    }
   }
+}
+
+bool NicpTarget::OnBoundary(const SurfacePoint& p) const {
+  const Eigen::Vector3d& w = p.barycentric;
+  for (int k = 0; k < 3; ++k) {
+    // Edge k runs from corner k to k + 1: the point is on it when the
+    // opposite corner's weight is 0; at corner k when the others' are.
+    if (w[(k + 2) % 3] == 0 && boundary_edges[p.face][k]) return true;
+    if (w[(k + 1) % 3] == 0 && w[(k + 2) % 3] == 0 &&
+        boundary_vertex[triangles(p.face, k)]) {
+      return true;
+    }
+  }
+  return false;
 }
 
 Matches MatchToTarget(const Positions& positions, const Positions& normals,
@@ -61,7 +79,7 @@ Matches MatchToTarget(const Positions& positions, const Positions& normals,
         target.tree.Closest(positions.row(i).transpose().cast<double>());
     m.points[i] = p;
     const bool near = p.squared_distance <= max_d2;
-    const bool inside = !target.touches_boundary[p.face];
+    const bool inside = !target.OnBoundary(p);
     const double cos =
         normals.row(i).cast<double>().dot(target.face_normals[p.face]);
     if (near && inside && cos >= min_cos) m.weight[i] = 1;

@@ -17,14 +17,16 @@
 // the membrane keeps the face near the shape prior it starts from.
 //
 // Correspondences are rejected (weight 0) when the closest point is farther
-// than max_distance, lies on a triangle that touches the target's boundary
-// (a cropped scan's edge would pull the face outward), or its triangle's
+// than max_distance, lies on the target's boundary (a boundary edge or
+// vertex: the vertex is beyond a cropped scan's edge, which would pull the
+// face outward), or its triangle's
 // normal is more than max_normal_angle from the vertex's normal; the
 // stiffness then carries those vertices. Units are the meshes' (the
 // registration works in the template's mm).
 #ifndef FACETUNE_CORE_TOPOLOGY_NONRIGID_ICP_H_
 #define FACETUNE_CORE_TOPOLOGY_NONRIGID_ICP_H_
 
+#include <array>
 #include <cstdint>
 #include <vector>
 
@@ -44,12 +46,21 @@ struct NicpOptions {
 };
 
 // The target as NICP queries it: its triangle tree, triangle normals and
-// which triangles touch its boundary. Build once per target.
+// where its boundary is. Build once per target.
 struct NicpTarget {
   explicit NicpTarget(const Mesh& target);
+  // Whether a closest point of this target lies on its boundary: on a
+  // boundary edge or at a boundary vertex (the query is beyond the
+  // surface's edge, not above it).
+  bool OnBoundary(const SurfacePoint& p) const;
+
   TriangleTree tree;
+  Triangles triangles;  // the target's, [F, 3]
   std::vector<Eigen::Vector3d> face_normals;
-  std::vector<bool> touches_boundary;  // per triangle
+  // Per triangle, whether edge k (corner k to corner k + 1) is on the
+  // boundary (in one triangle only); per vertex, whether it is on one.
+  std::vector<std::array<bool, 3>> boundary_edges;
+  std::vector<bool> boundary_vertex;
 };
 
 // The closest target point of each position and whether it is kept (the

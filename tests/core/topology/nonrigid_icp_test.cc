@@ -1,6 +1,7 @@
 // core/topology/nonrigid_icp.h: a flat grid deformed onto a finer grid with
 // a smooth bump lands on the bump without sliding far; bad schedules and
-// weights are refused; a source that matches nothing stays where it is.
+// weights are refused; a source that matches nothing stays where it is;
+// only correspondences beyond the target's boundary are rejected.
 #include "core/topology/nonrigid_icp.h"
 
 #include <cmath>
@@ -79,6 +80,29 @@ TEST(NonRigidIcpTest, APartThatMatchesNothingStaysWhereItIs) {
                             Eigen::VectorXd::Zero(source.num_vertices()));
   ASSERT_TRUE(fitted.ok()) << fitted.status();
   EXPECT_EQ(*fitted, source.positions);
+}
+
+// A point above a triangle that touches the boundary is kept; one beyond
+// the boundary (its closest point on a boundary edge or corner) is not,
+// however large the target's triangles are.
+TEST(NonRigidIcpTest, OnlyPointsBeyondTheBoundaryAreRejected) {
+  Mesh target = testing::Grid(3);  // 2 x 2 squares of side 1, all boundary
+  target.positions *= 10.0f;       // triangles of side 10
+  const NicpTarget t(target);
+  Positions q(4, 3);
+  q << 2, 3, 1,   // above a boundary triangle's interior
+      5, -2, 1,   // beyond the edge y = 0
+      -1, -1, 1,  // beyond the corner (0, 0)
+      10, 10, 1;  // above the centre vertex
+  Positions normals(4, 3);
+  normals.rowwise() = Eigen::RowVector3f(0, 0, 1);
+  NicpOptions o;
+  o.max_distance = 100;
+  const Matches m = MatchToTarget(q, normals, t, o);
+  EXPECT_EQ(m.weight[0], 1);
+  EXPECT_EQ(m.weight[1], 0);
+  EXPECT_EQ(m.weight[2], 0);
+  EXPECT_EQ(m.weight[3], 1);
 }
 
 }  // namespace
