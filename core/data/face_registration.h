@@ -70,7 +70,7 @@ struct RegistrationOptions {
   int detail_functions = 64;
   double detail_sd_mm = 15.0;
   double detail_ridge = 3.0;
-  double detail_identity_ridge = 3.0;
+  double detail_identity_ridge = 1.0;
   int detail_iterations = 5;
   NicpOptions nicp;  // distances in mm
   double min_inlier_fraction = 0.5;

@@ -116,7 +116,7 @@ TEST(FaceRegistrationTest, FindsTheFrameAndTheFaceWithoutLandmarks) {
       }() << "), inliers "
             << r->inlier_fraction << ", " << r->seconds_alignment << " + "
             << r->seconds_identity << " + " << r->seconds_nicp << " s\n";
-  // The target is 0.3 mm (docs). Measured 0.71 with this detail: 0.48
+  // The target is 0.3 mm (docs). Measured 0.72 with this detail: 0.48
   // without the normal-detail fit, whose lower identity ridge does not
   // favour a face this sparse in the identity modes (five of 100;
   // docs/registration.md "Choices").
