@@ -71,6 +71,9 @@ def merge_list(base, patch, field, where):
     if key is None or not all(isinstance(x, dict) for x in base + patch):
         return copy.deepcopy(patch)
     out = copy.deepcopy(base)
+    # Items the base lacks come first, in the patch's order, as kustomize's
+    # strategic merge (kyaml) writes them.
+    added = []
     for item in patch:
         if key not in item:
             raise RenderError(f"{where}.{field}: patch item lacks {key}")
@@ -79,8 +82,8 @@ def merge_list(base, patch, field, where):
                 out[i] = merge(existing, item, f"{where}.{field}")
                 break
         else:
-            out.append(copy.deepcopy(item))
-    return out
+            added.append(copy.deepcopy(item))
+    return added + out
 
 
 def merge(base, patch, where):

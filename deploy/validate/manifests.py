@@ -30,7 +30,8 @@ FLAG_ENV = {"FACETUNE_PORT", "FACETUNE_HEALTH_PORT", "FACETUNE_METRICS_PORT",
             "FACETUNE_MODEL_REPOSITORY", "FACETUNE_THREADS",
             "FACETUNE_WORKERS", "FACETUNE_MAX_INFLIGHT",
             "FACETUNE_DRAIN_SECONDS", "FACETUNE_PIN_WORKERS",
-            "FACETUNE_MEMORY_BUDGET_MIB", "FACETUNE_GRPC_MEMORY_MIB"}
+            "FACETUNE_MEMORY_BUDGET_MIB", "FACETUNE_GRPC_MEMORY_MIB",
+            "FACETUNE_REGISTRATION_PRIOR"}
 HEALTH_SERVICE = "facetune.v1.FaceTune"
 
 
@@ -216,6 +217,11 @@ def check(objs):
     models = cfg.get("FACETUNE_MODEL_REPOSITORY")
     if models not in mounts or not mounts[models].get("readOnly"):
         err.append(f"the model repository {models} must be mounted read-only")
+    prior = cfg.get("FACETUNE_REGISTRATION_PRIOR")
+    if prior is not None and (prior not in mounts or
+                              not mounts[prior].get("readOnly")):
+        err.append(f"the registration prior {prior} must be mounted "
+                   f"read-only")
     pvcs = {o["metadata"]["name"] for o in objs
             if o["kind"] == "PersistentVolumeClaim"}
     for v in volumes.values():
@@ -253,11 +259,19 @@ def break_threads_limit(objs):
         env_var(objs, "FACETUNE_WORKERS")["valueFrom"])
 
 
+def break_prior_mount(objs):
+    # The prior's directory without its volume: the server would exit 1.
+    c = container(first(objs, "Deployment"))
+    c["volumeMounts"] = [m for m in c["volumeMounts"]
+                         if m["mountPath"] != "/prior"]
+
+
 # Deliberate errors for `check --break`; each must make the check fail.
 BREAKS = {"grace": break_grace,
           "workers-requests": break_workers_requests,
           "workers-container": break_workers_container,
-          "threads-limit": break_threads_limit}
+          "threads-limit": break_threads_limit,
+          "prior-mount": break_prior_mount}
 
 
 def main():

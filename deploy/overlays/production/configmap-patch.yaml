@@ -8,3 +8,6 @@ data:
   # 2 GiB: 318 + 256 + 1024 MiB (server/README.md, Memory).
   FACETUNE_MEMORY_BUDGET_MIB: "1024"
   FACETUNE_GRPC_MEMORY_MIB: "256"
+  # Register and heads of any topology: ICT-FaceKit's data on its own volume
+  # (registration-prior-pvc.yaml).
+  FACETUNE_REGISTRATION_PRIOR: /prior

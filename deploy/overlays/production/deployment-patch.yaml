@@ -16,3 +16,12 @@ spec:
             limits:
               cpu: "4"
               memory: 2Gi
+          volumeMounts:
+            - name: registration-prior
+              mountPath: /prior
+              readOnly: true
+      volumes:
+        - name: registration-prior
+          persistentVolumeClaim:
+            claimName: facetune-registration-prior
+            readOnly: true

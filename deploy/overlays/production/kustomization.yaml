@@ -1,10 +1,12 @@
 # Production: its own namespace, 3-20 replicas of 4 cores each, a pinned
-# image. Render: kubectl kustomize deploy/overlays/production.
+# image, and Register's shape prior on its own volume. Render:
+# kubectl kustomize deploy/overlays/production.
 apiVersion: kustomize.config.k8s.io/v1beta1
 kind: Kustomization
 namespace: facetune
 resources:
   - ../../base
+  - registration-prior-pvc.yaml
 # Metadata only: selectors stay as in the base (they are immutable).
 labels:
   - pairs:
