@@ -4,6 +4,8 @@
 #   podman build -t facetune .          # or docker build; scripts/test-image.sh
 #   podman run --rm -p 8080:8080 -p 8081:8081 -p 9090:9090 facetune
 #     (serves the shipped models/; -v DIR:/models:ro serves another repository)
+#     (Register and heads of any topology: -v ICT_FACEKIT_DIR:/prior:ro
+#      -e FACETUNE_REGISTRATION_PRIOR=/prior; the image carries no ICT data)
 #
 # Stage 1 builds on debian:bookworm with scripts/install-deps.sh, the same
 # install script CI runs, and the release preset (tests and benchmarks off).
