@@ -144,6 +144,11 @@ void AddRegistrationFlags(CLI::App* cmd, RegistrationOptions* r) {
                   "NICP's stiffness schedule, decreasing")
       ->delimiter(',')
       ->capture_default_str();
+  cmd->add_option("--boundary-match-mm", r->nicp.max_boundary_match_distance,
+                  "Template rim vertices match the head's boundary within "
+                  "this distance (0: never)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
 }
 
 }  // namespace

@@ -51,13 +51,15 @@ struct Fit {
 // through `s`.
 Fit MatchPoints(const Positions& points, const Positions& normals,
                 const Similarity& s, const NicpTarget& user,
-                const NicpOptions& nicp_mm) {
+                const NicpOptions& nicp_mm,
+                const std::vector<bool>& on_boundary = {}) {
   NicpOptions o = nicp_mm;
   o.max_distance = nicp_mm.max_distance * s.scale;  // user units
+  o.max_boundary_match_distance = nicp_mm.max_boundary_match_distance * s.scale;
   const Positions turned =
       (normals.cast<double>() * s.rotation.transpose()).cast<float>();
   Fit f;
-  f.match = MatchToTarget(s.Apply(points), turned, user, o);
+  f.match = MatchToTarget(s.Apply(points), turned, user, o, on_boundary);
   double sum = 0;
   for (int64_t i = 0; i < points.rows(); ++i) {
     if (f.match.weight[i] > 0) {
@@ -73,7 +75,7 @@ Fit MatchFace(const Positions& face, const Triangles& triangles,
               const Similarity& s, const NicpTarget& user,
               const NicpOptions& nicp_mm) {
   return MatchPoints(face, VertexNormals(Mesh{face, triangles}), s, user,
-                     nicp_mm);
+                     nicp_mm, BoundaryVertices(triangles, face.rows()));
 }
 
 // The template neutral's vertices the rigid alignment matches: every k-th
@@ -213,27 +215,36 @@ absl::StatusOr<Similarity> InitialSimilarity(const IctModel& ict,
 std::pair<Positions, Similarity> FitIdentityStep(
     const IctModel& ict, const Eigen::MatrixXd& modes, const Positions& current,
     const Eigen::MatrixX3d& targets, const Eigen::MatrixX3d& normals,
-    const Eigen::VectorXd& weight, const Eigen::VectorXd& ridge) {
+    const Eigen::VectorXd& weight, const std::vector<bool>& rim,
+    const Eigen::VectorXd& ridge) {
   const int64_t v = ict.neutral.num_vertices();
   const Eigen::MatrixX3d n = ToDouble(ict.neutral.positions);
   const int64_t k = modes.cols();
   const int64_t u = k + 7;  // a, w (3), t (3), sigma
+  // A rim match holds its vertex along the surface too: point to point,
+  // one row per axis.
+  const auto rows_of = [&](int64_t i) {
+    return weight[i] <= 0 ? 0 : (rim[static_cast<size_t>(i)] ? 3 : 1);
+  };
   int64_t m = 0;
-  for (int64_t i = 0; i < v; ++i) m += weight[i] > 0;
-  // One row per kept vertex; the normal equations by one product (GEMM).
+  for (int64_t i = 0; i < v; ++i) m += rows_of(i);
+  // One row per kept direction; the normal equations by one product (GEMM).
   Eigen::MatrixXd a(m, u);
   Eigen::VectorXd b(m);
   for (int64_t i = 0, r = 0; i < v; ++i) {
-    if (weight[i] <= 0) continue;
-    const Eigen::Vector3d ni = normals.row(i).transpose();
     const Eigen::Vector3d ci = current.row(i).transpose().cast<double>();
-    a.row(r).head(k) = ni.transpose() * modes.middleRows(3 * i, 3);
-    a.row(r).segment<3>(k) = ci.cross(ni).transpose();  // n.(w x c) = w.(c x n)
-    a.row(r).segment<3>(k + 3) = ni.transpose();
-    a(r, k + 6) = ni.dot(ci);
-    // The linearized model at a: x(a) replaces c in the translation terms.
-    b[r] = ni.dot(targets.row(i).transpose() - n.row(i).transpose());
-    ++r;
+    for (int d = 0; d < rows_of(i); ++d, ++r) {
+      const Eigen::Vector3d ni = rows_of(i) == 3
+                                     ? Eigen::Vector3d::Unit(d)
+                                     : Eigen::Vector3d(normals.row(i));
+      a.row(r).head(k) = ni.transpose() * modes.middleRows(3 * i, 3);
+      // n.(w x c) = w.(c x n)
+      a.row(r).segment<3>(k) = ci.cross(ni).transpose();
+      a.row(r).segment<3>(k + 3) = ni.transpose();
+      a(r, k + 6) = ni.dot(ci);
+      // The linearized model at a: x(a) replaces c in the translation terms.
+      b[r] = ni.dot(targets.row(i).transpose() - n.row(i).transpose());
+    }
   }
   Eigen::MatrixXd ata = a.transpose() * a;
   ata.topLeftCorner(k, k).diagonal() += ridge;
@@ -287,8 +298,8 @@ Positions FitPrior(const IctModel& ict, const NicpTarget& user_target,
           (inv.rotation * user_target.face_normals[fit.match.points[i].face])
               .transpose();
     }
-    auto [next, step] =
-        FitIdentityStep(ict, modes, face, q, qn, fit.match.weight, ridge);
+    auto [next, step] = FitIdentityStep(ict, modes, face, q, qn,
+                                        fit.match.weight, fit.match.rim, ridge);
     // The step moves the face within the template frame; the frame follows
     // so that the face stays in the template's place.
     face = std::move(next);
@@ -322,7 +333,8 @@ void Residuals(const Positions& face, const Triangles& triangles,
                const NicpTarget& target, const NicpOptions& nicp,
                Registration* r) {
   const Matches m =
-      MatchToTarget(face, VertexNormals(Mesh{face, triangles}), target, nicp);
+      MatchToTarget(face, VertexNormals(Mesh{face, triangles}), target, nicp,
+                    BoundaryVertices(triangles, face.rows()));
   std::vector<double> d;
   for (int64_t i = 0; i < face.rows(); ++i) {
     if (m.weight[i] > 0) d.push_back(std::sqrt(m.points[i].squared_distance));

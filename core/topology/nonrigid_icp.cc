@@ -31,7 +31,7 @@ std::map<std::pair<int32_t, int32_t>, int> EdgeCounts(const Triangles& t) {
 }  // namespace
 
 NicpTarget::NicpTarget(const Mesh& target)
-    : tree(target), triangles(target.triangles) {
+    : tree(target), positions(target.positions), triangles(target.triangles) {
   const Triangles& t = target.triangles;
   const std::map<std::pair<int32_t, int32_t>, int> edges = EdgeCounts(t);
   boundary_vertex.assign(target.num_vertices(), false);
@@ -48,6 +48,7 @@ NicpTarget::NicpTarget(const Mesh& target)
     for (int k = 0; k < 3; ++k) {
       const int32_t u = t(f, k), v = t(f, (k + 1) % 3);
       boundary_edges[f][k] = edges.at({std::min(u, v), std::max(u, v)}) == 1;
+      if (boundary_edges[f][k]) boundary_edge_list.emplace_back(f, k);
     }
   }
 }
@@ -66,17 +67,66 @@ bool NicpTarget::OnBoundary(const SurfacePoint& p) const {
   return false;
 }
 
+SurfacePoint NicpTarget::ClosestOnBoundary(const Eigen::Vector3d& q) const {
+  SurfacePoint best;
+  best.squared_distance = INFINITY;
+  for (const auto& [f, k] : boundary_edge_list) {
+    const Eigen::Vector3d a = positions.row(triangles(f, k)).cast<double>();
+    const Eigen::Vector3d b =
+        positions.row(triangles(f, (k + 1) % 3)).cast<double>();
+    const Eigen::Vector3d ab = b - a;
+    const double len2 = ab.squaredNorm();
+    const double t =
+        len2 > 0 ? std::clamp((q - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+    const Eigen::Vector3d p = a + t * ab;
+    const double d2 = (q - p).squaredNorm();
+    if (d2 < best.squared_distance) {
+      best.face = f;
+      best.point = p;
+      best.squared_distance = d2;
+      best.barycentric.setZero();
+      best.barycentric[k] = 1 - t;
+      best.barycentric[(k + 1) % 3] = t;
+    }
+  }
+  return best;
+}
+
+std::vector<bool> BoundaryVertices(const Triangles& triangles,
+                                   int64_t vertices) {
+  std::vector<bool> out(static_cast<size_t>(vertices), false);
+  for (const auto& [e, n] : EdgeCounts(triangles)) {
+    if (n == 1) out[e.first] = out[e.second] = true;
+  }
+  return out;
+}
+
 Matches MatchToTarget(const Positions& positions, const Positions& normals,
-                      const NicpTarget& target, const NicpOptions& o) {
+                      const NicpTarget& target, const NicpOptions& o,
+                      const std::vector<bool>& on_boundary) {
   const int64_t n = positions.rows();
   Matches m;
   m.points.resize(n);
   m.weight = Eigen::VectorXd::Zero(n);
+  m.rim.assign(static_cast<size_t>(n), false);
   const double max_d2 = o.max_distance * o.max_distance;
   const double min_cos = std::cos(o.max_normal_angle_deg * M_PI / 180.0);
+  const double max_rim2 =
+      o.max_boundary_match_distance * o.max_boundary_match_distance;
+  const bool rims = o.max_boundary_match_distance > 0 &&
+                    on_boundary.size() == static_cast<size_t>(n);
   for (int64_t i = 0; i < n; ++i) {
-    const SurfacePoint p =
-        target.tree.Closest(positions.row(i).transpose().cast<double>());
+    const Eigen::Vector3d q = positions.row(i).transpose().cast<double>();
+    if (rims && on_boundary[i]) {
+      const SurfacePoint rim = target.ClosestOnBoundary(q);
+      if (rim.squared_distance <= max_rim2) {
+        m.points[i] = rim;
+        m.weight[i] = 1;
+        m.rim[i] = true;
+        continue;
+      }
+    }
+    const SurfacePoint p = target.tree.Closest(q);
     m.points[i] = p;
     const bool near = p.squared_distance <= max_d2;
     const bool inside = !target.OnBoundary(p);
@@ -111,6 +161,8 @@ absl::StatusOr<Positions> NonRigidIcp(const Mesh& source,
   if (edge_counts.empty()) {
     return absl::InvalidArgumentError("NonRigidIcp: no edges");
   }
+  const std::vector<bool> source_boundary =
+      BoundaryVertices(source.triangles, n);
   // The membrane M^T M (the graph Laplacian), once; the data part changes.
   std::vector<Eigen::Triplet<double>> lt;
   lt.reserve(4 * edge_counts.size());
@@ -131,7 +183,8 @@ absl::StatusOr<Positions> NonRigidIcp(const Mesh& source,
   for (const double alpha : o.stiffness) {
     for (int it = 0; it < o.iterations; ++it) {
       const Positions normals = VertexNormals(Mesh{current, source.triangles});
-      const Matches match = MatchToTarget(current, normals, target, o);
+      const Matches match =
+          MatchToTarget(current, normals, target, o, source_boundary);
       Eigen::VectorXd w2(n);
       Eigen::MatrixXd rhs(n, 3);
       for (int64_t i = 0; i < n; ++i) {

@@ -21,13 +21,16 @@
 // vertex: the vertex is beyond a cropped scan's edge, which would pull the
 // face outward), or its triangle's
 // normal is more than max_normal_angle from the vertex's normal; the
-// stiffness then carries those vertices. Units are the meshes' (the
+// stiffness then carries those vertices. A vertex on the source's own
+// boundary matches the target's boundary instead when that is near
+// (max_boundary_match_distance). Units are the meshes' (the
 // registration works in the template's mm).
 #ifndef FACETUNE_CORE_TOPOLOGY_NONRIGID_ICP_H_
 #define FACETUNE_CORE_TOPOLOGY_NONRIGID_ICP_H_
 
 #include <array>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include "absl/status/statusor.h"
@@ -43,6 +46,14 @@ struct NicpOptions {
   int iterations = 2;         // closest-point rounds per alpha
   double max_distance = 5.0;  // mesh units
   double max_normal_angle_deg = 60.0;
+  // A source vertex on the source's boundary (an eye's or the mouth's rim,
+  // the face's edge) matches the closest point of the target's boundary
+  // when that is at most this far (mesh units; 0: never), and is kept:
+  // rim to rim is the one boundary correspondence that is right. Farther
+  // (a cropped edge, a watertight head) it matches the surface as any
+  // vertex does. 2: chosen on eval-register's validation heads
+  // (docs/registration.md "Choices").
+  double max_boundary_match_distance = 2.0;
 };
 
 // The target as NICP queries it: its triangle tree, triangle normals and
@@ -55,12 +66,18 @@ struct NicpTarget {
   bool OnBoundary(const SurfacePoint& p) const;
 
   TriangleTree tree;
+  Positions positions;  // the target's, [V, 3]
   Triangles triangles;  // the target's, [F, 3]
   std::vector<Eigen::Vector3d> face_normals;
   // Per triangle, whether edge k (corner k to corner k + 1) is on the
   // boundary (in one triangle only); per vertex, whether it is on one.
   std::vector<std::array<bool, 3>> boundary_edges;
   std::vector<bool> boundary_vertex;
+  // The boundary edges as (triangle, k): edge k of that triangle.
+  std::vector<std::pair<int64_t, int>> boundary_edge_list;
+
+  // The closest point of the boundary to `q` (face -1 when there is none).
+  SurfacePoint ClosestOnBoundary(const Eigen::Vector3d& q) const;
 };
 
 // The closest target point of each position and whether it is kept (the
@@ -68,9 +85,18 @@ struct NicpTarget {
 struct Matches {
   std::vector<SurfacePoint> points;
   Eigen::VectorXd weight;  // 0 or 1
+  std::vector<bool> rim;   // matched to the target's boundary (rim to rim)
 };
+// `on_boundary` ([n] or empty): which positions are on the source's
+// boundary (max_boundary_match_distance above).
 Matches MatchToTarget(const Positions& positions, const Positions& normals,
-                      const NicpTarget& target, const NicpOptions& options);
+                      const NicpTarget& target, const NicpOptions& options,
+                      const std::vector<bool>& on_boundary = {});
+
+// Whether each of a mesh's `vertices` is on its boundary (an edge of one
+// triangle only), [vertices].
+std::vector<bool> BoundaryVertices(const Triangles& triangles,
+                                   int64_t vertices);
 
 // The source deformed onto the target ([n, 3], the source's vertex order).
 // `vertex_weight` ([n], >= 0; empty: all 1) scales each vertex's data term

@@ -116,21 +116,21 @@ TEST(FaceRegistrationTest, FindsTheFrameAndTheFaceWithoutLandmarks) {
       }() << "), inliers "
             << r->inlier_fraction << ", " << r->seconds_alignment << " + "
             << r->seconds_identity << " + " << r->seconds_nicp << " s\n";
-  // The target is 0.3 mm (docs). Measured 0.72 with this detail: 0.48
-  // without the normal-detail fit, whose lower identity ridge does not
-  // favour a face this sparse in the identity modes (five of 100;
-  // docs/registration.md "Choices").
-  EXPECT_LT(error, 0.8);
+  // The target is 0.3 mm (docs). Measured 0.48 with this detail (0.72
+  // before the rims matched each other; the normal-detail fit's lower
+  // identity ridge does not favour a face this sparse in the identity modes,
+  // five of 100; docs/registration.md "Choices").
+  EXPECT_LT(error, 0.6);
   EXPECT_LT(r->residual_mean_mm, 0.01);
   ASSERT_EQ(r->user_to_template.size(), order.size());
   // The user's vertices lie on the registered template (but for a margin
-  // along the boundary that the rejection leaves to the stiffness: 82% are
-  // within 0.1 mm, above 85% without the normal-detail fit).
+  // along the boundary that the rejection leaves to the stiffness: 89% are
+  // within 0.1 mm).
   int near = 0;
   for (size_t j = 0; j < order.size(); ++j) {
     near += r->user_to_template[j].squared_distance < 0.1 * 0.1;
   }
-  EXPECT_GT(near, 0.8 * order.size());
+  EXPECT_GT(near, 0.85 * order.size());
 }
 
 TEST(FaceRegistrationTest, AFaceInTheIdentitySpanIsFoundAlmostExactly) {

@@ -46,8 +46,11 @@ TEST(NonRigidIcpTest, AFlatGridLandsOnTheBump) {
     slide +=
         (fitted->row(v).head<2>() - source.positions.row(v).head<2>()).norm();
   }
-  EXPECT_LT(worst, 0.02);             // on the surface
-  EXPECT_LT(slide / interior, 0.1);   // and not slid along it
+  EXPECT_LT(worst, 0.02);  // on the surface
+  // And not slid along it: 0.100 mm on average, the grid's rim held to the
+  // target's rim (max_boundary_match_distance) while its inside stretches
+  // over the bump.
+  EXPECT_LT(slide / interior, 0.12);
   const int64_t apex = 10 * 21 + 10;  // (10, 10)
   EXPECT_NEAR((*fitted)(apex, 2), 2.0, 0.02);
 }
@@ -103,6 +106,33 @@ TEST(NonRigidIcpTest, OnlyPointsBeyondTheBoundaryAreRejected) {
   EXPECT_EQ(m.weight[1], 0);
   EXPECT_EQ(m.weight[2], 0);
   EXPECT_EQ(m.weight[3], 1);
+}
+
+// A vertex on the source's rim matches the target's rim within
+// max_boundary_match_distance, even from above the surface; farther, or
+// off the source's rim, the usual rules apply.
+TEST(NonRigidIcpTest, RimVerticesMatchTheTargetsRim) {
+  Mesh target = testing::Grid(3);
+  target.positions *= 10.0f;
+  const NicpTarget t(target);
+  Positions q(3, 3);
+  q << 5, 1, 0.5,  // 1 mm inside the edge y = 0, 0.5 above
+      5, 1, 0.5,   // the same, not on the source's rim
+      5, 8, 0.5;   // 8 mm from the rim
+  Positions normals(3, 3);
+  normals.rowwise() = Eigen::RowVector3f(0, 0, 1);
+  NicpOptions o;
+  o.max_boundary_match_distance = 2;
+  const Matches m = MatchToTarget(q, normals, t, o, {true, false, true});
+  EXPECT_TRUE(m.rim[0]);
+  EXPECT_EQ(m.weight[0], 1);
+  EXPECT_LT((m.points[0].point - Eigen::Vector3d(5, 0, 0)).norm(), 1e-9);
+  EXPECT_FALSE(m.rim[1]);  // the surface below it
+  EXPECT_LT((m.points[1].point - Eigen::Vector3d(5, 1, 0)).norm(), 1e-9);
+  EXPECT_FALSE(m.rim[2]);
+  EXPECT_EQ(m.weight[2], 1);
+  o.max_boundary_match_distance = 0;  // off
+  EXPECT_FALSE(MatchToTarget(q, normals, t, o, {true, false, true}).rim[0]);
 }
 
 }  // namespace
