@@ -51,15 +51,19 @@ struct Fit {
 // through `s`.
 Fit MatchPoints(const Positions& points, const Positions& normals,
                 const Similarity& s, const NicpTarget& user,
-                const NicpOptions& nicp_mm,
-                const std::vector<bool>& on_boundary = {}) {
+                const NicpOptions& nicp_mm, const Positions& rim_inward = {}) {
   NicpOptions o = nicp_mm;
   o.max_distance = nicp_mm.max_distance * s.scale;  // user units
   o.max_boundary_match_distance = nicp_mm.max_boundary_match_distance * s.scale;
   const Positions turned =
       (normals.cast<double>() * s.rotation.transpose()).cast<float>();
   Fit f;
-  f.match = MatchToTarget(s.Apply(points), turned, user, o, on_boundary);
+  const Positions turned_rims =
+      rim_inward.rows() == 0
+          ? Positions()
+          : Positions((rim_inward.cast<double>() * s.rotation.transpose())
+                          .cast<float>());
+  f.match = MatchToTarget(s.Apply(points), turned, user, o, turned_rims);
   double sum = 0;
   for (int64_t i = 0; i < points.rows(); ++i) {
     if (f.match.weight[i] > 0) {
@@ -75,7 +79,7 @@ Fit MatchFace(const Positions& face, const Triangles& triangles,
               const Similarity& s, const NicpTarget& user,
               const NicpOptions& nicp_mm) {
   return MatchPoints(face, VertexNormals(Mesh{face, triangles}), s, user,
-                     nicp_mm, BoundaryVertices(triangles, face.rows()));
+                     nicp_mm, RimInward(Mesh{face, triangles}));
 }
 
 // The template neutral's vertices the rigid alignment matches: every k-th
@@ -334,7 +338,7 @@ void Residuals(const Positions& face, const Triangles& triangles,
                Registration* r) {
   const Matches m =
       MatchToTarget(face, VertexNormals(Mesh{face, triangles}), target, nicp,
-                    BoundaryVertices(triangles, face.rows()));
+                    RimInward(Mesh{face, triangles}));
   std::vector<double> d;
   for (int64_t i = 0; i < face.rows(); ++i) {
     if (m.weight[i] > 0) d.push_back(std::sqrt(m.points[i].squared_distance));

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <tuple>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
@@ -28,6 +29,18 @@ std::map<std::pair<int32_t, int32_t>, int> EdgeCounts(const Triangles& t) {
   return edges;
 }
 
+// Edge k of triangle f (corner k to k + 1) to the triangle's third corner,
+// perpendicular to the edge: the way into the surface from that edge.
+Eigen::Vector3d InwardOf(const Positions& p, const Triangles& t, int64_t f,
+                         int k) {
+  const Eigen::Vector3d a = p.row(t(f, k)).cast<double>();
+  const Eigen::Vector3d b = p.row(t(f, (k + 1) % 3)).cast<double>();
+  const Eigen::Vector3d c = p.row(t(f, (k + 2) % 3)).cast<double>();
+  const Eigen::Vector3d e = (b - a).normalized();
+  const Eigen::Vector3d w = c - a;
+  return w - w.dot(e) * e;
+}
+
 }  // namespace
 
 NicpTarget::NicpTarget(const Mesh& target)
@@ -38,6 +51,10 @@ NicpTarget::NicpTarget(const Mesh& target)
   for (const auto& [e, n] : edges) {
     if (n == 1) boundary_vertex[e.first] = boundary_vertex[e.second] = true;
   }
+  // Rims are the largest part's: a separate part's edge (a shell behind the
+  // head, teeth) is no rim of the face.
+  std::vector<bool> largest(target.num_vertices(), false);
+  for (const int v : LargestComponent(target)) largest[v] = true;
   face_normals.resize(t.rows());
   boundary_edges.resize(t.rows());
   for (int64_t f = 0; f < t.rows(); ++f) {
@@ -48,7 +65,11 @@ NicpTarget::NicpTarget(const Mesh& target)
     for (int k = 0; k < 3; ++k) {
       const int32_t u = t(f, k), v = t(f, (k + 1) % 3);
       boundary_edges[f][k] = edges.at({std::min(u, v), std::max(u, v)}) == 1;
-      if (boundary_edges[f][k]) boundary_edge_list.emplace_back(f, k);
+      if (boundary_edges[f][k] && largest[t(f, k)]) {
+        boundary_edge_list.emplace_back(f, k);
+        boundary_inward.push_back(
+            InwardOf(target.positions, t, f, k).normalized());
+      }
     }
   }
 }
@@ -67,10 +88,13 @@ bool NicpTarget::OnBoundary(const SurfacePoint& p) const {
   return false;
 }
 
-SurfacePoint NicpTarget::ClosestOnBoundary(const Eigen::Vector3d& q) const {
+SurfacePoint NicpTarget::ClosestOnBoundary(
+    const Eigen::Vector3d& q, const Eigen::Vector3d& inward) const {
   SurfacePoint best;
   best.squared_distance = INFINITY;
-  for (const auto& [f, k] : boundary_edge_list) {
+  for (size_t e = 0; e < boundary_edge_list.size(); ++e) {
+    if (boundary_inward[e].dot(inward) <= 0) continue;
+    const auto& [f, k] = boundary_edge_list[e];
     const Eigen::Vector3d a = positions.row(triangles(f, k)).cast<double>();
     const Eigen::Vector3d b =
         positions.row(triangles(f, (k + 1) % 3)).cast<double>();
@@ -92,18 +116,44 @@ SurfacePoint NicpTarget::ClosestOnBoundary(const Eigen::Vector3d& q) const {
   return best;
 }
 
-std::vector<bool> BoundaryVertices(const Triangles& triangles,
-                                   int64_t vertices) {
-  std::vector<bool> out(static_cast<size_t>(vertices), false);
-  for (const auto& [e, n] : EdgeCounts(triangles)) {
-    if (n == 1) out[e.first] = out[e.second] = true;
+Positions RimInward(const Mesh& mesh) {
+  const Triangles& t = mesh.triangles;
+  // Each directed edge as (undirected key, triangle, k), sorted: an edge
+  // alone under its key is a boundary edge. (A sort: this runs on every
+  // closest-point round, where a map of edges would cost more.)
+  std::vector<std::tuple<uint64_t, int64_t, int>> e;
+  e.reserve(3 * t.rows());
+  for (int64_t f = 0; f < t.rows(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t u = t(f, k), v = t(f, (k + 1) % 3);
+      e.emplace_back(uint64_t{std::min(u, v)} << 32 | std::max(u, v), f, k);
+    }
+  }
+  std::sort(e.begin(), e.end());
+  Eigen::MatrixX3d sum = Eigen::MatrixX3d::Zero(mesh.num_vertices(), 3);
+  for (size_t i = 0; i < e.size(); ++i) {
+    const uint64_t key = std::get<0>(e[i]);
+    if ((i > 0 && std::get<0>(e[i - 1]) == key) ||
+        (i + 1 < e.size() && std::get<0>(e[i + 1]) == key)) {
+      continue;
+    }
+    const auto [_, f, k] = e[i];
+    const Eigen::Vector3d in = InwardOf(mesh.positions, t, f, k).normalized();
+    sum.row(t(f, k)) += in.transpose();
+    sum.row(t(f, (k + 1) % 3)) += in.transpose();
+  }
+  Positions out = Positions::Zero(mesh.num_vertices(), 3);
+  for (int64_t i = 0; i < sum.rows(); ++i) {
+    if (sum.row(i).norm() > 1e-12) {
+      out.row(i) = sum.row(i).normalized().cast<float>();
+    }
   }
   return out;
 }
 
 Matches MatchToTarget(const Positions& positions, const Positions& normals,
                       const NicpTarget& target, const NicpOptions& o,
-                      const std::vector<bool>& on_boundary) {
+                      const Positions& rim_inward) {
   const int64_t n = positions.rows();
   Matches m;
   m.points.resize(n);
@@ -113,13 +163,15 @@ Matches MatchToTarget(const Positions& positions, const Positions& normals,
   const double min_cos = std::cos(o.max_normal_angle_deg * M_PI / 180.0);
   const double max_rim2 =
       o.max_boundary_match_distance * o.max_boundary_match_distance;
-  const bool rims = o.max_boundary_match_distance > 0 &&
-                    on_boundary.size() == static_cast<size_t>(n);
+  const bool rims = o.max_boundary_match_distance > 0 && rim_inward.rows() == n;
   for (int64_t i = 0; i < n; ++i) {
     const Eigen::Vector3d q = positions.row(i).transpose().cast<double>();
-    if (rims && on_boundary[i]) {
-      const SurfacePoint rim = target.ClosestOnBoundary(q);
-      if (rim.squared_distance <= max_rim2) {
+    if (rims && !rim_inward.row(i).isZero()) {
+      const SurfacePoint rim = target.ClosestOnBoundary(
+          q, rim_inward.row(i).transpose().cast<double>());
+      if (rim.squared_distance <= max_rim2 &&
+          normals.row(i).cast<double>().dot(target.face_normals[rim.face]) >=
+              min_cos) {
         m.points[i] = rim;
         m.weight[i] = 1;
         m.rim[i] = true;
@@ -161,8 +213,7 @@ absl::StatusOr<Positions> NonRigidIcp(const Mesh& source,
   if (edge_counts.empty()) {
     return absl::InvalidArgumentError("NonRigidIcp: no edges");
   }
-  const std::vector<bool> source_boundary =
-      BoundaryVertices(source.triangles, n);
+
   // The membrane M^T M (the graph Laplacian), once; the data part changes.
   std::vector<Eigen::Triplet<double>> lt;
   lt.reserve(4 * edge_counts.size());
@@ -184,7 +235,8 @@ absl::StatusOr<Positions> NonRigidIcp(const Mesh& source,
     for (int it = 0; it < o.iterations; ++it) {
       const Positions normals = VertexNormals(Mesh{current, source.triangles});
       const Matches match =
-          MatchToTarget(current, normals, target, o, source_boundary);
+          MatchToTarget(current, normals, target, o,
+                        RimInward(Mesh{current, source.triangles}));
       Eigen::VectorXd w2(n);
       Eigen::MatrixXd rhs(n, 3);
       for (int64_t i = 0; i < n; ++i) {

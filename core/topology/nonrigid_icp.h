@@ -47,8 +47,10 @@ struct NicpOptions {
   double max_distance = 5.0;  // mesh units
   double max_normal_angle_deg = 60.0;
   // A source vertex on the source's boundary (an eye's or the mouth's rim,
-  // the face's edge) matches the closest point of the target's boundary
-  // when that is at most this far (mesh units; 0: never), and is kept:
+  // the face's edge) matches the closest point of the boundary of the
+  // target's largest connected part when that is at most this far (mesh
+  // units; 0: never) and its triangle faces within max_normal_angle of
+  // the vertex's normal, and is kept:
   // rim to rim is the one boundary correspondence that is right. Farther
   // (a cropped edge, a watertight head) it matches the surface as any
   // vertex does. 2: chosen on eval-register's validation heads
@@ -73,11 +75,16 @@ struct NicpTarget {
   // boundary (in one triangle only); per vertex, whether it is on one.
   std::vector<std::array<bool, 3>> boundary_edges;
   std::vector<bool> boundary_vertex;
-  // The boundary edges as (triangle, k): edge k of that triangle.
+  // The boundary edges of the largest connected part as (triangle, k):
+  // edge k of that triangle, and the unit direction from it into its
+  // triangle, perpendicular to it.
   std::vector<std::pair<int64_t, int>> boundary_edge_list;
+  std::vector<Eigen::Vector3d> boundary_inward;
 
-  // The closest point of the boundary to `q` (face -1 when there is none).
-  SurfacePoint ClosestOnBoundary(const Eigen::Vector3d& q) const;
+  // The closest point to `q` of the boundary edges whose inward direction
+  // is within 90 degrees of `inward` (face -1 when there is none).
+  SurfacePoint ClosestOnBoundary(const Eigen::Vector3d& q,
+                                 const Eigen::Vector3d& inward) const;
 };
 
 // The closest target point of each position and whether it is kept (the
@@ -87,16 +94,18 @@ struct Matches {
   Eigen::VectorXd weight;  // 0 or 1
   std::vector<bool> rim;   // matched to the target's boundary (rim to rim)
 };
-// `on_boundary` ([n] or empty): which positions are on the source's
-// boundary (max_boundary_match_distance above).
+// `rim_inward` ([n, 3] or empty; RimInward): which positions are on the
+// source's boundary and which way its surface lies from them
+// (max_boundary_match_distance above).
 Matches MatchToTarget(const Positions& positions, const Positions& normals,
                       const NicpTarget& target, const NicpOptions& options,
-                      const std::vector<bool>& on_boundary = {});
+                      const Positions& rim_inward = {});
 
-// Whether each of a mesh's `vertices` is on its boundary (an edge of one
-// triangle only), [vertices].
-std::vector<bool> BoundaryVertices(const Triangles& triangles,
-                                   int64_t vertices);
+// For each vertex on a mesh's boundary (an edge of one triangle only), the
+// unit direction from it into the surface, across its boundary edges; zero
+// for the other vertices. [V, 3]. A rim matches a rim whose surface lies
+// on the same side (an upper lip's rim is not the lower lip's).
+Positions RimInward(const Mesh& mesh);
 
 // The source deformed onto the target ([n, 3], the source's vertex order).
 // `vertex_weight` ([n], >= 0; empty: all 1) scales each vertex's data term

@@ -109,21 +109,25 @@ TEST(NonRigidIcpTest, OnlyPointsBeyondTheBoundaryAreRejected) {
 }
 
 // A vertex on the source's rim matches the target's rim within
-// max_boundary_match_distance, even from above the surface; farther, or
-// off the source's rim, the usual rules apply.
+// max_boundary_match_distance, even from above the surface, when the two
+// surfaces lie on the same side of their rims; farther, facing the other
+// way, or off the source's rim, the usual rules apply.
 TEST(NonRigidIcpTest, RimVerticesMatchTheTargetsRim) {
   Mesh target = testing::Grid(3);
   target.positions *= 10.0f;
   const NicpTarget t(target);
-  Positions q(3, 3);
+  Positions q(4, 3);
   q << 5, 1, 0.5,  // 1 mm inside the edge y = 0, 0.5 above
       5, 1, 0.5,   // the same, not on the source's rim
-      5, 8, 0.5;   // 8 mm from the rim
-  Positions normals(3, 3);
+      5, 8, 0.5,   // 8 mm from the rim
+      5, 1, 0.5;   // on a rim whose surface lies towards -y
+  Positions normals(4, 3);
   normals.rowwise() = Eigen::RowVector3f(0, 0, 1);
+  Positions inward(4, 3);
+  inward << 0, 1, 0, 0, 0, 0, 0, 1, 0, 0, -1, 0;
   NicpOptions o;
   o.max_boundary_match_distance = 2;
-  const Matches m = MatchToTarget(q, normals, t, o, {true, false, true});
+  const Matches m = MatchToTarget(q, normals, t, o, inward);
   EXPECT_TRUE(m.rim[0]);
   EXPECT_EQ(m.weight[0], 1);
   EXPECT_LT((m.points[0].point - Eigen::Vector3d(5, 0, 0)).norm(), 1e-9);
@@ -131,8 +135,13 @@ TEST(NonRigidIcpTest, RimVerticesMatchTheTargetsRim) {
   EXPECT_LT((m.points[1].point - Eigen::Vector3d(5, 1, 0)).norm(), 1e-9);
   EXPECT_FALSE(m.rim[2]);
   EXPECT_EQ(m.weight[2], 1);
+  EXPECT_FALSE(m.rim[3]);
   o.max_boundary_match_distance = 0;  // off
-  EXPECT_FALSE(MatchToTarget(q, normals, t, o, {true, false, true}).rim[0]);
+  EXPECT_FALSE(MatchToTarget(q, normals, t, o, inward).rim[0]);
+  // The grid's rims point into it.
+  const Positions in = RimInward(target);
+  EXPECT_LT((in.row(1) - Eigen::RowVector3f(0, 1, 0)).norm(), 1e-6);
+  EXPECT_EQ(in.row(4), Eigen::RowVector3f::Zero());  // the centre vertex
 }
 
 }  // namespace
